@@ -1,0 +1,44 @@
+"""The ``piezonav`` command.
+
+Thin by design: each sub-module registers its sub-commands on the parser, parses, calls library
+functions and prints. A :class:`ValueError` (bad input anywhere in the library) becomes one line on
+stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from piezonav.cli import harvest as _harvest
+
+# Each module exposes ``register(subparsers)``; later layers add theirs here.
+_COMMAND_MODULES = [_harvest]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="piezonav",
+        description="Energy-autonomous multirotor UAV research: harvesting FE model, navigation env, DRL.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for module in _COMMAND_MODULES:
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except ValueError as exc:
+        print(f"piezonav: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("piezonav: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
