@@ -1,0 +1,239 @@
+"""``piezonav harvest …``: the Section-2 studies from the command line."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from piezonav.cli.output import format_table, print_json
+from piezonav.harvest import studies
+from piezonav.harvest.config_file import load_study
+from piezonav.harvest.lookup import build_lookup
+from piezonav.harvest.mission import mission_budget
+from piezonav.harvest.optimise import optimise_patch
+from piezonav.harvest.presets import PRESETS, RpmGrid, Study, preset
+from piezonav.harvest.sensitivity import one_at_a_time, sobol_indices
+
+
+def _study(args: argparse.Namespace) -> Study:
+    return load_study(args.config, base_preset=args.preset) if args.config else preset(args.preset)
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", default="paper", help=f"base configuration: {' | '.join(PRESETS)} (default paper)")
+    p.add_argument("--config", metavar="FILE.toml", help="a TOML file overriding the preset (arm, patch, load …)")
+    p.add_argument("--json", action="store_true", help="print machine-readable JSON")
+
+
+def _emit(args, payload, headers, rows, title: str = "") -> int:
+    if args.json:
+        print_json(payload)
+    else:
+        if title:
+            print(title)
+        print(format_table(headers, rows))
+    return 0
+
+
+def cmd_modal(args) -> int:
+    study = _study(args)
+    rows = studies.modal_table(study, n_elements=args.elements, n_modes=args.modes)
+    payload = {"study": study.name, "modes": rows}
+    if args.convergence:
+        payload["convergence"] = studies.convergence_study(study)
+    if args.json:
+        print_json(payload)
+        return 0
+    n = args.elements or study.base.n_elements
+    print(f"Natural frequencies of the bare arm, {n} elements (Table 4)")
+    print(format_table(["mode", "FE (Hz)", "closed form (Hz)", "error (%)"],
+                       [[r["mode"], f"{r['fe_hz']:.2f}", f"{r['closed_form_hz']:.2f}", f"{r['error_pct']:.4f}"] for r in rows]))
+    if args.convergence:
+        conv = payload["convergence"]
+        print("\nMesh convergence: error (%) of modes 1..4")
+        print(format_table(["elements", *[f"mode {i + 1}" for i in range(conv["n_modes"])]],
+                           [[r["n_elements"], *[f"{e:.2e}" for e in r["error_pct"]]] for r in conv["rows"]]))
+    return 0
+
+
+def cmd_response(args) -> int:
+    study = _study(args)
+    rows = studies.response_table(study, with_patch=args.with_patch)
+    payload = {"study": study.name, "conditions": rows}
+    if args.frf:
+        payload["frf"] = studies.frf(study, with_patch=True)
+    return _emit(args, payload,
+                 ["condition", "RPM", "f_exc (Hz)", "F (mN)", "r = f/f1", "U_tip (µm)", "U(L/2) (µm)", "U(0.4L) (µm)",
+                  "U/U_static"],
+                 [[r["condition"], f"{r['rpm']:.0f}", f"{r['f_exc_hz']:.1f}", f"{r['force_n'] * 1e3:.1f}",
+                   f"{r['frequency_ratio']:.2f}", f"{r['tip_displacement_m'] * 1e6:.2f}", f"{r['mid_displacement_m'] * 1e6:.2f}",
+                   f"{r['x04_displacement_m'] * 1e6:.2f}", f"{r['dynamic_amplification']:.4f}"] for r in rows],
+                 f"Harmonic response ({'with patch' if args.with_patch else 'bare arm'}, Table 5)")
+
+
+def cmd_patches(args) -> int:
+    study = _study(args)
+    rows = studies.patch_table(study)
+    conds = list(study.conditions)
+    table = [[r["patch"], f"{r['center_fraction']:.3f}", r["surface"],
+              *[f"{r['power_w'][c] * 1e3:.4f}" for c in conds], f"{r['average_power_w'] * 1e3:.4f}",
+              f"{r.get('paper_formula_average_w', float('nan')) * 1e3:.4f}"] for r in rows]
+    return _emit(args, {"study": study.name, "load_ohm": study.base.load_ohm, "patches": rows},
+                 ["patch", "centre x/L", "surface", *[f"{c} (mW)" for c in conds], "average (mW)", "paper formula avg (mW)"],
+                 table, f"Coupled harvested power at {study.base.load_ohm / 1e3:g} kΩ (Table 6)")
+
+
+def cmd_rpm_sweep(args) -> int:
+    study = _study(args)
+    patch = args.patch or (study.base.patch.name if study.base.patch else None)
+    grid = RpmGrid(args.rpm_min, args.rpm_max, args.points)
+    sweep = studies.rpm_sweep(study, patch, grid.values())
+    payload = {"study": study.name, "patch": patch, "sweep": sweep}
+    names = [p.name for p in study.patches]
+    if "P1" in names:
+        payload["table7"] = studies.table7(study, "P1")
+    if args.rpm:
+        lookup = build_lookup(study, patch, rpm_grid=grid, extrapolate="error")
+        payload["lookup"] = {"rpm": args.rpm, "power_w": lookup(np.array(args.rpm))}
+    if args.json:
+        print_json(payload)
+        return 0
+    if "table7" in payload:
+        print("Power at P1 vs motor speed (Table 7)")
+        print(format_table(["RPM", "f_exc (Hz)", "F (mN)", "U_tip bare (µm)", "r", "P1 coupled (mW)", "P1 paper formula (mW)"],
+                           [[f"{r['rpm']:.0f}", f"{r['f_exc_hz']:.1f}", f"{r['force_n'] * 1e3:.1f}",
+                             f"{r['tip_displacement_m'] * 1e6:.2f}",
+                             f"{r['frequency_ratio']:.2f}", f"{r['power_w'] * 1e3:.4f}",
+                             f"{(r['paper_formula_power_w'] or float('nan')) * 1e3:.4f}"] for r in payload["table7"]]))
+    idx = np.linspace(0, len(sweep["rpm"]) - 1, min(13, len(sweep["rpm"]))).astype(int)
+    print(f"\nDense sweep at {patch} ({len(sweep['rpm'])} speeds, {len(idx)} shown)")
+    print(format_table(["RPM", "power (mW)", "voltage (V)", "U_tip (µm)"],
+                       [[f"{sweep['rpm'][i]:.0f}", f"{sweep['power_w'][i] * 1e3:.4f}", f"{sweep['voltage_v'][i]:.3f}",
+                         f"{sweep['tip_displacement_m'][i] * 1e6:.2f}"] for i in idx]))
+    if args.rpm:
+        print("\nget_harvested_power")
+        pairs = zip(args.rpm, payload["lookup"]["power_w"], strict=True)
+        print(format_table(["RPM", "power (mW)"], [[f"{r:g}", f"{p * 1e3:.5f}"] for r, p in pairs]))
+    return 0
+
+
+def cmd_optimise(args) -> int:
+    study = _study(args)
+    res = optimise_patch(study, condition=args.condition)
+    if args.json:
+        print_json(res)
+        return 0
+    print(f"Patch length × load optimisation at {res['patch']}, {res['condition']} ({res['rpm']:.0f} RPM) — §2.10")
+    rows = [[k, f"{res[k]['length_m'] * 1e3:.1f}", f"{res[k]['load_ohm'] / 1e3:.1f}", f"{res[k]['power_w'] * 1e3:.4f}"]
+            for k in ("baseline", "grid_optimum", "optimum")]
+    print(format_table(["point", "length (mm)", "load (kΩ)", "power (mW)"], rows))
+    return 0
+
+
+def cmd_sensitivity(args) -> int:
+    study = _study(args)
+    oat = one_at_a_time(study, condition=args.condition, delta=args.delta)
+    sob = sobol_indices(study, condition=args.condition, delta=args.delta, n_base=args.sobol_n)
+    if args.json:
+        print_json({"one_at_a_time": oat, "sobol": sob})
+        return 0
+    print(f"One-at-a-time ±{args.delta * 100:g} % at {study.base.patch.name}, {args.condition} — §2.11")
+    print(format_table(["parameter", "−δ change (%)", "+δ change (%)"],
+                       [[r["parameter"], f"{r['low_change_pct']:+.2f}", f"{r['high_change_pct']:+.2f}"] for r in oat["rows"]]))
+    print(f"\nSobol indices ({sob['n_evaluations']} model evaluations)")
+    print(format_table(["parameter", "S1", "±", "ST", "±"],
+                       [[r["parameter"], *(f"{r[k]:.3f}" for k in ("S1", "S1_conf", "ST", "ST_conf"))] for r in sob["rows"]]))
+    return 0
+
+
+def cmd_mission(args) -> int:
+    study = _study(args)
+    lookup = build_lookup(study, args.patch, extrapolate="error")
+    res = mission_budget(lookup, arms=args.arms)
+    if args.json:
+        print_json(res)
+        return 0
+    print(f"Mission energy budget, {res['duration_s']:.0f} s, patch {lookup.patch} — §2.12")
+    print(format_table(["phase", "duration (s)", "RPM", "energy/patch (mJ)"],
+                       [[p["name"], f"{p['duration_s']:g}", f"{p['rpm']:g}" + (f"→{p['rpm_end']:g}" if p["rpm_end"] else ""),
+                         f"{p['energy_per_patch_j'] * 1e3:.3f}"] for p in res["phases"]]))
+    print()
+    print(format_table(["quantity", "value"], [
+        ["energy per patch (mJ)", f"{res['energy_per_patch_j'] * 1e3:.2f}"],
+        [f"energy, {res['arms']} arms (mJ)", f"{res['energy_total_j'] * 1e3:.2f}"],
+        ["BLE transmissions (8 µJ)", f"{res['ble_transmissions']:.0f}"],
+        ["altimeter seconds (1 mW)", f"{res['altimeter_s']:.1f}"],
+        ["BLE-node hours (16 µW)", f"{res['ble_node_h']:.2f}"],
+        ["share of 11.1 V × 2.8 Ah pack (%)", f"{res['pack_share_pct']:.2e}"],
+        ["sensor load (5 mW) covered, mission mean (%)", f"{res['sensor_load_covered_pct']:.2f}"],
+        ["sensor load covered at max throttle (%)", f"{res['sensor_load_covered_at_max_pct']:.2f}"],
+    ]))
+    return 0
+
+
+def cmd_report(args) -> int:
+    from piezonav.harvest.report import write_report
+
+    study = _study(args)
+    path = write_report(study, args.out, sobol_n=args.sobol_n)
+    if args.json:
+        print_json({"report": str(path)})
+    else:
+        print(f"report written to {path}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    harvest = sub.add_parser("harvest", help="piezoelectric harvesting model of the arm (Section 2)")
+    hs = harvest.add_subparsers(dest="harvest_command", required=True, metavar="STUDY")
+
+    p = hs.add_parser("modal", help="natural frequencies: FE vs closed form (Table 4)")
+    _common(p)
+    p.add_argument("--elements", type=int, help="number of elements (default: the preset's)")
+    p.add_argument("--modes", type=int, default=6)
+    p.add_argument("--convergence", action="store_true", help="also run the mesh-convergence study")
+    p.set_defaults(handler=cmd_modal)
+
+    p = hs.add_parser("response", help="harmonic response to motor excitation (Table 5) and FRFs")
+    _common(p)
+    p.add_argument("--with-patch", action="store_true", help="include the default patch in the structure")
+    p.add_argument("--frf", action="store_true", help="include the unit-force FRF over the frequency grid (JSON)")
+    p.set_defaults(handler=cmd_response)
+
+    p = hs.add_parser("patches", help="harvested power at each patch and condition (Table 6)")
+    _common(p)
+    p.set_defaults(handler=cmd_patches)
+
+    p = hs.add_parser("rpm-sweep", help="power vs motor speed (Table 7), dense sweep, harvest lookup")
+    _common(p)
+    p.add_argument("--patch", help="patch name (default: the preset's default patch, P3)")
+    p.add_argument("--rpm-min", type=float, default=4000.0)
+    p.add_argument("--rpm-max", type=float, default=10000.0)
+    p.add_argument("--points", type=int, default=601)
+    p.add_argument("--rpm", type=float, nargs="+", help="evaluate get_harvested_power at these speeds")
+    p.set_defaults(handler=cmd_rpm_sweep)
+
+    p = hs.add_parser("optimise", help="patch length × load optimisation (§2.10)")
+    _common(p)
+    p.add_argument("--condition", default="max_throttle")
+    p.set_defaults(handler=cmd_optimise)
+
+    p = hs.add_parser("sensitivity", help="one-at-a-time and Sobol sensitivity (§2.11)")
+    _common(p)
+    p.add_argument("--condition", default="hover")
+    p.add_argument("--delta", type=float, default=0.10, help="relative variation (default 0.10)")
+    p.add_argument("--sobol-n", type=int, default=128, help="Sobol base sample size (power of 2)")
+    p.set_defaults(handler=cmd_sensitivity)
+
+    p = hs.add_parser("mission", help="mission energy budget (§2.12)")
+    _common(p)
+    p.add_argument("--patch", default="P3")
+    p.add_argument("--arms", type=int, default=4)
+    p.set_defaults(handler=cmd_mission)
+
+    p = hs.add_parser("report", help="Markdown report with figures, paper values beside ours")
+    _common(p)
+    p.add_argument("--out", default="report", help="output directory (default report/)")
+    p.add_argument("--sobol-n", type=int, default=128)
+    p.set_defaults(handler=cmd_report)
