@@ -47,13 +47,21 @@ def cmd_modal(args) -> int:
         return 0
     n = args.elements or study.base.n_elements
     print(f"Natural frequencies of the bare arm, {n} elements (Table 4)")
-    print(format_table(["mode", "FE (Hz)", "closed form (Hz)", "error (%)"],
-                       [[r["mode"], f"{r['fe_hz']:.2f}", f"{r['closed_form_hz']:.2f}", f"{r['error_pct']:.4f}"] for r in rows]))
+    print(
+        format_table(
+            ["mode", "FE (Hz)", "closed form (Hz)", "error (%)"],
+            [[r["mode"], f"{r['fe_hz']:.2f}", f"{r['closed_form_hz']:.2f}", f"{r['error_pct']:.4f}"] for r in rows],
+        )
+    )
     if args.convergence:
         conv = payload["convergence"]
         print("\nMesh convergence: error (%) of modes 1..4")
-        print(format_table(["elements", *[f"mode {i + 1}" for i in range(conv["n_modes"])]],
-                           [[r["n_elements"], *[f"{e:.2e}" for e in r["error_pct"]]] for r in conv["rows"]]))
+        print(
+            format_table(
+                ["elements", *[f"mode {i + 1}" for i in range(conv["n_modes"])]],
+                [[r["n_elements"], *[f"{e:.2e}" for e in r["error_pct"]]] for r in conv["rows"]],
+            )
+        )
     return 0
 
 
@@ -63,25 +71,50 @@ def cmd_response(args) -> int:
     payload = {"study": study.name, "conditions": rows}
     if args.frf:
         payload["frf"] = studies.frf(study, with_patch=True)
-    return _emit(args, payload,
-                 ["condition", "RPM", "f_exc (Hz)", "F (mN)", "r = f/f1", "U_tip (µm)", "U(L/2) (µm)", "U(0.4L) (µm)",
-                  "U/U_static"],
-                 [[r["condition"], f"{r['rpm']:.0f}", f"{r['f_exc_hz']:.1f}", f"{r['force_n'] * 1e3:.1f}",
-                   f"{r['frequency_ratio']:.2f}", f"{r['tip_displacement_m'] * 1e6:.2f}", f"{r['mid_displacement_m'] * 1e6:.2f}",
-                   f"{r['x04_displacement_m'] * 1e6:.2f}", f"{r['dynamic_amplification']:.4f}"] for r in rows],
-                 f"Harmonic response ({'with patch' if args.with_patch else 'bare arm'}, Table 5)")
+    return _emit(
+        args,
+        payload,
+        ["condition", "RPM", "f_exc (Hz)", "F (mN)", "r = f/f1", "U_tip (µm)", "U(L/2) (µm)", "U(0.4L) (µm)", "U/U_static"],
+        [
+            [
+                r["condition"],
+                f"{r['rpm']:.0f}",
+                f"{r['f_exc_hz']:.1f}",
+                f"{r['force_n'] * 1e3:.1f}",
+                f"{r['frequency_ratio']:.2f}",
+                f"{r['tip_displacement_m'] * 1e6:.2f}",
+                f"{r['mid_displacement_m'] * 1e6:.2f}",
+                f"{r['x04_displacement_m'] * 1e6:.2f}",
+                f"{r['dynamic_amplification']:.4f}",
+            ]
+            for r in rows
+        ],
+        f"Harmonic response ({'with patch' if args.with_patch else 'bare arm'}, Table 5)",
+    )
 
 
 def cmd_patches(args) -> int:
     study = _study(args)
     rows = studies.patch_table(study)
     conds = list(study.conditions)
-    table = [[r["patch"], f"{r['center_fraction']:.3f}", r["surface"],
-              *[f"{r['power_w'][c] * 1e3:.4f}" for c in conds], f"{r['average_power_w'] * 1e3:.4f}",
-              f"{r.get('paper_formula_average_w', float('nan')) * 1e3:.4f}"] for r in rows]
-    return _emit(args, {"study": study.name, "load_ohm": study.base.load_ohm, "patches": rows},
-                 ["patch", "centre x/L", "surface", *[f"{c} (mW)" for c in conds], "average (mW)", "paper formula avg (mW)"],
-                 table, f"Coupled harvested power at {study.base.load_ohm / 1e3:g} kΩ (Table 6)")
+    table = [
+        [
+            r["patch"],
+            f"{r['center_fraction']:.3f}",
+            r["surface"],
+            *[f"{r['power_w'][c] * 1e3:.4f}" for c in conds],
+            f"{r['average_power_w'] * 1e3:.4f}",
+            f"{r.get('paper_formula_average_w', float('nan')) * 1e3:.4f}",
+        ]
+        for r in rows
+    ]
+    return _emit(
+        args,
+        {"study": study.name, "load_ohm": study.base.load_ohm, "patches": rows},
+        ["patch", "centre x/L", "surface", *[f"{c} (mW)" for c in conds], "average (mW)", "paper formula avg (mW)"],
+        table,
+        f"Coupled harvested power at {study.base.load_ohm / 1e3:g} kΩ (Table 6)",
+    )
 
 
 def cmd_rpm_sweep(args) -> int:
@@ -101,16 +134,39 @@ def cmd_rpm_sweep(args) -> int:
         return 0
     if "table7" in payload:
         print("Power at P1 vs motor speed (Table 7)")
-        print(format_table(["RPM", "f_exc (Hz)", "F (mN)", "U_tip bare (µm)", "r", "P1 coupled (mW)", "P1 paper formula (mW)"],
-                           [[f"{r['rpm']:.0f}", f"{r['f_exc_hz']:.1f}", f"{r['force_n'] * 1e3:.1f}",
-                             f"{r['tip_displacement_m'] * 1e6:.2f}",
-                             f"{r['frequency_ratio']:.2f}", f"{r['power_w'] * 1e3:.4f}",
-                             f"{(r['paper_formula_power_w'] or float('nan')) * 1e3:.4f}"] for r in payload["table7"]]))
+        print(
+            format_table(
+                ["RPM", "f_exc (Hz)", "F (mN)", "U_tip bare (µm)", "r", "P1 coupled (mW)", "P1 paper formula (mW)"],
+                [
+                    [
+                        f"{r['rpm']:.0f}",
+                        f"{r['f_exc_hz']:.1f}",
+                        f"{r['force_n'] * 1e3:.1f}",
+                        f"{r['tip_displacement_m'] * 1e6:.2f}",
+                        f"{r['frequency_ratio']:.2f}",
+                        f"{r['power_w'] * 1e3:.4f}",
+                        f"{(r['paper_formula_power_w'] or float('nan')) * 1e3:.4f}",
+                    ]
+                    for r in payload["table7"]
+                ],
+            )
+        )
     idx = np.linspace(0, len(sweep["rpm"]) - 1, min(13, len(sweep["rpm"]))).astype(int)
     print(f"\nDense sweep at {patch} ({len(sweep['rpm'])} speeds, {len(idx)} shown)")
-    print(format_table(["RPM", "power (mW)", "voltage (V)", "U_tip (µm)"],
-                       [[f"{sweep['rpm'][i]:.0f}", f"{sweep['power_w'][i] * 1e3:.4f}", f"{sweep['voltage_v'][i]:.3f}",
-                         f"{sweep['tip_displacement_m'][i] * 1e6:.2f}"] for i in idx]))
+    print(
+        format_table(
+            ["RPM", "power (mW)", "voltage (V)", "U_tip (µm)"],
+            [
+                [
+                    f"{sweep['rpm'][i]:.0f}",
+                    f"{sweep['power_w'][i] * 1e3:.4f}",
+                    f"{sweep['voltage_v'][i]:.3f}",
+                    f"{sweep['tip_displacement_m'][i] * 1e6:.2f}",
+                ]
+                for i in idx
+            ],
+        )
+    )
     if args.rpm:
         print("\nget_harvested_power")
         pairs = zip(args.rpm, payload["lookup"]["power_w"], strict=True)
@@ -125,8 +181,10 @@ def cmd_optimise(args) -> int:
         print_json(res)
         return 0
     print(f"Patch length × load optimisation at {res['patch']}, {res['condition']} ({res['rpm']:.0f} RPM) — §2.10")
-    rows = [[k, f"{res[k]['length_m'] * 1e3:.1f}", f"{res[k]['load_ohm'] / 1e3:.1f}", f"{res[k]['power_w'] * 1e3:.4f}"]
-            for k in ("baseline", "grid_optimum", "optimum")]
+    rows = [
+        [k, f"{res[k]['length_m'] * 1e3:.1f}", f"{res[k]['load_ohm'] / 1e3:.1f}", f"{res[k]['power_w'] * 1e3:.4f}"]
+        for k in ("baseline", "grid_optimum", "optimum")
+    ]
     print(format_table(["point", "length (mm)", "load (kΩ)", "power (mW)"], rows))
     return 0
 
@@ -139,11 +197,19 @@ def cmd_sensitivity(args) -> int:
         print_json({"one_at_a_time": oat, "sobol": sob})
         return 0
     print(f"One-at-a-time ±{args.delta * 100:g} % at {study.base.patch.name}, {args.condition} — §2.11")
-    print(format_table(["parameter", "−δ change (%)", "+δ change (%)"],
-                       [[r["parameter"], f"{r['low_change_pct']:+.2f}", f"{r['high_change_pct']:+.2f}"] for r in oat["rows"]]))
+    print(
+        format_table(
+            ["parameter", "−δ change (%)", "+δ change (%)"],
+            [[r["parameter"], f"{r['low_change_pct']:+.2f}", f"{r['high_change_pct']:+.2f}"] for r in oat["rows"]],
+        )
+    )
     print(f"\nSobol indices ({sob['n_evaluations']} model evaluations)")
-    print(format_table(["parameter", "S1", "±", "ST", "±"],
-                       [[r["parameter"], *(f"{r[k]:.3f}" for k in ("S1", "S1_conf", "ST", "ST_conf"))] for r in sob["rows"]]))
+    print(
+        format_table(
+            ["parameter", "S1", "±", "ST", "±"],
+            [[r["parameter"], *(f"{r[k]:.3f}" for k in ("S1", "S1_conf", "ST", "ST_conf"))] for r in sob["rows"]],
+        )
+    )
     return 0
 
 
@@ -155,20 +221,36 @@ def cmd_mission(args) -> int:
         print_json(res)
         return 0
     print(f"Mission energy budget, {res['duration_s']:.0f} s, patch {lookup.patch} — §2.12")
-    print(format_table(["phase", "duration (s)", "RPM", "energy/patch (mJ)"],
-                       [[p["name"], f"{p['duration_s']:g}", f"{p['rpm']:g}" + (f"→{p['rpm_end']:g}" if p["rpm_end"] else ""),
-                         f"{p['energy_per_patch_j'] * 1e3:.3f}"] for p in res["phases"]]))
+    print(
+        format_table(
+            ["phase", "duration (s)", "RPM", "energy/patch (mJ)"],
+            [
+                [
+                    p["name"],
+                    f"{p['duration_s']:g}",
+                    f"{p['rpm']:g}" + (f"→{p['rpm_end']:g}" if p["rpm_end"] else ""),
+                    f"{p['energy_per_patch_j'] * 1e3:.3f}",
+                ]
+                for p in res["phases"]
+            ],
+        )
+    )
     print()
-    print(format_table(["quantity", "value"], [
-        ["energy per patch (mJ)", f"{res['energy_per_patch_j'] * 1e3:.2f}"],
-        [f"energy, {res['arms']} arms (mJ)", f"{res['energy_total_j'] * 1e3:.2f}"],
-        ["BLE transmissions (8 µJ)", f"{res['ble_transmissions']:.0f}"],
-        ["altimeter seconds (1 mW)", f"{res['altimeter_s']:.1f}"],
-        ["BLE-node hours (16 µW)", f"{res['ble_node_h']:.2f}"],
-        ["share of 11.1 V × 2.8 Ah pack (%)", f"{res['pack_share_pct']:.2e}"],
-        ["sensor load (5 mW) covered, mission mean (%)", f"{res['sensor_load_covered_pct']:.2f}"],
-        ["sensor load covered at max throttle (%)", f"{res['sensor_load_covered_at_max_pct']:.2f}"],
-    ]))
+    print(
+        format_table(
+            ["quantity", "value"],
+            [
+                ["energy per patch (mJ)", f"{res['energy_per_patch_j'] * 1e3:.2f}"],
+                [f"energy, {res['arms']} arms (mJ)", f"{res['energy_total_j'] * 1e3:.2f}"],
+                ["BLE transmissions (8 µJ)", f"{res['ble_transmissions']:.0f}"],
+                ["altimeter seconds (1 mW)", f"{res['altimeter_s']:.1f}"],
+                ["BLE-node hours (16 µW)", f"{res['ble_node_h']:.2f}"],
+                ["share of 11.1 V × 2.8 Ah pack (%)", f"{res['pack_share_pct']:.2e}"],
+                ["sensor load (5 mW) covered, mission mean (%)", f"{res['sensor_load_covered_pct']:.2f}"],
+                ["sensor load covered at max throttle (%)", f"{res['sensor_load_covered_at_max_pct']:.2f}"],
+            ],
+        )
+    )
     return 0
 
 

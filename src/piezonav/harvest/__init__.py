@@ -17,6 +17,18 @@ from piezonav.harvest.solvers import solve_harmonic
 from piezonav.harvest.spec import ArmSpec, DampingSpec, ExcitationSpec, HarvesterSpec, PatchSpec
 
 __all__ = [
-    "ArmSpec", "DampingSpec", "ExcitationSpec", "HarvestLookup", "HarvesterModel", "HarvesterSpec", "PatchSpec",
-    "Study", "build_lookup", "build_model", "get_harvested_power", "preset", "solve_harmonic", "speed_response",
+    "ArmSpec",
+    "DampingSpec",
+    "ExcitationSpec",
+    "HarvestLookup",
+    "HarvesterModel",
+    "HarvesterSpec",
+    "PatchSpec",
+    "Study",
+    "build_lookup",
+    "build_model",
+    "get_harvested_power",
+    "preset",
+    "solve_harmonic",
+    "speed_response",
 ]

@@ -22,115 +22,149 @@ def section2_findings(study: Study) -> list[dict]:
     modes = modal_table(study)
     analytic_paper = pv["table4"]["analytical_hz"]
     worst = max(abs(m["closed_form_hz"] - a) / m["closed_form_hz"] * 100 for m, a in zip(modes, analytic_paper, strict=True))
-    out.append({
-        "item": "Table 4 analytical column",
-        "paper": ", ".join(f"{a:.2f}" for a in analytic_paper) + " Hz; errors 0.03–0.15 %",
-        "ours": ", ".join(f"{m['closed_form_hz']:.2f}" for m in modes) + " Hz from 1 + cos βL cosh βL = 0; FE errors "
-                + ", ".join(f"{m['error_pct']:.4f}" for m in modes) + " %",
-        "evidence": f"The FE column is reproduced to every printed digit, but the 'analytical' column is not the closed form "
-                    f"of the stated beam (up to {worst:.2f} % off). The true FE error grows with mode number, as it must "
-                    "for a fixed mesh, from 1e-4 % to 0.54 % — not the printed non-monotonic 0.03–0.15 %.",
-    })
+    out.append(
+        {
+            "item": "Table 4 analytical column",
+            "paper": ", ".join(f"{a:.2f}" for a in analytic_paper) + " Hz; errors 0.03–0.15 %",
+            "ours": ", ".join(f"{m['closed_form_hz']:.2f}" for m in modes)
+            + " Hz from 1 + cos βL cosh βL = 0; FE errors "
+            + ", ".join(f"{m['error_pct']:.4f}" for m in modes)
+            + " %",
+            "evidence": f"The FE column is reproduced to every printed digit, but the 'analytical' column is not the closed form "
+            f"of the stated beam (up to {worst:.2f} % off). The true FE error grows with mode number, as it must "
+            "for a fixed mesh, from 1e-4 % to 0.54 % — not the printed non-monotonic 0.03–0.15 %.",
+        }
+    )
 
     rows = response_table(study)
-    out.append({
-        "item": "Table 5 'U_mid' column",
-        "paper": ", ".join(f"{pv['table5'][r['condition']]['u_mid_um']:.2f}" for r in rows) + " µm",
-        "ours": "x = 0.4 L: " + ", ".join(f"{r['x04_displacement_m'] * 1e6:.2f}" for r in rows)
-                + " µm; x = L/2: " + ", ".join(f"{r['mid_displacement_m'] * 1e6:.2f}" for r in rows) + " µm",
-        "evidence": "The printed values are the displacement of node 4 (x = 0.4 L), not of mid-span.",
-    })
-    out.append({
-        "item": "Table 5 DAF column",
-        "paper": ", ".join(f"{pv['table5'][r['condition']]['daf']:.3f}" for r in rows),
-        "ours": "1/|1 − r²|: " + ", ".join(f"{r['sdof_daf']:.3f}" for r in rows) + "; U_tip/U_static: "
-                + ", ".join(f"{r['dynamic_amplification']:.4f}" for r in rows),
-        "evidence": "The first two values are the single-mode 1/|1 − r²|; the third (0.097) matches neither that formula "
-                    "(0.038) nor the FE ratio (0.047).",
-    })
+    out.append(
+        {
+            "item": "Table 5 'U_mid' column",
+            "paper": ", ".join(f"{pv['table5'][r['condition']]['u_mid_um']:.2f}" for r in rows) + " µm",
+            "ours": "x = 0.4 L: "
+            + ", ".join(f"{r['x04_displacement_m'] * 1e6:.2f}" for r in rows)
+            + " µm; x = L/2: "
+            + ", ".join(f"{r['mid_displacement_m'] * 1e6:.2f}" for r in rows)
+            + " µm",
+            "evidence": "The printed values are the displacement of node 4 (x = 0.4 L), not of mid-span.",
+        }
+    )
+    out.append(
+        {
+            "item": "Table 5 DAF column",
+            "paper": ", ".join(f"{pv['table5'][r['condition']]['daf']:.3f}" for r in rows),
+            "ours": "1/|1 − r²|: "
+            + ", ".join(f"{r['sdof_daf']:.3f}" for r in rows)
+            + "; U_tip/U_static: "
+            + ", ".join(f"{r['dynamic_amplification']:.4f}" for r in rows),
+            "evidence": "The first two values are the single-mode 1/|1 − r²|; the third (0.097) matches neither that formula "
+            "(0.038) nor the FE ratio (0.047).",
+        }
+    )
     f_ratio = (9000 / 5200) ** 2
-    out.append({
-        "item": "§2.3 force ratio max throttle / hover",
-        "paper": f"≈ {pv['section2_3']['max_to_hover_force_ratio']:g}×",
-        "ours": f"(9000/5200)² = {f_ratio:.2f}×",
-        "evidence": "F ∝ ω², so the ratio is the square of the speed ratio: 3×, not 9×. Table 2's own forces give "
-                    f"{pv['table2']['max_throttle']['force_mn'] / pv['table2']['hover']['force_mn']:.2f}×.",
-    })
+    out.append(
+        {
+            "item": "§2.3 force ratio max throttle / hover",
+            "paper": f"≈ {pv['section2_3']['max_to_hover_force_ratio']:g}×",
+            "ours": f"(9000/5200)² = {f_ratio:.2f}×",
+            "evidence": "F ∝ ω², so the ratio is the square of the speed ratio: 3×, not 9×. Table 2's own forces give "
+            f"{pv['table2']['max_throttle']['force_mn'] / pv['table2']['hover']['force_mn']:.2f}×.",
+        }
+    )
 
     t7 = table7(study)
     pub = pv["table7"]
-    bad = [(p["rpm"], p["u_tip_um"], r["tip_displacement_m"] * 1e6) for p, r in zip(pub, t7, strict=True)
-           if abs(p["u_tip_um"] - r["tip_displacement_m"] * 1e6) > 0.01]
-    out.append({
-        "item": "Table 7 intermediate rows",
-        "paper": "; ".join(f"{rpm:.0f} RPM: {u:.2f} µm" for rpm, u, _ in bad),
-        "ours": "; ".join(f"{rpm:.0f} RPM: {o:.2f} µm" for rpm, _, o in bad),
-        "evidence": "The model that reproduces the 5,200 / 7,100 / 9,000 RPM rows exactly gives different tip displacements "
-                    "at the four intermediate speeds; their forces are also off F = m·r·ω² (e.g. 5,900 RPM: "
-                    f"{t7[1]['force_n'] * 1e3:.1f} mN, printed {pub[1]['force_mn']} mN). The intermediate rows do not come from "
-                    "the stated model.",
-    })
+    bad = [
+        (p["rpm"], p["u_tip_um"], r["tip_displacement_m"] * 1e6)
+        for p, r in zip(pub, t7, strict=True)
+        if abs(p["u_tip_um"] - r["tip_displacement_m"] * 1e6) > 0.01
+    ]
+    out.append(
+        {
+            "item": "Table 7 intermediate rows",
+            "paper": "; ".join(f"{rpm:.0f} RPM: {u:.2f} µm" for rpm, u, _ in bad),
+            "ours": "; ".join(f"{rpm:.0f} RPM: {o:.2f} µm" for rpm, _, o in bad),
+            "evidence": "The model that reproduces the 5,200 / 7,100 / 9,000 RPM rows exactly gives different tip displacements "
+            "at the four intermediate speeds; their forces are also off F = m·r·ω² (e.g. 5,900 RPM: "
+            f"{t7[1]['force_n'] * 1e3:.1f} mN, printed {pub[1]['force_mn']} mN). The intermediate rows do not come from "
+            "the stated model.",
+        }
+    )
 
     t6 = pv["table6_mw"]
     r1, r3 = t6["P1"]["climb"] / t6["P1"]["hover"], t6["P3"]["climb"] / t6["P3"]["hover"]
     u = {r["condition"]: r["tip_displacement_m"] for r in rows}
     f = {r["condition"]: r["f_exc_hz"] for r in rows}
     bound = (u["climb"] / u["hover"]) ** 2 * (f["climb"] / f["hover"]) ** 2
-    out.append({
-        "item": "Table 6 vs the paper's own power formula",
-        "paper": f"climb/hover power ratio P1 {r1:.3f}, P3 {r3:.3f}",
-        "ours": f"the formula gives one ratio for every patch, at most (U_c/U_h)²(f_c/f_h)² = {bound:.3f}",
-        "evidence": "In κ = U_tip·6(L − x)/L³ position only scales the strain, so P(condition)/P(hover) cannot differ between "
-                    "patches; and for any load and capacitance the climb/hover ratio is bounded by the value shown. P3's "
-                    "printed ratio exceeds the bound and differs from P1's, so Table 6 does not follow from the stated formula "
-                    "and Table 5's displacements.",
-    })
+    out.append(
+        {
+            "item": "Table 6 vs the paper's own power formula",
+            "paper": f"climb/hover power ratio P1 {r1:.3f}, P3 {r3:.3f}",
+            "ours": f"the formula gives one ratio for every patch, at most (U_c/U_h)²(f_c/f_h)² = {bound:.3f}",
+            "evidence": "In κ = U_tip·6(L − x)/L³ position only scales the strain, so P(condition)/P(hover) cannot differ between "
+            "patches; and for any load and capacitance the climb/hover ratio is bounded by the value shown. P3's "
+            "printed ratio exceeds the bound and differs from P1's, so Table 6 does not follow from the stated formula "
+            "and Table 5's displacements.",
+        }
+    )
     x5, x3 = 0.05, 0.15
-    out.append({
-        "item": "Table 6 P5 vs P3",
-        "paper": f"P5 {t6['P5']['average']} mW < P3 {t6['P3']['average']} mW",
-        "ours": f"the paper's formula gives P5/P3 = ((1 − {x5})/(1 − {x3}))² = {((1 - x5) / (1 - x3)) ** 2:.3f}",
-        "evidence": "Curvature of a cantilever is largest at the clamp, so by the paper's formula P5 (5 % span) must beat P3 "
-                    "(15 %). A 50 mm patch also cannot be centred at 12.25 mm without entering the hub.",
-    })
-    out.append({
-        "item": "Table 6 P1 vs P2 vs P6",
-        "paper": f"{t6['P1']['average']}, {t6['P2']['average']}, {t6['P6']['average']} mW",
-        "ours": "identical by symmetry (upper/lower surface of a symmetric section; arm 3 = arm 1 in a one-arm model)",
-        "evidence": "The single-arm model has no feature that could separate these three.",
-    })
+    out.append(
+        {
+            "item": "Table 6 P5 vs P3",
+            "paper": f"P5 {t6['P5']['average']} mW < P3 {t6['P3']['average']} mW",
+            "ours": f"the paper's formula gives P5/P3 = ((1 − {x5})/(1 − {x3}))² = {((1 - x5) / (1 - x3)) ** 2:.3f}",
+            "evidence": "Curvature of a cantilever is largest at the clamp, so by the paper's formula P5 (5 % span) must beat P3 "
+            "(15 %). A 50 mm patch also cannot be centred at 12.25 mm without entering the hub.",
+        }
+    )
+    out.append(
+        {
+            "item": "Table 6 P1 vs P2 vs P6",
+            "paper": f"{t6['P1']['average']}, {t6['P2']['average']}, {t6['P6']['average']} mW",
+            "ours": "identical by symmetry (upper/lower surface of a symmetric section; arm 3 = arm 1 in a one-arm model)",
+            "evidence": "The single-arm model has no feature that could separate these three.",
+        }
+    )
     s12 = pv["section2_12"]
-    out.append({
-        "item": "§2.12 four-arm optimised energy",
-        "paper": f"{s12['energy_optimised_four_arm_mj']} mJ = '{s12['optimised_formula']}'",
-        "ours": f"4 × 0.185 mW × 600 s = {4 * 0.185e-3 * 600 * 1e3:.0f} mJ",
-        "evidence": "The printed product is 444 mJ; 144 mJ follows from neither it nor 4 × 13.1 = 52.4 mJ.",
-    })
+    out.append(
+        {
+            "item": "§2.12 four-arm optimised energy",
+            "paper": f"{s12['energy_optimised_four_arm_mj']} mJ = '{s12['optimised_formula']}'",
+            "ours": f"4 × 0.185 mW × 600 s = {4 * 0.185e-3 * 600 * 1e3:.0f} mJ",
+            "evidence": "The printed product is 444 mJ; 144 mJ follows from neither it nor 4 × 13.1 = 52.4 mJ.",
+        }
+    )
     share_own = 0.144 / s12["pack_j"] * 100
-    out.append({
-        "item": "§2.12 pack energy and share",
-        "paper": f"{s12['pack_share_pct']} % of {s12['pack_j']} J",
-        "ours": f"11.1 V × 2.8 Ah = {PACK_J:.0f} J; 0.144 J is {0.144 / PACK_J * 100:.2e} % of it",
-        "evidence": f"{s12['pack_j']} J is 11.1 V × 10 Ah, not × 2.8 Ah; and even against its own {s12['pack_j']} J, 144 mJ is "
-                    f"{share_own:.1e} %, a factor {s12['pack_share_pct'] / share_own:.0f} below the printed share.",
-    })
+    out.append(
+        {
+            "item": "§2.12 pack energy and share",
+            "paper": f"{s12['pack_share_pct']} % of {s12['pack_j']} J",
+            "ours": f"11.1 V × 2.8 Ah = {PACK_J:.0f} J; 0.144 J is {0.144 / PACK_J * 100:.2e} % of it",
+            "evidence": f"{s12['pack_j']} J is 11.1 V × 10 Ah, not × 2.8 Ah; and even against its own {s12['pack_j']} J, 144 mJ is "
+            f"{share_own:.1e} %, a factor {s12['pack_share_pct'] / share_own:.0f} below the printed share.",
+        }
+    )
     s43 = pv["section4_3"]
-    out.append({
-        "item": "§4.3 sensors powered from harvest",
-        "paper": f"'harvest {s43['max_throttle_four_arm_mw']} mW > sensor load 5 mW'",
-        "ours": f"{s43['max_throttle_four_arm_mw']} mW is {s43['max_throttle_four_arm_mw'] / 5 * 100:.0f} % of 5 mW",
-        "evidence": "The inequality is false, so the sensors are not 'fully powered' even at maximum throttle; the 1.68 J "
-                    "saving assumes they are. Its stated 0.5 s extension is also off: "
-                    f"{s43['extension_pct']} % of a 1,200 s flight is {s43['extension_pct'] / 100 * 1200 * 1e3:.1f} ms.",
-    })
+    out.append(
+        {
+            "item": "§4.3 sensors powered from harvest",
+            "paper": f"'harvest {s43['max_throttle_four_arm_mw']} mW > sensor load 5 mW'",
+            "ours": f"{s43['max_throttle_four_arm_mw']} mW is {s43['max_throttle_four_arm_mw'] / 5 * 100:.0f} % of 5 mW",
+            "evidence": "The inequality is false, so the sensors are not 'fully powered' even at maximum throttle; the 1.68 J "
+            "saving assumes they are. Its stated 0.5 s extension is also off: "
+            f"{s43['extension_pct']} % of a 1,200 s flight is {s43['extension_pct'] / 100 * 1200 * 1e3:.1f} ms.",
+        }
+    )
     mat = study.base.patch.material if study.base.patch is not None else None
     if mat is not None:
-        out.append({
-            "item": "Table 1 k31",
-            "paper": f"{mat.k31_nominal:g}",
-            "ours": f"√(d31²E/ε33ᵀ) = {mat.k31:.3f}",
-            "evidence": "d31, E and ε33ᵀ as tabulated imply a lower coupling; the model uses the consistent value.",
-        })
+        out.append(
+            {
+                "item": "Table 1 k31",
+                "paper": f"{mat.k31_nominal:g}",
+                "ours": f"√(d31²E/ε33ᵀ) = {mat.k31:.3f}",
+                "evidence": "d31, E and ε33ᵀ as tabulated imply a lower coupling; the model uses the consistent value.",
+            }
+        )
     return [dict(o, paper=str(o["paper"]), ours=str(o["ours"])) for o in out]
 
 

@@ -62,8 +62,19 @@ from piezonav.harvest.materials import PZT_5A, Material, PiezoMaterial
 from piezonav.harvest.presets import FrequencyGrid, RpmGrid, Study, paper_patches, preset
 from piezonav.harvest.spec import ArmSpec, DampingSpec, ExcitationSpec, PatchSpec
 
-_TOP_KEYS = {"preset", "n_elements", "load_ohm", "arm", "patch", "patches", "damping", "excitation",
-             "conditions", "sweep", "rpm_sweep"}
+_TOP_KEYS = {
+    "preset",
+    "n_elements",
+    "load_ohm",
+    "arm",
+    "patch",
+    "patches",
+    "damping",
+    "excitation",
+    "conditions",
+    "sweep",
+    "rpm_sweep",
+}
 
 
 def _check_keys(where: str, table: dict, allowed: set[str]) -> None:
@@ -148,10 +159,20 @@ def load_study(path: str | Path, base_preset: str = "paper") -> Study:
         default_patch = patches[names.index(default_name)] if default_name in names else (patches[0] if patches else None)
 
     damping = _build(DampingSpec, "damping", data["damping"], base=base.damping) if "damping" in data else base.damping
-    excitation = (_build(ExcitationSpec, "excitation", data["excitation"], base=base.excitation)
-                  if "excitation" in data else base.excitation)
-    spec = replace(base, arm=arm, patch=default_patch, damping=damping, excitation=excitation,
-                   load_ohm=data.get("load_ohm", base.load_ohm), n_elements=data.get("n_elements", base.n_elements))
+    excitation = (
+        _build(ExcitationSpec, "excitation", data["excitation"], base=base.excitation)
+        if "excitation" in data
+        else base.excitation
+    )
+    spec = replace(
+        base,
+        arm=arm,
+        patch=default_patch,
+        damping=damping,
+        excitation=excitation,
+        load_ohm=data.get("load_ohm", base.load_ohm),
+        n_elements=data.get("n_elements", base.n_elements),
+    )
     conditions = study.conditions
     if "conditions" in data:
         if not isinstance(data["conditions"], dict) or not data["conditions"]:

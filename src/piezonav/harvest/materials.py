@@ -51,9 +51,7 @@ class PiezoMaterial(Material):
             raise ValueError(f"{self.name}.d31_m_per_v must be non-zero, got 0")
         require_positive(f"{self.name}.relative_permittivity_t", self.relative_permittivity_t)
         if self.permittivity_s_f_m <= 0.0:
-            raise ValueError(
-                f"{self.name}: d31²·E exceeds ε33^T (k31 ≥ 1), got k31 = {self.k31:.3g}; allowed k31 < 1"
-            )
+            raise ValueError(f"{self.name}: d31²·E exceeds ε33^T (k31 ≥ 1), got k31 = {self.k31:.3g}; allowed k31 < 1")
 
     @property
     def e31_c_m2(self) -> float:

@@ -49,8 +49,9 @@ def default_mission() -> tuple[FlightPhase, ...]:
     )
 
 
-def mission_budget(lookup: HarvestLookup, phases: tuple[FlightPhase, ...] | None = None, arms: int = 4,
-                   dt_s: float = 0.1) -> dict:
+def mission_budget(
+    lookup: HarvestLookup, phases: tuple[FlightPhase, ...] | None = None, arms: int = 4, dt_s: float = 0.1
+) -> dict:
     """Energy per patch and for ``arms`` arms, the paper's equivalents, and the power timeline."""
     require_int_range("arms", arms, 1, 16)
     require_positive("dt_s", dt_s)
@@ -73,8 +74,10 @@ def mission_budget(lookup: HarvestLookup, phases: tuple[FlightPhase, ...] | None
     mean_power = e_total / duration
     return {
         "duration_s": duration,
-        "phases": [{"name": ph.name, "duration_s": ph.duration_s, "rpm": ph.rpm, "rpm_end": ph.rpm_end,
-                    "energy_per_patch_j": e} for ph, e in zip(phases, energy_phase, strict=True)],
+        "phases": [
+            {"name": ph.name, "duration_s": ph.duration_s, "rpm": ph.rpm, "rpm_end": ph.rpm_end, "energy_per_patch_j": e}
+            for ph, e in zip(phases, energy_phase, strict=True)
+        ],
         "energy_per_patch_j": e_patch,
         "arms": arms,
         "energy_total_j": e_total,
@@ -85,6 +88,9 @@ def mission_budget(lookup: HarvestLookup, phases: tuple[FlightPhase, ...] | None
         "pack_share_pct": 100.0 * e_total / PACK_J,
         "sensor_load_covered_pct": 100.0 * mean_power / SENSOR_LOAD_W,
         "sensor_load_covered_at_max_pct": 100.0 * arms * float(lookup(9000.0)) / SENSOR_LOAD_W,
-        "timeline": {"t_s": np.concatenate(t_parts), "rpm": np.concatenate(rpm_parts),
-                     "power_per_patch_w": np.concatenate(power_per_phase)},
+        "timeline": {
+            "t_s": np.concatenate(t_parts),
+            "rpm": np.concatenate(rpm_parts),
+            "power_per_patch_w": np.concatenate(power_per_phase),
+        },
     }

@@ -34,12 +34,17 @@ def optimal_load_ohm(spec: HarvesterSpec, rpm: float, bounds_ohm=(1e2, 1e8)) -> 
     p = _power_for_loads(spec, rpm, loads)
     i = int(np.argmax(p))
     lo, hi = np.log10(loads[max(i - 1, 0)]), np.log10(loads[min(i + 1, len(loads) - 1)])
-    res = minimize_scalar(lambda lr: -_power_for_loads(spec, rpm, np.array([10**lr]))[0], bounds=(lo, hi),
-                          method="bounded", options={"xatol": 1e-6})
+    res = minimize_scalar(
+        lambda lr: -_power_for_loads(spec, rpm, np.array([10**lr]))[0], bounds=(lo, hi), method="bounded", options={"xatol": 1e-6}
+    )
     model = build_model(spec)
     f_main = harmonics(spec.excitation, [rpm])[0][0, np.argmax(harmonics(spec.excitation, [rpm])[1][0])]
-    return {"rpm": float(rpm), "optimal_load_ohm": float(10**res.x), "power_w": float(-res.fun),
-            "matched_capacitor_ohm": float(1.0 / (2 * np.pi * f_main * model.capacitance_f))}
+    return {
+        "rpm": float(rpm),
+        "optimal_load_ohm": float(10**res.x),
+        "power_w": float(-res.fun),
+        "matched_capacitor_ohm": float(1.0 / (2 * np.pi * f_main * model.capacitance_f)),
+    }
 
 
 def _resized(patch: PatchSpec, length_m: float) -> PatchSpec:
@@ -83,12 +88,20 @@ def optimise_patch(
         return -1e3 * float(_power_for_loads(base.with_patch(patch), rpm, np.array([10 ** x[1]]))[0])
 
     max_len = 2 * min(base.patch.center_m, base.arm.length_m - base.patch.center_m)
-    res = minimize(negative_power, x0=[lengths[i], np.log10(loads[j])], method="L-BFGS-B",
-                   bounds=[(lengths.min(), min(lengths.max(), max_len)), (np.log10(loads.min()), np.log10(loads.max()))])
+    res = minimize(
+        negative_power,
+        x0=[lengths[i], np.log10(loads[j])],
+        method="L-BFGS-B",
+        bounds=[(lengths.min(), min(lengths.max(), max_len)), (np.log10(loads.min()), np.log10(loads.max()))],
+    )
     baseline = float(_power_for_loads(base, rpm, np.array([base.load_ohm]))[0])
     return {
-        "condition": condition, "rpm": rpm, "patch": base.patch.name,
-        "lengths_m": lengths, "loads_ohm": loads, "power_w": grid,
+        "condition": condition,
+        "rpm": rpm,
+        "patch": base.patch.name,
+        "lengths_m": lengths,
+        "loads_ohm": loads,
+        "power_w": grid,
         "grid_optimum": {"length_m": float(lengths[i]), "load_ohm": float(loads[j]), "power_w": float(grid[i, j])},
         "optimum": {"length_m": float(res.x[0]), "load_ohm": float(10 ** res.x[1]), "power_w": float(-res.fun / 1e3)},
         "baseline": {"length_m": base.patch.length_m, "load_ohm": base.load_ohm, "power_w": baseline},

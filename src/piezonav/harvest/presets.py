@@ -58,9 +58,7 @@ class RpmGrid:
         require_positive("rpm_sweep.rpm_min", self.rpm_min)
         require_positive("rpm_sweep.rpm_max", self.rpm_max)
         if self.rpm_max <= self.rpm_min:
-            raise ValueError(
-                f"rpm_sweep.rpm_max ({self.rpm_max}) must be > rpm_sweep.rpm_min ({self.rpm_min})"
-            )
+            raise ValueError(f"rpm_sweep.rpm_max ({self.rpm_max}) must be > rpm_sweep.rpm_min ({self.rpm_min})")
         require_int_range("rpm_sweep.n_points", self.n_points, 2, 1_000_000)
 
     def values(self) -> np.ndarray:
@@ -115,12 +113,20 @@ def paper_patches(arm: ArmSpec, **patch_kwargs) -> tuple[PatchSpec, ...]:
         centred("P1", 0.50, "upper", "Mid-arm upper surface, arm 1"),
         centred("P2", 0.50, "lower", "Mid-arm lower surface, arm 1"),
         centred("P3", 0.15, "upper", "Arm root upper, arm 1"),
-        PatchSpec(name="P4", start_m=L - length, surface="upper",
-                  description="Motor mount shoulder, arm 1 (flush with the tip; x/L = 0.90 overhangs)",
-                  **patch_kwargs),
-        PatchSpec(name="P5", start_m=0.0, surface="upper",
-                  description="Near-hub, arm 1 (flush with the clamp; x/L = 0.05 does not fit)",
-                  **patch_kwargs),
+        PatchSpec(
+            name="P4",
+            start_m=L - length,
+            surface="upper",
+            description="Motor mount shoulder, arm 1 (flush with the tip; x/L = 0.90 overhangs)",
+            **patch_kwargs,
+        ),
+        PatchSpec(
+            name="P5",
+            start_m=0.0,
+            surface="upper",
+            description="Near-hub, arm 1 (flush with the clamp; x/L = 0.05 does not fit)",
+            **patch_kwargs,
+        ),
         centred("P6", 0.50, "upper", "Mid-arm upper, arm 3 (same structure as P1 in a one-arm model)"),
     )
 
@@ -128,16 +134,28 @@ def paper_patches(arm: ArmSpec, **patch_kwargs) -> tuple[PatchSpec, ...]:
 def _paper() -> Study:
     arm = ArmSpec()
     patches = paper_patches(arm)
-    base = HarvesterSpec(arm=arm, patch=patches[2], damping=DampingSpec(0.02, (1, 2)),
-                         excitation=ExcitationSpec(convention="paper"), load_ohm=100e3, n_elements=10)
+    base = HarvesterSpec(
+        arm=arm,
+        patch=patches[2],
+        damping=DampingSpec(0.02, (1, 2)),
+        excitation=ExcitationSpec(convention="paper"),
+        load_ohm=100e3,
+        n_elements=10,
+    )
     return Study("paper", base, patches)
 
 
 def _f450() -> Study:
     arm = ArmSpec()
     patches = paper_patches(arm)
-    base = HarvesterSpec(arm=arm, patch=patches[2], damping=DampingSpec(0.02, (1, 2)),
-                         excitation=ExcitationSpec(convention="physical"), load_ohm=100e3, n_elements=40)
+    base = HarvesterSpec(
+        arm=arm,
+        patch=patches[2],
+        damping=DampingSpec(0.02, (1, 2)),
+        excitation=ExcitationSpec(convention="physical"),
+        load_ohm=100e3,
+        n_elements=40,
+    )
     return Study("f450", base, patches)
 
 

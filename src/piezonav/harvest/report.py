@@ -109,8 +109,9 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
         f = rpm * study.base.excitation.n_blades / 60
         for a in (a1, a2):
             a.axvline(f, color="gray", ls=":", lw=1)
-        a1.text(f, a1.get_ylim()[1] if False else bare["tip_receptance_m_per_n"].max() * 1e6, name, rotation=90,
-                va="top", fontsize=7)
+        a1.text(
+            f, a1.get_ylim()[1] if False else bare["tip_receptance_m_per_n"].max() * 1e6, name, rotation=90, va="top", fontsize=7
+        )
     a1.set(ylabel="tip receptance (µm/N)", title="Frequency response to a unit tip force (dotted: blade-pass lines)")
     a1.legend(fontsize=8)
     a2.set(xlabel="frequency (Hz)", ylabel=f"power at {study.base.load_ohm / 1e3:g} kΩ (mW/N²)")
@@ -137,8 +138,9 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
         t7 = res["table7"]
         ax.semilogy([r["rpm"] for r in t7], [r["power_w"] * 1e3 for r in t7], "o-", ms=4, label="P1 coupled")
         if t7[0]["paper_formula_power_w"] is not None:
-            ax.semilogy([r["rpm"] for r in t7], [r["paper_formula_power_w"] * 1e3 for r in t7], "s--", ms=4,
-                        label="P1 paper formula")
+            ax.semilogy(
+                [r["rpm"] for r in t7], [r["paper_formula_power_w"] * 1e3 for r in t7], "s--", ms=4, label="P1 paper formula"
+            )
         pub = paper_values()["table7"]
         ax.semilogy([r["rpm"] for r in pub], [r["power_p1_mw"] for r in pub], "k^", label="P1 paper Table 7")
     ax.set(xlabel="motor speed (RPM)", ylabel="harvested power (mW)", title="Power vs motor speed")
@@ -213,120 +215,305 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
         f"(L = {spec.arm.length_m * 1e3:g} mm, b = {spec.arm.width_m * 1e3:g} mm, h = {spec.arm.thickness_m * 1e3:g} mm, "
         f"{spec.arm.material.name}), {spec.n_elements} elements, Rayleigh damping ζ = {spec.damping.zeta} on modes "
         f"{spec.damping.modes}, `{spec.excitation.convention}` excitation, load {spec.load_ohm / 1e3:g} kΩ. "
-        + (f"Patch: {patch.length_m * 1e3:g} × {patch.width_m * 1e3:g} × {patch.thickness_m * 1e3:g} mm "
-           f"{patch.material.name} (thickness unstated in the paper; our choice)." if patch else ""),
+        + (
+            f"Patch: {patch.length_m * 1e3:g} × {patch.width_m * 1e3:g} × {patch.thickness_m * 1e3:g} mm "
+            f"{patch.material.name} (thickness unstated in the paper; our choice)."
+            if patch
+            else ""
+        ),
         "",
-        "\"paper\" columns are the published values (package data, tagged by table); \"ours\" are computed by this run.",
+        '"paper" columns are the published values (package data, tagged by table); "ours" are computed by this run.',
         "",
         "## Table 4 — natural frequencies",
         "",
     ]
     t4 = pv["table4"]
-    md.append(_md_table(["mode", "FE ours (Hz)", "FE paper (Hz)", "closed form ours (Hz)", "'analytical' paper (Hz)",
-                         "error ours (%)", "error paper (%)"],
-                        [[m["mode"], f"{m['fe_hz']:.2f}", t4["fe_hz"][i], f"{m['closed_form_hz']:.2f}", t4["analytical_hz"][i],
-                          f"{m['error_pct']:.4f}", t4["error_pct"][i]] for i, m in enumerate(res["modal"])]))
+    md.append(
+        _md_table(
+            [
+                "mode",
+                "FE ours (Hz)",
+                "FE paper (Hz)",
+                "closed form ours (Hz)",
+                "'analytical' paper (Hz)",
+                "error ours (%)",
+                "error paper (%)",
+            ],
+            [
+                [
+                    m["mode"],
+                    f"{m['fe_hz']:.2f}",
+                    t4["fe_hz"][i],
+                    f"{m['closed_form_hz']:.2f}",
+                    t4["analytical_hz"][i],
+                    f"{m['error_pct']:.4f}",
+                    t4["error_pct"][i],
+                ]
+                for i, m in enumerate(res["modal"])
+            ],
+        )
+    )
     md += ["", "Mesh convergence (error % of modes 1–4; FE converges to the closed form from above):", ""]
     conv = res["convergence"]
-    md.append(_md_table(["elements", *[f"mode {i + 1}" for i in range(conv["n_modes"])]],
-                        [[r["n_elements"], *[f"{e:.2e}" for e in r["error_pct"]]] for r in conv["rows"]]))
+    md.append(
+        _md_table(
+            ["elements", *[f"mode {i + 1}" for i in range(conv["n_modes"])]],
+            [[r["n_elements"], *[f"{e:.2e}" for e in r["error_pct"]]] for r in conv["rows"]],
+        )
+    )
     md += ["", f"![mode shapes]({figs['mode_shapes']})", "", "## Table 5 — displacement response (bare arm)", ""]
     t5 = pv["table5"]
-    md.append(_md_table(
-        ["condition", "f_exc (Hz)", "F ours (mN)", "F paper (mN)", "U_tip ours (µm)", "U_tip paper (µm)",
-         "U(0.4L) ours (µm)", "U_mid paper (µm)", "U(L/2) ours (µm)", "U_tip/U_static ours", "DAF paper"],
-        [[r["condition"], f"{r['f_exc_hz']:.1f}", f"{r['force_n'] * 1e3:.1f}", t5.get(r["condition"], {}).get("force_mn", "—"),
-          f"{r['tip_displacement_m'] * 1e6:.2f}", t5.get(r["condition"], {}).get("u_tip_um", "—"),
-          f"{r['x04_displacement_m'] * 1e6:.2f}", t5.get(r["condition"], {}).get("u_mid_um", "—"),
-          f"{r['mid_displacement_m'] * 1e6:.2f}", f"{r['dynamic_amplification']:.4f}",
-          t5.get(r["condition"], {}).get("daf", "—")] for r in res["response"]]))
-    md += ["", f"![FRF]({figs['frf']})", "", f"![strain]({figs['strain']})", "",
-           "## Table 6 — harvested power at six patch locations (mW)", "",
-           f"Coupled two-way model at {spec.load_ohm / 1e3:g} kΩ; the paper's decoupled formula evaluated with the same patch "
-           "and load beside it; energy-balance residual of each coupled solve in the last column.", ""]
+    md.append(
+        _md_table(
+            [
+                "condition",
+                "f_exc (Hz)",
+                "F ours (mN)",
+                "F paper (mN)",
+                "U_tip ours (µm)",
+                "U_tip paper (µm)",
+                "U(0.4L) ours (µm)",
+                "U_mid paper (µm)",
+                "U(L/2) ours (µm)",
+                "U_tip/U_static ours",
+                "DAF paper",
+            ],
+            [
+                [
+                    r["condition"],
+                    f"{r['f_exc_hz']:.1f}",
+                    f"{r['force_n'] * 1e3:.1f}",
+                    t5.get(r["condition"], {}).get("force_mn", "—"),
+                    f"{r['tip_displacement_m'] * 1e6:.2f}",
+                    t5.get(r["condition"], {}).get("u_tip_um", "—"),
+                    f"{r['x04_displacement_m'] * 1e6:.2f}",
+                    t5.get(r["condition"], {}).get("u_mid_um", "—"),
+                    f"{r['mid_displacement_m'] * 1e6:.2f}",
+                    f"{r['dynamic_amplification']:.4f}",
+                    t5.get(r["condition"], {}).get("daf", "—"),
+                ]
+                for r in res["response"]
+            ],
+        )
+    )
+    md += [
+        "",
+        f"![FRF]({figs['frf']})",
+        "",
+        f"![strain]({figs['strain']})",
+        "",
+        "## Table 6 — harvested power at six patch locations (mW)",
+        "",
+        f"Coupled two-way model at {spec.load_ohm / 1e3:g} kΩ; the paper's decoupled formula evaluated with the same patch "
+        "and load beside it; energy-balance residual of each coupled solve in the last column.",
+        "",
+    ]
     conds = list(study.conditions)
     t6 = pv["table6_mw"]
-    md.append(_md_table(
-        ["patch", "location", *[f"{c} ours" for c in conds], "avg ours", "avg paper formula", "avg paper Table 6",
-         "energy balance"],
-        [[r["patch"], f"{r['start_m'] * 1e3:.1f}–{r['end_m'] * 1e3:.1f} mm, {r['surface']}",
-          *[_fmt(r["power_w"][c] * 1e3) for c in conds], _fmt(r["average_power_w"] * 1e3),
-          _fmt(r.get("paper_formula_average_w", float("nan")) * 1e3), t6.get(r["patch"], {}).get("average", "—"),
-          f"{r['energy_balance_error_max']:.1e}"] for r in res["patches"]]))
+    md.append(
+        _md_table(
+            [
+                "patch",
+                "location",
+                *[f"{c} ours" for c in conds],
+                "avg ours",
+                "avg paper formula",
+                "avg paper Table 6",
+                "energy balance",
+            ],
+            [
+                [
+                    r["patch"],
+                    f"{r['start_m'] * 1e3:.1f}–{r['end_m'] * 1e3:.1f} mm, {r['surface']}",
+                    *[_fmt(r["power_w"][c] * 1e3) for c in conds],
+                    _fmt(r["average_power_w"] * 1e3),
+                    _fmt(r.get("paper_formula_average_w", float("nan")) * 1e3),
+                    t6.get(r["patch"], {}).get("average", "—"),
+                    f"{r['energy_balance_error_max']:.1e}",
+                ]
+                for r in res["patches"]
+            ],
+        )
+    )
     gap = paper_formula_fit_gap(study)
-    md += ["", f"![patches]({figs['patches']})", "",
-           "Why ours differ: the three conditions lie between modes 1 and 2, where the dynamic strain field is not the "
-           "static cantilever one the paper's formula assumes, the patch stiffens the root and shifts mode 1 "
-           f"({res['circuit']['short_circuit_hz'][0]:.1f} Hz with P3 vs {res['modal'][0]['fe_hz']:.2f} Hz bare), and power "
-           "depends on load and frequency through the coupled circuit. Even the paper's own formula cannot reproduce its "
-           f"P3 row: the best patch thickness and load for it ({gap['thickness_m'] * 1e3:.2f} mm, {gap['load_ohm'] / 1e3:.0f} kΩ) "
-           f"still miss one of the three values by {gap['worst_error_pct']:.0f} %.", ""]
+    md += [
+        "",
+        f"![patches]({figs['patches']})",
+        "",
+        "Why ours differ: the three conditions lie between modes 1 and 2, where the dynamic strain field is not the "
+        "static cantilever one the paper's formula assumes, the patch stiffens the root and shifts mode 1 "
+        f"({res['circuit']['short_circuit_hz'][0]:.1f} Hz with P3 vs {res['modal'][0]['fe_hz']:.2f} Hz bare), and power "
+        "depends on load and frequency through the coupled circuit. Even the paper's own formula cannot reproduce its "
+        f"P3 row: the best patch thickness and load for it ({gap['thickness_m'] * 1e3:.2f} mm, {gap['load_ohm'] / 1e3:.0f} kΩ) "
+        f"still miss one of the three values by {gap['worst_error_pct']:.0f} %.",
+        "",
+    ]
     if res["table7"]:
         md += ["## Table 7 — power at P1 vs motor speed", ""]
         pub = pv["table7"]
-        md.append(_md_table(
-            ["RPM", "F ours (mN)", "F paper (mN)", "U_tip ours (µm)", "U_tip paper (µm)", "P1 coupled (mW)",
-             "P1 paper formula (mW)", "P1 paper (mW)"],
-            [[f"{r['rpm']:.0f}", f"{r['force_n'] * 1e3:.1f}", p["force_mn"], f"{r['tip_displacement_m'] * 1e6:.2f}",
-              p["u_tip_um"], _fmt(r["power_w"] * 1e3), _fmt((r["paper_formula_power_w"] or float("nan")) * 1e3),
-              p["power_p1_mw"]] for r, p in zip(res["table7"], pub, strict=True)]))
+        md.append(
+            _md_table(
+                [
+                    "RPM",
+                    "F ours (mN)",
+                    "F paper (mN)",
+                    "U_tip ours (µm)",
+                    "U_tip paper (µm)",
+                    "P1 coupled (mW)",
+                    "P1 paper formula (mW)",
+                    "P1 paper (mW)",
+                ],
+                [
+                    [
+                        f"{r['rpm']:.0f}",
+                        f"{r['force_n'] * 1e3:.1f}",
+                        p["force_mn"],
+                        f"{r['tip_displacement_m'] * 1e6:.2f}",
+                        p["u_tip_um"],
+                        _fmt(r["power_w"] * 1e3),
+                        _fmt((r["paper_formula_power_w"] or float("nan")) * 1e3),
+                        p["power_p1_mw"],
+                    ]
+                    for r, p in zip(res["table7"], pub, strict=True)
+                ],
+            )
+        )
         sw = res["sweep"]
         monotonic = bool(np.all(np.diff(sw["power_w"]) > 0))
         trend = ("rises monotonically" if monotonic else "is not monotonic") + (
-            f" over {sw['rpm'][0]:.0f}–{sw['rpm'][-1]:.0f} RPM at {sw['patch']}")
-        md += ["", f"![power vs rpm]({figs['power_rpm']})", "",
-               f"In the coupled model the power {trend} (force ∝ RPM² while the blade-pass line moves toward mode 2). The "
-               "paper's dip at 7,800 RPM follows the bare-arm tip-displacement minimum, which the power of a strain-driven "
-               "patch need not inherit: the strain near the root and the tip displacement have different node patterns "
-               "between modes 1 and 2.", ""]
+            f" over {sw['rpm'][0]:.0f}–{sw['rpm'][-1]:.0f} RPM at {sw['patch']}"
+        )
+        md += [
+            "",
+            f"![power vs rpm]({figs['power_rpm']})",
+            "",
+            f"In the coupled model the power {trend} (force ∝ RPM² while the blade-pass line moves toward mode 2). The "
+            "paper's dip at 7,800 RPM follows the bare-arm tip-displacement minimum, which the power of a strain-driven "
+            "patch need not inherit: the strain near the root and the tip displacement have different node patterns "
+            "between modes 1 and 2.",
+            "",
+        ]
     circ = res["circuit"]
-    md += ["## Circuit", "",
-           f"C_p = {circ['capacitance_f'] * 1e9:.2f} nF; short-circuit modes "
-           + ", ".join(f"{f:.2f}" for f in circ["short_circuit_hz"]) + " Hz; open-circuit "
-           + ", ".join(f"{f:.2f}" for f in circ["open_circuit_hz"]) + f" Hz; k31 implied by d31, E, ε33ᵀ = "
-           f"{circ['k31_implied']:.3f} (Table 1 prints {circ['k31_nominal']}).", ""]
-    md.append(_md_table(["condition", "optimal load (kΩ)", "1/(ωC_p) (kΩ)", "power at optimum (mW)"],
-                        [[k, f"{v['optimal_load_ohm'] / 1e3:.1f}", f"{v['matched_capacitor_ohm'] / 1e3:.1f}",
-                          _fmt(v["power_w"] * 1e3)] for k, v in circ["optimal_load"].items()]))
+    md += [
+        "## Circuit",
+        "",
+        f"C_p = {circ['capacitance_f'] * 1e9:.2f} nF; short-circuit modes "
+        + ", ".join(f"{f:.2f}" for f in circ["short_circuit_hz"])
+        + " Hz; open-circuit "
+        + ", ".join(f"{f:.2f}" for f in circ["open_circuit_hz"])
+        + f" Hz; k31 implied by d31, E, ε33ᵀ = "
+        f"{circ['k31_implied']:.3f} (Table 1 prints {circ['k31_nominal']}).",
+        "",
+    ]
+    md.append(
+        _md_table(
+            ["condition", "optimal load (kΩ)", "1/(ωC_p) (kΩ)", "power at optimum (mW)"],
+            [
+                [k, f"{v['optimal_load_ohm'] / 1e3:.1f}", f"{v['matched_capacitor_ohm'] / 1e3:.1f}", _fmt(v["power_w"] * 1e3)]
+                for k, v in circ["optimal_load"].items()
+            ],
+        )
+    )
     op = res["optimise"]
     s10 = pv["section2_10"]
-    md += ["", "## §2.10 — patch length × load optimisation", "",
-           _md_table(["", "length (mm)", "load (kΩ)", "power (mW)"],
-                     [["baseline ours", f"{op['baseline']['length_m'] * 1e3:.1f}", f"{op['baseline']['load_ohm'] / 1e3:.0f}",
-                       _fmt(op["baseline"]["power_w"] * 1e3)],
-                      ["optimum ours", f"{op['optimum']['length_m'] * 1e3:.1f}", f"{op['optimum']['load_ohm'] / 1e3:.1f}",
-                       _fmt(op["optimum"]["power_w"] * 1e3)],
-                      ["paper", "–".join(map(str, s10["optimal_length_mm"])), "–".join(map(str, s10["optimal_load_kohm"])),
-                       f"{s10['optimal_power_mw']} (baseline {s10['baseline_power_mw']})"]]),
-           "", f"![contour]({figs['contour']})", "",
-           "The optimal load tracks 1/(ωC_p) of the chosen patch (tens of kΩ for a 0.5 mm patch). "
-           + ("The optimum length sits on the upper bound of the grid: longer patches still gain."
-              if op["optimum"]["length_m"] >= op["lengths_m"].max() - 1e-6 else
-              f"The optimum length is interior: {op['optimum']['length_m'] * 1e3:.1f} mm."), ""]
+    md += [
+        "",
+        "## §2.10 — patch length × load optimisation",
+        "",
+        _md_table(
+            ["", "length (mm)", "load (kΩ)", "power (mW)"],
+            [
+                [
+                    "baseline ours",
+                    f"{op['baseline']['length_m'] * 1e3:.1f}",
+                    f"{op['baseline']['load_ohm'] / 1e3:.0f}",
+                    _fmt(op["baseline"]["power_w"] * 1e3),
+                ],
+                [
+                    "optimum ours",
+                    f"{op['optimum']['length_m'] * 1e3:.1f}",
+                    f"{op['optimum']['load_ohm'] / 1e3:.1f}",
+                    _fmt(op["optimum"]["power_w"] * 1e3),
+                ],
+                [
+                    "paper",
+                    "–".join(map(str, s10["optimal_length_mm"])),
+                    "–".join(map(str, s10["optimal_load_kohm"])),
+                    f"{s10['optimal_power_mw']} (baseline {s10['baseline_power_mw']})",
+                ],
+            ],
+        ),
+        "",
+        f"![contour]({figs['contour']})",
+        "",
+        "The optimal load tracks 1/(ωC_p) of the chosen patch (tens of kΩ for a 0.5 mm patch). "
+        + (
+            "The optimum length sits on the upper bound of the grid: longer patches still gain."
+            if op["optimum"]["length_m"] >= op["lengths_m"].max() - 1e-6
+            else f"The optimum length is interior: {op['optimum']['length_m'] * 1e3:.1f} mm."
+        ),
+        "",
+    ]
     oat, sob = res["oat"], res["sobol"]
-    md += ["## §2.11 — sensitivity", "",
-           _md_table(["parameter", "−10 % (%)", "+10 % (%)", "Sobol S1", "Sobol ST"],
-                     [[r["label"], f"{r['low_change_pct']:+.1f}", f"{r['high_change_pct']:+.1f}",
-                       *next((f"{s['S1']:.3f}", f"{s['ST']:.3f}") for s in sob["rows"] if s["parameter"] == r["parameter"])]
-                      for r in oat["rows"]]),
-           "", f"Sobol indices from {sob['n_evaluations']} coupled-model evaluations (SALib). The paper reports ±18–20 % for "
-           "d31 and E_pzt and ±8–12 % for the arm; in the coupled model d31 and the permittivity dominate, E_pzt matters less "
-           "(it also stiffens the arm), and damping barely matters because hover is far from resonance.", "",
-           f"![tornado]({figs['tornado']})", ""]
+    md += [
+        "## §2.11 — sensitivity",
+        "",
+        _md_table(
+            ["parameter", "−10 % (%)", "+10 % (%)", "Sobol S1", "Sobol ST"],
+            [
+                [
+                    r["label"],
+                    f"{r['low_change_pct']:+.1f}",
+                    f"{r['high_change_pct']:+.1f}",
+                    *next((f"{s['S1']:.3f}", f"{s['ST']:.3f}") for s in sob["rows"] if s["parameter"] == r["parameter"]),
+                ]
+                for r in oat["rows"]
+            ],
+        ),
+        "",
+        f"Sobol indices from {sob['n_evaluations']} coupled-model evaluations (SALib). The paper reports ±18–20 % for "
+        "d31 and E_pzt and ±8–12 % for the arm; in the coupled model d31 and the permittivity dominate, E_pzt matters less "
+        "(it also stiffens the arm), and damping barely matters because hover is far from resonance.",
+        "",
+        f"![tornado]({figs['tornado']})",
+        "",
+    ]
     mi = res["mission"]
     s12 = pv["section2_12"]
-    md += ["## §2.12 — mission energy budget", "",
-           _md_table(["quantity", "ours", "paper"], [
-               [f"energy per {res['lookup_patch']} patch, 10 min (mJ)", f"{mi['energy_per_patch_j'] * 1e3:.2f}", s12["energy_single_p3_mj"]],
-               ["energy, 4 arms (mJ)", f"{mi['energy_total_j'] * 1e3:.1f}",
-                f"{s12['energy_four_arm_mj']} (optimised: {s12['energy_optimised_four_arm_mj']})"],
-               ["BLE transmissions at 8 µJ", f"{mi['ble_transmissions']:.0f}", s12["ble_transmissions"]],
-               ["altimeter seconds at 1 mW", f"{mi['altimeter_s']:.0f}", s12["altimeter_s"]],
-               ["BLE-node hours at 16 µW", f"{mi['ble_node_h']:.2f}", s12["ble_node_h"]],
-               ["share of 11.1 V × 2.8 Ah pack (%)", f"{mi['pack_share_pct']:.2e}", s12["pack_share_pct"]],
-               ["sensor load (5 mW) covered, mission mean (%)", f"{mi['sensor_load_covered_pct']:.1f}", "100 (claimed in climbs)"],
-               ["sensor load covered at max throttle (%)", f"{mi['sensor_load_covered_at_max_pct']:.1f}", "100 (claimed)"],
-           ]), "", f"![mission]({figs['mission']})", "", "## Audit — where the paper's numbers do not follow from its model", ""]
+    md += [
+        "## §2.12 — mission energy budget",
+        "",
+        _md_table(
+            ["quantity", "ours", "paper"],
+            [
+                [
+                    f"energy per {res['lookup_patch']} patch, 10 min (mJ)",
+                    f"{mi['energy_per_patch_j'] * 1e3:.2f}",
+                    s12["energy_single_p3_mj"],
+                ],
+                [
+                    "energy, 4 arms (mJ)",
+                    f"{mi['energy_total_j'] * 1e3:.1f}",
+                    f"{s12['energy_four_arm_mj']} (optimised: {s12['energy_optimised_four_arm_mj']})",
+                ],
+                ["BLE transmissions at 8 µJ", f"{mi['ble_transmissions']:.0f}", s12["ble_transmissions"]],
+                ["altimeter seconds at 1 mW", f"{mi['altimeter_s']:.0f}", s12["altimeter_s"]],
+                ["BLE-node hours at 16 µW", f"{mi['ble_node_h']:.2f}", s12["ble_node_h"]],
+                ["share of 11.1 V × 2.8 Ah pack (%)", f"{mi['pack_share_pct']:.2e}", s12["pack_share_pct"]],
+                [
+                    "sensor load (5 mW) covered, mission mean (%)",
+                    f"{mi['sensor_load_covered_pct']:.1f}",
+                    "100 (claimed in climbs)",
+                ],
+                ["sensor load covered at max throttle (%)", f"{mi['sensor_load_covered_at_max_pct']:.1f}", "100 (claimed)"],
+            ],
+        ),
+        "",
+        f"![mission]({figs['mission']})",
+        "",
+        "## Audit — where the paper's numbers do not follow from its model",
+        "",
+    ]
     for f in section2_findings(study):
         md += [f"- **{f['item']}.** Paper: {f['paper']}. Ours: {f['ours']}. {f['evidence']}"]
     md.append("")

@@ -40,15 +40,26 @@ def scaled_spec(spec: HarvesterSpec, factors: dict[str, float]) -> HarvesterSpec
     g = {k: 1.0 for k in PARAMETERS} | factors
     patch = spec.patch
     pm = patch.material
-    material = replace(pm, d31_m_per_v=pm.d31_m_per_v * g["d31"], youngs_modulus_pa=pm.youngs_modulus_pa * g["E_pzt"],
-                       relative_permittivity_t=pm.relative_permittivity_t * g["eps_r"])
+    material = replace(
+        pm,
+        d31_m_per_v=pm.d31_m_per_v * g["d31"],
+        youngs_modulus_pa=pm.youngs_modulus_pa * g["E_pzt"],
+        relative_permittivity_t=pm.relative_permittivity_t * g["eps_r"],
+    )
     patch = replace(patch, material=material, thickness_m=patch.thickness_m * g["t_pzt"])
     am = spec.arm.material
-    arm = replace(spec.arm, thickness_m=spec.arm.thickness_m * g["h_arm"],
-                  material=replace(am, youngs_modulus_pa=am.youngs_modulus_pa * g["E_arm"],
-                                   density_kg_m3=am.density_kg_m3 * g["rho_arm"]))
-    return replace(spec, arm=arm, patch=patch, damping=replace(spec.damping, zeta=spec.damping.zeta * g["zeta"]),
-                   load_ohm=spec.load_ohm * g["R_load"])
+    arm = replace(
+        spec.arm,
+        thickness_m=spec.arm.thickness_m * g["h_arm"],
+        material=replace(am, youngs_modulus_pa=am.youngs_modulus_pa * g["E_arm"], density_kg_m3=am.density_kg_m3 * g["rho_arm"]),
+    )
+    return replace(
+        spec,
+        arm=arm,
+        patch=patch,
+        damping=replace(spec.damping, zeta=spec.damping.zeta * g["zeta"]),
+        load_ohm=spec.load_ohm * g["R_load"],
+    )
 
 
 def _power(spec: HarvesterSpec, rpm: float) -> float:
@@ -72,14 +83,19 @@ def one_at_a_time(study: Study, condition: str = "hover", delta: float = 0.10) -
     for name, label in PARAMETERS.items():
         low = _power(scaled_spec(spec, {name: 1 - delta}), rpm)
         high = _power(scaled_spec(spec, {name: 1 + delta}), rpm)
-        rows.append({"parameter": name, "label": label, "low_change_pct": 100 * (low / nominal - 1),
-                     "high_change_pct": 100 * (high / nominal - 1)})
+        rows.append(
+            {
+                "parameter": name,
+                "label": label,
+                "low_change_pct": 100 * (low / nominal - 1),
+                "high_change_pct": 100 * (high / nominal - 1),
+            }
+        )
     rows.sort(key=lambda r: -max(abs(r["low_change_pct"]), abs(r["high_change_pct"])))
     return {"condition": condition, "rpm": rpm, "delta": delta, "nominal_power_w": nominal, "rows": rows}
 
 
-def sobol_indices(study: Study, condition: str = "hover", delta: float = 0.10, n_base: int = 128,
-                  seed: int = 0) -> dict:
+def sobol_indices(study: Study, condition: str = "hover", delta: float = 0.10, n_base: int = 128, seed: int = 0) -> dict:
     """First-order (S1) and total (ST) Sobol indices with their 95 % confidence half-widths."""
     spec, rpm = _setup(study, condition, delta)
     require_int_range("n_base", n_base, 8, 1 << 16)
@@ -90,7 +106,16 @@ def sobol_indices(study: Study, condition: str = "hover", delta: float = 0.10, n
     x = sobol_sample.sample(problem, n_base, calc_second_order=False, seed=seed)
     y = np.array([_power(scaled_spec(spec, dict(zip(names, row, strict=True))), rpm) for row in x])
     si = sobol_analyze.analyze(problem, y, calc_second_order=False, seed=seed)
-    rows = [{"parameter": n, "label": PARAMETERS[n], "S1": float(si["S1"][i]), "S1_conf": float(si["S1_conf"][i]),
-             "ST": float(si["ST"][i]), "ST_conf": float(si["ST_conf"][i])} for i, n in enumerate(names)]
+    rows = [
+        {
+            "parameter": n,
+            "label": PARAMETERS[n],
+            "S1": float(si["S1"][i]),
+            "S1_conf": float(si["S1_conf"][i]),
+            "ST": float(si["ST"][i]),
+            "ST_conf": float(si["ST_conf"][i]),
+        }
+        for i, n in enumerate(names)
+    ]
     rows.sort(key=lambda r: -r["ST"])
     return {"condition": condition, "rpm": rpm, "delta": delta, "n_evaluations": int(len(y)), "rows": rows}

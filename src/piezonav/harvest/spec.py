@@ -35,9 +35,7 @@ class ArmSpec:
         require_positive("arm.width_m", self.width_m)
         require_positive("arm.thickness_m", self.thickness_m)
         if self.thickness_m >= self.length_m:
-            raise ValueError(
-                f"arm.thickness_m must be < arm.length_m ({self.length_m}) for a beam, got {self.thickness_m}"
-            )
+            raise ValueError(f"arm.thickness_m must be < arm.length_m ({self.length_m}) for a beam, got {self.thickness_m}")
 
     @property
     def second_moment_m4(self) -> float:
@@ -110,9 +108,7 @@ class PatchSpec:
                 f"start_m + length_m ≤ {arm.length_m * 1e3:g} mm"
             )
         if self.width_m > arm.width_m + tol:
-            raise ValueError(
-                f"patch {self.name}: width_m {self.width_m} is wider than the arm; allowed ≤ {arm.width_m}"
-            )
+            raise ValueError(f"patch {self.name}: width_m {self.width_m} is wider than the arm; allowed ≤ {arm.width_m}")
 
 
 @dataclass(frozen=True)

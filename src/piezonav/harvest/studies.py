@@ -32,8 +32,12 @@ def modal_table(study: Study, n_elements: int | None = None, n_modes: int = 6) -
     exact = cantilever_frequencies_hz(arm.flexural_rigidity_n_m2, arm.mass_per_length_kg_m, arm.length_m, n_modes)
     fe = model.freqs_hz[:n_modes]
     return [
-        {"mode": r + 1, "fe_hz": float(fe[r]), "closed_form_hz": float(exact[r]),
-         "error_pct": float(100 * (fe[r] - exact[r]) / exact[r])}
+        {
+            "mode": r + 1,
+            "fe_hz": float(fe[r]),
+            "closed_form_hz": float(exact[r]),
+            "error_pct": float(100 * (fe[r] - exact[r]) / exact[r]),
+        }
         for r in range(n_modes)
     ]
 
@@ -71,12 +75,20 @@ def response_table(study: Study, with_patch: bool = False) -> list[dict]:
         force = float(np.sqrt((resp.harmonic_forces_n[i] ** 2).sum()))
         tip = float(resp.dof_amplitude(model.tip_dof)[i])
         ratio = f_exc / f1
-        rows.append({
-            "condition": name, "rpm": float(r), "f_exc_hz": float(f_exc), "force_n": force,
-            "tip_displacement_m": tip, "mid_displacement_m": float(amp[i, 1]), "x04_displacement_m": float(amp[i, 0]),
-            "frequency_ratio": float(ratio), "dynamic_amplification": tip / (force * length**3 / (3 * ei)),
-            "sdof_daf": float(1.0 / abs(1.0 - ratio**2)),
-        })
+        rows.append(
+            {
+                "condition": name,
+                "rpm": float(r),
+                "f_exc_hz": float(f_exc),
+                "force_n": force,
+                "tip_displacement_m": tip,
+                "mid_displacement_m": float(amp[i, 1]),
+                "x04_displacement_m": float(amp[i, 0]),
+                "frequency_ratio": float(ratio),
+                "dynamic_amplification": tip / (force * length**3 / (3 * ei)),
+                "sdof_daf": float(1.0 / abs(1.0 - ratio**2)),
+            }
+        )
     return rows
 
 
@@ -118,10 +130,18 @@ def patch_table(study: Study) -> list[dict]:
         spec = study.spec_for(patch)
         model = build_model(spec)
         resp = speed_response(model, rpm)
-        row = {"patch": patch.name, "description": patch.description, "start_m": patch.start_m,
-               "end_m": patch.end_m, "center_fraction": patch.center_m / spec.arm.length_m,
-               "surface": patch.surface, "power_w": {}, "voltage_v": {}, "paper_formula_power_w": {},
-               "energy_balance_error_max": float(resp.energy_balance_error.max())}
+        row = {
+            "patch": patch.name,
+            "description": patch.description,
+            "start_m": patch.start_m,
+            "end_m": patch.end_m,
+            "center_fraction": patch.center_m / spec.arm.length_m,
+            "surface": patch.surface,
+            "power_w": {},
+            "voltage_v": {},
+            "paper_formula_power_w": {},
+            "energy_balance_error_max": float(resp.energy_balance_error.max()),
+        }
         paper = paper_formula_power(spec, rpm) if spec.excitation.convention == "paper" else None
         for i, name in enumerate(study.conditions):
             row["power_w"][name] = float(resp.power_w[i])
@@ -163,14 +183,17 @@ def table7(study: Study, patch: str = "P1") -> list[dict]:
     f1 = bare.freqs_hz[0]
     rows = []
     for i, r in enumerate(rpm):
-        rows.append({
-            "rpm": float(r), "f_exc_hz": float(bare_resp.harmonic_freqs_hz[i, 0]),
-            "force_n": float(np.sqrt((bare_resp.harmonic_forces_n[i] ** 2).sum())),
-            "tip_displacement_m": float(bare_resp.dof_amplitude(bare.tip_dof)[i]),
-            "frequency_ratio": float(bare_resp.harmonic_freqs_hz[i, 0] / f1),
-            "power_w": float(coupled["power_w"][i]),
-            "paper_formula_power_w": float(paper.power_w[i]) if paper is not None else None,
-        })
+        rows.append(
+            {
+                "rpm": float(r),
+                "f_exc_hz": float(bare_resp.harmonic_freqs_hz[i, 0]),
+                "force_n": float(np.sqrt((bare_resp.harmonic_forces_n[i] ** 2).sum())),
+                "tip_displacement_m": float(bare_resp.dof_amplitude(bare.tip_dof)[i]),
+                "frequency_ratio": float(bare_resp.harmonic_freqs_hz[i, 0] / f1),
+                "power_w": float(coupled["power_w"][i]),
+                "paper_formula_power_w": float(paper.power_w[i]) if paper is not None else None,
+            }
+        )
     return rows
 
 
