@@ -101,8 +101,8 @@ def section2_findings(study: Study) -> list[dict]:
             "item": "Table 6 vs the paper's own power formula",
             "paper": f"climb/hover power ratio P1 {r1:.3f}, P3 {r3:.3f}",
             "ours": f"the formula gives one ratio for every patch, at most (U_c/U_h)²(f_c/f_h)² = {bound:.3f}",
-            "evidence": "In κ = U_tip·6(L − x)/L³ position only scales the strain, so P(condition)/P(hover) cannot differ between "
-            "patches; and for any load and capacitance the climb/hover ratio is bounded by the value shown. P3's "
+            "evidence": "In κ = U_tip·6(L − x)/L³ position only scales the strain, so P(condition)/P(hover) cannot "
+            "differ between patches; and for any load and capacitance the climb/hover ratio is bounded by the value shown. P3's "
             "printed ratio exceeds the bound and differs from P1's, so Table 6 does not follow from the stated formula "
             "and Table 5's displacements.",
         }
@@ -140,8 +140,8 @@ def section2_findings(study: Study) -> list[dict]:
             "item": "§2.12 pack energy and share",
             "paper": f"{s12['pack_share_pct']} % of {s12['pack_j']} J",
             "ours": f"11.1 V × 2.8 Ah = {PACK_J:.0f} J; 0.144 J is {0.144 / PACK_J * 100:.2e} % of it",
-            "evidence": f"{s12['pack_j']} J is 11.1 V × 10 Ah, not × 2.8 Ah; and even against its own {s12['pack_j']} J, 144 mJ is "
-            f"{share_own:.1e} %, a factor {s12['pack_share_pct'] / share_own:.0f} below the printed share.",
+            "evidence": f"{s12['pack_j']} J is 11.1 V × 10 Ah, not × 2.8 Ah; and even against its own {s12['pack_j']} J, "
+            f"144 mJ is {share_own:.1e} %, a factor {s12['pack_share_pct'] / share_own:.0f} below the printed share.",
         }
     )
     s43 = pv["section4_3"]
