@@ -24,8 +24,8 @@ def imbalance_force_n(spec: ExcitationSpec, freq_hz: np.ndarray) -> np.ndarray:
 
 
 def check_rpm(rpm: np.ndarray) -> np.ndarray:
-    """RPM as a float array; ``ValueError`` unless every value is finite and > 0."""
-    r = np.atleast_1d(np.asarray(rpm, float))
+    """RPM as a flat float array; ``ValueError`` unless every value is finite and > 0."""
+    r = np.asarray(rpm, float).ravel()
     if r.size == 0 or np.any(~np.isfinite(r)) or np.any(r <= 0):
         raise ValueError(f"rpm must be finite and > 0, got {np.asarray(rpm).tolist()!r}")
     return r

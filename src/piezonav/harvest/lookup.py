@@ -43,8 +43,8 @@ class HarvestLookup:
                 f"rpm must be in the tabulated range [{lo:g}, {hi:g}], got {r.min():g}–{r.max():g}; "
                 "widen rpm_grid or pass extrapolate='clamp'"
             )
-        out = np.interp(r, self.rpm, self.power_w)
-        return out if np.ndim(rpm) else out[0]
+        out = np.interp(r, self.rpm, self.power_w).reshape(np.shape(rpm))
+        return out if out.ndim else float(out)
 
 
 def build_lookup(

@@ -1,0 +1,114 @@
+"""The ``piezonav harvest`` CLI: every study runs, JSON is valid, bad input → one line and exit 2."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from piezonav.cli import main
+
+STUDIES = ["modal", "response", "patches", "rpm-sweep", "optimise", "mission"]
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("study", STUDIES)
+def test_every_study_prints_a_table_and_json(capsys, study):
+    code, out, _ = run(capsys, "harvest", study)
+    assert code == 0 and "---" in out
+    code, out, _ = run(capsys, "harvest", study, "--json")
+    assert code == 0
+    assert isinstance(json.loads(out), dict)
+
+
+def test_sensitivity_json_has_both_analyses(capsys):
+    code, out, _ = run(capsys, "harvest", "sensitivity", "--sobol-n", "16", "--json")
+    data = json.loads(out)
+    assert code == 0 and {"one_at_a_time", "sobol"} <= set(data)
+    assert len(data["sobol"]["rows"]) == len(data["one_at_a_time"]["rows"])
+
+
+def test_modal_json_reproduces_table4_first_mode(capsys):
+    _, out, _ = run(capsys, "harvest", "modal", "--json", "--elements", "10")
+    assert round(json.loads(out)["modes"][0]["fe_hz"], 2) == 57.68
+
+
+def test_rpm_sweep_lookup_values_match_sweep(capsys):
+    _, out, _ = run(capsys, "harvest", "rpm-sweep", "--json", "--rpm", "5200", "9000")
+    data = json.loads(out)
+    sweep = dict(zip(data["sweep"]["rpm"], data["sweep"]["power_w"], strict=True))
+    assert data["lookup"]["power_w"][0] == pytest.approx(sweep[5200.0], rel=1e-9)
+    assert data["lookup"]["power_w"][1] == pytest.approx(sweep[9000.0], rel=1e-9)
+
+
+def test_report_writes_markdown_and_figures(capsys, tmp_path):
+    code, out, _ = run(capsys, "harvest", "report", "--out", str(tmp_path / "rep"), "--sobol-n", "16")
+    assert code == 0
+    md = (tmp_path / "rep" / "harvest_report.md").read_text()
+    for heading in ("Table 4", "Table 5", "Table 6", "Table 7", "§2.10", "§2.11", "§2.12", "Audit"):
+        assert heading in md
+    figures = sorted(p.name for p in (tmp_path / "rep" / "figures").glob("*.png"))
+    assert len(figures) == 8
+    assert not list((tmp_path / "rep").rglob(".*.tmp")), "no temporary files left behind"
+
+
+def test_config_file_changes_the_model(capsys, tmp_path):
+    cfg = tmp_path / "stiff.toml"
+    cfg.write_text("[arm.material]\nyoungs_modulus_pa = 74e9\n")
+    _, out, _ = run(capsys, "harvest", "modal", "--json", "--config", str(cfg))
+    f1 = json.loads(out)["modes"][0]["fe_hz"]
+    assert f1 == pytest.approx(2 * 57.6768, rel=1e-4)  # f ∝ √E: 4× E → 2× f
+
+
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["harvest", "modal", "--preset", "nope"], "preset"),
+        (["harvest", "modal", "--elements", "0"], "n_elements"),
+        (["harvest", "rpm-sweep", "--rpm", "-5"], "rpm"),
+        (["harvest", "rpm-sweep", "--rpm-min", "9000", "--rpm-max", "4000"], "rpm_sweep.rpm_max"),
+        (["harvest", "rpm-sweep", "--rpm", "20000"], "rpm"),
+        (["harvest", "optimise", "--condition", "cruise"], "condition"),
+        (["harvest", "sensitivity", "--delta", "2"], "delta"),
+        (["harvest", "sensitivity", "--sobol-n", "100"], "n_base"),
+        (["harvest", "mission", "--arms", "0"], "arms"),
+        (["harvest", "mission", "--patch", "P9"], "patch"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, field):
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("piezonav: error:")
+    assert field in err
+
+
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ("[arm\nlength_m = 1", "malformed TOML"),
+        ("[arm]\nlenght_m = 0.2\n", "lenght_m"),
+        ("[arm]\nlength_m = -0.2\n", "arm.length_m"),
+        ("[patch]\nstart_m = 0.22\n", "past the arm tip"),
+        ("[patch]\ncenter_fraction = 0.01\n", "past the clamp"),
+        ("load_ohm = 0\n", "load_ohm"),
+        ("[sweep]\nf_min_hz = 400\nf_max_hz = 10\n", "sweep.f_max_hz"),
+        ('[excitation]\nconvention = "magic"\n', "excitation.convention"),
+        ('[arm]\nlength_m = "long"\n', "arm.length_m"),
+    ],
+)
+def test_bad_config_is_one_line_and_exit_2(capsys, tmp_path, text, field):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(text)
+    code, _, err = run(capsys, "harvest", "modal", "--config", str(cfg))
+    assert code == 2 and err.count("\n") == 1
+    assert field in err
+
+
+def test_missing_config_file(capsys, tmp_path):
+    code, _, err = run(capsys, "harvest", "patches", "--config", str(tmp_path / "none.toml"))
+    assert code == 2 and "does not exist" in err
