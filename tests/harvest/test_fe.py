@@ -1,0 +1,159 @@
+"""Euler-Bernoulli FE of the bare (and patched) arm against closed-form beam theory."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from piezonav.harvest import closed_form, fe, studies
+from piezonav.harvest.model import build_model
+from piezonav.harvest.solvers import along_arm, solve_harmonic, tip_force_vector
+from piezonav.harvest.spec import ArmSpec, DampingSpec, HarvesterSpec, PatchSpec
+
+EPS = np.finfo(float).eps
+COUNTS = (2, 4, 8, 16, 32, 64)
+STATIC_HZ = 1e-4  # four to five decades below the first resonance (57.7 Hz)
+
+
+def _relative_errors(study, n_modes=3):
+    """Relative FE frequency error per mesh (rows) and mode (columns) plus a round-off bound.
+
+    The round-off bound of a generalised symmetric eigenvalue is ~ eps·λ_max/λ_r, i.e. a relative
+    frequency error of ½·eps·(ω_max/ω_r)²; we take the full eps·(ω_max/ω_r)².
+    """
+    errors, roundoff = [], []
+    for n in COUNTS:
+        table = studies.modal_table(study, n_elements=n, n_modes=n_modes)
+        errors.append([(row["fe_hz"] - row["closed_form_hz"]) / row["closed_form_hz"] for row in table])
+        w = build_model(replace(study.base.with_patch(None), n_elements=n)).omegas_rad_s
+        roundoff.append(EPS * (w[-1] / w[:n_modes]) ** 2)
+    return np.array(errors), np.array(roundoff)
+
+
+def test_frequencies_converge_from_above_monotonically(paper_study):
+    err, tol = _relative_errors(paper_study)
+    # Consistent-mass Hermite elements are a Rayleigh-Ritz method: every FE frequency is an upper bound.
+    assert np.all(err > -tol), (err, tol)
+    # Clearly positive wherever the error is above round-off (all meshes up to 16 elements).
+    assert np.all(err[:4] > 0)
+    # Refining by nested halving can only lower a Rayleigh-Ritz bound.
+    assert np.all(np.diff(err, axis=0) <= tol[1:]), err
+    # And it must actually converge.
+    assert np.all(np.abs(err[-1]) < 1e-6)
+
+
+def test_frequency_convergence_rate_is_h4(paper_study):
+    err, tol = _relative_errors(paper_study)
+    for mode in range(3):
+        orders = []
+        for k in range(len(COUNTS) - 1):
+            if COUNTS[k] < 8 or err[k + 1, mode] < 10 * tol[k + 1, mode]:
+                continue  # pre-asymptotic coarse meshes, or round-off reached
+            orders.append(np.log2(err[k, mode] / err[k + 1, mode]))
+        assert len(orders) >= 1, f"mode {mode + 1}: no asymptotic pair"
+        assert min(orders) >= 3.8, f"mode {mode + 1}: observed orders {orders}"
+
+
+def test_closed_form_eigenvalues_satisfy_characteristic_equation():
+    beta_l = closed_form.cantilever_eigenvalues(6)
+    np.testing.assert_allclose(beta_l[:3], [1.8751040687, 4.6940911330, 7.8547574382], rtol=1e-10)
+    # Scaled by 1/cosh so the residual is O(1): 1/cosh(x) + cos(x) = 0.
+    np.testing.assert_allclose(1 / np.cosh(beta_l) + np.cos(beta_l), 0, atol=1e-12)
+
+
+def test_mode_shapes_mass_normalised_and_k_orthogonal():
+    model = build_model(HarvesterSpec(patch=PatchSpec(start_m=0.03), n_elements=30))
+    phi, m, k = model.modes, model.mass, model.stiffness
+    np.testing.assert_allclose(phi.T @ m @ phi, np.eye(len(phi)), atol=1e-9)
+    np.testing.assert_allclose(phi.T @ k @ phi, np.diag(model.omegas_rad_s**2), atol=1e-9 * model.omegas_rad_s[-1] ** 2)
+
+
+def test_fe_mode_shapes_match_closed_form():
+    arm = ArmSpec()
+    model = build_model(HarvesterSpec(arm=arm, n_elements=60))
+    x = np.linspace(0, arm.length_m, 101)
+    exact = closed_form.cantilever_mode_shapes(x, arm.mass_per_length_kg_m, arm.length_m, 3)
+    b = fe.field_operator(model.mesh, x, 0)
+    for r in range(3):
+        shape = b @ model.modes[:, r]
+        shape *= np.sign(shape[-1]) * np.sign(exact[-1, r])
+        np.testing.assert_allclose(shape, exact[:, r], atol=1e-6 * np.abs(exact[:, r]).max())
+
+
+def test_element_matrices_rigid_body_and_mass():
+    ei, rho_a, le = 3.3, 2.0, 0.07
+    k, m = fe.element_stiffness(ei, le), fe.element_mass(rho_a, le)
+    translation = np.array([1.0, 0.0, 1.0, 0.0])
+    rotation = np.array([0.0, 1.0, le, 1.0])
+    np.testing.assert_allclose(k @ translation, 0, atol=1e-12 * np.abs(k).max())
+    np.testing.assert_allclose(k @ rotation, 0, atol=1e-12 * np.abs(k).max())
+    assert translation @ m @ translation == pytest.approx(rho_a * le, rel=1e-14)
+    assert np.all(np.linalg.eigvalsh(m) > 0)
+
+
+@pytest.mark.parametrize("n_elements", [1, 7, 20])
+def test_static_tip_deflection_bare_arm(n_elements):
+    """ω → 0 with a tip force gives F·L³/(3EI) (exact at the nodes for Hermite elements)."""
+    arm = ArmSpec()
+    model = build_model(HarvesterSpec(arm=arm, n_elements=n_elements))
+    force = 0.37
+    res = solve_harmonic(model, [STATIC_HZ], tip_force_vector(model, force))
+    expected = force * arm.length_m**3 / (3 * arm.flexural_rigidity_n_m2)
+    assert res.displacement[0, model.tip_dof] == pytest.approx(expected, rel=1e-7)
+    assert abs(res.displacement[0, model.tip_dof].imag) < 1e-5 * expected
+
+
+def test_static_curvature_tip_force_bare_and_patched():
+    """Static curvature under a tip force is F(L − x)/EI(x), also across a stiffer patched segment."""
+    arm = ArmSpec()
+    force = 0.5
+    x = np.linspace(0.0, arm.length_m, 97)
+    for patch in (None, PatchSpec(start_m=0.04)):
+        model = build_model(HarvesterSpec(arm=arm, patch=patch, load_ohm=1e-3, n_elements=12))
+        res = solve_harmonic(model, [STATIC_HZ], tip_force_vector(model, force))
+        fields = along_arm(model, res, x)
+        element = np.clip(np.searchsorted(model.mesh.nodes_m, x, side="right") - 1, 0, model.mesh.n_elements - 1)
+        ei = np.array([model.mesh.sections[e].flexural_rigidity_n_m2 for e in element])
+        expected = force * (arm.length_m - x) / ei
+        np.testing.assert_allclose(fields.curvature_1_m[0].real, expected, rtol=1e-6, atol=1e-9 * expected.max())
+        # Upper-surface bending strain = −(h/2 − ȳ)·κ: compressive on top for an upward tip force.
+        assert np.all(fields.surface_strain[0].real[:-1] < 0)
+
+
+def test_along_arm_derivatives_match_finite_differences():
+    """Slope and curvature from the FE interpolation are the derivatives of its displacement field."""
+    spec = HarvesterSpec(patch=PatchSpec(start_m=0.06), n_elements=9, damping=DampingSpec(0.03, (1, 2)))
+    model = build_model(spec)
+    res = solve_harmonic(model, [150.0, 300.0], tip_force_vector(model, 1.0))
+    nodes = model.mesh.nodes_m
+    x = np.linspace(0.003, spec.arm.length_m - 0.003, 61)
+    h = 1e-5
+    x = x[np.min(np.abs(x[:, None] - nodes[None, :]), axis=1) > 10 * h]  # stay inside elements
+    f0, fm, fp = (along_arm(model, res, x + d) for d in (0.0, -h, h))
+    slope_fd = (fp.displacement_m - fm.displacement_m) / (2 * h)
+    curv_fd = (fp.displacement_m - 2 * f0.displacement_m + fm.displacement_m) / h**2
+    scale_s = np.abs(f0.slope_rad).max()
+    scale_k = np.abs(f0.curvature_1_m).max()
+    np.testing.assert_allclose(slope_fd, f0.slope_rad, atol=1e-6 * scale_s)
+    np.testing.assert_allclose(curv_fd, f0.curvature_1_m, atol=1e-4 * scale_k)
+    # Curvature is linear in each cubic element: its FD of the slope is exact too.
+    np.testing.assert_allclose((fp.slope_rad - fm.slope_rad) / (2 * h), f0.curvature_1_m, atol=1e-6 * scale_k)
+
+
+@pytest.mark.parametrize("modes", [(1, 2), (1, 3), (2, 4), (3, 1)])
+@pytest.mark.parametrize("zeta", [0.005, 0.02, 0.1])
+def test_rayleigh_fit_exact_at_chosen_modes(modes, zeta):
+    model = build_model(HarvesterSpec(patch=PatchSpec(), damping=DampingSpec(zeta, modes), n_elements=16))
+    z = model.zetas
+    i, j = sorted(m - 1 for m in modes)
+    assert z[i] == pytest.approx(zeta, rel=1e-12)
+    assert z[j] == pytest.approx(zeta, rel=1e-12)
+    # Rayleigh damping: below ζ strictly between the two modes, above it outside.
+    assert np.all(z[i + 1 : j] < zeta)
+    assert np.all(z[j + 1 :] > zeta)
+    assert np.all(z[:i] > zeta)
+    # The damping matrix is diagonal in the modal basis with 2ζ_r ω_r on the diagonal.
+    modal_c = model.modes.T @ model.damping @ model.modes
+    np.testing.assert_allclose(modal_c, np.diag(2 * z * model.omegas_rad_s), atol=1e-8 * modal_c.max())
