@@ -56,7 +56,6 @@ def test_patch_centred_too_close_to_the_clamp():
     assert PatchSpec.centred("P5", 0.5 * 0.05 / 0.245, 0.245).start_m == pytest.approx(0.0, abs=1e-15)
 
 
-@pytest.mark.xfail(strict=True, reason="spec.py PatchSpec.centred names 'centre_fraction', the key is center_fraction")
 def test_patch_centred_message_names_the_real_key():
     with pytest.raises(ValueError, match=r"center_fraction"):
         PatchSpec.centred("P5", 0.05, 0.245)
@@ -90,7 +89,6 @@ def test_load_infinite_is_open_circuit():
     assert HarvesterSpec(load_ohm=math.inf).load_ohm == math.inf
 
 
-@pytest.mark.xfail(strict=True, reason="spec.py HarvesterSpec.__post_init__ accepts bool load_ohm (True → 1 Ω)")
 def test_load_bool_rejected():
     with pytest.raises(ValueError, match=r"load_ohm"):
         HarvesterSpec(load_ohm=True)
@@ -249,13 +247,11 @@ def test_config_wrong_values_and_types(tmp_path, text, field):
         config_file.load_study(_write(tmp_path, text))
 
 
-@pytest.mark.xfail(strict=True, reason="presets.preset: `name not in PRESETS` raises TypeError for a TOML list")
 def test_config_preset_of_wrong_type_is_value_error(tmp_path):
     with pytest.raises(ValueError, match="preset"):
         config_file.load_study(_write(tmp_path, "preset = ['paper']\n"))
 
 
-@pytest.mark.xfail(strict=True, reason="spec.py HarvesterSpec.__post_init__ accepts bool load_ohm (True → 1 Ω)")
 def test_config_load_bool_rejected(tmp_path):
     with pytest.raises(ValueError, match="load_ohm"):
         config_file.load_study(_write(tmp_path, "load_ohm = true\n"))

@@ -10,10 +10,13 @@ from __future__ import annotations
 import argparse
 import sys
 
+from threadpoolctl import threadpool_limits
+
 from piezonav.cli import harvest as _harvest
+from piezonav.cli import nav as _nav
 
 # Each module exposes ``register(subparsers)``; later layers add theirs here.
-_COMMAND_MODULES = [_harvest]
+_COMMAND_MODULES = [_harvest, _nav]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -31,7 +34,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.handler(args) or 0)
+        # The FE matrices are small (≤ a few hundred DOF): threaded BLAS costs more than it gains on them
+        # (10× slower on 2 busy cores). JAX does not use this BLAS, so the limit is harmless there.
+        with threadpool_limits(limits=1, user_api="blas"):
+            return int(args.handler(args) or 0)
     except ValueError as exc:
         print(f"piezonav: error: {exc}", file=sys.stderr)
         return 2

@@ -169,19 +169,19 @@ def section2_findings(study: Study) -> list[dict]:
 
 
 def paper_formula_fit_gap(study: Study) -> dict:
-    """Best (patch thickness, load) for the paper's formula to match Table 6's P3 row, and its worst error."""
-    from dataclasses import replace
+    """Best (patch thickness, load) for the paper's formula to match Table 6's P3 row, and its worst error.
 
-    from piezonav.harvest.paper_model import paper_formula_power
+    Scans t_p ∈ [0.05, 5] mm and R ∈ [1 kΩ, 10 MΩ] (log grids) with U_tip from the paper's own excitation.
+    """
+    from piezonav.harvest.paper_model import paper_formula_from_tip, paper_formula_power
 
     pv = paper_values()["table6_mw"]["P3"]
     target = np.array([pv["hover"], pv["climb"], pv["max_throttle"]]) * 1e-3
     spec = study.spec_for("P3")
-    best = (np.inf, None, None)
-    for t in np.logspace(-4.3, -2.3, 41):
-        for r in np.logspace(3, 7, 41):
-            s = replace(spec, patch=replace(spec.patch, thickness_m=float(t)), load_ohm=float(r))
-            p = paper_formula_power(s, [5200, 7100, 9000]).power_w
-            err = float(np.max(np.abs(p / target - 1)))
-            best = min(best, (err, float(t), float(r)), key=lambda b: b[0])
-    return {"worst_error_pct": 100 * best[0], "thickness_m": best[1], "load_ohm": best[2]}
+    base = paper_formula_power(spec, [5200, 7100, 9000])
+    t = np.logspace(np.log10(5e-5), np.log10(5e-3), 121)[:, None, None]
+    r = np.logspace(3, 7, 161)[None, :, None]
+    _, _, p = paper_formula_from_tip(spec, base.tip_displacement_m, base.freq_hz, thickness_m=t, load_ohm=r)
+    worst = np.max(np.abs(p / target - 1), axis=2)
+    i, j = np.unravel_index(np.argmin(worst), worst.shape)
+    return {"worst_error_pct": float(100 * worst[i, j]), "thickness_m": float(t[i, 0, 0]), "load_ohm": float(r[0, j, 0])}

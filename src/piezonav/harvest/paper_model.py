@@ -17,7 +17,7 @@ none of these.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,24 +37,40 @@ class PaperPowerResult:
 
 
 def paper_formula_power(spec: HarvesterSpec, rpm: np.ndarray) -> PaperPowerResult:
-    """Power [W] by the paper's decoupled formula for ``spec.patch`` at each of ``rpm``."""
+    """Power [W] by the paper's decoupled formula for ``spec.patch`` at each of ``rpm``.
+
+    The formula belongs to the paper's excitation model, so U_tip always comes from the ``paper``
+    convention (one tone at blade pass), whatever ``spec.excitation.convention`` says.
+    """
     if spec.patch is None:
         raise ValueError("patch is required for the paper's power formula")
-    if spec.excitation.convention != "paper":
-        raise ValueError("the paper's power formula is defined for excitation.convention = 'paper' only")
-    patch, arm = spec.patch, spec.arm
-    bare = build_model(spec.with_patch(None))
+    bare_spec = replace(spec.with_patch(None), excitation=replace(spec.excitation, convention="paper"))
+    bare = build_model(bare_spec)
     resp = speed_response(bare, rpm)
     u_tip = resp.dof_amplitude(bare.tip_dof)
     freq = resp.harmonic_freqs_hz[:, 0]
+    strain, v_oc, power = paper_formula_from_tip(spec, u_tip, freq)
+    return PaperPowerResult(resp.rpm, freq, u_tip, strain, v_oc, power)
+
+
+def paper_formula_from_tip(
+    spec: HarvesterSpec, u_tip_m: np.ndarray, freq_hz: np.ndarray, thickness_m=None, load_ohm=None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(strain, V_oc [V], P [W]) of the paper's formula from tip displacement amplitudes [m] at ``freq_hz``.
+
+    ``thickness_m`` and ``load_ohm`` override the patch thickness and load; they broadcast against
+    ``u_tip_m`` (used to scan them).
+    """
+    patch, arm = spec.patch, spec.arm
+    t_p = patch.thickness_m if thickness_m is None else np.asarray(thickness_m, float)
+    r = spec.load_ohm if load_ohm is None else np.asarray(load_ohm, float)
     length = arm.length_m
-    curvature = u_tip * 6.0 * (length - patch.center_m) / length**3
+    curvature = np.asarray(u_tip_m) * 6.0 * (length - patch.center_m) / length**3
     strain = 0.5 * arm.thickness_m * curvature
     area = patch.length_m * patch.width_m
     charge = abs(patch.material.d31_m_per_v) * patch.material.youngs_modulus_pa * strain * area
-    cp = patch.material.permittivity_t_f_m * area / patch.thickness_m
+    cp = patch.material.permittivity_t_f_m * area / t_p
     v_oc = charge / cp
-    z_p = 1.0 / (2 * np.pi * freq * cp)
-    r = spec.load_ohm
+    z_p = 1.0 / (2 * np.pi * np.asarray(freq_hz) * cp)
     power = v_oc**2 * r / (r + z_p) ** 2
-    return PaperPowerResult(resp.rpm, freq, u_tip, strain, v_oc, power)
+    return strain, v_oc, power

@@ -164,6 +164,6 @@ PRESETS = {"paper": _paper, "f450": _f450}
 
 def preset(name: str) -> Study:
     """The named :class:`Study` (``paper`` or ``f450``)."""
-    if name not in PRESETS:
+    if not isinstance(name, str) or name not in PRESETS:
         raise ValueError(f"preset must be one of {', '.join(PRESETS)}; got {name!r}")
     return PRESETS[name]()

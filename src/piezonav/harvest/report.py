@@ -27,7 +27,7 @@ from piezonav.harvest.lookup import build_lookup  # noqa: E402
 from piezonav.harvest.mission import mission_budget  # noqa: E402
 from piezonav.harvest.model import build_model  # noqa: E402
 from piezonav.harvest.optimise import optimise_patch  # noqa: E402
-from piezonav.harvest.presets import Study  # noqa: E402
+from piezonav.harvest.presets import Study, preset  # noqa: E402
 from piezonav.harvest.sensitivity import one_at_a_time, sobol_indices  # noqa: E402
 
 
@@ -137,10 +137,9 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     if res["table7"]:
         t7 = res["table7"]
         ax.semilogy([r["rpm"] for r in t7], [r["power_w"] * 1e3 for r in t7], "o-", ms=4, label="P1 coupled")
-        if t7[0]["paper_formula_power_w"] is not None:
-            ax.semilogy(
-                [r["rpm"] for r in t7], [r["paper_formula_power_w"] * 1e3 for r in t7], "s--", ms=4, label="P1 paper formula"
-            )
+        ax.semilogy(
+            [r["rpm"] for r in t7], [r["paper_formula_power_w"] * 1e3 for r in t7], "s--", ms=4, label="P1 paper formula"
+        )
         pub = paper_values()["table7"]
         ax.semilogy([r["rpm"] for r in pub], [r["power_p1_mw"] for r in pub], "k^", label="P1 paper Table 7")
     ax.set(xlabel="motor speed (RPM)", ylabel="harvested power (mW)", title="Power vs motor speed")
@@ -327,7 +326,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
                     f"{r['start_m'] * 1e3:.1f}–{r['end_m'] * 1e3:.1f} mm, {r['surface']}",
                     *[_fmt(r["power_w"][c] * 1e3) for c in conds],
                     _fmt(r["average_power_w"] * 1e3),
-                    _fmt(r.get("paper_formula_average_w", float("nan")) * 1e3),
+                    _fmt(r["paper_formula_average_w"] * 1e3),
                     t6.get(r["patch"], {}).get("average", "—"),
                     f"{r['energy_balance_error_max']:.1e}",
                 ]
@@ -335,7 +334,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
             ],
         )
     )
-    gap = paper_formula_fit_gap(study)
+    gap = paper_formula_fit_gap(preset("paper"))
     md += [
         "",
         f"![patches]({figs['patches']})",
@@ -371,7 +370,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
                         f"{r['tip_displacement_m'] * 1e6:.2f}",
                         p["u_tip_um"],
                         _fmt(r["power_w"] * 1e3),
-                        _fmt((r["paper_formula_power_w"] or float("nan")) * 1e3),
+                        _fmt(r["paper_formula_power_w"] * 1e3),
                         p["power_p1_mw"],
                     ]
                     for r, p in zip(res["table7"], pub, strict=True)
@@ -513,8 +512,10 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
         "",
         "## Audit — where the paper's numbers do not follow from its model",
         "",
+        "Computed on the `paper` preset (the paper's model as stated), whatever preset this report uses.",
+        "",
     ]
-    for f in section2_findings(study):
+    for f in section2_findings(preset("paper")):
         md += [f"- **{f['item']}.** Paper: {f['paper']}. Ours: {f['ours']}. {f['evidence']}"]
     md.append("")
     return "\n".join(md)

@@ -95,7 +95,7 @@ class PatchSpec:
         if start < 0.0:
             raise ValueError(
                 f"patch {name}: a {length * 1e3:g} mm patch centred at x/L = {center_fraction} starts "
-                f"{-start * 1e3:.2f} mm past the clamp; allowed centre_fraction ≥ {0.5 * length / arm_length_m:.4f}"
+                f"{-start * 1e3:.2f} mm past the clamp; allowed center_fraction ≥ {0.5 * length / arm_length_m:.4f}"
             )
         return cls(name=name, start_m=start, **kwargs)
 
@@ -120,7 +120,7 @@ class DampingSpec:
 
     def __post_init__(self) -> None:
         require_range("damping.zeta", self.zeta, 0.0, 1.0, closed=False)
-        if len(self.modes) != 2:
+        if not isinstance(self.modes, tuple | list) or len(self.modes) != 2:
             raise ValueError(f"damping.modes must be two mode numbers, got {self.modes!r}")
         for m in self.modes:
             require_int_range("damping.modes", m, 1, 1000)
@@ -153,6 +153,10 @@ class ExcitationSpec:
         require_positive("excitation.imbalance_mass_kg", self.imbalance_mass_kg)
         require_positive("excitation.imbalance_radius_m", self.imbalance_radius_m)
         require_int_range("excitation.n_blades", self.n_blades, 1, 12)
+        if not isinstance(self.blade_pass_coefficients, tuple | list):
+            raise ValueError(
+                f"excitation.blade_pass_coefficients must be a list of numbers in [0, 1], got {self.blade_pass_coefficients!r}"
+            )
         for c in self.blade_pass_coefficients:
             require_range("excitation.blade_pass_coefficients", c, 0.0, 1.0)
         require_positive("excitation.hover_rpm", self.hover_rpm)
@@ -176,7 +180,8 @@ class HarvesterSpec:
 
     def __post_init__(self) -> None:
         require_int_range("n_elements", self.n_elements, 1, 2000)
-        if not (isinstance(self.load_ohm, int | float) and self.load_ohm > 0 and not math.isnan(self.load_ohm)):
+        valid = isinstance(self.load_ohm, int | float) and not isinstance(self.load_ohm, bool)
+        if not (valid and self.load_ohm > 0 and not math.isnan(self.load_ohm)):
             raise ValueError(f"load_ohm must be > 0 (inf for open circuit), got {self.load_ohm!r}")
         if self.patch is not None:
             self.patch.check_fits(self.arm)

@@ -142,15 +142,13 @@ def patch_table(study: Study) -> list[dict]:
             "paper_formula_power_w": {},
             "energy_balance_error_max": float(resp.energy_balance_error.max()),
         }
-        paper = paper_formula_power(spec, rpm) if spec.excitation.convention == "paper" else None
+        paper = paper_formula_power(spec, rpm)
         for i, name in enumerate(study.conditions):
             row["power_w"][name] = float(resp.power_w[i])
             row["voltage_v"][name] = float(resp.voltage_amplitude_v[i])
-            if paper is not None:
-                row["paper_formula_power_w"][name] = float(paper.power_w[i])
+            row["paper_formula_power_w"][name] = float(paper.power_w[i])
         row["average_power_w"] = float(np.mean(resp.power_w))
-        if paper is not None:
-            row["paper_formula_average_w"] = float(np.mean(paper.power_w))
+        row["paper_formula_average_w"] = float(np.mean(paper.power_w))
         rows.append(row)
     return rows
 
@@ -179,7 +177,7 @@ def table7(study: Study, patch: str = "P1") -> list[dict]:
     coupled = rpm_sweep(study, patch, rpm)
     bare = build_model(spec.with_patch(None))
     bare_resp = speed_response(bare, rpm)
-    paper = paper_formula_power(spec, rpm) if spec.excitation.convention == "paper" else None
+    paper = paper_formula_power(spec, rpm)
     f1 = bare.freqs_hz[0]
     rows = []
     for i, r in enumerate(rpm):
@@ -191,7 +189,7 @@ def table7(study: Study, patch: str = "P1") -> list[dict]:
                 "tip_displacement_m": float(bare_resp.dof_amplitude(bare.tip_dof)[i]),
                 "frequency_ratio": float(bare_resp.harmonic_freqs_hz[i, 0] / f1),
                 "power_w": float(coupled["power_w"][i]),
-                "paper_formula_power_w": float(paper.power_w[i]) if paper is not None else None,
+                "paper_formula_power_w": float(paper.power_w[i]),
             }
         )
     return rows

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
+from numbers import Integral, Real
 
 
 def require_finite(field: str, value: float) -> None:
-    if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value):
+    if not isinstance(value, Real) or isinstance(value, bool) or not math.isfinite(value):
         raise ValueError(f"{field} must be a finite number, got {value!r}")
 
 
@@ -25,7 +26,7 @@ def require_range(field: str, value: float, low: float, high: float, *, closed: 
 
 
 def require_int_range(field: str, value: int, low: int, high: int) -> None:
-    if not isinstance(value, int) or isinstance(value, bool) or not low <= value <= high:
+    if not isinstance(value, Integral) or isinstance(value, bool) or not low <= value <= high:
         raise ValueError(f"{field} must be an integer in [{low}, {high}], got {value!r}")
 
 
