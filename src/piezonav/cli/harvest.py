@@ -104,7 +104,7 @@ def cmd_patches(args) -> int:
             r["surface"],
             *[f"{r['power_w'][c] * 1e3:.4f}" for c in conds],
             f"{r['average_power_w'] * 1e3:.4f}",
-            f"{r.get('paper_formula_average_w', float('nan')) * 1e3:.4f}",
+            f"{r['paper_formula_average_w'] * 1e3:.4f}",
         ]
         for r in rows
     ]
@@ -145,7 +145,7 @@ def cmd_rpm_sweep(args) -> int:
                         f"{r['tip_displacement_m'] * 1e6:.2f}",
                         f"{r['frequency_ratio']:.2f}",
                         f"{r['power_w'] * 1e3:.4f}",
-                        f"{(r['paper_formula_power_w'] or float('nan')) * 1e3:.4f}",
+                        f"{r['paper_formula_power_w'] * 1e3:.4f}",
                     ]
                     for r in payload["table7"]
                 ],
