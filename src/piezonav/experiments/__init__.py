@@ -1,0 +1,1 @@
+"""The paper's experiment matrix, its statistics, figures and report (orchestration layer)."""

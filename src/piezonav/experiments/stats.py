@@ -1,0 +1,110 @@
+"""Statistics of multi-seed results: the paper's tests and the robust practice for few seeds.
+
+- Pairwise two-sample t-tests (Student's, equal variances, as the paper's Table 12 — it reproduces from
+  Table 11 only with Student's test; Welch's is available with ``equal_var=False``), Bonferroni-corrected
+  (α/m for m comparisons), with Cohen's d on the pooled sample standard deviation.
+- One-way ANOVA (``scipy.stats.f_oneway``).
+- Interquartile mean with stratified-bootstrap 95 % confidence intervals and the probability of
+  improvement P(X > Y) (Agarwal et al., "Deep RL at the edge of the statistical precipice", NeurIPS 2021).
+
+Scores are arrays of shape (n_runs,) or (n_runs, n_tasks): one row per seed.
+"""
+
+from __future__ import annotations
+
+from itertools import combinations
+
+import numpy as np
+from scipy import stats
+
+
+def _as_runs(x) -> np.ndarray:
+    a = np.asarray(x, float)
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.ndim != 2 or a.shape[0] < 1 or not np.all(np.isfinite(a)):
+        raise ValueError(f"scores must be a finite (n_runs,) or (n_runs, n_tasks) array, got shape {a.shape}")
+    return a
+
+
+def cohens_d(x, y) -> float:
+    """(mean x − mean y) / pooled sample standard deviation."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    nx, ny = len(x), len(y)
+    pooled = np.sqrt(((nx - 1) * x.var(ddof=1) + (ny - 1) * y.var(ddof=1)) / (nx + ny - 2))
+    return float((x.mean() - y.mean()) / pooled) if pooled > 0 else float("inf") * np.sign(x.mean() - y.mean())
+
+
+def pairwise_tests(groups: dict[str, np.ndarray], alpha: float = 0.05, equal_var: bool = True) -> list[dict]:
+    """All pairwise t-tests in the order of ``groups``, Bonferroni-corrected (α/m)."""
+    if len(groups) < 2:
+        raise ValueError("pairwise_tests needs at least two groups")
+    for name, g in groups.items():
+        if len(np.asarray(g)) < 2:
+            raise ValueError(f"group {name!r} needs at least two runs for a t-test")
+    pairs = list(combinations(groups, 2))
+    alpha_corrected = alpha / len(pairs)
+    rows = []
+    for a, b in pairs:
+        x, y = np.asarray(groups[a], float), np.asarray(groups[b], float)
+        res = stats.ttest_ind(x, y, equal_var=equal_var)
+        p = float(res.pvalue)
+        rows.append({
+            "a": a, "b": b, "delta": float(x.mean() - y.mean()), "t": float(res.statistic), "p": p,
+            "p_bonferroni": min(1.0, p * len(pairs)), "alpha_corrected": alpha_corrected,
+            "cohens_d": cohens_d(x, y), "significant": bool(p < alpha_corrected),
+            "test": "Student" if equal_var else "Welch",
+        })
+    return rows
+
+
+def anova(groups: dict[str, np.ndarray]) -> dict:
+    """One-way ANOVA F and p over the groups."""
+    res = stats.f_oneway(*[np.asarray(g, float) for g in groups.values()])
+    return {"f": float(res.statistic), "p": float(res.pvalue)}
+
+
+def iqm(scores) -> float:
+    """Interquartile mean over all runs × tasks (mean of the middle 50 %)."""
+    return float(stats.trim_mean(_as_runs(scores).ravel(), 0.25))
+
+
+def stratified_bootstrap_ci(scores, statistic=iqm, n_boot: int = 2000, confidence: float = 0.95,
+                            seed: int = 0) -> tuple[float, float, float]:
+    """(point, low, high): percentile bootstrap resampling runs independently within each task."""
+    a = _as_runs(scores)
+    rng = np.random.default_rng(seed)
+    n_runs, n_tasks = a.shape
+    idx = rng.integers(0, n_runs, size=(n_boot, n_runs, n_tasks))
+    samples = np.take_along_axis(np.broadcast_to(a, (n_boot, n_runs, n_tasks)), idx, axis=1)
+    boot = np.array([statistic(s) for s in samples])
+    lo, hi = np.quantile(boot, [(1 - confidence) / 2, (1 + confidence) / 2])
+    return float(statistic(a)), float(lo), float(hi)
+
+
+def probability_of_improvement(x, y) -> float:
+    """P(X > Y) + ½P(X = Y) over all run pairs, averaged over tasks (the Mann-Whitney U statistic / nm)."""
+    a, b = _as_runs(x), _as_runs(y)
+    if a.shape[1] != b.shape[1]:
+        raise ValueError("x and y must have the same number of tasks")
+    per_task = [np.mean((a[:, t, None] > b[None, :, t]) + 0.5 * (a[:, t, None] == b[None, :, t])) for t in range(a.shape[1])]
+    return float(np.mean(per_task))
+
+
+def probability_of_improvement_ci(x, y, n_boot: int = 2000, confidence: float = 0.95, seed: int = 0):
+    """(point, low, high) of :func:`probability_of_improvement` by a stratified bootstrap of both sides."""
+    a, b = _as_runs(x), _as_runs(y)
+    rng = np.random.default_rng(seed)
+    vals = []
+    for _ in range(n_boot):
+        ia = rng.integers(0, a.shape[0], a.shape[0])
+        ib = rng.integers(0, b.shape[0], b.shape[0])
+        vals.append(probability_of_improvement(a[ia], b[ib]))
+    lo, hi = np.quantile(vals, [(1 - confidence) / 2, (1 + confidence) / 2])
+    return probability_of_improvement(a, b), float(lo), float(hi)
+
+
+def off_lattice(values_pct, n_episodes: int, tol_pct: float = 0.05) -> list[float]:
+    """Success rates (%) that no count k/n_episodes can produce (beyond ``tol_pct`` rounding)."""
+    step = 100.0 / n_episodes
+    return [float(v) for v in values_pct if abs(v / step - round(v / step)) * step > tol_pct]

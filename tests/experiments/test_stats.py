@@ -1,0 +1,91 @@
+"""Statistics: the paper's Table 12 from its Table 11, bootstrap and probability-of-improvement properties."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from piezonav.data import paper_values
+from piezonav.experiments.stats import (
+    anova,
+    cohens_d,
+    iqm,
+    off_lattice,
+    pairwise_tests,
+    probability_of_improvement,
+    probability_of_improvement_ci,
+    stratified_bootstrap_ci,
+)
+
+
+@pytest.fixture(scope="module")
+def table11():
+    t = paper_values()["table11"]
+    return {"SAC": t["sac_sr"], "PPO": t["ppo_sr"], "DQN": t["dqn_sr"]}
+
+
+def test_student_t_tests_reproduce_table12_from_table11(table11):
+    t12 = paper_values()["table12"]
+    rows = {(r["a"], r["b"]): r for r in pairwise_tests(table11)}
+    for (a, b), key in [(("SAC", "PPO"), "sac_vs_ppo"), (("SAC", "DQN"), "sac_vs_dqn"), (("PPO", "DQN"), "ppo_vs_dqn")]:
+        assert rows[(a, b)]["t"] == pytest.approx(t12[key]["t"], abs=5e-4)
+        assert rows[(a, b)]["cohens_d"] == pytest.approx(t12[key]["d"], abs=5e-4)
+        assert rows[(a, b)]["alpha_corrected"] == pytest.approx(0.05 / 3)
+    assert anova(table11)["f"] == pytest.approx(t12["anova_f"], abs=5e-3)
+
+
+def test_welch_differs_from_student_on_unequal_variances():
+    x, y = [0.0, 0.1, -0.1, 0.05, 1.0, 1.2], [0.5, 0.51, 0.49]
+    s = pairwise_tests({"x": x, "y": y})[0]
+    w = pairwise_tests({"x": x, "y": y}, equal_var=False)[0]
+    assert s["t"] == pytest.approx(w["t"], rel=0.5) and s["p"] != pytest.approx(w["p"])
+
+
+def test_cohens_d_is_antisymmetric_and_scale_free():
+    rng = np.random.default_rng(1)
+    x, y = rng.normal(1, 1, 8), rng.normal(0, 1, 8)
+    assert cohens_d(x, y) == pytest.approx(-cohens_d(y, x))
+    assert cohens_d(10 * x, 10 * y) == pytest.approx(cohens_d(x, y))
+
+
+def test_iqm_ignores_outer_quartiles():
+    assert iqm([0, 1, 2, 3, 4, 5, 6, 1000]) == pytest.approx(np.mean([2, 3, 4, 5]))
+
+
+def test_bootstrap_ci_brackets_point_and_is_deterministic():
+    x = np.random.default_rng(0).normal(50, 5, (10, 2))
+    p, lo, hi = stratified_bootstrap_ci(x, n_boot=500, seed=3)
+    assert lo <= p <= hi and hi - lo > 0
+    assert stratified_bootstrap_ci(x, n_boot=500, seed=3) == (p, lo, hi)
+
+
+def test_bootstrap_of_constant_scores_is_degenerate():
+    assert stratified_bootstrap_ci(np.full(5, 7.0), n_boot=100) == (7.0, 7.0, 7.0)
+
+
+def test_probability_of_improvement_limits_and_symmetry():
+    assert probability_of_improvement([3, 4, 5], [0, 1, 2]) == 1.0
+    assert probability_of_improvement([1, 1], [1, 1]) == 0.5
+    rng = np.random.default_rng(2)
+    x, y = rng.normal(size=6), rng.normal(size=7)
+    assert probability_of_improvement(x, y) + probability_of_improvement(y, x) == pytest.approx(1.0)
+    p, lo, hi = probability_of_improvement_ci(x, y, n_boot=300)
+    assert 0 <= lo <= p <= hi <= 1
+
+
+def test_table11_success_rates_are_not_counts_out_of_40():
+    t = paper_values()["table11"]
+    values = t["sac_sr"] + t["ppo_sr"] + t["dqn_sr"]
+    assert off_lattice([82.5, 80.0, 2.5], 40) == []
+    assert len(off_lattice(values, 40)) == len(values)
+
+
+@pytest.mark.parametrize("bad", [[], [[np.nan, 1.0]], np.zeros((2, 2, 2))])
+def test_bad_scores_raise(bad):
+    with pytest.raises(ValueError, match="scores"):
+        iqm(bad)
+
+
+def test_pairwise_needs_two_runs_per_group():
+    with pytest.raises(ValueError, match="at least two runs"):
+        pairwise_tests({"a": [1.0], "b": [1.0, 2.0]})
