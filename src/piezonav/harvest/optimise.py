@@ -106,3 +106,26 @@ def optimise_patch(
         "optimum": {"length_m": float(res.x[0]), "load_ohm": float(10 ** res.x[1]), "power_w": float(-res.fun / 1e3)},
         "baseline": {"length_m": base.patch.length_m, "load_ohm": base.load_ohm, "power_w": baseline},
     }
+
+
+def optimal_load_curve(spec: HarvesterSpec, freqs_hz: np.ndarray, bounds_ohm=(1e2, 1e8), n_loads: int = 241) -> dict:
+    """Load maximising power at each frequency (unit tip force), from one modal solve on a log load grid.
+
+    Between grid points the optimum is refined by a parabola in log R through the best point and its
+    neighbours. Returned with 1/(ωC_p), which it approaches where the coupling is weak.
+    """
+    model = build_model(spec)
+    freqs = np.atleast_1d(np.asarray(freqs_hz, float))
+    log_r = np.linspace(np.log10(bounds_ohm[0]), np.log10(bounds_ohm[1]), n_loads)
+    p = power_vs_load(model, freqs, tip_force_vector(model), 10**log_r)
+    i = np.clip(np.argmax(p, axis=1), 1, n_loads - 2)
+    rows = np.arange(len(freqs))
+    y0, y1, y2 = (np.log(p[rows, i + k]) for k in (-1, 0, 1))
+    denom = y0 - 2 * y1 + y2
+    shift = np.where(denom < 0, 0.5 * (y0 - y2) / np.where(denom == 0, 1, denom), 0.0)
+    best = log_r[i] + np.clip(shift, -1, 1) * (log_r[1] - log_r[0])
+    return {
+        "freq_hz": freqs,
+        "optimal_load_ohm": 10**best,
+        "matched_capacitor_ohm": 1.0 / (2 * np.pi * freqs * model.capacitance_f),
+    }

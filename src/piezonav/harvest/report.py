@@ -100,21 +100,24 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     names["mode_shapes"] = "figures/mode_shapes.png"
 
     # FRFs with the excitation lines.
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     frf, bare = res["frf"], res["frf_bare"]
     a1.semilogy(bare["freq_hz"], bare["tip_receptance_m_per_n"] * 1e6, label="bare arm")
     a1.semilogy(frf["freq_hz"], frf["tip_receptance_m_per_n"] * 1e6, label=f"with {study.base.patch.name}")
     a2.semilogy(frf["freq_hz"], frf["power_w_per_n2"] * 1e3, color="C1")
     for name, rpm in conds.items():
         f = rpm * study.base.excitation.n_blades / 60
-        for a in (a1, a2):
+        for a in (a1, a2, a3):
             a.axvline(f, color="gray", ls=":", lw=1)
-        a1.text(
-            f, a1.get_ylim()[1] if False else bare["tip_receptance_m_per_n"].max() * 1e6, name, rotation=90, va="top", fontsize=7
-        )
+        a1.text(f, bare["tip_receptance_m_per_n"].max() * 1e6, name, rotation=90, va="top", fontsize=7)
     a1.set(ylabel="tip receptance (µm/N)", title="Frequency response to a unit tip force (dotted: blade-pass lines)")
     a1.legend(fontsize=8)
-    a2.set(xlabel="frequency (Hz)", ylabel=f"power at {study.base.load_ohm / 1e3:g} kΩ (mW/N²)")
+    a2.set(ylabel=f"power at {study.base.load_ohm / 1e3:g} kΩ (mW/N²)")
+    ol = res["circuit"]["optimal_load_vs_frequency"]
+    a3.semilogy(ol["freq_hz"], ol["optimal_load_ohm"] / 1e3, label="optimal load (coupled)")
+    a3.semilogy(ol["freq_hz"], ol["matched_capacitor_ohm"] / 1e3, "k--", lw=0.8, label="1/(ωC_p)")
+    a3.set(xlabel="frequency (Hz)", ylabel="load (kΩ)")
+    a3.legend(fontsize=8)
     _save(fig, fig_dir / "frf.png")
     names["frf"] = "figures/frf.png"
 
@@ -137,9 +140,7 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     if res["table7"]:
         t7 = res["table7"]
         ax.semilogy([r["rpm"] for r in t7], [r["power_w"] * 1e3 for r in t7], "o-", ms=4, label="P1 coupled")
-        ax.semilogy(
-            [r["rpm"] for r in t7], [r["paper_formula_power_w"] * 1e3 for r in t7], "s--", ms=4, label="P1 paper formula"
-        )
+        ax.semilogy([r["rpm"] for r in t7], [r["paper_formula_power_w"] * 1e3 for r in t7], "s--", ms=4, label="P1 paper formula")
         pub = paper_values()["table7"]
         ax.semilogy([r["rpm"] for r in pub], [r["power_p1_mw"] for r in pub], "k^", label="P1 paper Table 7")
     ax.set(xlabel="motor speed (RPM)", ylabel="harvested power (mW)", title="Power vs motor speed")

@@ -197,7 +197,7 @@ def table7(study: Study, patch: str = "P1") -> list[dict]:
 
 def circuit_summary(study: Study) -> dict:
     """Short- and open-circuit resonances, capacitance and the optimal load at each condition."""
-    from piezonav.harvest.optimise import optimal_load_ohm
+    from piezonav.harvest.optimise import optimal_load_curve, optimal_load_ohm
 
     model = build_model(study.base)
     if not model.has_patch:
@@ -210,4 +210,5 @@ def circuit_summary(study: Study) -> dict:
         "k31_implied": study.base.patch.material.k31,
         "k31_nominal": study.base.patch.material.k31_nominal,
         "optimal_load": rows,
+        "optimal_load_vs_frequency": optimal_load_curve(study.base, np.linspace(*study.frequency_grid.values()[[0, -1]], 200)),
     }
