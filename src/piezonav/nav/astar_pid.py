@@ -1,0 +1,404 @@
+"""Classical baseline (paper §5.3): A* on a 3-D occupancy grid with obstacle inflation + PID tracking.
+
+The planner knows the obstacles (it reads them from the episode's initial state), as in the paper.
+
+Planning (NumPy, host side)
+    The arena minus ``wall_margin_m`` is discretised at ``grid_resolution_m``; a cell is occupied when its
+    centre is within ``obstacle_radius + drone_radius + inflation_m`` of an active obstacle centre. A*
+    searches the 26-connected grid (Euclidean step costs, Euclidean heuristic, so the path is optimal on the
+    grid). The cell path is then shortened by greedy line-of-sight "string pulling" checked against the
+    exact spheres (segment–centre distance ≥ inflated radius, segment inside the margin box), which gives
+    a near-shortest path of a few straight segments.
+
+Tracking (JAX, through the env's own ``step_env``: same dynamics, battery and reward)
+    Waypoint following: the target is the next waypoint, advanced when within ``waypoint_switch_m``. The
+    desired velocity points at the target with a speed that is ``cruise_speed_mps`` on straight legs and
+    limited before a turn so that the braking distance (at ``brake_accel_mps2``) reaches the corner speed,
+    which depends on the turn angle (``corner_speed_mps`` for a 90° turn, full speed for none). The goal
+    is flown through, not stopped at (success is entering the goal sphere). A PID on the velocity error,
+    plus a feed-forward that cancels the linear drag, gives the acceleration command, clipped to the
+    action box.
+
+Evaluation: episode ``i`` of seed ``s`` resets from ``episode_keys(s, n)[i]`` (``PRNGKey(s + 9999)`` split
+``n`` ways, the paper's evaluation offset), the same keys an agent evaluation uses; step keys are
+``split(fold_in(reset_key, 1), max_steps)``.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from piezonav.nav.env import DroneNavEnv, EnvParams, EnvState, episode_keys
+
+METRIC_KEYS = (
+    "success",
+    "crash",
+    "out_of_bounds",
+    "depleted",
+    "truncated",
+    "battery_used_pct",
+    "harvested_energy_j",
+    "climb_fraction",
+    "path_length_m",
+    "steps",
+    "episode_return",
+)
+
+
+@dataclass(frozen=True)
+class AStarPIDConfig:
+    """Planner and controller settings (SI units). Validated on construction."""
+
+    grid_resolution_m: float = 0.25
+    inflation_m: float = 0.35
+    wall_margin_m: float = 0.4
+    max_waypoints: int = 48
+    cruise_speed_mps: float = 2.6
+    corner_speed_mps: float = 1.2
+    brake_accel_mps2: float = 1.2
+    waypoint_switch_m: float = 0.45
+    kp: float = 4.0
+    ki: float = 0.5
+    kd: float = 0.02
+    integral_limit: float = 1.0
+
+    def __post_init__(self) -> None:
+        ranges = {
+            "grid_resolution_m": (0.05, 2.0),
+            "inflation_m": (0.0, 5.0),
+            "wall_margin_m": (0.0, 5.0),
+            "max_waypoints": (2, 4096),
+            "cruise_speed_mps": (0.05, 100.0),
+            "corner_speed_mps": (0.0, 100.0),
+            "brake_accel_mps2": (0.01, 100.0),
+            "waypoint_switch_m": (0.01, 10.0),
+            "kp": (0.0, 1e3),
+            "ki": (0.0, 1e3),
+            "kd": (0.0, 1e3),
+            "integral_limit": (0.0, 1e3),
+        }
+        for f in fields(self):
+            v = getattr(self, f.name)
+            lo, hi = ranges[f.name]
+            ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and lo <= v <= hi
+            if f.name == "max_waypoints":
+                ok = ok and isinstance(v, int)
+            if not ok:
+                raise ValueError(f"AStarPIDConfig.{f.name} = {v!r} is invalid; allowed: [{lo:g}, {hi:g}]")
+
+
+# ── planning ───────────────────────────────────────────────────────────────────────────────────────────
+
+_NEIGHBOURS = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if d != (0, 0, 0)], dtype=np.int64)
+_NEIGHBOUR_COST = np.linalg.norm(_NEIGHBOURS, axis=1)
+
+
+def segment_clear(a: np.ndarray, b: np.ndarray, centers: np.ndarray, clearance: float, box_half: float) -> bool:
+    """True when segment a–b stays ≥ ``clearance`` from every centre and inside the box |x_i| ≤ box_half."""
+    if np.any(np.abs(a) > box_half + 1e-9) or np.any(np.abs(b) > box_half + 1e-9):
+        return False
+    if len(centers) == 0:
+        return True
+    ab = b - a
+    denom = float(ab @ ab)
+    t = np.zeros(len(centers)) if denom == 0.0 else np.clip((centers - a) @ ab / denom, 0.0, 1.0)
+    closest = a + t[:, None] * ab
+    return bool(np.all(np.linalg.norm(centers - closest, axis=1) >= clearance))
+
+
+def astar_grid(occupied: np.ndarray, start: tuple[int, int, int], goal: tuple[int, int, int]) -> list | None:
+    """Shortest 26-connected path of free cells from ``start`` to ``goal`` (list of index triples)."""
+    shape = occupied.shape
+    if occupied[start] or occupied[goal]:
+        return None
+    goal_arr = np.array(goal, dtype=float)
+    g_cost = {start: 0.0}
+    parent: dict[tuple, tuple | None] = {start: None}
+    closed: set[tuple] = set()
+    counter = itertools.count()
+    heap = [(float(np.linalg.norm(np.array(start) - goal_arr)), next(counter), start)]
+    while heap:
+        _, _, node = heapq.heappop(heap)
+        if node in closed:
+            continue
+        if node == goal:
+            path = []
+            while node is not None:
+                path.append(node)
+                node = parent[node]
+            return path[::-1]
+        closed.add(node)
+        nbrs = np.array(node) + _NEIGHBOURS
+        inside = np.all((nbrs >= 0) & (nbrs < np.array(shape)), axis=1)
+        g0 = g_cost[node]
+        for nb, cost in zip(nbrs[inside], _NEIGHBOUR_COST[inside], strict=True):
+            t = (int(nb[0]), int(nb[1]), int(nb[2]))
+            if occupied[t] or t in closed:
+                continue
+            g = g0 + float(cost)
+            if g < g_cost.get(t, math.inf):
+                g_cost[t] = g
+                parent[t] = node
+                h = math.dist(t, goal)
+                heapq.heappush(heap, (g + h, next(counter), t))
+    return None
+
+
+def plan_path(
+    start: np.ndarray,
+    goal: np.ndarray,
+    centers: np.ndarray,
+    obstacle_radius: float,
+    arena_half: float,
+    config: AStarPIDConfig = AStarPIDConfig(),
+    drone_radius: float = 0.0,
+) -> tuple[np.ndarray, bool]:
+    """Waypoints (K, 3) from ``start`` to ``goal`` around the (active) ``centers``; and whether A* found
+    a path (if not, the straight line is returned)."""
+    start = np.asarray(start, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+    clearance = obstacle_radius + drone_radius + config.inflation_m
+    box = arena_half - config.wall_margin_m
+    n = int(math.floor(2 * box / config.grid_resolution_m)) + 1
+    axis = -box + config.grid_resolution_m * np.arange(n)
+    gx, gy, gz = np.meshgrid(axis, axis, axis, indexing="ij")
+    cells = np.stack([gx, gy, gz], axis=-1)
+    occupied = np.zeros((n, n, n), dtype=bool)
+    for c in centers:
+        occupied |= np.linalg.norm(cells - c, axis=-1) < clearance
+
+    def nearest_free(p: np.ndarray) -> tuple[int, int, int] | None:
+        free = np.argwhere(~occupied)
+        if len(free) == 0:
+            return None
+        k = np.argmin(np.linalg.norm(cells[~occupied] - p, axis=1))
+        return tuple(int(i) for i in free[k])
+
+    s_idx, g_idx = nearest_free(start), nearest_free(goal)
+    cell_path = astar_grid(occupied, s_idx, g_idx) if s_idx is not None and g_idx is not None else None
+    if cell_path is None:
+        return np.stack([start, goal]), False
+    pts = [start] + [cells[i] for i in cell_path] + [goal]
+    # string pulling on the exact geometry (consecutive points are always accepted)
+    out = [pts[0]]
+    i = 0
+    while i < len(pts) - 1:
+        j = len(pts) - 1
+        while j > i + 1 and not segment_clear(pts[i], pts[j], centers, clearance, box + 1e-6):
+            j -= 1
+        out.append(pts[j])
+        i = j
+    return np.stack(out), True
+
+
+# ── tracking ───────────────────────────────────────────────────────────────────────────────────────────
+
+
+def _pad_waypoints(wp: np.ndarray, size: int) -> tuple[np.ndarray, int]:
+    if len(wp) > size:  # keep the goal; subsample the middle (rare: string pulling leaves few points)
+        idx = np.unique(np.round(np.linspace(0, len(wp) - 1, size)).astype(int))
+        wp = wp[idx]
+    k = len(wp)
+    return np.concatenate([wp, np.repeat(wp[-1:], size - k, axis=0)]), k
+
+
+def _controller(config: AStarPIDConfig, params: EnvParams, max_accel: jax.Array) -> Any:
+    cfg = config
+
+    def act(state: EnvState, ctrl: tuple, wps: jax.Array, n_wp: jax.Array):
+        idx, integ, prev_err = ctrl
+        target = wps[idx]
+        close = jnp.linalg.norm(target - state.pos) < cfg.waypoint_switch_m
+        idx = jnp.where(close & (idx < n_wp - 1), idx + 1, idx)
+        target = wps[idx]
+        nxt = wps[jnp.minimum(idx + 1, n_wp - 1)]
+        to_t = target - state.pos
+        dist = jnp.linalg.norm(to_t)
+        direction = to_t / jnp.maximum(dist, 1e-6)
+        out_leg = nxt - target
+        out_len = jnp.linalg.norm(out_leg)
+        cos_turn = jnp.where(out_len > 1e-6, direction @ out_leg / jnp.maximum(out_len, 1e-6), 1.0)
+        is_last = idx >= n_wp - 1
+        # corner speed: full speed for a straight continuation, corner_speed at 90°, less beyond
+        v_corner = cfg.corner_speed_mps + (cfg.cruise_speed_mps - cfg.corner_speed_mps) * jnp.clip(cos_turn, 0.0, 1.0)
+        v_corner = jnp.where(cos_turn < 0.0, cfg.corner_speed_mps * (1.0 + cos_turn) + 0.3, v_corner)
+        v_corner = jnp.where(is_last, cfg.cruise_speed_mps, v_corner)
+        speed = jnp.minimum(cfg.cruise_speed_mps, jnp.sqrt(v_corner**2 + 2.0 * cfg.brake_accel_mps2 * dist))
+        v_des = direction * speed
+        err = v_des - state.vel
+        integ = jnp.clip(integ + err * params.dt_s, -cfg.integral_limit, cfg.integral_limit)
+        deriv = (err - prev_err) / params.dt_s
+        feed_forward = v_des * params.drag / ((1.0 - params.drag) * params.dt_s)
+        a_cmd = feed_forward + cfg.kp * err + cfg.ki * integ + cfg.kd * deriv
+        action = jnp.clip(a_cmd / max_accel, -1.0, 1.0)
+        return action, (idx, integ, err)
+
+    return act
+
+
+def rollout_episode(
+    env: DroneNavEnv,
+    params: EnvParams,
+    key: jax.Array,
+    waypoints: jax.Array,
+    n_waypoints: jax.Array,
+    num_steps: int,
+    config: AStarPIDConfig = AStarPIDConfig(),
+) -> tuple[dict[str, jax.Array], jax.Array]:
+    """Fly one episode from ``reset(key)`` along ``waypoints``; returns (metrics, positions (T+1, 3)).
+
+    Pure and jit/vmap-able (``num_steps`` and ``config`` static). After the episode ends the state is
+    frozen; metrics are those of the finished episode (``truncated`` if it ran to ``max_steps``).
+    """
+    if env.discrete:
+        raise ValueError("the A*+PID baseline needs the continuous-action env (discrete=False)")
+    _, state = env.reset_env(key, params)
+    act = _controller(config, params, params.max_accel_mps2)
+    ctrl0 = (jnp.int32(1), jnp.zeros(3), jnp.zeros(3))
+    zero_metrics = {
+        "success": False,
+        "crash": False,
+        "out_of_bounds": False,
+        "depleted": False,
+        "truncated": False,
+        "battery_used_pct": 0.0,
+        "harvested_energy_j": 0.0,
+        "climb_fraction": 0.0,
+        "path_length_m": 0.0,
+        "steps": 0,
+        "episode_return": 0.0,
+    }
+    m0 = {k: jnp.asarray(v) for k, v in zero_metrics.items()}
+    m0["steps"] = jnp.int32(0)
+    m0 = {k: (v.astype(jnp.float32) if v.dtype == jnp.float64 else v) for k, v in m0.items()}
+
+    def body(carry, k):
+        st, ctrl, done, metrics = carry
+        action, ctrl_new = act(st, ctrl, waypoints, n_waypoints)
+        _, st_new, _, _, trunc, info = env.step_env(k, st, action, params)
+        step_done = info["done"]
+        new_metrics = {key_: info[key_] for key_ in METRIC_KEYS if key_ != "truncated"}
+        new_metrics["truncated"] = trunc
+        metrics = jax.tree.map(lambda n, o: jnp.where(done, o, n.astype(o.dtype)), new_metrics, metrics)
+        st = jax.tree.map(lambda n, o: jnp.where(done, o, n), st_new, st)
+        ctrl = jax.tree.map(lambda n, o: jnp.where(done, o, n), ctrl_new, ctrl)
+        return (st, ctrl, done | step_done, metrics), st.pos
+
+    keys = jax.random.split(jax.random.fold_in(key, 1), num_steps)
+    (_, _, _, metrics), traj = jax.lax.scan(body, (state, ctrl0, jnp.bool_(False), m0), keys)
+    return metrics, jnp.concatenate([state.pos[None], traj])
+
+
+def evaluate_seed(
+    seed: int,
+    episodes: int,
+    params: EnvParams,
+    config: AStarPIDConfig = AStarPIDConfig(),
+    env: DroneNavEnv | None = None,
+    return_trajectories: bool = False,
+) -> dict[str, Any]:
+    """Plan and fly ``episodes`` evaluation episodes of ``seed``; per-episode metrics as NumPy arrays."""
+    env = env or DroneNavEnv()
+    env.check_params(params)
+    keys = episode_keys(seed, episodes)
+    _, states = jax.vmap(env.reset_env, in_axes=(0, None))(keys, params)
+    pos0 = np.asarray(states.pos)
+    goals = np.asarray(states.goal)
+    obstacles = np.asarray(states.obstacles)
+    masks = np.asarray(states.obstacle_mask)
+    radius = float(params.obstacle_radius_m)
+    half = float(params.arena_half_m)
+    drone_r = float(params.drone_radius_m)
+    wps, nwp, found = [], [], []
+    for i in range(episodes):
+        wp, ok = plan_path(pos0[i], goals[i], obstacles[i][masks[i]], radius, half, config, drone_r)
+        padded, k = _pad_waypoints(wp, config.max_waypoints)
+        wps.append(padded)
+        nwp.append(k)
+        found.append(ok)
+    num_steps = int(params.max_steps)
+    metrics, traj = _batched_rollout(env, config, num_steps)(
+        params, keys, jnp.asarray(np.stack(wps), jnp.float32), jnp.asarray(nwp, jnp.int32)
+    )
+    out = {k: np.asarray(v) for k, v in metrics.items()}
+    out["path_found"] = np.asarray(found)
+    out["waypoints"] = np.asarray(nwp)
+    if return_trajectories:
+        out["trajectories"] = np.asarray(traj)
+    return out
+
+
+_ROLLOUT_CACHE: dict[tuple, Any] = {}
+
+
+def _batched_rollout(env: DroneNavEnv, config: AStarPIDConfig, num_steps: int):
+    # a per-process cache of compiled programs keyed by static configuration (not results)
+    key = (env, config, num_steps)
+    if key not in _ROLLOUT_CACHE:
+
+        def run(params, keys, wps, nwp):
+            return jax.vmap(lambda k, w, n: rollout_episode(env, params, k, w, n, num_steps, config))(keys, wps, nwp)
+
+        _ROLLOUT_CACHE[key] = jax.jit(run)
+    return _ROLLOUT_CACHE[key]
+
+
+def summarize(per_episode: dict[str, np.ndarray]) -> dict[str, float]:
+    """Per-seed summary: rates in %, means over all episodes (battery also over successes)."""
+    s = per_episode["success"].astype(bool)
+    out = {
+        "episodes": int(len(s)),
+        "success_pct": 100.0 * float(np.mean(s)),
+        "crash_pct": 100.0 * float(np.mean(per_episode["crash"])),
+        "out_of_bounds_pct": 100.0 * float(np.mean(per_episode["out_of_bounds"])),
+        "depleted_pct": 100.0 * float(np.mean(per_episode["depleted"])),
+        "truncated_pct": 100.0 * float(np.mean(per_episode["truncated"])),
+        "battery_used_pct": float(np.mean(per_episode["battery_used_pct"])),
+        "battery_used_success_pct": float(np.mean(per_episode["battery_used_pct"][s])) if s.any() else math.nan,
+        "reward": float(np.mean(per_episode["episode_return"])),
+        "steps": float(np.mean(per_episode["steps"])),
+        "path_length_m": float(np.mean(per_episode["path_length_m"])),
+        "harvested_energy_mj": 1e3 * float(np.mean(per_episode["harvested_energy_j"])),
+        "climb_fraction": float(np.mean(per_episode["climb_fraction"])),
+        "path_found_pct": 100.0 * float(np.mean(per_episode["path_found"])),
+    }
+    return out
+
+
+def evaluate(
+    seeds: list[int] | tuple[int, ...],
+    episodes: int,
+    params: EnvParams,
+    config: AStarPIDConfig = AStarPIDConfig(),
+    on_seed: Callable[[int, dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Per-seed summaries and mean ± std across seeds (population std, like the paper's ``np.std``).
+
+    ``on_seed(index, summary)`` is called after each seed (progress reporting).
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes = {episodes!r} is invalid; allowed: ≥ 1")
+    if not seeds:
+        raise ValueError("seeds must not be empty")
+    per_seed = []
+    for seed in seeds:
+        summary = summarize(evaluate_seed(int(seed), episodes, params, config))
+        per_seed.append({"seed": int(seed), **summary})
+        if on_seed is not None:
+            on_seed(len(per_seed) - 1, per_seed[-1])
+    keys = [k for k in per_seed[0] if k not in ("seed", "episodes")]
+    agg = {}
+    for k in keys:
+        vals = np.array([r[k] for r in per_seed], dtype=float)
+        agg[k] = {"mean": float(np.nanmean(vals)), "std": float(np.nanstd(vals))}
+    return {"config": asdict(config), "episodes_per_seed": episodes, "per_seed": per_seed, "mean_std": agg}

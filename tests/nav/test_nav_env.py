@@ -1,0 +1,419 @@
+"""Properties of the functional navigation env (piezonav.nav.env)."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from _navtest import mk
+
+from piezonav.nav import env as E
+from piezonav.nav.env import DISC_ACTIONS, REWARD_MODES, DroneNavEnv, make_params, stack_params
+
+KEY = jax.random.PRNGKey(0)
+
+
+# ── parameters ────────────────────────────────────────────────────────────────────────────────────────
+
+
+@pytest.mark.parametrize(
+    "field, value, fragment",
+    [
+        ("num_obstacles", 17, "num_obstacles"),
+        ("num_obstacles", 2.5, "num_obstacles"),
+        ("noise_std", -0.1, "noise_std"),
+        ("wind_std", float("nan"), "wind_std"),
+        ("max_steps", 0, "max_steps"),
+        ("harvest_arms", 5, "harvest_arms"),
+        ("harvest_bonus", 0.5, "harvest_bonus"),
+        ("reward_mode", "bogus", "reward_mode"),
+        ("reward_mode", 4, "reward_mode"),
+        ("drag", 1.0, "drag"),
+        ("goal_bonus", float("inf"), "goal_bonus"),
+        ("dt_s", [0.05, 0.1], "dt_s"),
+    ],
+)
+def test_make_params_rejects_bad_values(field, value, fragment):
+    with pytest.raises(ValueError, match=fragment) as exc:
+        mk(**{field: value})
+    msg = str(exc.value)
+    assert "allowed" in msg and repr(value)[:3] in msg
+
+
+def test_make_params_rejects_unknown_and_bad_tables():
+    with pytest.raises(ValueError, match="unknown EnvParams field"):
+        mk(reward_weight=1.0)
+    with pytest.raises(ValueError, match="harvest_rpm"):
+        make_params(harvest_rpm=[5200, 5000, 9000], harvest_power_w=[1e-5, 1e-5, 1e-5])
+    with pytest.raises(ValueError, match="harvest_power_w"):
+        make_params(harvest_rpm=[5200, 9000], harvest_power_w=[1e-5, -1e-5])
+    with pytest.raises(ValueError, match="harvest_power_w"):
+        make_params(harvest_rpm=[5200, 9000], harvest_power_w=[1e-5])
+    with pytest.raises(ValueError, match="together"):
+        make_params(harvest_rpm=[5200, 9000])
+    with pytest.raises(ValueError, match="rpm_max"):
+        mk(rpm_hover=9000.0, rpm_max=8000.0)
+
+
+def test_make_params_modes_and_table_resampling():
+    for i, name in enumerate(REWARD_MODES):
+        assert int(mk(reward_mode=name).reward_mode) == i == int(mk(reward_mode=i).reward_mode)
+    p = mk()
+    assert p.harvest_rpm.shape == p.harvest_power_w.shape == (E.HARVEST_TABLE_SIZE,)
+    np.testing.assert_allclose(np.diff(np.asarray(p.harvest_rpm)), 3800 / 63, rtol=1e-4)
+    # a 3-point table is resampled onto the uniform grid by linear interpolation
+    np.testing.assert_allclose(
+        p.harvest_power_w, np.interp(np.asarray(p.harvest_rpm), E.PAPER_P3_RPM, E.PAPER_P3_POWER_W), rtol=1e-5
+    )
+    d = E.params_to_dict(mk(reward_mode="standard"))
+    assert d["reward_mode"] == "standard" and d["num_obstacles"] == 8
+
+
+def test_default_table_error_is_clear_without_harvest(monkeypatch):
+    import sys
+
+    E._default_harvest_table.cache_clear()
+    monkeypatch.setitem(sys.modules, "piezonav.harvest", None)
+    try:
+        with pytest.raises(RuntimeError, match="harvest_rpm= and harvest_power_w="):
+            make_params()
+    finally:
+        E._default_harvest_table.cache_clear()
+
+
+# ── reset ─────────────────────────────────────────────────────────────────────────────────────────────
+
+
+def test_reset_world_constraints(env, params):
+    keys = jax.random.split(KEY, 256)
+    obs, st = jax.jit(jax.vmap(env.reset, in_axes=(0, None)))(keys, params)
+    obs, pos, goal = np.asarray(obs), np.asarray(st.pos), np.asarray(st.goal)
+    c, mask = np.asarray(st.obstacles), np.asarray(st.obstacle_mask)
+    assert obs.shape == (256, 17) and obs.dtype == np.float32
+    assert np.all(np.abs(pos) <= 4.0) and np.all(np.abs(goal) <= 4.0)
+    assert np.all(np.linalg.norm(goal - pos, axis=1) >= 4.0)
+    assert np.all(mask.sum(1) == 8) and not mask[:, 8:].any()
+    need = 0.6 + 0.5
+    for k in range(256):
+        cc = c[k][mask[k]]
+        assert np.all(np.linalg.norm(cc - pos[k], axis=1) >= need - 1e-5)
+        assert np.all(np.linalg.norm(cc - goal[k], axis=1) >= need - 1e-5)
+        assert np.all(np.abs(cc) <= 4.0)
+    # observation layout
+    np.testing.assert_allclose(obs[:, :3], (goal - pos) / 10.0, atol=1e-6)
+    np.testing.assert_array_equal(obs[:, 3:6], 0.0)
+    np.testing.assert_array_equal(obs[:, 6], 1.0)
+    np.testing.assert_allclose(obs[:, 7], np.linalg.norm(goal - pos, axis=1) / (10 * math.sqrt(3)), atol=1e-6)
+    assert np.all((obs[:, 8:16] >= 0) & (obs[:, 8:16] <= 1))
+    hover = np.interp(5200, E.PAPER_P3_RPM, E.PAPER_P3_POWER_W) / E.PAPER_P3_POWER_W.max()
+    np.testing.assert_allclose(obs[:, 16], hover, rtol=1e-4)
+    # spread: starts are not all alike
+    assert pos.std(0).min() > 1.5
+
+
+def test_density_sweep_keeps_the_same_world(env):
+    reset = jax.jit(env.reset)
+    _, s4 = reset(KEY, mk(num_obstacles=4))
+    _, s16 = reset(KEY, mk(num_obstacles=16))
+    np.testing.assert_array_equal(s4.pos, s16.pos)
+    np.testing.assert_array_equal(s4.obstacles[:4], s16.obstacles[:4])
+    assert int(s4.obstacle_mask.sum()) == 4 and int(s16.obstacle_mask.sum()) == 16
+    with pytest.raises(ValueError, match="max_obstacles"):
+        DroneNavEnv(max_obstacles=8).check_params(mk(num_obstacles=12))
+
+
+# ── determinism ───────────────────────────────────────────────────────────────────────────────────────
+
+
+def _rollout(env, params, key, n=120):
+    obs, st = env.reset(key, params)
+
+    def body(st, k):
+        ka, ks = jax.random.split(k)
+        a = jax.random.uniform(ka, (3,), minval=-1, maxval=1)
+        obs, st, r, te, tr, info = env.step(ks, st, a, params)
+        return st, (obs, st.pos, r, info["done"])
+
+    _, out = jax.lax.scan(body, st, jax.random.split(key, n))
+    return out
+
+
+def test_same_key_same_trajectory(env):
+    p = mk(noise_std=0.05, wind_std=0.3)
+    f = jax.jit(lambda k: _rollout(env, p, k))
+    a, b, c = f(KEY), f(KEY), f(jax.random.PRNGKey(1))
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert not np.array_equal(a[1], c[1])
+
+
+# ── sensors ───────────────────────────────────────────────────────────────────────────────────────────
+
+
+def _rays(origin, dirs, centers, radius=0.6, half=5.0, rng=4.0, mask=None):
+    centers = np.asarray(centers, np.float32).reshape(-1, 3)
+    mask = np.ones(len(centers), bool) if mask is None else np.asarray(mask)
+    return np.asarray(
+        E.ray_distances(
+            jnp.asarray(origin, jnp.float32),
+            jnp.asarray(dirs, jnp.float32),
+            jnp.asarray(centers),
+            jnp.asarray(mask),
+            jnp.float32(radius),
+            jnp.float32(half),
+            jnp.float32(rng),
+        )
+    )
+
+
+def test_ray_cast_against_analytic_distances():
+    dirs = E.SENSOR_DIRECTIONS
+    # walls only (obstacle masked out), origin (1, 2, -3.5): +x 4, −x 6→4 cap, +y 3, −y 7→4, +z 8.5→4, −z 1.5
+    d = _rays([1, 2, -3.5], dirs, [[0, 0, 0]], mask=[False])
+    np.testing.assert_allclose(d, [4, 4, 3, 4, 4, 1.5], atol=1e-5)
+    d = _rays([1, 2, -3.5], dirs, [[0, 0, 0]], mask=[False], rng=100.0)
+    np.testing.assert_allclose(d, [4, 6, 3, 7, 8.5, 1.5], atol=1e-5)
+    # sphere on the +x axis: surface at 2 − 0.6; off-axis by h: chord formula
+    np.testing.assert_allclose(_rays([0, 0, 0], [[1, 0, 0]], [[2, 0, 0]]), [1.4], atol=1e-5)
+    h = 0.35
+    expect = 2 - math.sqrt(0.6**2 - h**2)
+    np.testing.assert_allclose(_rays([0, 0, 0], [[1, 0, 0]], [[2, h, 0]]), [expect], atol=1e-5)
+    # miss (passes 0.7 m from the centre), behind the ray, inside the sphere
+    np.testing.assert_allclose(_rays([0, 0, 0], [[1, 0, 0]], [[2, 0.7, 0]]), [4.0], atol=1e-5)
+    np.testing.assert_allclose(_rays([0, 0, 0], [[-1, 0, 0]], [[2, 0, 0]]), [4.0], atol=1e-5)
+    np.testing.assert_allclose(_rays([2.1, 0, 0], [[1, 0, 0]], [[2, 0, 0]]), [0.0], atol=1e-6)
+    # diagonal to a corner wall: from origin along (1,1,1)/√3 the first wall is at t = 5√3 → capped
+    u = np.ones(3) / math.sqrt(3)
+    np.testing.assert_allclose(_rays([0, 0, 0], [u], [[0, 0, 0]], mask=[False], rng=20), [5 * math.sqrt(3)], rtol=1e-5)
+    # the nearest of two spheres wins
+    np.testing.assert_allclose(_rays([0, 0, 0], [[0, 1, 0]], [[0, 3, 0], [0, 1.5, 0]]), [0.9], atol=1e-5)
+
+
+def test_env_sensors_goal_and_velocity_rays(env, params):
+    st = env.init_state(params, pos=[0, 0, 0], goal=[0, 3, 0], obstacles=[[0, 2, 0]], vel=[0, 0, 1.0])
+    d = np.asarray(env.sensor_distances_m(st, params))
+    np.testing.assert_allclose(d[:6], [4, 4, 1.4, 4, 4, 4], atol=1e-5)
+    np.testing.assert_allclose(d[6], 1.4, atol=1e-5)  # along the goal direction (+y)
+    np.testing.assert_allclose(d[7], 4.0, atol=1e-5)  # along the velocity (+z): wall at 5 m, capped
+    obs = np.asarray(env.get_obs(st, params))
+    np.testing.assert_allclose(obs[8:16], d / 4.0, atol=1e-6)
+
+
+# ── dynamics, battery, reward: a scripted episode against a NumPy hand computation ────────────────────
+
+
+def _hand_step(pos, vel, goal, battery, a_unit, p, mode, bonus):
+    a = 2.0 * np.clip(a_unit, -1, 1)
+    an = np.linalg.norm(a)
+    rpm = 5200 + min(an / 3.46, 1.0) * 3800
+    pw = np.interp(rpm, np.asarray(p.harvest_rpm), np.asarray(p.harvest_power_w))  # the resampled table
+    db = 0.10 + 0.05 * an - 1.5e-8 * pw * 1e3
+    v = (vel + a * 0.05) * 0.95
+    s = np.linalg.norm(v)
+    v = v * min(1.0, 3.0 / s) if s > 0 else v
+    new = pos + v * 0.05
+    d_prev, d = np.linalg.norm(goal - pos), np.linalg.norm(goal - new)
+    energy_on = mode in ("full", "no_bat_scale")
+    harvest_on = bonus and mode != "standard"
+    r = -0.05 + 2.0 * (d_prev - d) - 0.20 * db * energy_on + 0.02 * pw * 1e3 * harvest_on
+    return new, v, battery - db, r, rpm, pw
+
+
+@pytest.mark.parametrize(
+    "mode, bonus", [("full", 1.0), ("full", 0.0), ("no_energy", 1.0), ("no_bat_scale", 1.0), ("standard", 1.0)]
+)
+def test_scripted_episode_matches_hand_computation(env, mode, bonus):
+    p = mk(reward_mode=mode, harvest_bonus=bonus)
+    start, goal = np.array([-3.0, 0.0, 0.0]), np.array([3.0, 0.5, 0.0])
+    st = env.init_state(p, pos=start, goal=goal, obstacles=[[0.0, 3.0, 0.0]])
+    rng = np.random.default_rng(0)
+    actions = np.concatenate([np.tile([1.0, 0.1, 0.0], (20, 1)), rng.uniform(-1.5, 1.5, (40, 3))])
+    step = jax.jit(env.step_env)
+    pos, vel, bat = start.copy(), np.zeros(3), 100.0
+    harvest, climb, path, ret = 0.0, 0, 0.0, 0.0
+    for t, a in enumerate(actions):
+        obs, st, r, term, trunc, info = step(jax.random.PRNGKey(t), st, jnp.asarray(a, jnp.float32), p)
+        new, vel, bat, r_hand, rpm, pw = _hand_step(pos, vel, goal, bat, a, p, mode, bonus)
+        harvest += pw * 0.05
+        climb += rpm >= 7100
+        path += np.linalg.norm(new - pos)
+        ret += r_hand
+        pos = new
+        np.testing.assert_allclose(np.asarray(st.pos), pos, atol=2e-5)
+        np.testing.assert_allclose(np.asarray(st.vel), vel, atol=2e-5)
+        np.testing.assert_allclose(float(st.battery), bat, atol=2e-4)
+        np.testing.assert_allclose(float(r), r_hand, atol=2e-4)
+        assert not bool(term) and not bool(trunc)
+    np.testing.assert_allclose(float(info["battery_used_pct"]), 100.0 - bat, atol=2e-4)
+    np.testing.assert_allclose(float(info["harvested_energy_j"]), harvest, rtol=1e-4)
+    np.testing.assert_allclose(float(info["climb_fraction"]), climb / len(actions), atol=1e-6)
+    np.testing.assert_allclose(float(info["path_length_m"]), path, rtol=1e-4)
+    np.testing.assert_allclose(float(info["episode_return"]), ret, atol=5e-3)
+    assert int(info["steps"]) == len(actions)
+    assert 0 < climb < len(actions)
+
+
+def test_harvest_effect_is_tiny_and_scales_with_arms(env):
+    p1, p4 = mk(harvest_arms=1), mk(harvest_arms=4)
+    st = env.init_state(p1, pos=[0, 0, 0], goal=[3, 0, 0])
+    full = jnp.ones(3)
+    _, s1, *_ = env.step_env(KEY, st, full, p1)
+    _, s4, *_ = env.step_env(KEY, st, full, p4)
+    np.testing.assert_allclose(float(s4.power_w), 4 * float(s1.power_w), rtol=1e-6)
+    np.testing.assert_allclose(float(s1.power_w), E.PAPER_P3_POWER_W[-1], rtol=1e-5)  # 9,000 RPM: max throttle
+    # the credit is ~1e-9 %/step against ~0.27 %/step of drain: invisible in float32 battery arithmetic
+    drain = 0.10 + 0.05 * 2 * math.sqrt(3)
+    credit = 1.5e-8 * 4 * E.PAPER_P3_POWER_W[-1] * 1e3
+    assert credit / drain < 1e-7
+    np.testing.assert_allclose(100 - float(s4.battery), drain - credit, atol=1e-5)
+
+
+def test_discrete_actions_follow_paper_order(params):
+    paper = np.array([[a, b, c] for a in [-1.0, 0.0, 1.0] for b in [-1.0, 0.0, 1.0] for c in [-1.0, 0.0, 1.0]])
+    np.testing.assert_array_equal(DISC_ACTIONS, paper)
+    denv = DroneNavEnv(discrete=True)
+    acc = jax.vmap(lambda i: denv.accel_from_action(i, params))(jnp.arange(27))
+    np.testing.assert_allclose(acc, 2.0 * paper)
+    assert denv.num_actions == 27 and denv.observation_size == 17
+
+
+# ── termination, truncation, auto-reset ───────────────────────────────────────────────────────────────
+
+
+def _fly(env, p, st, action, n):
+    step = jax.jit(env.step_env)
+    for t in range(n):
+        obs, st, r, term, trunc, info = step(jax.random.PRNGKey(t), st, jnp.asarray(action, jnp.float32), p)
+        if bool(info["done"]):
+            return t + 1, r, term, trunc, info
+    raise AssertionError("episode did not end")
+
+
+def _outcome(info):
+    return [k for k in ("success", "crash", "out_of_bounds", "depleted") if bool(info[k])]
+
+
+def test_crash_terminates_with_penalty(env, params):
+    st = env.init_state(params, pos=[0, 0, 0], goal=[0, 4, 0], obstacles=[[1.5, 0, 0]])
+    n, r, term, trunc, info = _fly(env, params, st, [1, 0, 0], 100)
+    assert bool(term) and not bool(trunc) and _outcome(info) == ["crash"]
+    assert float(r) < -99.0
+
+
+def test_out_of_bounds_terminates(env, params):
+    st = env.init_state(params, pos=[0, 0, 4.5], goal=[0, 4, 0])
+    n, r, term, trunc, info = _fly(env, params, st, [0, 0, 1], 100)
+    assert bool(term) and _outcome(info) == ["out_of_bounds"] and float(r) < -99.0
+
+
+@pytest.mark.parametrize("mode, scaled", [("full", True), ("no_energy", True), ("no_bat_scale", False), ("standard", False)])
+def test_success_bonus_battery_scaling(env, mode, scaled):
+    p = mk(reward_mode=mode, harvest_bonus=0.0)
+    st = env.init_state(p, pos=[0, 0, 0], goal=[0.7, 0, 0])
+    _, r, term, trunc, info = _fly(env, p, st, [1, 0, 0], 50)
+    assert _outcome(info) == ["success"] and bool(term)
+    final = 100.0 - float(info["battery_used_pct"])
+    bonus = 200.0 * (1 + 0.5 * final / 100) if scaled else 200.0
+    assert abs(float(r) - bonus) < 1.0  # the step terms are < 1 in total
+
+
+def test_depletion_and_truncation(env):
+    p = mk(battery_init_pct=0.25)
+    st = env.init_state(p, pos=[0, 0, 0], goal=[0, 4, 0])
+    n, r, term, trunc, info = _fly(env, p, st, [0, 0, 0], 10)  # hover drains 0.10 %/step
+    assert n == 3 and _outcome(info) == ["depleted"] and bool(term) and not bool(trunc)
+    np.testing.assert_allclose(float(r), -0.05 - 0.20 * 0.10 + 0.02 * 0.0342 - 50.0, atol=1e-3)
+    p = mk(max_steps=7)
+    st = env.init_state(p, pos=[0, 0, 0], goal=[0, 4, 0])
+    n, r, term, trunc, info = _fly(env, p, st, [0, 0, 0], 10)
+    assert n == 7 and bool(trunc) and not bool(term) and _outcome(info) == []
+
+
+def test_crash_takes_priority_over_goal(env, params):
+    # one step (0.147 m at 3 m/s) enters both the goal sphere and an obstacle: a crash only
+    st = env.init_state(params, pos=[-0.25, 0, 0], vel=[3, 0, 0], goal=[0.3, 0, 0], obstacles=[[0.45, 0, 0]])
+    n, r, term, trunc, info = _fly(env, params, st, [1, 0, 0], 1)
+    assert n == 1 and _outcome(info) == ["crash"] and float(r) < -99.0
+
+
+def test_step_auto_resets(env, params):
+    st = env.init_state(params, pos=[0, 0, 0], goal=[0.502, 0, 0])  # the first step moves 4.75 mm
+    k = jax.random.PRNGKey(7)
+    obs, new, r, term, trunc, info = jax.jit(env.step)(k, st, jnp.array([1.0, 0, 0]), params)
+    assert bool(info["done"]) and bool(term) and bool(info["success"])
+    k_step, k_reset = jax.random.split(k)
+    obs_re, st_re = jax.jit(env.reset)(k_reset, params)
+    obs_fin, st_fin, *_ = jax.jit(env.step_env)(k_step, st, jnp.array([1.0, 0, 0]), params)
+    np.testing.assert_allclose(obs, obs_re, atol=1e-6)
+    np.testing.assert_allclose(new.pos, st_re.pos, atol=1e-6)
+    assert int(new.time) == 0
+    np.testing.assert_allclose(info["final_obs"], obs_fin, atol=1e-6)
+    assert int(info["steps"]) == 1
+    # not done: the step continues the episode
+    obs2, new2, _, _, _, info2 = jax.jit(env.step)(k, st_re, jnp.zeros(3), params)
+    assert not bool(info2["done"]) and int(new2.time) == 1
+    np.testing.assert_allclose(obs2, info2["final_obs"], atol=1e-6)
+
+
+def test_info_keys(env, params):
+    _, st = env.reset(KEY, params)
+    info = env.step(KEY, st, jnp.zeros(3), params)[-1]
+    expected = {
+        "done",
+        "success",
+        "crash",
+        "out_of_bounds",
+        "depleted",
+        "battery_used_pct",
+        "harvested_energy_j",
+        "climb_fraction",
+        "path_length_m",
+        "steps",
+        "episode_return",
+        "final_obs",
+    }
+    assert set(info) == expected
+
+
+# ── vmap over params ──────────────────────────────────────────────────────────────────────────────────
+
+
+def test_vmap_over_params_equals_separate_runs(env):
+    variants = [
+        mk(),
+        mk(reward_mode="standard", harvest_bonus=0.0),
+        mk(num_obstacles=16, noise_std=0.1),
+        mk(num_obstacles=4, wind_std=0.5, harvest_arms=4, reward_mode="no_bat_scale"),
+    ]
+    batch = stack_params(variants)
+    f = jax.jit(lambda p: _rollout(env, p, KEY, n=200))
+    together = jax.jit(jax.vmap(lambda p: _rollout(env, p, KEY, n=200)))(batch)
+    for i, p in enumerate(variants):
+        alone = f(p)
+        for x, y in zip(alone, together, strict=True):
+            np.testing.assert_allclose(np.asarray(x), np.asarray(y)[i], rtol=1e-5, atol=1e-5)
+    # the variants really differ
+    assert not np.allclose(np.asarray(together[2])[0], np.asarray(together[2])[1])
+
+
+def test_vmap_over_keys_and_discrete(params):
+    denv = DroneNavEnv(discrete=True)
+    keys = jax.random.split(KEY, 8)
+    obs, st = jax.jit(jax.vmap(denv.reset, in_axes=(0, None)))(keys, params)
+    acts = jnp.arange(8) * 3
+    out = jax.jit(jax.vmap(denv.step, in_axes=(0, 0, 0, None)))(keys, st, acts, params)
+    assert out[0].shape == (8, 17) and out[2].shape == (8,)
+    assert all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves(out))
+
+
+def test_hashed_draws_are_uniform_and_normal():
+    u = np.asarray(jax.vmap(lambda k: E.hashed_uniform(k, 64))(jax.random.split(KEY, 2000))).ravel()
+    assert abs(u.mean() - 0.5) < 0.005 and abs(u.var() - 1 / 12) < 0.002 and u.min() >= 0 and u.max() < 1
+    hist = np.histogram(u, bins=16, range=(0, 1))[0] / u.size
+    assert np.all(np.abs(hist - 1 / 16) < 0.004)
+    z = np.asarray(jax.vmap(lambda k: E.hashed_normal(k, 11))(jax.random.split(KEY, 20000))).ravel()
+    assert abs(z.mean()) < 0.02 and abs(z.std() - 1) < 0.02 and np.isfinite(z).all()
+    # neighbouring keys are uncorrelated
+    a = np.asarray(jax.vmap(lambda k: E.hashed_uniform(k, 8))(jax.random.split(KEY, 4000)))
+    assert abs(np.corrcoef(a[:-1, 0], a[1:, 0])[0, 1]) < 0.05
