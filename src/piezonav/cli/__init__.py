@@ -14,9 +14,10 @@ from threadpoolctl import threadpool_limits
 
 from piezonav.cli import harvest as _harvest
 from piezonav.cli import nav as _nav
+from piezonav.cli import agents as _agents
 
 # Each module exposes ``register(subparsers)``; later layers add theirs here.
-_COMMAND_MODULES = [_harvest, _nav]
+_COMMAND_MODULES = [_harvest, _nav, _agents]
 
 
 def build_parser() -> argparse.ArgumentParser:

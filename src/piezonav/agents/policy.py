@@ -1,0 +1,168 @@
+"""Deployable policies: save/load the actor, deterministic action, ONNX export, latency.
+
+A saved policy is one ``.npz`` holding the actor's weights (keys ``params/Dense_i/kernel`` …) and a
+``meta`` JSON record (algorithm, its config, observation/action sizes). The deterministic action is
+the one used in evaluation: SAC tanh(mean), PPO clip(tanh-mean), DQN argmax Q.
+
+The ONNX graph is built directly from the weights with the ``onnx`` helper API
+(Gemm/Relu layers plus the algorithm's head), so it has no dependency on any exporter; input
+``obs`` (float32 ``[N, observation_size]``), output ``action`` (float32 ``[N, action_size]``, or int64
+``[N]`` for DQN).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import traverse_util
+
+from piezonav.agents.common import jsonable
+from piezonav.agents.networks import mlp_layers
+from piezonav.agents.runner import config_to_dict, get_algorithm, make_config
+
+POLICY_FORMAT = "piezonav-policy/1"
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """The env sizes a policy needs (stands in for the env object)."""
+
+    observation_size: int
+    action_size: int
+    num_actions: int
+    discrete: bool
+
+    @classmethod
+    def of(cls, env) -> EnvSpec:
+        return cls(int(env.observation_size), int(env.action_size), int(getattr(env, "num_actions", 0)),
+                   bool(env.discrete))
+
+
+@dataclass
+class Policy:
+    algo: str
+    config: Any
+    spec: EnvSpec
+    params: Any
+
+    def __post_init__(self):
+        mod = get_algorithm(self.algo)
+        self._act = jax.jit(lambda p, o: mod.deterministic_action(self.config, self.spec, p, o))
+
+    def act(self, obs) -> np.ndarray:
+        """Deterministic action for one observation ``(obs_size,)`` or a batch ``(N, obs_size)``."""
+        return np.asarray(self._act(self.params, jnp.asarray(obs, jnp.float32)))
+
+
+def save_policy(path: str, policy: Policy) -> None:
+    flat = traverse_util.flatten_dict(jax.device_get(policy.params), sep="/")
+    meta = {"format": POLICY_FORMAT, "algo": policy.algo, "config": config_to_dict(policy.config),
+            "spec": policy.spec.__dict__}
+    arrays = {k: np.asarray(v) for k, v in flat.items()}
+    arrays["meta"] = np.frombuffer(json.dumps(jsonable(meta)).encode(), dtype=np.uint8)
+    tmp = f"{path}.tmp-{os.getpid()}"
+    with open(tmp, "wb") as f:
+        np.savez(f, **arrays)
+    os.replace(tmp, path)
+
+
+def load_policy(path: str) -> Policy:
+    try:
+        with np.load(path) as z:
+            files = dict(z.items())
+    except Exception as exc:  # noqa: BLE001
+        raise ValueError(f"{path}: not a readable policy file ({exc})") from exc
+    if "meta" not in files:
+        raise ValueError(f"{path}: not a piezonav policy file")
+    meta = json.loads(files.pop("meta").tobytes().decode())
+    if meta.get("format") != POLICY_FORMAT:
+        raise ValueError(f"{path}: unknown policy format {meta.get('format')!r}")
+    params = traverse_util.unflatten_dict({k: jnp.asarray(v) for k, v in files.items()}, sep="/")
+    return Policy(meta["algo"], make_config(meta["algo"], meta["config"]), EnvSpec(**meta["spec"]), params)
+
+
+# ── ONNX ────────────────────────────────────────────────────────────────────────────────────────
+
+def to_onnx(policy: Policy):
+    """The policy's deterministic action as an ``onnx.ModelProto`` (requires the ``onnx`` extra)."""
+    try:
+        import onnx
+        from onnx import TensorProto, helper, numpy_helper
+    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+        raise ValueError("ONNX export needs the 'onnx' extra: pip install 'piezonav[onnx]'") from exc
+
+    inits, nodes, x = [], [], "obs"
+    layers = mlp_layers(policy.params)
+    for i, (w, b) in enumerate(layers):
+        inits += [numpy_helper.from_array(w.astype(np.float32), f"W{i}"),
+                  numpy_helper.from_array(b.astype(np.float32), f"b{i}")]
+        nodes.append(helper.make_node("Gemm", [x, f"W{i}", f"b{i}"], [f"h{i}"]))
+        x = f"h{i}"
+        if i < len(layers) - 1:
+            nodes.append(helper.make_node("Relu", [x], [f"r{i}"]))
+            x = f"r{i}"
+    n_act = policy.spec.action_size
+    if policy.algo == "sac":     # first half of the output is the mean; action = tanh(mean)
+        inits += [numpy_helper.from_array(np.array([0], np.int64), "s0"),
+                  numpy_helper.from_array(np.array([n_act], np.int64), "s1"),
+                  numpy_helper.from_array(np.array([1], np.int64), "ax")]
+        nodes += [helper.make_node("Slice", [x, "s0", "s1", "ax"], ["mean"]),
+                  helper.make_node("Tanh", ["mean"], ["action"])]
+        out = helper.make_tensor_value_info("action", TensorProto.FLOAT, ["N", n_act])
+    elif policy.algo == "ppo":   # tanh mean, already inside [−1, 1]
+        nodes.append(helper.make_node("Tanh", [x], ["action"]))
+        out = helper.make_tensor_value_info("action", TensorProto.FLOAT, ["N", n_act])
+    else:                        # dqn: greedy action index
+        nodes.append(helper.make_node("ArgMax", [x], ["action"], axis=1, keepdims=0))
+        out = helper.make_tensor_value_info("action", TensorProto.INT64, ["N"])
+    inp = helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["N", policy.spec.observation_size])
+    graph = helper.make_graph(nodes, f"piezonav_{policy.algo}_actor", [inp], [out], initializer=inits)
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)],
+                              producer_name="piezonav")
+    model.ir_version = min(model.ir_version, 9)
+    onnx.checker.check_model(model)
+    return model
+
+
+def export_onnx(policy: Policy, path: str) -> None:
+    model = to_onnx(policy)
+    data = model.SerializeToString()
+    tmp = f"{path}.tmp-{os.getpid()}"
+    with open(tmp, "wb") as f:
+        f.write(data)
+    os.replace(tmp, path)
+
+
+def onnx_session(path_or_model):
+    """An onnxruntime CPU session (single-threaded: single-observation inference)."""
+    try:
+        import onnxruntime as ort
+    except ImportError as exc:  # pragma: no cover
+        raise ValueError("ONNX inference needs the 'onnx' extra: pip install 'piezonav[onnx]'") from exc
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = 1
+    opts.inter_op_num_threads = 1
+    src = path_or_model if isinstance(path_or_model, str) else path_or_model.SerializeToString()
+    return ort.InferenceSession(src, opts, providers=["CPUExecutionProvider"])
+
+
+def measure_latency(fn, obs: np.ndarray, repeats: int = 2000, warmup: int = 50) -> dict:
+    """Median/p90 wall time of ``fn(obs)`` for a single observation, in milliseconds."""
+    for _ in range(warmup):
+        fn(obs)
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn(obs)
+        times.append((time.perf_counter() - t) * 1e3)
+    times.sort()
+    return {"median_ms": statistics.median(times), "p90_ms": times[int(0.9 * len(times))],
+            "repeats": repeats}

@@ -1,0 +1,206 @@
+"""Proximal Policy Optimisation (Schulman et al. 2017), paper §3.4.2, PureJaxRL ``ppo.py`` shape.
+
+Per seed, ``num_envs`` envs run ``num_steps`` steps (one rollout = ``num_envs·num_steps`` transitions),
+then ``update_epochs`` passes of ``num_minibatches`` minibatches of the clipped surrogate + value loss.
+
+Choices the paper leaves open (documented defaults, all overridable): 4 envs × 512 steps = 2,048
+transitions per rollout, 10 epochs, 32 minibatches of 64 (Stable-Baselines3's defaults), value
+coefficient 0.5, global-norm gradient clipping 0.5, per-minibatch advantage normalisation, separate
+actor and critic MLPs (paper) trained with one Adam.
+
+* Policy: Gaussian with mean tanh(MLP(s)) (paper) and a fixed, state-independent log σ = −0.5 (paper);
+  the env receives the sample clipped to [−1, 1], the log-probability is that of the unclipped
+  sample. With σ fixed the entropy bonus (coefficient 0.01) is a constant and has no gradient; it is
+  kept in the loss for fidelity and becomes active if ``learn_log_std`` is set.
+* GAE(λ): δ_t = r_t + γ·(1 − terminated_t)·V(s′_t) − V(s_t), with s′_t = ``info["final_obs"]`` at an
+  episode end (a time-limit truncation bootstraps from the true last state), and
+  Â_t = δ_t + γλ·(1 − done_t)·Â_{t+1}; returns R_t = Â_t + V(s_t).
+
+Observations as given by the env; rewards multiplied by ``reward_scale`` (default 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import optax
+from flax import struct
+
+from piezonav.agents.common import check, check_common, episode_log
+from piezonav.agents.networks import MLP, gaussian_log_prob
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    hidden: tuple[int, ...] = (128, 128)
+    lr: float = 3e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_eps: float = 0.2
+    log_std: float = -0.5          # fixed (paper); initial value if learn_log_std
+    learn_log_std: bool = False
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
+    num_envs: int = 4
+    num_steps: int = 512
+    update_epochs: int = 10
+    num_minibatches: int = 32
+    max_grad_norm: float = 0.5     # 0 = no clipping
+    normalize_advantages: bool = True
+    reward_scale: float = 1.0
+
+    def __post_init__(self):
+        check_common(self)
+        check(0.0 <= self.gae_lambda <= 1.0, "gae_lambda", self.gae_lambda, "[0, 1]")
+        check(self.clip_eps > 0, "clip_eps", self.clip_eps, "> 0")
+        for name in ("num_envs", "num_steps", "update_epochs", "num_minibatches"):
+            check(getattr(self, name) >= 1, name, getattr(self, name), ">= 1")
+        check((self.num_envs * self.num_steps) % self.num_minibatches == 0, "num_minibatches",
+              self.num_minibatches, "a divisor of num_envs*num_steps")
+        check(self.max_grad_norm >= 0, "max_grad_norm", self.max_grad_norm, ">= 0")
+
+
+Config = PPOConfig
+
+
+@struct.dataclass
+class PPOState:
+    params: dict              # {"actor": ..., "critic": ..., "log_std": (action_size,)}
+    opt_state: optax.OptState
+    env_state: object         # batched over num_envs
+    obs: jnp.ndarray          # (num_envs, obs_size)
+    key: jnp.ndarray
+    step: jnp.ndarray         # env steps taken (all envs of this seed)
+
+
+def steps_per_iteration(cfg: PPOConfig) -> int:
+    return cfg.num_envs * cfg.num_steps
+
+
+def actor_network(cfg: PPOConfig, env) -> MLP:
+    return MLP(out=env.action_size, hidden=cfg.hidden, out_scale=0.01)
+
+
+def _critic(cfg: PPOConfig) -> MLP:
+    return MLP(out=1, hidden=cfg.hidden, out_scale=1.0)
+
+
+def _optimizer(cfg: PPOConfig):
+    adam = optax.adam(cfg.lr, eps=1e-5)
+    return optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm), adam) if cfg.max_grad_norm > 0 else adam
+
+
+def _mean(cfg, env, actor_params, obs):
+    return jnp.tanh(actor_network(cfg, env).apply(actor_params, obs))
+
+
+def deterministic_action(cfg: PPOConfig, env, actor_params, obs):
+    return jnp.clip(_mean(cfg, env, actor_params, obs), -1.0, 1.0)
+
+
+def policy_params(state: PPOState):
+    return state.params["actor"]
+
+
+def gae(rewards, values, next_values, terminated, dones, gamma: float, lam: float):
+    """Generalised advantage estimates and returns for time-major arrays ``(T, ...)``.
+
+    ``next_values[t]`` is V of the state that followed step t (the finished episode's last state
+    where ``dones[t]``); ``terminated`` zeroes the bootstrap, ``dones`` cuts the λ-recursion.
+    """
+    terminated = jnp.asarray(terminated, jnp.float32)
+    dones = jnp.asarray(dones, jnp.float32)
+    deltas = rewards + gamma * (1.0 - terminated) * next_values - values
+
+    def body(adv_next, x):
+        delta, done = x
+        adv = delta + gamma * lam * (1.0 - done) * adv_next
+        return adv, adv
+
+    _, adv = jax.lax.scan(body, jnp.zeros_like(deltas[0]), (deltas, dones), reverse=True)
+    return adv, adv + values
+
+
+def init(cfg: PPOConfig, env, key, env_params) -> PPOState:
+    if env.discrete:
+        raise ValueError("PPO here is the continuous-action variant; use discrete=False")
+    k_a, k_c, k_env, key = jax.random.split(key, 4)
+    obs, env_state = jax.vmap(env.reset, in_axes=(0, None))(jax.random.split(k_env, cfg.num_envs),
+                                                            env_params)
+    params = {"actor": actor_network(cfg, env).init(k_a, obs[0]),
+              "critic": _critic(cfg).init(k_c, obs[0]),
+              "log_std": jnp.full((env.action_size,), cfg.log_std, jnp.float32)}
+    return PPOState(params=params, opt_state=_optimizer(cfg).init(params), env_state=env_state, obs=obs,
+                    key=key, step=jnp.int32(0))
+
+
+def _log_std(cfg, params):
+    return params["log_std"] if cfg.learn_log_std else jax.lax.stop_gradient(params["log_std"])
+
+
+def iteration(cfg: PPOConfig, env, s: PPOState, env_params):
+    """One rollout of ``num_envs × num_steps`` transitions followed by the PPO update."""
+    critic = _critic(cfg)
+    log_std = s.params["log_std"]
+
+    def env_step(carry, _):
+        env_state, obs, key = carry
+        key, k_act, k_env = jax.random.split(key, 3)
+        mean = _mean(cfg, env, s.params["actor"], obs)
+        u = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape)
+        logp = gaussian_log_prob(u, mean, log_std)
+        obs2, env_state, reward, terminated, truncated, info = jax.vmap(
+            env.step, in_axes=(0, 0, 0, None))(jax.random.split(k_env, cfg.num_envs), env_state,
+                                               jnp.clip(u, -1.0, 1.0), env_params)
+        real_next = jnp.where(info["done"][:, None], info["final_obs"], obs2)
+        out = dict(obs=obs, action=u, logp=logp, reward=jnp.asarray(reward, jnp.float32) * cfg.reward_scale,
+                   terminated=terminated, done=info["done"], next_obs=real_next, log=episode_log(info))
+        return (env_state, obs2, key), out
+
+    (env_state, obs, key), traj = jax.lax.scan(env_step, (s.env_state, s.obs, s.key), None, cfg.num_steps)
+    values = critic.apply(s.params["critic"], traj["obs"])[..., 0]
+    next_values = critic.apply(s.params["critic"], traj["next_obs"])[..., 0]
+    adv, returns = gae(traj["reward"], values, next_values, traj["terminated"], traj["done"],
+                       cfg.gamma, cfg.gae_lambda)
+
+    n = cfg.num_envs * cfg.num_steps
+    batch = jax.tree.map(lambda x: x.reshape((n, *x.shape[2:])),
+                         dict(obs=traj["obs"], action=traj["action"], logp=traj["logp"], adv=adv,
+                              returns=returns))
+    opt = _optimizer(cfg)
+
+    def loss_fn(params, mb):
+        mean = _mean(cfg, env, params["actor"], mb["obs"])
+        ls = _log_std(cfg, params)
+        logp = gaussian_log_prob(mb["action"], mean, ls)
+        ratio = jnp.exp(logp - mb["logp"])
+        a = mb["adv"]
+        if cfg.normalize_advantages:
+            a = (a - a.mean()) / (a.std() + 1e-8)
+        pg = -jnp.mean(jnp.minimum(ratio * a, jnp.clip(ratio, 1 - cfg.clip_eps, 1 + cfg.clip_eps) * a))
+        v = critic.apply(params["critic"], mb["obs"])[..., 0]
+        vf = 0.5 * jnp.mean((v - mb["returns"]) ** 2)
+        entropy = jnp.sum(ls + 0.5 * (1.0 + jnp.log(2 * jnp.pi)))
+        return pg + cfg.vf_coef * vf - cfg.ent_coef * entropy
+
+    def epoch(carry, _):
+        params, opt_state, key = carry
+        key, k_perm = jax.random.split(key)
+        perm = jax.random.permutation(k_perm, n)
+        mbs = jax.tree.map(lambda x: x[perm].reshape((cfg.num_minibatches, -1, *x.shape[1:])), batch)
+
+        def minibatch(c, mb):
+            p, o = c
+            g = jax.grad(loss_fn)(p, mb)
+            upd, o = opt.update(g, o, p)
+            return (optax.apply_updates(p, upd), o), None
+
+        (params, opt_state), _ = jax.lax.scan(minibatch, (params, opt_state), mbs)
+        return (params, opt_state, key), None
+
+    (params, opt_state, key), _ = jax.lax.scan(epoch, (s.params, s.opt_state, key), None, cfg.update_epochs)
+    log = jax.tree.map(jnp.sum, traj["log"])
+    return s.replace(params=params, opt_state=opt_state, env_state=env_state, obs=obs, key=key,
+                     step=s.step + n), log

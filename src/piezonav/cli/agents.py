@@ -1,0 +1,186 @@
+"""``piezonav train`` and ``piezonav evaluate``: DRL agents on the navigation env (paper §3.4–3.5).
+
+Thin: parses, builds the env from the run's recorded env spec, calls :mod:`piezonav.agents.rundir`,
+prints. The env spec (``{"name": "nav", "params": {...}}``) is stored in the run's config.json, so
+``evaluate`` needs nothing but the run directory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+from piezonav.cli.output import format_table, print_json
+
+ENV_NAMES = ("nav", "pendulum", "cartpole")
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        seeds = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds must be comma-separated integers, got {text!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"seeds must be distinct non-negative integers, got {text!r}")
+    return seeds
+
+
+def _override(text: str) -> tuple[str, object]:
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"--set expects NAME=VALUE, got {text!r}")
+    k, v = text.split("=", 1)
+    try:
+        val = json.loads(v)
+    except json.JSONDecodeError:
+        val = v
+    return k.strip(), val
+
+
+def register(subparsers) -> None:
+    t = subparsers.add_parser(
+        "train", help="train DQN / PPO / SAC over several seeds in one jitted, vmapped program",
+        description="Train an agent on all seeds at once; checkpoints between chunks, resumes a killed run "
+                    "when run again with the same arguments, then evaluates (40 episodes per seed, "
+                    "deterministic policy, env seeds + 9999).")
+    t.add_argument("--algo", required=True, choices=("dqn", "ppo", "sac"))
+    t.add_argument("--seeds", type=_seeds, default=[42, 123, 456, 789, 1011], help="comma-separated seeds")
+    t.add_argument("--steps", type=int, default=200_000, help="env steps per seed (default 200000)")
+    t.add_argument("--reward-mode", default="full", choices=("full", "no_energy", "no_bat_scale", "standard"))
+    t.add_argument("--harvest-bonus", action=argparse.BooleanOptionalAction, default=True,
+                   help="include the harvest bonus in the reward (default on, as the env)")
+    t.add_argument("--noise", type=float, default=0.0, help="sensor noise std, fraction of range (default 0)")
+    t.add_argument("--wind", type=float, default=0.0, help="wind acceleration std, m/s² (default 0)")
+    t.add_argument("--obstacles", type=int, default=8, help="obstacles per episode (default 8, ≤ 16)")
+    t.add_argument("--env", default="nav", choices=ENV_NAMES,
+                   help="nav (default) or a reference task for checks; nav options apply to nav only")
+    t.add_argument("--set", dest="overrides", type=_override, action="append", default=[],
+                   metavar="NAME=VALUE", help="override an agent hyperparameter, e.g. --set lr=1e-3 "
+                   "--set hidden=[64,64] (repeatable)")
+    t.add_argument("--curve-every", type=int, default=5_000, help="env steps per learning-curve point")
+    t.add_argument("--checkpoint-every", type=int, default=20_000, help="env steps per checkpoint chunk")
+    t.add_argument("--episodes", type=int, default=40, help="evaluation episodes per seed (default 40)")
+    t.add_argument("--out", required=True, help="run directory, e.g. runs/sac_full")
+    t.add_argument("--json", action="store_true", help="print the final metrics as JSON")
+    t.set_defaults(handler=cmd_train)
+
+    e = subparsers.add_parser("evaluate", help="evaluate a trained run (40 episodes per seed, seed + 9999)")
+    e.add_argument("run_dir")
+    e.add_argument("--episodes", type=int, default=40, help="evaluation episodes per seed (default 40)")
+    e.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    e.set_defaults(handler=cmd_evaluate)
+
+
+def build_env(env_spec: dict, algo: str):
+    """(env, params) from a recorded env spec ``{"name": ..., "params": {...}}``."""
+    name, params = env_spec.get("name"), dict(env_spec.get("params", {}))
+    if name == "nav":
+        from piezonav.nav.env import DroneNavEnv, make_params
+        env = DroneNavEnv(discrete=(algo == "dqn"))
+        p = make_params(**params)
+        env.check_params(p)
+        return env, p
+    from piezonav.agents.reference_envs import CartPole, Pendulum
+    if name == "pendulum":
+        return Pendulum(), Pendulum().default_params()
+    if name == "cartpole":
+        return CartPole(), CartPole().default_params()
+    raise ValueError(f"env = {name!r} is invalid; allowed: {', '.join(ENV_NAMES)}")
+
+
+def _env_spec(args) -> dict:
+    if args.env != "nav":
+        return {"name": args.env, "params": {}}
+    return {"name": "nav", "params": {"reward_mode": args.reward_mode,
+                                      "harvest_bonus": 1.0 if args.harvest_bonus else 0.0,
+                                      "noise_std": args.noise, "wind_std": args.wind,
+                                      "num_obstacles": args.obstacles}}
+
+
+def _fmt_s(s: float) -> str:
+    if not math.isfinite(s):
+        return "?"
+    s = int(round(s))
+    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
+
+
+def _progress_printer(algo: str):
+    tty = sys.stderr.isatty()
+
+    def show(d: dict) -> None:
+        frac = d["steps_done"] / max(d["total_steps"], 1)
+        bar = "#" * int(24 * frac) + "-" * (24 - int(24 * frac))
+        parts = [f"[{algo}] [{bar}] {d['steps_done']:,}/{d['total_steps']:,} steps"]
+        if "success" in d:
+            parts.append(f"success {100 * d['success']:.1f}%")
+        parts.append(f"return {d.get('episode_return', float('nan')):.1f}")
+        if "battery_used_pct" in d:
+            parts.append(f"battery {d['battery_used_pct']:.1f}%")
+        parts.append(f"ETA {_fmt_s(d['eta_s'])}")
+        print(("\r" if tty else "") + " | ".join(parts), end="" if tty else "\n", file=sys.stderr, flush=True)
+        if tty and d["steps_done"] >= d["total_steps"]:
+            print(file=sys.stderr)
+
+    return show
+
+
+def _check_counts(args) -> None:
+    for name in ("steps", "curve_every", "checkpoint_every", "episodes"):
+        v = getattr(args, name, None)
+        if v is not None and v < 1:
+            raise ValueError(f"--{name.replace('_', '-')} = {v} is invalid; allowed: ≥ 1")
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    _check_counts(args)
+    from piezonav.agents.runner import enable_cpu_devices
+    enable_cpu_devices()                 # before JAX starts: one host device per core
+    from piezonav.agents import rundir, runner
+
+    cfg = runner.make_config(args.algo, dict(args.overrides))
+    spec = _env_spec(args)
+    env, params = build_env(spec, args.algo)
+    t0 = time.perf_counter()
+    out = rundir.train_run(args.out, args.algo, env, params, args.seeds, args.steps, cfg, env_spec=spec,
+                           curve_every=args.curve_every, checkpoint_every=args.checkpoint_every,
+                           eval_episodes=args.episodes, progress=_progress_printer(args.algo))
+    if out["status"] == "done":
+        print(f"piezonav: {args.out} is already trained; showing its metrics", file=sys.stderr)
+    else:
+        print(f"piezonav: trained {args.algo} in {time.perf_counter() - t0:.1f} s -> {args.out}",
+              file=sys.stderr)
+    _print_metrics(out["metrics"], args.json)
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    _check_counts(args)
+    from piezonav.agents.runner import enable_cpu_devices
+    enable_cpu_devices()
+    from piezonav.agents import rundir
+
+    conf = rundir.read_config(args.run_dir)
+    env, params = build_env(conf["env"], conf["algo"])
+    metrics = rundir.evaluate_run(args.run_dir, env, params, episodes=args.episodes)
+    _print_metrics(metrics, args.json)
+    return 0
+
+
+_COLUMNS = (("success_rate", "success_%", 100.0), ("battery_used_pct_mean", "battery_used_%", 1.0),
+            ("episode_return_mean", "return", 1.0), ("steps_mean", "steps", 1.0),
+            ("crash_rate", "crash_%", 100.0), ("harvested_energy_j_mean", "harvest_mJ", 1e3))
+
+
+def _print_metrics(metrics: dict, as_json: bool) -> None:
+    if as_json:
+        print_json(metrics)
+        return
+    cols = [c for c in _COLUMNS if c[0] in metrics["mean"]]
+    rows = [[r["seed"], *[r[k] * s for k, _, s in cols]] for r in metrics["per_seed"]]
+    rows.append(["mean", *[metrics["mean"][k] * s for k, _, s in cols]])
+    rows.append(["std", *[metrics["std"][k] * s for k, _, s in cols]])
+    print(f"{metrics['algo']}: {metrics['episodes_per_seed']} deterministic episodes per seed "
+          f"(env seeds + {metrics['eval_seed_offset']}), after {metrics['steps']:,} steps")
+    print(format_table(["seed", *[h for _, h, _ in cols]], rows, floatfmt=".2f"))
