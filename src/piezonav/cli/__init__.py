@@ -12,9 +12,9 @@ import sys
 
 from threadpoolctl import threadpool_limits
 
+from piezonav.cli import agents as _agents
 from piezonav.cli import harvest as _harvest
 from piezonav.cli import nav as _nav
-from piezonav.cli import agents as _agents
 
 # Each module exposes ``register(subparsers)``; later layers add theirs here.
 _COMMAND_MODULES = [_harvest, _nav, _agents]
