@@ -340,25 +340,31 @@ def test_crash_takes_priority_over_goal(env, params):
 def test_step_auto_resets(env, params):
     st = env.init_state(params, pos=[0, 0, 0], goal=[0.502, 0, 0])  # the first step moves 4.75 mm
     k = jax.random.PRNGKey(7)
-    obs, new, r, term, trunc, info = jax.jit(env.step)(k, st, jnp.array([1.0, 0, 0]), params)
-    assert bool(info["done"]) and bool(term) and bool(info["success"])
-    k_step, k_reset = jax.random.split(k)
-    obs_re, st_re = jax.jit(env.reset)(k_reset, params)
-    obs_fin, st_fin, *_ = jax.jit(env.step_env)(k_step, st, jnp.array([1.0, 0, 0]), params)
-    np.testing.assert_allclose(obs, obs_re, atol=1e-6)
-    np.testing.assert_allclose(new.pos, st_re.pos, atol=1e-6)
-    assert int(new.time) == 0
-    np.testing.assert_allclose(info["final_obs"], obs_fin, atol=1e-6)
-    assert int(info["steps"]) == 1
-    # not done: the step continues the episode
-    obs2, new2, _, _, _, info2 = jax.jit(env.step)(k, st_re, jnp.zeros(3), params)
+    a = jnp.array([1.0, 0, 0])
+
+    @jax.jit
+    def pieces(st):
+        k_step, k_reset = jax.random.split(k)
+        out = env.step(k, st, a, params)
+        reset = env.reset(k_reset, params)
+        plain = env.step_env(k_step, st, a, params)
+        cont = env.step(k, reset[1], jnp.zeros(3), params)  # a not-done step continues
+        return out, reset, plain, cont
+
+    (obs, new, r, term, trunc, info), (obs_re, st_re), plain, cont = pieces(st)
+    assert bool(info["done"]) and bool(term) and bool(info["success"]) and int(info["steps"]) == 1
+    np.testing.assert_array_equal(obs, obs_re)
+    np.testing.assert_array_equal(new.pos, st_re.pos)
+    np.testing.assert_array_equal(new.obstacles, st_re.obstacles)
+    assert int(new.time) == 0 and float(new.episode_return) == 0.0
+    np.testing.assert_array_equal(info["final_obs"], plain[0])
+    obs2, new2, _, _, _, info2 = cont
     assert not bool(info2["done"]) and int(new2.time) == 1
-    np.testing.assert_allclose(obs2, info2["final_obs"], atol=1e-6)
+    np.testing.assert_array_equal(obs2, info2["final_obs"])
 
 
 def test_info_keys(env, params):
-    _, st = env.reset(KEY, params)
-    info = env.step(KEY, st, jnp.zeros(3), params)[-1]
+    info = jax.eval_shape(lambda: env.step(KEY, env.reset(KEY, params)[1], jnp.zeros(3), params)[-1])
     expected = {
         "done",
         "success",
@@ -408,12 +414,12 @@ def test_vmap_over_keys_and_discrete(params):
 
 
 def test_hashed_draws_are_uniform_and_normal():
-    u = np.asarray(jax.vmap(lambda k: E.hashed_uniform(k, 64))(jax.random.split(KEY, 2000))).ravel()
+    u = np.asarray(jax.jit(jax.vmap(lambda k: E.hashed_uniform(k, 64)))(jax.random.split(KEY, 2000))).ravel()
     assert abs(u.mean() - 0.5) < 0.005 and abs(u.var() - 1 / 12) < 0.002 and u.min() >= 0 and u.max() < 1
     hist = np.histogram(u, bins=16, range=(0, 1))[0] / u.size
     assert np.all(np.abs(hist - 1 / 16) < 0.004)
-    z = np.asarray(jax.vmap(lambda k: E.hashed_normal(k, 11))(jax.random.split(KEY, 20000))).ravel()
+    z = np.asarray(jax.jit(jax.vmap(lambda k: E.hashed_normal(k, 11)))(jax.random.split(KEY, 20000))).ravel()
     assert abs(z.mean()) < 0.02 and abs(z.std() - 1) < 0.02 and np.isfinite(z).all()
     # neighbouring keys are uncorrelated
-    a = np.asarray(jax.vmap(lambda k: E.hashed_uniform(k, 8))(jax.random.split(KEY, 4000)))
+    a = np.asarray(jax.jit(jax.vmap(lambda k: E.hashed_uniform(k, 8)))(jax.random.split(KEY, 4000)))
     assert abs(np.corrcoef(a[:-1, 0], a[1:, 0])[0, 1]) < 0.05

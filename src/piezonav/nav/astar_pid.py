@@ -311,7 +311,7 @@ def evaluate_seed(
     env = env or DroneNavEnv()
     env.check_params(params)
     keys = episode_keys(seed, episodes)
-    _, states = jax.vmap(env.reset_env, in_axes=(0, None))(keys, params)
+    _, states = _batched_reset(env)(keys, params)
     pos0 = np.asarray(states.pos)
     goals = np.asarray(states.goal)
     obstacles = np.asarray(states.obstacles)
@@ -339,6 +339,13 @@ def evaluate_seed(
 
 
 _ROLLOUT_CACHE: dict[tuple, Any] = {}
+
+
+def _batched_reset(env: DroneNavEnv):
+    key = (env, "reset")
+    if key not in _ROLLOUT_CACHE:
+        _ROLLOUT_CACHE[key] = jax.jit(jax.vmap(env.reset_env, in_axes=(0, None)))
+    return _ROLLOUT_CACHE[key]
 
 
 def _batched_rollout(env: DroneNavEnv, config: AStarPIDConfig, num_steps: int):

@@ -16,6 +16,7 @@ obstacles, start, goal and trajectory with Matplotlib's Agg canvas.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import gymnasium as gym
@@ -40,7 +41,9 @@ _OBS_LOW = np.concatenate([-np.ones(6), np.zeros(2 + NUM_SENSORS + 1)]).astype(n
 _OBS_HIGH = np.ones(OBSERVATION_SIZE, dtype=np.float32)
 
 
+@functools.lru_cache(maxsize=8)
 def _compiled(core: DroneNavEnv) -> tuple[Any, Any]:
+    # shared by all wrappers of an equal core (DroneNavEnv hashes by its static configuration)
     return jax.jit(core.reset_env), jax.jit(core.step_env)
 
 

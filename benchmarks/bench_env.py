@@ -1,0 +1,108 @@
+"""Env steps per second of the jitted navigation env (piezonav.nav.env), single and vmapped.
+
+    python benchmarks/bench_env.py [--envs 1024] [--steps 1000] [--repeats 3] [--json]
+
+Each measurement is one jitted ``lax.scan`` of ``--steps`` auto-resetting ``env.step`` calls with uniform
+random actions drawn inside the scan (as a rollout does), over 1 env and over ``--envs`` envs
+(``vmap``); the whole final state and the reward sum are returned, so nothing is dead-code eliminated.
+Compile time is excluded (a warm-up call) and the best of ``--repeats`` runs is reported. Also reported:
+the per-call latency of a host loop calling a jitted ``step`` (what the Gymnasium wrapper pays), and
+``step_env`` without the auto-reset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from piezonav.nav.env import PAPER_P3_POWER_W, PAPER_P3_RPM, DroneNavEnv, make_params
+
+
+def _scan_rollout(env, params, steps, auto_reset=True):
+    step = env.step if auto_reset else env.step_env
+
+    def one(key):
+        k0, k1 = jax.random.split(key)
+        _, st = env.reset(k0, params)
+
+        def body(carry, k):
+            st, acc = carry
+            ka, ks = jax.random.split(k)
+            a = jax.random.uniform(ka, (3,), minval=-1.0, maxval=1.0)
+            obs, st, r, term, trunc, info = step(ks, st, a, params)
+            return (st, acc + r + obs[0]), None
+
+        (st, acc), _ = jax.lax.scan(body, (st, jnp.float32(0.0)), jax.random.split(k1, steps))
+        return acc + jax.tree.reduce(lambda x, y: x + jnp.sum(y.astype(jnp.float32)), st, jnp.float32(0.0))
+
+    return one
+
+
+def _time(fn, arg, repeats):
+    jax.block_until_ready(fn(arg))  # compile + warm-up
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(arg))
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def run(envs: int, steps: int, repeats: int) -> dict:
+    env = DroneNavEnv()
+    params = make_params(harvest_rpm=PAPER_P3_RPM, harvest_power_w=PAPER_P3_POWER_W)
+    key = jax.random.PRNGKey(0)
+    out = {"devices": str(jax.devices()), "cpu_count": os.cpu_count(), "envs": envs, "steps": steps}
+
+    one = _scan_rollout(env, params, steps)
+    t = _time(jax.jit(one), key, repeats)
+    out["single_steps_per_s"] = steps / t
+
+    batched = jax.jit(lambda k: jax.vmap(one)(jax.random.split(k, envs)))
+    t = _time(batched, key, repeats)
+    out["vmapped_steps_per_s"] = envs * steps / t
+
+    no_reset = _scan_rollout(env, params, steps, auto_reset=False)
+    batched = jax.jit(lambda k: jax.vmap(no_reset)(jax.random.split(k, envs)))
+    t = _time(batched, key, repeats)
+    out["vmapped_step_env_no_reset_steps_per_s"] = envs * steps / t
+
+    step = jax.jit(env.step)
+    _, st = jax.jit(env.reset)(key, params)
+    a = jnp.zeros(3)
+    jax.block_until_ready(step(key, st, a, params))
+    n = 2000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        _, st, *_ = step(key, st, a, params)
+    jax.block_until_ready(st)
+    out["host_loop_step_latency_us"] = (time.perf_counter() - t0) / n * 1e6
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--envs", type=int, default=1024)
+    ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    res = run(args.envs, args.steps, args.repeats)
+    if args.json:
+        print(json.dumps(res, indent=2))
+        return
+    print(f"jax {jax.__version__} on {res['devices']}, {res['cpu_count']} CPUs")
+    print(f"single env (scan of {args.steps} steps)     : {res['single_steps_per_s']:>12,.0f} steps/s")
+    print(f"vmapped {args.envs} envs (auto-reset step)    : {res['vmapped_steps_per_s']:>12,.0f} steps/s")
+    print(f"vmapped {args.envs} envs (step_env, no reset) : {res['vmapped_step_env_no_reset_steps_per_s']:>12,.0f} steps/s")
+    print(f"host loop, one jitted step call        : {res['host_loop_step_latency_us']:>12.1f} µs/step")
+
+
+if __name__ == "__main__":
+    main()
