@@ -11,13 +11,15 @@ Planning (NumPy, host side)
     a near-shortest path of a few straight segments.
 
 Tracking (JAX, through the env's own ``step_env``: same dynamics, battery and reward)
-    Waypoint following: the target is the next waypoint, advanced when within ``waypoint_switch_m``. The
-    desired velocity points at the target with a speed that is ``cruise_speed_mps`` on straight legs and
+    Pure pursuit along the legs: the drone aims ``lookahead_m`` down the current leg from its closest
+    point on it (so cross-track error is corrected), and switches to the next leg within
+    ``waypoint_switch_m`` of the waypoint or once past it. The desired velocity points at that aim
+    point with a speed that is ``cruise_speed_mps`` on straight legs and
     limited before a turn so that the braking distance (at ``brake_accel_mps2``) reaches the corner speed,
     which depends on the turn angle (``corner_speed_mps`` for a 90° turn, full speed for none). The goal
     is flown through, not stopped at (success is entering the goal sphere). A PID on the velocity error,
-    plus a feed-forward that cancels the linear drag, gives the acceleration command, clipped to the
-    action box.
+    plus a feed-forward that cancels the linear drag, gives the acceleration command, scaled down as a
+    whole vector when a component exceeds the action box (a per-axis clip would bend the direction).
 
 Evaluation: episode ``i`` of seed ``s`` resets from ``episode_keys(s, n)[i]`` (``PRNGKey(s + 9999)`` split
 ``n`` ways, the paper's evaluation offset), the same keys an agent evaluation uses; step keys are
@@ -66,6 +68,7 @@ class AStarPIDConfig:
     corner_speed_mps: float = 1.2
     brake_accel_mps2: float = 1.2
     waypoint_switch_m: float = 0.45
+    lookahead_m: float = 0.6
     kp: float = 4.0
     ki: float = 0.5
     kd: float = 0.02
@@ -81,6 +84,7 @@ class AStarPIDConfig:
             "corner_speed_mps": (0.0, 100.0),
             "brake_accel_mps2": (0.01, 100.0),
             "waypoint_switch_m": (0.01, 10.0),
+            "lookahead_m": (0.0, 10.0),
             "kp": (0.0, 1e3),
             "ki": (0.0, 1e3),
             "kd": (0.0, 1e3),
@@ -217,17 +221,29 @@ def _controller(config: AStarPIDConfig, params: EnvParams, max_accel: jax.Array)
 
     def act(state: EnvState, ctrl: tuple, wps: jax.Array, n_wp: jax.Array):
         idx, integ, prev_err = ctrl
-        target = wps[idx]
-        close = jnp.linalg.norm(target - state.pos) < cfg.waypoint_switch_m
+        seg_a, target = wps[idx - 1], wps[idx]
+        leg = target - seg_a
+        leg_len2 = jnp.maximum(leg @ leg, 1e-12)
+        t_proj = (state.pos - seg_a) @ leg / leg_len2
+        close = (jnp.linalg.norm(target - state.pos) < cfg.waypoint_switch_m) | (t_proj >= 1.0)
         idx = jnp.where(close & (idx < n_wp - 1), idx + 1, idx)
-        target = wps[idx]
+        seg_a, target = wps[idx - 1], wps[idx]
         nxt = wps[jnp.minimum(idx + 1, n_wp - 1)]
-        to_t = target - state.pos
-        dist = jnp.linalg.norm(to_t)
-        direction = to_t / jnp.maximum(dist, 1e-6)
+        # pure pursuit: aim a look-ahead distance down the leg from the closest point on it (cancels
+        # cross-track error), or at the waypoint itself once it is nearer than that
+        leg = target - seg_a
+        leg_len = jnp.sqrt(jnp.maximum(leg @ leg, 1e-12))
+        leg_dir = leg / leg_len
+        t_along = jnp.clip((state.pos - seg_a) @ leg_dir, 0.0, leg_len)
+        remaining = leg_len - t_along
+        aim = jnp.where(remaining > cfg.lookahead_m, seg_a + (t_along + cfg.lookahead_m) * leg_dir, target)
+        to_aim = aim - state.pos
+        direction = to_aim / jnp.maximum(jnp.linalg.norm(to_aim), 1e-6)
+        dist = jnp.linalg.norm(target - state.pos)
+        direction = jnp.where(dist > 1e-6, direction, leg_dir)
         out_leg = nxt - target
         out_len = jnp.linalg.norm(out_leg)
-        cos_turn = jnp.where(out_len > 1e-6, direction @ out_leg / jnp.maximum(out_len, 1e-6), 1.0)
+        cos_turn = jnp.where(out_len > 1e-6, leg_dir @ out_leg / jnp.maximum(out_len, 1e-6), 1.0)
         is_last = idx >= n_wp - 1
         # corner speed: full speed for a straight continuation, corner_speed at 90°, less beyond
         v_corner = cfg.corner_speed_mps + (cfg.cruise_speed_mps - cfg.corner_speed_mps) * jnp.clip(cos_turn, 0.0, 1.0)
@@ -240,7 +256,9 @@ def _controller(config: AStarPIDConfig, params: EnvParams, max_accel: jax.Array)
         deriv = (err - prev_err) / params.dt_s
         feed_forward = v_des * params.drag / ((1.0 - params.drag) * params.dt_s)
         a_cmd = feed_forward + cfg.kp * err + cfg.ki * integ + cfg.kd * deriv
-        action = jnp.clip(a_cmd / max_accel, -1.0, 1.0)
+        # saturate by scaling the whole vector (a per-axis clip would bend the flight direction)
+        a_unit = a_cmd / max_accel
+        action = a_unit / jnp.maximum(1.0, jnp.max(jnp.abs(a_unit)))
         return action, (idx, integ, err)
 
     return act
