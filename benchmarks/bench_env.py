@@ -5,7 +5,11 @@
 Each measurement is one jitted ``lax.scan`` of ``--steps`` auto-resetting ``env.step`` calls with uniform
 random actions drawn inside the scan (as a rollout does), over 1 env and over ``--envs`` envs
 (``vmap``); the whole final state and the reward sum are returned, so nothing is dead-code eliminated.
-Compile time is excluded (a warm-up call) and the best of ``--repeats`` runs is reported. Also reported:
+Compile time is excluded (a warm-up call) and the best of ``--repeats`` runs is reported.
+
+XLA:CPU runs one vmapped program on one thread, so the batch is also split over one host device per
+CPU core (``XLA_FLAGS=--xla_force_host_platform_device_count``, set here before JAX starts unless
+already set) with ``jax.pmap`` — the way to use all cores. Also reported:
 the per-call latency of a host loop calling a jitted ``step`` (what the Gymnasium wrapper pays), and
 ``step_env`` without the auto-reset.
 """
@@ -17,9 +21,14 @@ import json
 import os
 import time
 
-import jax
-import jax.numpy as jnp
-import numpy as np
+if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (
+        os.environ.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={os.cpu_count() or 1}"
+    ).strip()
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
 
 from piezonav.nav.env import PAPER_P3_POWER_W, PAPER_P3_RPM, DroneNavEnv, make_params
 
@@ -58,7 +67,7 @@ def run(envs: int, steps: int, repeats: int) -> dict:
     env = DroneNavEnv()
     params = make_params(harvest_rpm=PAPER_P3_RPM, harvest_power_w=PAPER_P3_POWER_W)
     key = jax.random.PRNGKey(0)
-    out = {"devices": str(jax.devices()), "cpu_count": os.cpu_count(), "envs": envs, "steps": steps}
+    out = {"jax": jax.__version__, "cpu_count": os.cpu_count(), "envs": envs, "steps": steps}
 
     one = _scan_rollout(env, params, steps)
     t = _time(jax.jit(one), key, repeats)
@@ -67,6 +76,13 @@ def run(envs: int, steps: int, repeats: int) -> dict:
     batched = jax.jit(lambda k: jax.vmap(one)(jax.random.split(k, envs)))
     t = _time(batched, key, repeats)
     out["vmapped_steps_per_s"] = envs * steps / t
+
+    ndev = jax.local_device_count()
+    per_dev = envs // ndev
+    sharded = jax.pmap(lambda k: jax.vmap(one)(jax.random.split(k, per_dev)))
+    t = _time(sharded, jax.random.split(key, ndev), repeats)
+    out["host_devices"] = ndev
+    out["vmapped_all_cores_steps_per_s"] = per_dev * ndev * steps / t
 
     no_reset = _scan_rollout(env, params, steps, auto_reset=False)
     batched = jax.jit(lambda k: jax.vmap(no_reset)(jax.random.split(k, envs)))
@@ -97,11 +113,16 @@ def main() -> None:
     if args.json:
         print(json.dumps(res, indent=2))
         return
-    print(f"jax {jax.__version__} on {res['devices']}, {res['cpu_count']} CPUs")
-    print(f"single env (scan of {args.steps} steps)     : {res['single_steps_per_s']:>12,.0f} steps/s")
-    print(f"vmapped {args.envs} envs (auto-reset step)    : {res['vmapped_steps_per_s']:>12,.0f} steps/s")
-    print(f"vmapped {args.envs} envs (step_env, no reset) : {res['vmapped_step_env_no_reset_steps_per_s']:>12,.0f} steps/s")
-    print(f"host loop, one jitted step call        : {res['host_loop_step_latency_us']:>12.1f} µs/step")
+    print(f"jax {res['jax']}, {res['cpu_count']} CPUs, {args.envs} envs, scans of {args.steps} steps")
+    rows = [
+        ("single env", res["single_steps_per_s"]),
+        ("vmapped, auto-reset step", res["vmapped_steps_per_s"]),
+        (f"vmapped over {res['host_devices']} host devices", res["vmapped_all_cores_steps_per_s"]),
+        ("vmapped, step_env (no reset)", res["vmapped_step_env_no_reset_steps_per_s"]),
+    ]
+    for name, v in rows:
+        print(f"  {name:<34}{v:>14,.0f} steps/s")
+    print(f"  {'host loop, one jitted step call':<34}{res['host_loop_step_latency_us']:>14.1f} µs/step")
 
 
 if __name__ == "__main__":

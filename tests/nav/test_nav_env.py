@@ -420,6 +420,11 @@ def test_hashed_draws_are_uniform_and_normal():
     assert np.all(np.abs(hist - 1 / 16) < 0.004)
     z = np.asarray(jax.jit(jax.vmap(lambda k: E.hashed_normal(k, 11)))(jax.random.split(KEY, 20000))).ravel()
     assert abs(z.mean()) < 0.02 and abs(z.std() - 1) < 0.02 and np.isfinite(z).all()
+    u16 = np.asarray(jax.jit(jax.vmap(lambda k: E.hashed_uniform(k, 63, bits=16)))(jax.random.split(KEY, 2000)))
+    assert u16.shape == (2000, 63) and abs(u16.mean() - 0.5) < 0.005 and abs(u16.var() - 1 / 12) < 0.002
+    assert abs(np.corrcoef(u16[:, 0], u16[:, 32])[0, 1]) < 0.05  # the two halves of one word
+    with pytest.raises(ValueError, match="bits"):
+        E.hashed_uniform(KEY, 4, bits=8)
     # neighbouring keys are uncorrelated
     a = np.asarray(jax.jit(jax.vmap(lambda k: E.hashed_uniform(k, 8)))(jax.random.split(KEY, 4000)))
     assert abs(np.corrcoef(a[:-1, 0], a[1:, 0])[0, 1]) < 0.05

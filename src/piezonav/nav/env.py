@@ -455,18 +455,25 @@ def _fmix32(h: jax.Array) -> jax.Array:
     return h ^ (h >> 16)
 
 
-def hashed_uniform(key: jax.Array, n: int) -> jax.Array:
+def hashed_uniform(key: jax.Array, n: int, bits: int = 24) -> jax.Array:
     """``n`` uniforms in [0, 1) from 64 bits of ``key`` expanded by a counter-based hash.
 
-    Threefry draws dominate the cost of a reset (≈ 230 numbers per episode layout, and ``step`` computes a
+    Threefry draws dominate the cost of a reset (≈ 220 numbers per episode layout, and ``step`` computes a
     reset every step for the auto-reset); expanding 64 threefry bits with two MurmurHash3 finaliser rounds
-    per counter is ≈ 6× cheaper and statistically ample for placing start, goal and obstacles (24-bit
-    resolution per number). Deterministic in ``key`` like any JAX draw.
+    per counter is several times cheaper and statistically ample for placing start, goal and obstacles.
+    ``bits`` = 24 gives one number per hashed word; ``bits`` = 16 packs two per word (resolution 2⁻¹⁶,
+    0.12 mm over the 8 m spawn box), halving the hashing. Deterministic in ``key`` like any JAX draw.
     """
+    if bits not in (16, 24):
+        raise ValueError(f"bits = {bits!r} is invalid; allowed: 16 or 24")
+    words = n if bits == 24 else (n + 1) // 2
     seed = jax.random.bits(key, (2,), jnp.uint32)
-    ctr = jnp.arange(n, dtype=jnp.uint32) * jnp.uint32(0x9E3779B9) + seed[0]
+    ctr = jnp.arange(words, dtype=jnp.uint32) * jnp.uint32(0x9E3779B9) + seed[0]
     w = _fmix32(_fmix32(ctr) ^ seed[1])
-    return (w >> 8).astype(jnp.float32) * jnp.float32(1.0 / (1 << 24))
+    if bits == 24:
+        return (w >> 8).astype(jnp.float32) * jnp.float32(1.0 / (1 << 24))
+    halves = jnp.concatenate([w >> 16, w & jnp.uint32(0xFFFF)])[:n]
+    return halves.astype(jnp.float32) * jnp.float32(1.0 / (1 << 16))
 
 
 def hashed_normal(key: jax.Array, n: int) -> jax.Array:
@@ -591,7 +598,7 @@ class DroneNavEnv:
         m, g, k = self.max_obstacles, GOAL_CANDIDATES, OBSTACLE_CANDIDATES
         k_u, k_n = jax.random.split(key)
         half = params.arena_half_m - params.spawn_margin_m
-        u = (2.0 * hashed_uniform(k_u, 3 + 3 * g + 3 * m * k) - 1.0) * half
+        u = (2.0 * hashed_uniform(k_u, 3 + 3 * g + 3 * m * k, bits=16) - 1.0) * half
         start = u[:3]
         # structure-of-arrays, squared distances and one-hot selections: vmapped gathers, norms over
         # 3-vectors and cumsums are all slow on CPU, and the auto-reset runs this every step
