@@ -51,11 +51,21 @@ class PendulumState:
     ep_return: jnp.ndarray
 
 
+class _Stateless:
+    """Envs without configuration compare equal by type, so jitted programs built for one are reused."""
+
+    def __hash__(self) -> int:
+        return hash(type(self))
+
+    def __eq__(self, other: object) -> bool:
+        return type(self) is type(other)
+
+
 def _angle_normalize(x):
     return ((x + jnp.pi) % (2 * jnp.pi)) - jnp.pi
 
 
-class Pendulum:
+class Pendulum(_Stateless):
     """Gymnasium ``Pendulum-v1`` dynamics; the action is scaled from [−1, 1] to the torque range."""
 
     observation_size = 3
@@ -115,7 +125,7 @@ class CartPoleState:
     ep_return: jnp.ndarray
 
 
-class CartPole:
+class CartPole(_Stateless):
     """Gymnasium ``CartPole-v1`` dynamics (Euler integration), two discrete actions."""
 
     observation_size = 4

@@ -18,6 +18,7 @@ The total step count is rounded up to a whole number of curve windows.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -62,7 +63,7 @@ def broadcast_env_params(env_params, num_runs: int):
     return jax.tree.map(lambda x: jnp.broadcast_to(jnp.asarray(x), (num_runs, *jnp.shape(x))), env_params)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Schedule:
     steps_per_iteration: int
     iterations_per_window: int
@@ -122,7 +123,9 @@ class TrainResult:
         return get_algorithm(self.algo).policy_params(self.state)
 
 
+@functools.lru_cache(maxsize=32)
 def _chunk_fn(algo_mod, cfg, env, sched: Schedule):
+    """The jitted chunk program (cached: same algo/config/env/schedule → same compiled program)."""
     def run_windows(carry, env_params, n_windows):
         def window(c, _):
             c, logs = jax.lax.scan(lambda cc, __: algo_mod.iteration(cfg, env, cc, env_params), c, None,
@@ -136,10 +139,14 @@ def _chunk_fn(algo_mod, cfg, env, sched: Schedule):
     return jax.jit(chunk, static_argnums=2, donate_argnums=0)
 
 
+@functools.lru_cache(maxsize=32)
+def _init_fn(algo_mod, cfg, env):
+    return jax.jit(jax.vmap(partial(algo_mod.init, cfg, env)))
+
+
 def init_state(algo: str, cfg, env, env_params_batched, seeds: Sequence[int]):
-    algo_mod = get_algorithm(algo)
     keys = jax.vmap(jax.random.PRNGKey)(jnp.asarray(seeds, jnp.uint32))
-    return jax.jit(jax.vmap(partial(algo_mod.init, cfg, env)))(keys, env_params_batched)
+    return _init_fn(get_algorithm(algo), cfg, env)(keys, env_params_batched)
 
 
 # ── checkpoints ─────────────────────────────────────────────────────────────────────────────────
@@ -298,17 +305,9 @@ def _last_window_means(logs: dict) -> dict:
 
 # ── evaluation ──────────────────────────────────────────────────────────────────────────────────
 
-def evaluate(algo: str, cfg, env, policy_params, env_params, seeds: Sequence[int], *, episodes: int = 40,
-             seed_offset: int = 9_999, max_steps: int = 100_000) -> dict:
-    """Deterministic-policy evaluation: ``episodes`` episodes per run, env keys from ``seed + offset``.
-
-    ``policy_params`` and ``env_params`` carry a leading run axis (``env_params`` may be shared).
-    Returns per-episode statistics, each ``(R, episodes)`` NumPy arrays.
-    """
-    algo_mod = get_algorithm(algo)
-    seeds = [int(s) for s in seeds]
-    params_b = broadcast_env_params(env_params, len(seeds))
-
+@functools.lru_cache(maxsize=32)
+def _eval_fn(algo_mod, cfg, env, episodes: int, seed_offset: int, max_steps: int):
+    """The jitted evaluation program, vmapped over runs and episodes (cached like ``_chunk_fn``)."""
     def one_episode(pp, ep, key):
         obs, st = env.reset(key, ep)      # episode i starts from reset(split(PRNGKey(seed+offset))[i])
         _, _, _, _, _, info0 = env.step(key, st, algo_mod.deterministic_action(cfg, env, pp, obs), ep)
@@ -332,9 +331,21 @@ def evaluate(algo: str, cfg, env, policy_params, env_params, seeds: Sequence[int
         keys = jax.random.split(jax.random.PRNGKey(seed + seed_offset), episodes)
         return jax.vmap(one_episode, in_axes=(None, None, 0))(pp, ep, keys)
 
+    return jax.jit(jax.vmap(per_run))
+
+
+def evaluate(algo: str, cfg, env, policy_params, env_params, seeds: Sequence[int], *, episodes: int = 40,
+             seed_offset: int = 9_999, max_steps: int = 100_000) -> dict:
+    """Deterministic-policy evaluation: ``episodes`` episodes per run, env keys from ``seed + offset``.
+
+    ``policy_params`` and ``env_params`` carry a leading run axis (``env_params`` may be shared).
+    Returns per-episode statistics, each ``(R, episodes)`` NumPy arrays.
+    """
+    seeds = [int(s) for s in seeds]
+    params_b = broadcast_env_params(env_params, len(seeds))
+    fn = _eval_fn(get_algorithm(algo), cfg, env, int(episodes), int(seed_offset), int(max_steps))
     place = _run_placement(len(seeds))
-    out = jax.jit(jax.vmap(per_run))(place(policy_params), place(params_b),
-                                     place(jnp.asarray(seeds, jnp.uint32)))
+    out = fn(place(policy_params), place(params_b), place(jnp.asarray(seeds, jnp.uint32)))
     return {k: np.asarray(v)[: len(seeds)] for k, v in out.items()}
 
 

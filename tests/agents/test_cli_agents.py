@@ -1,0 +1,50 @@
+"""``piezonav train`` / ``piezonav evaluate`` on a reference task (the nav env path is covered in slow tests)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from piezonav.cli import main
+
+# same config and schedule as tests/agents/test_training.py, so the compiled programs are shared
+ARGS = ["--env", "pendulum", "--seeds", "1,2", "--steps", "192", "--curve-every", "32", "--checkpoint-every",
+        "64", "--episodes", "6", "--set", "hidden=[8]", "--set", "warmup_steps=40", "--set", "batch_size=8",
+        "--set", "buffer_size=128"]
+
+
+def test_train_then_evaluate_json(tmp_path, capsys):
+    out = str(tmp_path / "r")
+    assert main(["train", "--algo", "sac", *ARGS, "--out", out, "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert [r["seed"] for r in first["per_seed"]] == [1, 2]
+    conf = json.load(open(os.path.join(out, "config.json")))
+    assert conf["algo"] == "sac" and conf["agent_config"]["hidden"] == [8]
+    assert main(["evaluate", out, "--episodes", "6", "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["per_seed"] == first["per_seed"]
+    assert main(["evaluate", out, "--episodes", "6"]) == 0
+    assert "success_%" in capsys.readouterr().out
+    # same command again: already trained, no retraining
+    assert main(["train", "--algo", "sac", *ARGS, "--out", out]) == 0
+    assert "already trained" in capsys.readouterr().err
+
+
+def test_cli_errors_are_one_line_exit_2(tmp_path, capsys):
+    assert main(["evaluate", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "not a piezonav run directory" in err and err.count("\n") == 1
+    out = str(tmp_path / "r")
+    assert main(["train", "--algo", "dqn", *ARGS[:2], "--out", out]) == 2
+    assert "discrete" in capsys.readouterr().err
+    assert main(["train", "--algo", "sac", "--env", "pendulum", "--set", "tau=2", "--out", out]) == 2
+    assert "tau" in capsys.readouterr().err
+    assert main(["train", "--algo", "sac", "--env", "pendulum", "--set", "bogus=1", "--out", out]) == 2
+    assert "bogus" in capsys.readouterr().err
+
+
+def test_bad_seeds_rejected_by_parser():
+    with pytest.raises(SystemExit):
+        main(["train", "--algo", "sac", "--seeds", "1,x", "--out", "x"])

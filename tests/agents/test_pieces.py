@@ -1,0 +1,237 @@
+"""Unit tests for the agent pieces: squashed Gaussian, GAE, ε schedule, targets, replay, bootstrapping."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from piezonav.agents import dqn, ppo, sac
+from piezonav.agents.networks import (
+    gaussian_log_prob,
+    squashed_gaussian_log_prob,
+    squashed_gaussian_sample,
+    tanh_log_det_jacobian,
+)
+from piezonav.agents.reference_envs import CartPole, CartPoleParams, Pendulum, PendulumParams
+from piezonav.agents.replay import Transition, replay_add, replay_init, replay_sample
+
+jax.config.update("jax_enable_x64", False)
+
+
+# ── squashed Gaussian ───────────────────────────────────────────────────────────────────────────
+
+@pytest.mark.parametrize("mu,log_std", [(0.3, -0.2), (-1.2, 0.5), (0.0, -2.0)])
+def test_squashed_log_prob_matches_numerical_density(mu, log_std):
+    """exp(log π(a)) equals dF/da of the squashed CDF F(a) = Φ((atanh a − μ)/σ) (central differences)."""
+    sigma = np.exp(log_std)
+    a = np.linspace(-0.97, 0.97, 41)
+    h = 1e-6
+    cdf = lambda x: norm.cdf((np.arctanh(x) - mu) / sigma)  # noqa: E731
+    ref = (cdf(a + h) - cdf(a - h)) / (2 * h)
+    ours = np.exp(np.asarray(squashed_gaussian_log_prob(jnp.asarray(a)[:, None], jnp.float32(mu),
+                                                        jnp.float32(log_std)), np.float64))
+    np.testing.assert_allclose(ours, ref, rtol=2e-3, atol=1e-6)
+
+
+def test_squashed_density_integrates_to_interval_probability():
+    mu, log_std = np.array([0.4, -0.7]), np.array([-0.3, 0.2])
+    grid = np.linspace(-0.999, 0.999, 4001)
+    for d in range(2):
+        p = np.exp(np.asarray(squashed_gaussian_log_prob(jnp.asarray(grid)[:, None], mu[d], log_std[d])))
+        integral = np.trapezoid(p, grid)
+        ref = norm.cdf((np.arctanh(0.999) - mu[d]) / np.exp(log_std[d])) - norm.cdf(
+            (np.arctanh(-0.999) - mu[d]) / np.exp(log_std[d]))
+        assert integral == pytest.approx(ref, abs=2e-3)
+
+
+def test_sample_log_prob_is_sum_over_dims_and_consistent():
+    key = jax.random.PRNGKey(0)
+    mean, log_std = jnp.array([[0.1, -0.5, 1.0]] * 256), jnp.array([[-0.5, 0.0, -1.0]] * 256)
+    a, logp = squashed_gaussian_sample(key, mean, log_std)
+    assert a.shape == (256, 3) and logp.shape == (256,)
+    assert float(jnp.max(jnp.abs(a))) < 1.0
+    ok = jnp.all(jnp.abs(a) < 0.999, axis=-1)
+    ref = squashed_gaussian_log_prob(a, mean, log_std)
+    np.testing.assert_allclose(np.asarray(logp)[ok], np.asarray(ref)[ok], rtol=1e-3, atol=1e-3)
+
+
+def test_tanh_jacobian_stable_for_large_inputs():
+    u = jnp.array([[0.0], [3.0], [20.0], [-20.0]])
+    out = np.asarray(tanh_log_det_jacobian(u))
+    assert np.all(np.isfinite(out))
+    np.testing.assert_allclose(out[:2], np.log(1 - np.tanh([0.0, 3.0]) ** 2), rtol=1e-5)
+    assert out[2] == pytest.approx(2 * (np.log(2) - 20.0), rel=1e-5)
+
+
+def test_gaussian_log_prob_matches_scipy():
+    x, m, ls = np.array([0.3, -1.0]), np.array([0.0, 0.5]), np.array([-0.5, 0.2])
+    ref = norm.logpdf(x, m, np.exp(ls)).sum()
+    assert float(gaussian_log_prob(jnp.asarray(x), jnp.asarray(m), jnp.asarray(ls))) == pytest.approx(ref, rel=1e-5)
+
+
+# ── GAE ─────────────────────────────────────────────────────────────────────────────────────────
+
+def test_gae_hand_computed_with_truncation_and_termination():
+    # step 2 is a truncation (bootstrap from V(final_obs) = 9.0), step 3 a termination (no bootstrap)
+    r = jnp.array([1.0, 2.0, 3.0, 4.0])
+    v = jnp.array([0.5, 0.4, 0.3, 0.2])
+    nv = jnp.array([0.4, 0.3, 9.0, 0.1])
+    term = jnp.array([0, 0, 0, 1])
+    done = jnp.array([0, 0, 1, 1])
+    adv, ret = ppo.gae(r, v, nv, term, done, gamma=0.9, lam=0.8)
+    # δ = [1+.36-.5, 2+.27-.4, 3+8.1-.3, 4-.2] = [0.86, 1.87, 10.8, 3.8];  γλ = 0.72
+    expected = np.array([0.86 + 0.72 * (1.87 + 0.72 * 10.8), 1.87 + 0.72 * 10.8, 10.8, 3.8])
+    np.testing.assert_allclose(np.asarray(adv), [7.80512, 9.646, 10.8, 3.8], rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(adv), expected, rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(ret), expected + np.asarray(v), rtol=1e-6)
+
+
+def test_gae_batched_over_envs():
+    T, N = 5, 3
+    k = jax.random.split(jax.random.PRNGKey(1), 3)
+    r, v, nv = (jax.random.normal(kk, (T, N)) for kk in k)
+    done = jnp.zeros((T, N))
+    adv, _ = ppo.gae(r, v, nv, done, done, 0.99, 0.95)
+    for n in range(N):
+        a1, _ = ppo.gae(r[:, n], v[:, n], nv[:, n], done[:, n], done[:, n], 0.99, 0.95)
+        np.testing.assert_allclose(np.asarray(adv[:, n]), np.asarray(a1), rtol=1e-6)
+
+
+# ── DQN: ε schedule, target copies, TD target ──────────────────────────────────────────────────
+
+def test_epsilon_schedule_paper_values():
+    cfg = dqn.DQNConfig()
+    assert float(dqn.epsilon(cfg, 0)) == pytest.approx(1.0)
+    assert float(dqn.epsilon(cfg, 1000)) == pytest.approx(0.9997**1000, rel=1e-4)
+    n_floor = int(np.ceil(np.log(0.05) / np.log(0.9997)))  # ≈ 9,985 updates
+    assert float(dqn.epsilon(cfg, n_floor - 50)) > 0.05
+    assert float(dqn.epsilon(cfg, n_floor + 1)) == pytest.approx(0.05)
+    assert float(dqn.epsilon(cfg, 10**6)) == pytest.approx(0.05)
+
+
+def _tiny_dqn():
+    return dqn.DQNConfig(hidden=(8,), buffer_size=32, batch_size=4, warmup_steps=6, target_update_every=3)
+
+
+def test_dqn_updates_start_after_warmup_and_target_copies_every_n():
+    cfg, env = _tiny_dqn(), CartPole()
+    p = env.default_params()
+    s = dqn.init(cfg, env, jax.random.PRNGKey(0), p)
+    step = jax.jit(lambda st: dqn.iteration(cfg, env, st, p)[0])
+    prev_target = s.target_params
+    for _ in range(15):
+        s = step(s)
+        n = int(s.step)
+        assert int(s.n_updates) == max(0, n - cfg.warmup_steps + 1)
+        same_as_online = jax.tree.all(jax.tree.map(lambda a, b: bool(jnp.array_equal(a, b)),
+                                                   s.target_params, s.q_params))
+        unchanged = jax.tree.all(jax.tree.map(lambda a, b: bool(jnp.array_equal(a, b)),
+                                              s.target_params, prev_target))
+        if n % cfg.target_update_every == 0:
+            assert same_as_online
+        else:
+            assert unchanged
+        prev_target = s.target_params
+    assert int(s.n_updates) > 0
+
+
+def test_dqn_td_target_bootstraps_on_truncation_only():
+    cfg, env = _tiny_dqn(), CartPole()
+    net = dqn.actor_network(cfg, env)
+    params = net.init(jax.random.PRNGKey(0), jnp.zeros(4))
+    nxt = jnp.ones((2, 4))
+    b = Transition(obs=nxt, action=jnp.zeros(2, jnp.int32), reward=jnp.array([1.0, 1.0]), next_obs=nxt,
+                   terminated=jnp.array([0.0, 1.0]))
+    y = np.asarray(dqn.td_target(cfg, net, params, params, b))
+    qmax = float(jnp.max(net.apply(params, nxt[0])))
+    assert y[0] == pytest.approx(1.0 + cfg.gamma * qmax, rel=1e-5)
+    assert y[1] == pytest.approx(1.0)
+
+
+# ── SAC: Polyak targets, stored transitions bootstrap from final_obs ───────────────────────────
+
+def _tiny_sac(**kw):
+    return sac.SACConfig(hidden=(8,), buffer_size=64, batch_size=4, warmup_steps=4, **kw)
+
+
+def test_sac_polyak_target_update():
+    cfg, env = _tiny_sac(), Pendulum()
+    p = env.default_params()
+    s = sac.init(cfg, env, jax.random.PRNGKey(0), p)
+    step = jax.jit(lambda st: sac.iteration(cfg, env, st, p)[0])
+    for _ in range(6):
+        s = step(s)
+    # make target differ from online, then one update: θ̄' = τ θ' + (1 − τ) θ̄
+    s = s.replace(target_params=jax.tree.map(lambda x: x + 1.0, s.target_params))
+    s2 = jax.jit(lambda st: sac.update(cfg, env, st, jax.random.PRNGKey(3)))(s)
+    expect = jax.tree.map(lambda new, old: cfg.tau * new + (1 - cfg.tau) * old, s2.critic_params, s.target_params)
+    for a, b in zip(jax.tree.leaves(s2.target_params), jax.tree.leaves(expect), strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-6, atol=1e-6)
+    assert not np.allclose(np.asarray(jax.tree.leaves(s2.actor_params)[0]),
+                           np.asarray(jax.tree.leaves(s.actor_params)[0]))
+
+
+def test_sac_autotune_alpha_moves_alpha():
+    cfg, env = _tiny_sac(autotune_alpha=True), Pendulum()
+    p = env.default_params()
+    s = sac.init(cfg, env, jax.random.PRNGKey(0), p)
+    step = jax.jit(lambda st: sac.iteration(cfg, env, st, p)[0])
+    for _ in range(8):
+        s = step(s)
+    assert float(s.log_alpha) != pytest.approx(float(np.log(0.2)))
+
+
+def test_replay_stores_final_obs_on_truncation_and_flags_termination():
+    # Pendulum truncates after 3 steps: the stored next_obs is the final obs, not the reset obs,
+    # and terminated stays 0 so the target bootstraps.
+    cfg, env = _tiny_sac(), Pendulum()
+    p = PendulumParams(max_steps=3)
+    s = sac.init(cfg, env, jax.random.PRNGKey(0), p)
+    step = jax.jit(lambda st: sac.iteration(cfg, env, st, p))
+    for _ in range(3):
+        s, log = step(s)
+    d = s.buffer.data
+    assert float(log["count"]) == 1.0
+    np.testing.assert_array_equal(np.asarray(d.next_obs[0]), np.asarray(d.obs[1]))
+    assert not np.allclose(np.asarray(d.next_obs[2]), np.asarray(s.obs))    # s.obs = next episode's first
+    assert np.asarray(d.terminated[:3]).tolist() == [0.0, 0.0, 0.0]
+    # the final obs continues the dynamics: |θ̇| of next_obs[2] obeys the speed clip and cos²+sin²=1
+    assert float(d.next_obs[2, 0] ** 2 + d.next_obs[2, 1] ** 2) == pytest.approx(1.0, rel=1e-5)
+
+    # CartPole pushed one way terminates: terminated = 1 is stored on that transition
+    cenv, cp = CartPole(), CartPoleParams()
+    cd = dqn.DQNConfig(hidden=(8,), buffer_size=64, batch_size=4, warmup_steps=1000)
+    st = dqn.init(cd, cenv, jax.random.PRNGKey(0), cp)
+    dstep = jax.jit(lambda x: dqn.iteration(cd, cenv, x, cp)[0])
+    for _ in range(60):
+        st = dstep(st)
+    term = np.asarray(st.buffer.data.terminated[:60])
+    assert term.sum() >= 1
+
+
+# ── replay buffer ───────────────────────────────────────────────────────────────────────────────
+
+def test_replay_ring_buffer_wraps_and_samples_filled_part():
+    buf = replay_init({"x": jnp.float32(0)}, 5)
+    for i in range(3):
+        buf = replay_add(buf, {"x": jnp.float32(i)})
+    samples = np.asarray(replay_sample(buf, jax.random.PRNGKey(0), 3000)["x"])
+    assert set(np.unique(samples)) == {0.0, 1.0, 2.0}
+    counts = np.bincount(samples.astype(int))
+    assert counts.min() > 850                       # uniform: ≈ 1000 each
+    for i in range(3, 7):
+        buf = replay_add(buf, {"x": jnp.float32(i)})
+    assert int(buf.size) == 5 and int(buf.pos) == 2
+    assert sorted(np.asarray(buf.data["x"]).tolist()) == [2.0, 3.0, 4.0, 5.0, 6.0]
+
+
+def test_config_validation_names_field():
+    with pytest.raises(ValueError, match="tau"):
+        sac.SACConfig(tau=0.0)
+    with pytest.raises(ValueError, match="num_minibatches"):
+        ppo.PPOConfig(num_envs=3, num_steps=5, num_minibatches=4)
+    with pytest.raises(ValueError, match="eps"):
+        dqn.DQNConfig(eps_end=0.5, eps_start=0.1)

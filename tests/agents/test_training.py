@@ -1,0 +1,135 @@
+"""Training driver: resume == uninterrupted, checkpoint validation, env-param vmap, evaluation, policies."""
+
+from __future__ import annotations
+
+import os
+
+import jax
+import numpy as np
+import pytest
+
+from piezonav.agents import rundir, runner
+from piezonav.agents.policy import EnvSpec, Policy, load_policy, onnx_session, save_policy, to_onnx
+from piezonav.agents.reference_envs import CartPole, Pendulum, PendulumParams
+
+TINY = {
+    "sac": {"hidden": (8,), "buffer_size": 128, "batch_size": 8, "warmup_steps": 40},
+    "dqn": {"hidden": (8,), "buffer_size": 128, "batch_size": 8, "warmup_steps": 40},
+    "ppo": {"hidden": (8,), "num_envs": 2, "num_steps": 16, "num_minibatches": 2, "update_epochs": 2},
+}
+
+
+KW = dict(curve_every=32, checkpoint_every=64)
+_ENVS = {"dqn": CartPole(), "sac": Pendulum(), "ppo": Pendulum()}   # shared: compiled programs are reused
+
+
+def _env(algo):
+    return _ENVS[algo]
+
+
+def _leaves_equal(a, b) -> bool:
+    return all(np.array_equal(np.asarray(x), np.asarray(y))
+               for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True))
+
+
+@pytest.mark.parametrize("algo", ["sac", "ppo", "dqn"])
+def test_resume_gives_same_result_as_uninterrupted(tmp_path, algo):
+    env = _env(algo)
+    cfg = runner.make_config(algo, TINY[algo])
+    kw = KW
+    full = runner.train(algo, env, env.default_params(), [3, 7], 192, cfg, **kw)
+    ck = str(tmp_path / "ck.npz")
+    part = runner.train(algo, env, env.default_params(), [3, 7], 192, cfg, checkpoint_path=ck, max_chunks=1, **kw)
+    assert not part.finished and os.path.exists(ck)
+    resumed = runner.train(algo, env, env.default_params(), [3, 7], 192, cfg, checkpoint_path=ck, **kw)
+    assert resumed.finished and resumed.steps_done == full.steps_done
+    assert _leaves_equal(resumed.state, full.state)
+    for k in full.curve_sums:
+        np.testing.assert_array_equal(resumed.curve_sums[k], full.curve_sums[k])
+    # seeds differ from each other
+    p = jax.tree.leaves(full.policy_params())[0]
+    assert not np.array_equal(np.asarray(p[0]), np.asarray(p[1]))
+
+
+def test_checkpoint_mismatch_and_foreign_file_are_refused(tmp_path):
+    env, cfg = _env("sac"), runner.make_config("sac", TINY["sac"])
+    ck = str(tmp_path / "ck.npz")
+    runner.train("sac", env, env.default_params(), [3, 7], 192, cfg, **KW, checkpoint_path=ck, max_chunks=1)
+    other = runner.make_config("sac", {**TINY["sac"], "lr": 1e-3})
+    with pytest.raises(ValueError, match="config differs"):
+        runner.train("sac", env, env.default_params(), [3, 7], 192, other, **KW, checkpoint_path=ck)
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="not a readable checkpoint"):
+        runner.train("sac", env, env.default_params(), [1], 64, cfg, checkpoint_path=str(bad))
+
+
+def test_vmap_over_env_params_and_curves():
+    env, cfg = _env("sac"), runner.make_config("sac", TINY["sac"])
+    params = [PendulumParams(g=10.0), PendulumParams(g=0.0)]
+    res = runner.train("sac", env, params, [5, 5], 400, cfg, curve_every=200, checkpoint_every=400)
+    c = res.curves()
+    assert c["episode_return"].shape == (2, 2) and list(c["steps"]) == [200, 400]
+    assert np.all(c["episodes"] == 1)
+    # same seed, different gravity → different experience
+    assert not np.allclose(c["episode_return"][0], c["episode_return"][1])
+
+
+def test_evaluation_deterministic_and_offset():
+    env, cfg = _env("dqn"), runner.make_config("dqn", TINY["dqn"])
+    res = runner.train("dqn", env, env.default_params(), [1, 2], 192, cfg, **KW)
+    a = runner.evaluate("dqn", cfg, env, res.policy_params(), env.default_params(), res.seeds, episodes=6)
+    b = runner.evaluate("dqn", cfg, env, res.policy_params(), env.default_params(), res.seeds, episodes=6)
+    assert a["episode_return"].shape == (2, 6)
+    np.testing.assert_array_equal(a["episode_return"], b["episode_return"])
+    s = runner.summarize_evaluation(a, res.seeds)
+    assert [r["seed"] for r in s["per_seed"]] == [1, 2] and "success_rate" in s["mean"]
+
+
+@pytest.mark.parametrize("algo", ["sac", "ppo", "dqn"])
+def test_policy_save_load_and_onnx_matches_jax(tmp_path, algo):
+    env = _env(algo)
+    cfg = runner.make_config(algo, TINY[algo])
+    res = runner.train(algo, env, env.default_params(), [3, 7], 192, cfg, **KW)
+    params = jax.tree.map(lambda x: np.asarray(x[0]), res.policy_params())
+    pol = Policy(algo, cfg, EnvSpec.of(env), params)
+    path = str(tmp_path / "p.npz")
+    save_policy(path, pol)
+    loaded = load_policy(path)
+    obs = np.random.default_rng(0).normal(size=(32, env.observation_size)).astype(np.float32)
+    np.testing.assert_array_equal(loaded.act(obs), pol.act(obs))
+    pytest.importorskip("onnx")
+    pytest.importorskip("onnxruntime")
+    sess = onnx_session(to_onnx(loaded))
+    out = sess.run(None, {"obs": obs})[0]
+    if algo == "dqn":
+        np.testing.assert_array_equal(out, pol.act(obs))
+    else:
+        np.testing.assert_allclose(out, pol.act(obs), atol=1e-5)
+        assert np.all(np.abs(out) <= 1.0)
+
+
+def test_run_dir_train_resume_skip_and_refusals(tmp_path):
+    env, cfg = _env("sac"), runner.make_config("sac", TINY["sac"])
+    run = str(tmp_path / "run")
+    kw = dict(env_spec={"name": "pendulum", "params": {}}, **KW, eval_episodes=6)
+    out = rundir.train_run(run, "sac", env, env.default_params(), [1, 2], 192, cfg, max_chunks=1, **kw)
+    assert out["status"] == "partial"
+    with pytest.raises(ValueError, match="incomplete"):
+        rundir.load_result(run, env, env.default_params())
+    out = rundir.train_run(run, "sac", env, env.default_params(), [1, 2], 192, cfg, **kw)
+    assert out["status"] == "trained" and len(out["metrics"]["per_seed"]) == 2
+    assert sorted(os.listdir(run)) == ["checkpoint.npz", "config.json", "curves.json", "metrics.json", "policies"]
+    assert rundir.train_run(run, "sac", env, env.default_params(), [1, 2], 192, cfg, **kw)["status"] == "done"
+    with pytest.raises(ValueError, match="different run"):
+        rundir.train_run(run, "sac", env, env.default_params(), [1, 3], 192, cfg, **kw)
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("hello")
+    with pytest.raises(ValueError, match="not a piezonav run directory"):
+        rundir.train_run(str(foreign), "sac", env, env.default_params(), [1], 192, cfg, **kw)
+    (foreign / "config.json").write_text('{"format": "something-else"}')
+    with pytest.raises(ValueError, match="not a piezonav agents run"):
+        rundir.read_config(str(foreign))
+    m = rundir.evaluate_run(run, env, env.default_params(), episodes=6)
+    assert m["per_seed"] == out["metrics"]["per_seed"]
