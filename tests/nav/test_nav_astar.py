@@ -104,3 +104,12 @@ def test_cli_table_and_bad_input(capsys):
     assert main(["baseline", "astar", "--episodes", "1", "--num-obstacles", "99", "--harvest-table", "paper-p3"]) == 2
     err = capsys.readouterr().err
     assert "num_obstacles" in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_full_protocol_five_seeds_forty_episodes():
+    # the reported figure: 5 seeds × 40 evaluation episodes on the default 8-obstacle world
+    res = A.evaluate([42, 123, 456, 789, 1011], 40, mk())
+    assert res["mean_std"]["success_pct"]["mean"] >= 95.0
+    assert 5.0 < res["mean_std"]["battery_used_pct"]["mean"] < 40.0
+    assert len(res["per_seed"]) == 5

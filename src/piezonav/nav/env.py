@@ -72,7 +72,8 @@ battery depleted   ``depletion_penalty`` (−50)                 all
 
 Episode start, termination and truncation
 -----------------------------------------
-Start, goal and obstacle centres are uniform in ±(5 − 1) m. The goal is the first of 8 candidates at
+Start, goal and obstacle centres are uniform in ±(5 − 1) m (drawn from the reset key by a cheap counter
+hash, :func:`hashed_uniform`, at 2⁻¹⁶ resolution). The goal is the first of 8 candidates at
 least ``min_start_goal_dist_m`` (4 m) from the start (the farthest candidate in the ~1e-6 case that none
 is). Each obstacle is the first of 4 candidates whose surface keeps ``obstacle_clearance_m`` (0.5 m) from
 both start and goal; an obstacle with no valid candidate (≈ 2e-7) is dropped. The first
@@ -594,7 +595,9 @@ class DroneNavEnv:
         return jnp.concatenate([disp, vel, bat[None], dist[None], sens, pw[None]]).astype(jnp.float32)
 
     # ── reset ──
-    def reset_env(self, key: jax.Array, params: EnvParams) -> tuple[jax.Array, EnvState]:
+    def reset_env(self, key: jax.Array, params: EnvParams | None = None) -> tuple[jax.Array, EnvState]:
+        """Start an episode: ``(obs, state)``. ``params=None`` uses :func:`default_params`."""
+        params = default_params() if params is None else params
         m, g, k = self.max_obstacles, GOAL_CANDIDATES, OBSTACLE_CANDIDATES
         k_u, k_n = jax.random.split(key)
         half = params.arena_half_m - params.spawn_margin_m
