@@ -610,14 +610,21 @@ class DroneNavEnv:
         ok = dg2 >= params.min_start_goal_dist_m**2
         pick = _first_true(jnp.where(jnp.any(ok), ok, dg2 >= jnp.max(dg2))).astype(jnp.float32)
         goal = jnp.stack([jnp.sum(gx * pick), jnp.sum(gy * pick), jnp.sum(gz * pick)])
-        cx, cy, cz = u[3 + 3 * g :].reshape(3, k, m)
         need2 = (params.obstacle_radius_m + params.obstacle_clearance_m) ** 2
-        ds2 = (cx - start[0]) ** 2 + (cy - start[1]) ** 2 + (cz - start[2]) ** 2
-        dgl2 = (cx - goal[0]) ** 2 + (cy - goal[1]) ** 2 + (cz - goal[2]) ** 2
-        okc = (ds2 >= need2) & (dgl2 >= need2)  # (k, m): candidate j of obstacle slot i
-        sel = _first_true(okc, axis=0).astype(jnp.float32)
-        centers = jnp.stack([jnp.sum(cx * sel, 0), jnp.sum(cy * sel, 0), jnp.sum(cz * sel, 0)], axis=-1)
-        mask = jnp.any(okc, axis=0) & (jnp.arange(m) < params.num_obstacles)
+        cand = u[3 + 3 * g :].reshape(k, 3, m)  # candidate j: rows x, y, z over the m slots
+
+        def valid(c: jax.Array) -> jax.Array:
+            ds2 = (c[0] - start[0]) ** 2 + (c[1] - start[1]) ** 2 + (c[2] - start[2]) ** 2
+            dg2 = (c[0] - goal[0]) ** 2 + (c[1] - goal[1]) ** 2 + (c[2] - goal[2]) ** 2
+            return (ds2 >= need2) & (dg2 >= need2)
+
+        # rejection sampling, unrolled: keep the first valid candidate of each slot
+        c, ok_c = cand[0], valid(cand[0])
+        for j in range(1, k):
+            c = jnp.where(ok_c, c, cand[j])
+            ok_c = valid(c)
+        centers = c.T
+        mask = ok_c & (jnp.arange(m) < params.num_obstacles)
         f0 = jnp.float32(0.0)
         state = EnvState(
             pos=start,
