@@ -1,0 +1,55 @@
+"""Learning checks on reference tasks with recorded budgets (slow: ``pytest -m slow tests/agents``).
+
+Budgets (2 seeds each, paper hyperparameters unless stated):
+SAC Pendulum 10k steps → eval return > −300 (random ≈ −1,200); PPO Pendulum 150k steps → > −400;
+DQN CartPole 50k steps → mean episode length > 150 (random ≈ 22). Plus the nav env through the CLI.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from piezonav.agents import runner
+from piezonav.agents.reference_envs import CartPole, Pendulum
+
+pytestmark = pytest.mark.slow
+
+
+def _learn(algo, env, steps, overrides=None):
+    cfg = runner.make_config(algo, overrides)
+    res = runner.train(algo, env, env.default_params(), [0, 1], steps, cfg, curve_every=5_000,
+                       checkpoint_every=steps)
+    stats = runner.evaluate(algo, cfg, env, res.policy_params(), env.default_params(), res.seeds, episodes=10)
+    return np.mean(stats["episode_return"], axis=1)
+
+
+def test_sac_learns_pendulum_in_10k_steps():
+    ret = _learn("sac", Pendulum(), 10_000)
+    assert np.all(ret > -300), ret
+
+
+def test_ppo_learns_pendulum_in_150k_steps():
+    ret = _learn("ppo", Pendulum(), 150_000)
+    assert np.all(ret > -400), ret
+
+
+def test_dqn_learns_cartpole_in_50k_steps():
+    ret = _learn("dqn", CartPole(), 50_000)
+    assert np.all(ret > 150), ret
+
+
+@pytest.mark.parametrize("algo", ["sac", "ppo", "dqn"])
+def test_nav_env_train_and_evaluate_through_cli(tmp_path, capsys, algo):
+    from piezonav.cli import main
+    out = str(tmp_path / algo)
+    args = ["train", "--algo", algo, "--seeds", "1,2", "--steps", "4096", "--curve-every", "2048",
+            "--checkpoint-every", "4096", "--episodes", "4", "--obstacles", "4", "--wind", "0.3",
+            "--noise", "0.05", "--reward-mode", "no_energy", "--out", out, "--json"]
+    assert main(args) == 0
+    m = json.loads(capsys.readouterr().out)
+    assert {"success_rate", "battery_used_pct_mean", "harvested_energy_j_mean"} <= set(m["mean"])
+    assert main(["evaluate", out, "--episodes", "4", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["per_seed"] == m["per_seed"]
