@@ -10,8 +10,9 @@ Compile time is excluded (a warm-up call) and the best of ``--repeats`` runs is 
 XLA:CPU runs one vmapped program on one thread, so the batch is also split over one host device per
 CPU core (``XLA_FLAGS=--xla_force_host_platform_device_count``, set here before JAX starts unless
 already set) with ``jax.pmap`` — the way to use all cores. Also reported:
-the per-call latency of a host loop calling a jitted ``step`` (what the Gymnasium wrapper pays), and
-``step_env`` without the auto-reset.
+the per-call latency of a host loop calling a jitted ``step`` (what the Gymnasium wrapper pays),
+``step_env`` without the auto-reset, and steps per CPU-second of the process (on a shared machine the
+wall-clock figures drop with other load; CPU-seconds do much less).
 """
 
 from __future__ import annotations
@@ -54,13 +55,16 @@ def _scan_rollout(env, params, steps, auto_reset=True):
 
 
 def _time(fn, arg, repeats):
+    """Best wall time of ``repeats`` runs, and the process CPU time of that run (all threads)."""
     jax.block_until_ready(fn(arg))  # compile + warm-up
-    best = np.inf
+    best, cpu = np.inf, np.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         jax.block_until_ready(fn(arg))
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall, used = time.perf_counter() - t0, time.process_time() - c0
+        if wall < best:
+            best, cpu = wall, used
+    return best, cpu
 
 
 def run(envs: int, steps: int, repeats: int) -> dict:
@@ -70,23 +74,25 @@ def run(envs: int, steps: int, repeats: int) -> dict:
     out = {"jax": jax.__version__, "cpu_count": os.cpu_count(), "envs": envs, "steps": steps}
 
     one = _scan_rollout(env, params, steps)
-    t = _time(jax.jit(one), key, repeats)
+    t, _ = _time(jax.jit(one), key, repeats)
     out["single_steps_per_s"] = steps / t
 
     batched = jax.jit(lambda k: jax.vmap(one)(jax.random.split(k, envs)))
-    t = _time(batched, key, repeats)
+    t, cpu = _time(batched, key, repeats)
     out["vmapped_steps_per_s"] = envs * steps / t
+    out["vmapped_steps_per_cpu_s"] = envs * steps / cpu
 
     ndev = jax.local_device_count()
     per_dev = envs // ndev
     sharded = jax.pmap(lambda k: jax.vmap(one)(jax.random.split(k, per_dev)))
-    t = _time(sharded, jax.random.split(key, ndev), repeats)
+    t, cpu = _time(sharded, jax.random.split(key, ndev), repeats)
     out["host_devices"] = ndev
     out["vmapped_all_cores_steps_per_s"] = per_dev * ndev * steps / t
+    out["vmapped_all_cores_steps_per_cpu_s"] = per_dev * ndev * steps / cpu
 
     no_reset = _scan_rollout(env, params, steps, auto_reset=False)
     batched = jax.jit(lambda k: jax.vmap(no_reset)(jax.random.split(k, envs)))
-    t = _time(batched, key, repeats)
+    t, _ = _time(batched, key, repeats)
     out["vmapped_step_env_no_reset_steps_per_s"] = envs * steps / t
 
     step = jax.jit(env.step)
@@ -122,6 +128,10 @@ def main() -> None:
     ]
     for name, v in rows:
         print(f"  {name:<34}{v:>14,.0f} steps/s")
+    print(
+        f"  steps per CPU-second (contention-insensitive): vmapped {res['vmapped_steps_per_cpu_s']:,.0f}, "
+        f"over all devices {res['vmapped_all_cores_steps_per_cpu_s']:,.0f}"
+    )
     print(f"  {'host loop, one jitted step call':<34}{res['host_loop_step_latency_us']:>14.1f} µs/step")
 
 
