@@ -428,3 +428,14 @@ def test_hashed_draws_are_uniform_and_normal():
     # neighbouring keys are uncorrelated
     a = np.asarray(jax.jit(jax.vmap(lambda k: E.hashed_uniform(k, 8)))(jax.random.split(KEY, 4000)))
     assert abs(np.corrcoef(a[:-1, 0], a[1:, 0])[0, 1]) < 0.05
+
+
+def test_obstacle_free_env_compiles_and_senses_only_walls():
+    e0 = DroneNavEnv(max_obstacles=0)
+    p = mk(num_obstacles=0)
+    obs, st = jax.jit(e0.reset)(KEY, p)
+    assert st.obstacles.shape == (0, 3)
+    d = np.asarray(e0.sensor_distances_m(st, p))
+    pos = np.asarray(st.pos)
+    walls = np.minimum(np.stack([5 - pos, 5 + pos], axis=1).reshape(-1), 4.0)  # +x −x +y −y +z −z
+    np.testing.assert_allclose(d[:6], walls, atol=1e-5)

@@ -24,10 +24,17 @@ comes from :func:`piezonav.harvest.get_harvested_power`, P3 patch, one or four a
     Δb_net = b_hover + k_thrust·‖a‖ − k_harvest·P[mW]       (% of battery, b ∈ [0, 100])
 
 with ``b_hover = 0.10 %/step``, ``k_thrust = 0.05 %/step per m/s²`` and ``k_harvest = 1.5e-8 %/step per mW``
-as the paper states. **The harvest effect is tiny**: the P3 patch gives ≈ 0.03–0.14 mW per arm, so the
-battery credit is ≈ 1e-9 % per step against 0.10–0.27 % of drain (about eight orders of magnitude
-smaller), and the harvest bonus (0.02 per mW) is ≈ 0.003 per step against the 0.05 step penalty. The
-harvest terms are kept exactly as specified; they barely move either the battery or the return.
+as the paper states. **The harvest effect on the battery is tiny**: the paper's P3 patch gives
+0.006–0.14 mW per arm (Table 6) and the FE model's default table ≈ 0.06–0.7 mW, so the battery credit
+is ≈ 1e-9–4e-8 % per step against 0.10–0.27 % of drain (seven to eight orders of magnitude smaller,
+below float32 resolution of the battery). The harvest *bonus* (0.02 per mW) is ≈ 0.001–0.05 per step,
+up to the size of the 0.05 step penalty only with four arms at full throttle on the FE table. The terms
+are kept exactly as specified. The table is linearly interpolated on its (uniform, 64-point) RPM grid
+and clamped outside it.
+
+``harvest_bonus`` defaults to on (Table 8 lists the bonus as part of the reward); the paper's headline
+"energy-aware" SAC rows (Tables 10, 11, 13) are the same reward with the bonus off — set
+``harvest_bonus=0`` for those.
 
 Observation (17, float32, all components clipped to the Box bounds)
 --------------------------------------------------------------------
@@ -87,8 +94,11 @@ reaches ``max_steps`` (500 = 25 s) without termination.
 
 Episode info (valid where ``done``): ``success, crash, out_of_bounds, depleted`` (bool),
 ``battery_used_pct`` (initial − final battery), ``harvested_energy_j`` (Σ P·Δt, J), ``climb_fraction``
-(share of the episode's steps at or above the climb RPM 7,100, Table 2), ``path_length_m``, ``steps``,
-``episode_return``.
+(share of the episode's steps at or above the climb RPM 7,100 of Table 2, i.e. ‖a‖ ≥ 1.73 m/s²; note that
+holding 1.65 m/s against the drag already needs that much), ``path_length_m``, ``steps``,
+``episode_return`` (sum of this episode's rewards, terminal reward included).
+
+The energy term uses Δb_net before clipping; the goal bonus uses the battery after the step.
 
 Evaluation convention (paper §3.5, "seed + 9999 offset"): episode ``i`` of seed ``s`` starts from
 ``reset(episode_keys(s, n)[i])`` with ``episode_keys(s, n) = jax.random.split(PRNGKey(s + 9999), n)``.
@@ -408,7 +418,7 @@ def ray_distances(
     t_hit = b - jnp.sqrt(jnp.maximum(disc, 0.0))
     hit = mask & ((cc <= 0.0) | ((disc >= 0.0) & (b > 0.0)))
     t_sph = jnp.where(hit, jnp.where(cc <= 0.0, 0.0, t_hit), jnp.inf)
-    t = jnp.min(t_sph, axis=-1)
+    t = jnp.min(t_sph, axis=-1, initial=jnp.inf)
     for i in range(3):
         di = directions[:, i]
         safe = jnp.where(di == 0.0, 1.0, di)
@@ -533,7 +543,6 @@ class DroneNavEnv:
             raise ValueError(f"max_obstacles = {max_obstacles!r} is invalid; allowed: integer in [0, 16]")
         self.discrete = bool(discrete)
         self.max_obstacles = max_obstacles
-        self._disc = jnp.asarray(DISC_ACTIONS)
         self._fixed_dirs = jnp.asarray(SENSOR_DIRECTIONS)
 
     def __repr__(self) -> str:
