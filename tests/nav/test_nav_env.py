@@ -89,7 +89,7 @@ def test_reset_world_constraints(env, params):
     keys = jax.random.split(KEY, 256)
     obs, st = jax.jit(jax.vmap(env.reset, in_axes=(0, None)))(keys, params)
     obs, pos, goal = np.asarray(obs), np.asarray(st.pos), np.asarray(st.goal)
-    c, mask = np.asarray(st.obstacles), np.asarray(st.obstacle_mask)
+    c, mask = np.swapaxes(np.asarray(st.obstacles), 1, 2), np.asarray(st.obstacle_mask)
     assert obs.shape == (256, 17) and obs.dtype == np.float32
     assert np.all(np.abs(pos) <= 4.0) and np.all(np.abs(goal) <= 4.0)
     assert np.all(np.linalg.norm(goal - pos, axis=1) >= 4.0)
@@ -117,7 +117,7 @@ def test_density_sweep_keeps_the_same_world(env):
     _, s4 = reset(KEY, mk(num_obstacles=4))
     _, s16 = reset(KEY, mk(num_obstacles=16))
     np.testing.assert_array_equal(s4.pos, s16.pos)
-    np.testing.assert_array_equal(s4.obstacles[:4], s16.obstacles[:4])
+    np.testing.assert_array_equal(s4.obstacles[:, :4], s16.obstacles[:, :4])
     assert int(s4.obstacle_mask.sum()) == 4 and int(s16.obstacle_mask.sum()) == 16
     with pytest.raises(ValueError, match="max_obstacles"):
         DroneNavEnv(max_obstacles=8).check_params(mk(num_obstacles=12))
@@ -158,7 +158,7 @@ def _rays(origin, dirs, centers, radius=0.6, half=5.0, rng=4.0, mask=None):
         E.ray_distances(
             jnp.asarray(origin, jnp.float32),
             jnp.asarray(dirs, jnp.float32),
-            jnp.asarray(centers),
+            jnp.asarray(centers.T),
             jnp.asarray(mask),
             jnp.float32(radius),
             jnp.float32(half),
@@ -434,7 +434,7 @@ def test_obstacle_free_env_compiles_and_senses_only_walls():
     e0 = DroneNavEnv(max_obstacles=0)
     p = mk(num_obstacles=0)
     obs, st = jax.jit(e0.reset)(KEY, p)
-    assert st.obstacles.shape == (0, 3)
+    assert st.obstacles.shape == (3, 0)
     d = np.asarray(e0.sensor_distances_m(st, p))
     pos = np.asarray(st.pos)
     walls = np.minimum(np.stack([5 - pos, 5 + pos], axis=1).reshape(-1), 4.0)  # +x −x +y −y +z −z

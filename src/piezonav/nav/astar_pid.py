@@ -332,7 +332,7 @@ def evaluate_seed(
     _, states = _batched_reset(env)(keys, params)
     pos0 = np.asarray(states.pos)
     goals = np.asarray(states.goal)
-    obstacles = np.asarray(states.obstacles)
+    obstacles = np.swapaxes(np.asarray(states.obstacles), 1, 2)  # (episodes, max_obstacles, 3)
     masks = np.asarray(states.obstacle_mask)
     radius = float(params.obstacle_radius_m)
     half = float(params.arena_half_m)

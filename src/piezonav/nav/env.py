@@ -193,7 +193,7 @@ class EnvState:
     pos: jax.Array  # (3,) m
     vel: jax.Array  # (3,) m/s
     goal: jax.Array  # (3,) m
-    obstacles: jax.Array  # (max_obstacles, 3) m, centres
+    obstacles: jax.Array  # (3, max_obstacles) m, centres: rows x, y, z (structure of arrays, for speed)
     obstacle_mask: jax.Array  # (max_obstacles,) bool, active slots
     battery: jax.Array  # % in [0, 100]
     power_w: jax.Array  # harvested power of the last action, W
@@ -406,11 +406,11 @@ def ray_distances(
 ) -> jax.Array:
     """Distance (m) along unit ``directions`` (R, 3) from ``origin`` to the nearest sphere or wall.
 
-    Spheres are the ``mask``-ed ``centers`` (M, 3) of ``radius``; walls are the planes |x_i| = arena_half.
+    Spheres are the ``mask``-ed ``centers`` (3, M) (rows x, y, z) of ``radius``; walls are the planes |x_i| = arena_half.
     A ray starting inside a sphere reads 0. Results are capped at ``max_range``.
     """
     # written per component on (R, M) arrays: batched 3-vector dots/norms vectorise poorly on CPU
-    oc = [centers[:, i] - origin[i] for i in range(3)]  # (M,) each
+    oc = [centers[i] - origin[i] for i in range(3)]  # (M,) each
     d = [directions[:, i : i + 1] for i in range(3)]  # (R, 1) each
     b = d[0] * oc[0] + d[1] * oc[1] + d[2] * oc[2]  # (R, M) projection of the centre on the ray
     cc = oc[0] * oc[0] + oc[1] * oc[1] + oc[2] * oc[2] - radius**2  # (M,) > 0: origin outside
@@ -632,7 +632,7 @@ class DroneNavEnv:
         for j in range(1, k):
             c = jnp.where(ok_c, c, cand[j])
             ok_c = valid(c)
-        centers = c.T
+        centers = c
         mask = ok_c & (jnp.arange(m) < params.num_obstacles)
         f0 = jnp.float32(0.0)
         state = EnvState(
@@ -666,8 +666,8 @@ class DroneNavEnv:
         c = np.asarray(obstacles, dtype=np.float32).reshape(-1, 3)
         if len(c) > self.max_obstacles:
             raise ValueError(f"{len(c)} obstacles given; this env holds at most {self.max_obstacles}")
-        centers = np.zeros((self.max_obstacles, 3), np.float32)
-        centers[: len(c)] = c
+        centers = np.zeros((3, self.max_obstacles), np.float32)
+        centers[:, : len(c)] = c.T
         mask = np.arange(self.max_obstacles) < len(c)
         f0 = jnp.float32(0.0)
         return EnvState(
@@ -716,7 +716,8 @@ class DroneNavEnv:
 
         d_prev = jnp.linalg.norm(state.goal - state.pos)
         d = jnp.linalg.norm(state.goal - pos)
-        d_obs = jnp.linalg.norm(state.obstacles - pos, axis=-1)
+        o = state.obstacles
+        d_obs = jnp.sqrt((o[0] - pos[0]) ** 2 + (o[1] - pos[1]) ** 2 + (o[2] - pos[2]) ** 2)
         crash = jnp.any(state.obstacle_mask & (d_obs <= params.obstacle_radius_m + params.drone_radius_m))
         oob = jnp.any(jnp.abs(pos) > params.arena_half_m) & ~crash
         success = (d <= params.goal_radius_m) & ~crash & ~oob

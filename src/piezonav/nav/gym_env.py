@@ -157,7 +157,7 @@ def render_rgb(
     half = float(params.arena_half_m)
     radius = float(params.obstacle_radius_m)
     goal_r = float(params.goal_radius_m)
-    centers = np.asarray(state.obstacles)[np.asarray(state.obstacle_mask)]
+    centers = np.asarray(state.obstacles).T[np.asarray(state.obstacle_mask)]
     traj = np.asarray(trajectory if trajectory is not None else np.asarray(state.pos)[None])
     goal = np.asarray(state.goal)
     dpi = 100
