@@ -139,10 +139,13 @@ def _rollout(env, params, key, n=120):
     return out
 
 
+# one compiled rollout shared by the tests (params are traced, so every variant reuses it)
+_rollout_jit = jax.jit(_rollout, static_argnames=("env", "n"))
+
+
 def test_same_key_same_trajectory(env):
     p = mk(noise_std=0.05, wind_std=0.3)
-    f = jax.jit(lambda k: _rollout(env, p, k))
-    a, b, c = f(KEY), f(KEY), f(jax.random.PRNGKey(1))
+    a, b, c = (_rollout_jit(env, p, k, n=120) for k in (KEY, KEY, jax.random.PRNGKey(1)))
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x, y)
     assert not np.array_equal(a[1], c[1])
@@ -393,10 +396,9 @@ def test_vmap_over_params_equals_separate_runs(env):
         mk(num_obstacles=4, wind_std=0.5, harvest_arms=4, reward_mode="no_bat_scale"),
     ]
     batch = stack_params(variants)
-    f = jax.jit(lambda p: _rollout(env, p, KEY, n=200))
-    together = jax.jit(jax.vmap(lambda p: _rollout(env, p, KEY, n=200)))(batch)
+    together = jax.jit(jax.vmap(lambda p: _rollout(env, p, KEY, n=120)))(batch)
     for i, p in enumerate(variants):
-        alone = f(p)
+        alone = _rollout_jit(env, p, KEY, n=120)
         for x, y in zip(alone, together, strict=True):
             np.testing.assert_allclose(np.asarray(x), np.asarray(y)[i], rtol=1e-5, atol=1e-5)
     # the variants really differ
