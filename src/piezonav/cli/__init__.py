@@ -15,9 +15,10 @@ from threadpoolctl import threadpool_limits
 from piezonav.cli import agents as _agents
 from piezonav.cli import harvest as _harvest
 from piezonav.cli import nav as _nav
+from piezonav.cli import reproduce as _reproduce
 
 # Each module exposes ``register(subparsers)``; later layers add theirs here.
-_COMMAND_MODULES = [_harvest, _nav, _agents]
+_COMMAND_MODULES = [_harvest, _nav, _agents, _reproduce]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,218 @@
+"""Run the experiment matrix into one results directory, resumably, on a local or a Ray executor.
+
+Layout (every file written atomically: temp file + rename)::
+
+    results/
+      manifest.json                 format tag, scale, cells (name → run keys), batches (key → run keys)
+      batches/KEY/checkpoint.npz    the batch's full training state while it trains (deleted when done)
+      runs/KEY/run.json             algo, agent overrides, env settings, steps, seed
+      runs/KEY/curves.json          learning curve of this run (steps, return, success, battery, …)
+      runs/KEY/eval.json            per-episode evaluation (40 episodes, env keys from seed + 9999)
+      runs/KEY/policy.npz           the trained actor
+      astar/SEED.json               A*+PID on the same evaluation episodes
+
+Running again skips finished runs (their ``eval.json`` exists) and resumes a batch from its
+checkpoint. A results directory whose manifest is missing, unreadable, of another format or of another
+scale is refused with a ``ValueError``, never reused or overwritten.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from piezonav.experiments.matrix import Batch, Cell, experiment_matrix, plan_batches
+
+MANIFEST_FORMAT = "piezonav-reproduce/1"
+EXECUTORS = ("local", "ray")
+
+
+def _write_json(path: Path, obj) -> None:
+    from piezonav.agents.runner import atomic_write_json
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(str(path), obj)
+
+
+def _read_json(path: Path):
+    with open(path) as f:
+        return json.load(f)
+
+
+def manifest_for(scale: str, cells: list[Cell], batches: list[Batch]) -> dict:
+    return {
+        "format": MANIFEST_FORMAT,
+        "scale": scale,
+        "cells": {c.name: {"algo": c.algo, "runs": c.run_keys(), "seeds": list(c.seeds), "steps": c.steps,
+                           "env": c.env, "agent": c.agent} for c in cells},
+        "batches": {b.key: [r.key for r in b.runs] for b in batches},
+    }
+
+
+def prepare_results_dir(out: Path, manifest: dict) -> None:
+    """Create ``out`` with ``manifest``, or check that an existing one holds the same matrix."""
+    path = out / "manifest.json"
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()):
+        if not path.exists():
+            raise ValueError(f"{out}: not a piezonav results directory (no manifest.json); choose an empty --out")
+        try:
+            old = _read_json(path)
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{path}: unreadable manifest ({exc}); the directory is not reused") from None
+        if not isinstance(old, dict) or old.get("format") != MANIFEST_FORMAT:
+            raise ValueError(f"{path}: foreign manifest (format {old.get('format') if isinstance(old, dict) else None!r}, "
+                             f"expected {MANIFEST_FORMAT!r})")
+        if old.get("scale") != manifest["scale"]:
+            raise ValueError(f"{out}: holds a {old.get('scale')!r} reproduction; requested {manifest['scale']!r} "
+                             "(use another --out)")
+        if old != json.loads(json.dumps(manifest)):
+            raise ValueError(f"{out}: its manifest differs from this version's experiment matrix; use another --out")
+        return
+    _write_json(path, manifest)
+
+
+def run_is_done(out: Path, key: str) -> bool:
+    return (out / "runs" / key / "eval.json").exists()
+
+
+def _env_and_params(algo: str, run_env: dict):
+    from piezonav.nav.env import DroneNavEnv, make_params
+
+    return DroneNavEnv(discrete=(algo == "dqn")), make_params(**run_env)
+
+
+def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: int,
+              progress: Callable[[dict], None] | None = None, checkpoint_every: int = 20_000) -> str:
+    """Train, evaluate and write every unfinished run of ``batch``; returns "done", "skipped"."""
+    import jax
+
+    from piezonav.agents import runner
+    from piezonav.agents.policy import EnvSpec, Policy, save_policy
+
+    out = Path(out)
+    if all(run_is_done(out, r.key) for r in batch.runs):
+        return "skipped"
+    env, _ = _env_and_params(batch.algo, {})
+    params = [_env_and_params(batch.algo, r.env)[1] for r in batch.runs]
+    seeds = [r.seed for r in batch.runs]
+    cfg = runner.make_config(batch.algo, batch.agent)
+    ckpt = out / "batches" / batch.key / "checkpoint.npz"
+    ckpt.parent.mkdir(parents=True, exist_ok=True)
+    _write_json(ckpt.parent / "batch.json", {"algo": batch.algo, "agent": batch.agent, "steps": batch.steps,
+                                              "runs": [r.key for r in batch.runs]})
+    result = runner.train(batch.algo, env, params, seeds, batch.steps, cfg, curve_every=curve_every,
+                          checkpoint_every=checkpoint_every, checkpoint_path=str(ckpt), progress=progress)
+    stats = runner.evaluate(batch.algo, cfg, env, result.policy_params(), params, seeds, episodes=eval_episodes)
+    curves = result.curves()
+    policy = result.policy_params()
+    for i, r in enumerate(batch.runs):
+        d = out / "runs" / r.key
+        d.mkdir(parents=True, exist_ok=True)
+        _write_json(d / "run.json", {"algo": r.algo, "agent": r.agent, "env": r.env, "steps": r.steps,
+                                     "seed": r.seed, "batch": batch.key})
+        _write_json(d / "curves.json", {k: np.asarray(v)[i] if np.ndim(v) == 2 else v for k, v in curves.items()})
+        save_policy(str(d / "policy.npz"), Policy(r.algo, cfg, EnvSpec.of(env),
+                                                  jax.tree.map(lambda x, i=i: np.asarray(x[i]), policy)))
+        _write_json(d / "eval.json", {k: np.asarray(v)[i] for k, v in stats.items()})
+    shutil.rmtree(ckpt.parent)
+    return "done"
+
+
+def run_astar(out: str | Path, seeds: tuple[int, ...], episodes: int) -> None:
+    """A*+PID on the evaluation episodes of each seed (the agents' env keys, seed + 9999)."""
+    from piezonav.experiments.matrix import ENV_DEFAULTS
+    from piezonav.nav.astar_pid import evaluate_seed
+    from piezonav.nav.env import make_params
+
+    out = Path(out)
+    for seed in seeds:
+        path = out / "astar" / f"{seed}.json"
+        if path.exists():
+            continue
+        res = evaluate_seed(int(seed), episodes, make_params(**ENV_DEFAULTS))
+        keep = {k: v for k, v in res.items() if k not in ("trajectories",)}
+        _write_json(path, keep)
+
+
+def reproduce(out: str | Path, scale: str = "full", executor: str = "local", address: str | None = None,
+              log: Callable[[str], None] = print, progress_factory=None) -> dict:
+    """Run every unfinished batch of the matrix at ``scale``; returns timing per batch."""
+    from piezonav.harvest.validation import require_choice
+
+    require_choice("executor", executor, EXECUTORS)
+    from piezonav.experiments.matrix import SCALE
+
+    out = Path(out)
+    cells = experiment_matrix(scale)
+    batches = plan_batches(cells)
+    prepare_results_dir(out, manifest_for(scale, cells, batches))
+    s = SCALE[scale]
+    curve_every = max(1_000, min(b.steps for b in batches) // 25)
+    timings = {}
+    if executor == "ray":
+        timings = _run_ray(out, batches, s.eval_episodes, curve_every, address, log)
+    else:
+        for i, b in enumerate(batches):
+            t0 = time.perf_counter()
+            name = f"[{i + 1}/{len(batches)}] {b.algo} {b.agent or 'default'} × {len(b.runs)} runs × {b.steps:,} steps"
+            prog = progress_factory(name) if progress_factory else None
+            status = run_batch(out, b, s.eval_episodes, curve_every, prog)
+            timings[b.key] = {"status": status, "seconds": time.perf_counter() - t0, "algo": b.algo,
+                              "runs": len(b.runs), "steps": b.steps}
+            log(f"{name}: {status} in {timings[b.key]['seconds']:.0f} s")
+    t0 = time.perf_counter()
+    run_astar(out, s.seeds, s.eval_episodes)
+    timings["astar"] = {"status": "done", "seconds": time.perf_counter() - t0}
+    return timings
+
+
+def _run_ray(out: Path, batches: list[Batch], eval_episodes: int, curve_every: int, address: str | None,
+             log: Callable[[str], None]) -> dict:
+    """One Ray Core task per batch (runs sharing a compiled program); results land in the same directory."""
+    try:
+        import ray
+    except ImportError:  # pragma: no cover - depends on the optional extra
+        raise ValueError("executor 'ray' needs the optional extra: pip install 'piezonav[ray]'") from None
+    if not ray.is_initialized():
+        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    task = ray.remote(run_batch)
+    t0 = time.perf_counter()
+    refs = {b.key: task.remote(str(out), b, eval_episodes, curve_every) for b in batches}
+    timings = {}
+    for key, ref in refs.items():
+        timings[key] = {"status": ray.get(ref), "seconds": time.perf_counter() - t0}
+        log(f"ray batch {key}: {timings[key]['status']}")
+    return timings
+
+
+def load_results(out: str | Path) -> dict:
+    """Manifest, per-run curves and evaluations, and A*+PID results of a results directory."""
+    out = Path(out)
+    manifest = _read_json(out / "manifest.json")
+    runs = {}
+    for key in {k for c in manifest["cells"].values() for k in c["runs"]}:
+        d = out / "runs" / key
+        if (d / "eval.json").exists():
+            runs[key] = {"run": _read_json(d / "run.json"), "curves": _read_json(d / "curves.json"),
+                         "eval": _read_json(d / "eval.json")}
+    astar = {}
+    if (out / "astar").is_dir():
+        for p in sorted((out / "astar").glob("*.json")):
+            astar[int(p.stem)] = _read_json(p)
+    missing = sorted({k for c in manifest["cells"].values() for k in c["runs"]} - set(runs))
+    return {"manifest": manifest, "runs": runs, "astar": astar, "missing": missing}
+
+
+def cell_runs(results: dict, cell: str) -> list[dict]:
+    """The finished runs of one cell, in seed order (ValueError if the cell is unknown)."""
+    cells = results["manifest"]["cells"]
+    if cell not in cells:
+        raise ValueError(f"cell must be one of the matrix's cells; got {cell!r}")
+    return [results["runs"][k] for k in cells[cell]["runs"] if k in results["runs"]]

@@ -1,0 +1,85 @@
+"""Per-cell numbers from a results directory: the rows of the paper's Tables 10–13 and its figures' data.
+
+Success rate and battery are per-seed means over the evaluation episodes (%), then mean ± sample
+standard deviation (ddof = 1, as the paper's Table 11) across seeds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from piezonav.experiments.runner import cell_runs
+
+
+def seed_metrics(run: dict) -> dict:
+    """Evaluation means of one run, in report units (%, mJ)."""
+    ev = run["eval"]
+    return {
+        "seed": run["run"]["seed"],
+        "success_pct": 100 * float(np.mean(ev["success"])),
+        "battery_pct": float(np.mean(ev["battery_used_pct"])),
+        "reward": float(np.mean(ev["episode_return"])),
+        "harvest_mj": 1e3 * float(np.mean(ev["harvested_energy_j"])),
+        "climb_pct": 100 * float(np.mean(ev["climb_fraction"])),
+        "crash_pct": 100 * float(np.mean(ev["crash"])),
+        "steps": float(np.mean(ev["steps"])),
+    }
+
+
+def _mean_std(values) -> tuple[float, float]:
+    v = np.asarray(values, float)
+    return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0
+
+
+def cell_summary(results: dict, cell: str) -> dict:
+    """Per-seed metrics and mean ± std of a cell (empty ``per_seed`` if it has no finished run)."""
+    per_seed = [seed_metrics(r) for r in cell_runs(results, cell)]
+    out = {"cell": cell, "per_seed": per_seed}
+    if per_seed:
+        for k in per_seed[0]:
+            if k != "seed":
+                out[k] = _mean_std([p[k] for p in per_seed])
+    return out
+
+
+def astar_summary(results: dict) -> dict:
+    per_seed = []
+    for seed, r in sorted(results["astar"].items()):
+        per_seed.append({"seed": seed, "success_pct": 100 * float(np.mean(r["success"])),
+                         "battery_pct": float(np.mean(r["battery_used_pct"])),
+                         "reward": float(np.mean(r["episode_return"])),
+                         "harvest_mj": 1e3 * float(np.mean(r["harvested_energy_j"])),
+                         "climb_pct": 100 * float(np.mean(r["climb_fraction"]))})
+    out = {"cell": "astar", "per_seed": per_seed}
+    if per_seed:
+        for k in per_seed[0]:
+            if k != "seed":
+                out[k] = _mean_std([p[k] for p in per_seed])
+    return out
+
+
+def curves(results: dict, cell: str, key: str = "success") -> tuple[np.ndarray, np.ndarray]:
+    """(steps, values (n_seeds, n_points)) of a learning-curve quantity; NaN windows carried forward."""
+    runs = cell_runs(results, cell)
+    if not runs:
+        return np.array([]), np.zeros((0, 0))
+    steps = np.asarray(runs[0]["curves"]["steps"], float)
+    vals = []
+    for r in runs:
+        v = np.asarray(r["curves"][key], float)
+        for i in range(1, len(v)):  # a window with no finished episode keeps the last value
+            if np.isnan(v[i]):
+                v[i] = v[i - 1]
+        vals.append(v)
+    return steps, np.array(vals)
+
+
+def sample_efficiency(results: dict, cell: str, threshold: float = 0.5) -> dict:
+    """Steps until the seed-mean success curve first reaches ``threshold``, and its normalised AUC."""
+    steps, v = curves(results, cell, "success")
+    if v.size == 0:
+        return {"cell": cell, "steps_to_threshold": None, "auc": None}
+    mean = np.nanmean(v, axis=0)
+    hit = np.flatnonzero(mean >= threshold)
+    return {"cell": cell, "steps_to_threshold": float(steps[hit[0]]) if hit.size else None,
+            "auc": float(np.nanmean(mean)), "final_success": float(mean[-1])}

@@ -1,0 +1,149 @@
+"""Experiment matrix, results-directory safety, and the report on synthetic results."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from piezonav.experiments.matrix import (
+    PAPER_SEEDS,
+    canonical_env,
+    experiment_matrix,
+    plan_batches,
+)
+from piezonav.experiments.report import markdown_to_html, render, summaries
+from piezonav.experiments.runner import load_results, manifest_for, prepare_results_dir, reproduce
+
+
+@pytest.fixture(scope="module")
+def full():
+    cells = experiment_matrix("full")
+    return {c.name: c for c in cells}, plan_batches(cells)
+
+
+def test_full_matrix_covers_the_paper(full):
+    cells, _ = full
+    assert {c.split("/")[0] for c in cells} == {"main", "ablation", "harvest", "robustness", "hyperparameters", "density"}
+    assert cells["main/sac"].seeds == PAPER_SEEDS and cells["main/sac"].steps == 200_000
+    assert cells["robustness/noise_5_wind_0.3"].env["wind_std"] == 0.3
+    assert cells["hyperparameters/sac/lr=0.001"].steps == 50_000
+    assert len([c for c in cells if c.startswith("density/")]) == 12
+
+
+def test_shared_configurations_share_runs(full):
+    cells, _ = full
+    main = set(cells["main/sac"].run_keys())
+    assert set(cells["ablation/full"].run_keys()) == main
+    assert set(cells["harvest/energy_no_bonus"].run_keys()) == main
+    assert set(cells["robustness/clean"].run_keys()) < main
+    assert set(cells["density/sac/8"].run_keys()) == set(cells["hyperparameters/sac/lr=0.0003"].run_keys())
+    assert set(cells["harvest/energy_bonus"].run_keys()) == set(cells["main/sac_harvest"].run_keys())
+
+
+def test_batches_partition_the_runs(full):
+    cells, batches = full
+    keys = [r.key for b in batches for r in b.runs]
+    assert len(keys) == len(set(keys)) == len({k for c in cells.values() for k in c.run_keys()})
+    for b in batches:  # one compiled program: one algorithm, agent config and step count
+        assert {(r.algo, json.dumps(r.agent, sort_keys=True), r.steps) for r in b.runs} == {
+            (b.algo, json.dumps(b.agent, sort_keys=True), b.steps)}
+    sac_main = next(b for b in batches if b.algo == "sac" and b.steps == 200_000 and not b.agent)
+    assert len(sac_main.runs) >= 30  # main, ablation, harvest and robustness SAC train together
+
+
+def test_quick_matrix_is_smaller_with_the_same_experiments(full):
+    quick = experiment_matrix("quick")
+    assert {c.experiment for c in quick} == {c.split("/")[0] for c in full[0]}
+    assert sum(len(c.seeds) * c.steps for c in quick) < 0.1 * sum(len(c.seeds) * c.steps for c in full[0].values())
+
+
+def test_canonical_env_rejects_unknown_settings():
+    assert canonical_env({})["num_obstacles"] == 8
+    with pytest.raises(ValueError, match="env overrides"):
+        canonical_env({"gravity": 1})
+
+
+def _manifest(scale="quick"):
+    cells = experiment_matrix(scale)
+    return manifest_for(scale, cells, plan_batches(cells))
+
+
+def test_results_dir_refuses_foreign_or_other_scale(tmp_path):
+    stray = tmp_path / "stray"
+    stray.mkdir()
+    (stray / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="not a piezonav results directory"):
+        prepare_results_dir(stray, _manifest())
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "manifest.json").write_text("{half")
+    with pytest.raises(ValueError, match="unreadable manifest"):
+        prepare_results_dir(bad, _manifest())
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "manifest.json").write_text(json.dumps({"format": "other/1"}))
+    with pytest.raises(ValueError, match="foreign manifest"):
+        prepare_results_dir(foreign, _manifest())
+    ok = tmp_path / "ok"
+    prepare_results_dir(ok, _manifest("quick"))
+    prepare_results_dir(ok, _manifest("quick"))  # same matrix: reused
+    with pytest.raises(ValueError, match="quick"):
+        prepare_results_dir(ok, _manifest("full"))
+    assert (stray / "notes.txt").read_text() == "mine"
+
+
+def test_reproduce_rejects_unknown_executor(tmp_path):
+    with pytest.raises(ValueError, match="executor"):
+        reproduce(tmp_path / "r", scale="quick", executor="slurm")
+
+
+def _fake_results(tmp_path):
+    """A results dir whose runs have synthetic evaluations and curves (no training)."""
+    out = tmp_path / "res"
+    manifest = _manifest("quick")
+    prepare_results_dir(out, manifest)
+    rng = np.random.default_rng(0)
+    level = {"sac": 0.8, "ppo": 0.6, "dqn": 0.4}
+    for cell in manifest["cells"].values():
+        for key, seed in zip(cell["runs"], cell["seeds"], strict=True):
+            d = out / "runs" / key
+            if d.exists():
+                continue
+            d.mkdir(parents=True)
+            p = level[cell["algo"]]
+            succ = (rng.random(10) < p).astype(float)
+            (d / "run.json").write_text(json.dumps({"algo": cell["algo"], "agent": cell["agent"], "env": cell["env"],
+                                                    "steps": cell["steps"], "seed": seed}))
+            (d / "eval.json").write_text(json.dumps({
+                "success": succ.tolist(), "battery_used_pct": (30 + 10 * rng.random(10)).tolist(),
+                "episode_return": (100 * succ).tolist(), "harvested_energy_j": (1e-3 * rng.random(10)).tolist(),
+                "climb_fraction": rng.random(10).tolist(), "crash": (1 - succ).tolist(), "steps": [100.0] * 10}))
+            steps = np.linspace(1000, cell["steps"], 10)
+            (d / "curves.json").write_text(json.dumps({
+                "steps": steps.tolist(), "success": np.linspace(0, p, 10).tolist(),
+                "episode_return": np.linspace(-50, 100, 10).tolist(), "battery_used_pct": [40.0] * 10}))
+    return out
+
+
+def test_report_renders_every_table_from_results(tmp_path):
+    out = _fake_results(tmp_path)
+    results = load_results(out)
+    assert results["missing"] == []
+    results["dir"] = out
+    md = render(results, summaries(results), None, "## Table 4 — stub", {f"fig{i}": "x.png" for i in range(1, 6)})
+    for heading in ("Table 11", "Table 12", "Table 13", "Table 10", "Sample efficiency", "ablation", "Robustness",
+                    "Hyperparameter", "Obstacle density", "Audit", "Section 2"):
+        assert heading.lower() in md.lower()
+    assert "A*+PID" in md and "P(improvement)" in md and "IQM" in md
+    html = markdown_to_html(md.replace("![", "[").replace("](x.png)", ""), out)
+    assert html.count("<table>") >= 8
+
+
+def test_markdown_to_html_embeds_images(tmp_path):
+    from PIL import Image
+
+    Image.new("RGB", (2, 2)).save(tmp_path / "a.png")
+    html = markdown_to_html("# T\n\n![fig](a.png)\n\n| a | b |\n|---|---|\n| 1 | **2** |\n\n- x\n- y", tmp_path)
+    assert "data:image/png;base64," in html and "<b>2</b>" in html and html.count("<li>") == 2
