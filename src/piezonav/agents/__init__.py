@@ -19,3 +19,7 @@ Quick start::
     res = runner.train("sac", DroneNavEnv(), make_params(), seeds=[42, 123], total_steps=200_000)
     stats = runner.evaluate("sac", res.config, DroneNavEnv(), res.policy_params(), make_params(), res.seeds)
 """
+
+from piezonav.agents.runner import configure_xla_cpu as _configure_xla_cpu
+
+_configure_xla_cpu()

@@ -282,18 +282,33 @@ def _run_placement(num_runs: int) -> Callable:
     return place
 
 
+# XLA:CPU (jaxlib 0.10) deadlocks executing the vmapped init of ≥ 12 runs with 20k+-slot replay
+# buffers on 2 cores under its concurrency-optimised scheduler; the default scheduler runs it fine and
+# no slower here.
+XLA_CPU_SCHEDULER_FLAG = "--xla_cpu_enable_concurrency_optimized_scheduler=false"
+
+
+def configure_xla_cpu(device_count: int | None = None) -> None:
+    """Add the scheduler work-around (and ``device_count`` host devices) to ``XLA_FLAGS``.
+
+    Must run before JAX initialises its backend (importing :mod:`piezonav.agents` does the first part);
+    flags already present in ``XLA_FLAGS`` are left alone.
+    """
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "xla_cpu_enable_concurrency_optimized_scheduler" not in flags:
+        flags = f"{flags} {XLA_CPU_SCHEDULER_FLAG}"
+    if device_count and device_count > 1 and "xla_force_host_platform_device_count" not in flags:
+        flags = f"{flags} --xla_force_host_platform_device_count={device_count}"
+    os.environ["XLA_FLAGS"] = flags.strip()
+
+
 def enable_cpu_devices(count: int | None = None) -> None:
     """Ask XLA for one host device per CPU core; must run before JAX initialises its backend.
 
     Leaves an explicit ``--xla_force_host_platform_device_count`` in ``XLA_FLAGS`` alone and does
     nothing when the backend is already up (then training simply runs on the existing devices).
     """
-    flags = os.environ.get("XLA_FLAGS", "")
-    if "xla_force_host_platform_device_count" in flags:
-        return
-    n = count or os.cpu_count() or 1
-    if n > 1:
-        os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
+    configure_xla_cpu(count or os.cpu_count() or 1)
 
 
 def _last_window_means(logs: dict) -> dict:
