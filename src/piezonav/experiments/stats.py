@@ -32,7 +32,10 @@ def cohens_d(x, y) -> float:
     x, y = np.asarray(x, float), np.asarray(y, float)
     nx, ny = len(x), len(y)
     pooled = np.sqrt(((nx - 1) * x.var(ddof=1) + (ny - 1) * y.var(ddof=1)) / (nx + ny - 2))
-    return float((x.mean() - y.mean()) / pooled) if pooled > 0 else float("inf") * np.sign(x.mean() - y.mean())
+    diff = float(x.mean() - y.mean())
+    if pooled > 0:
+        return diff / pooled
+    return 0.0 if diff == 0 else float(np.copysign(np.inf, diff))
 
 
 def pairwise_tests(groups: dict[str, np.ndarray], alpha: float = 0.05, equal_var: bool = True) -> list[dict]:
