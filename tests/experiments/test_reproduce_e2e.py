@@ -1,0 +1,29 @@
+"""End to end on a tiny matrix: train everything, rerun (all skipped), lose a run (only its batch reruns)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from piezonav.experiments import matrix
+from piezonav.experiments.report import write_report
+from piezonav.experiments.runner import reproduce
+
+
+@pytest.mark.slow
+def test_tiny_reproduce_resumes_and_skips(tmp_path, monkeypatch):
+    tiny = dataclasses.replace(matrix.SCALE["quick"], main_steps=2_000, side_steps=1_000, seeds=(42,),
+                               side_seeds=(42,), learning_rates=(3e-4,), obstacle_counts=(8,), eval_episodes=2)
+    monkeypatch.setitem(matrix.SCALE, "quick", tiny)
+    out = tmp_path / "res"
+    first = reproduce(out, scale="quick", log=lambda m: None)
+    assert all(v["status"] == "done" for k, v in first.items() if k != "astar")
+    again = reproduce(out, scale="quick", log=lambda m: None)
+    assert all(v["status"] == "skipped" for k, v in again.items() if k != "astar")
+    victim = next(p for p in (out / "runs").iterdir())
+    (victim / "eval.json").unlink()
+    third = reproduce(out, scale="quick", log=lambda m: None)
+    assert sorted(v["status"] for k, v in third.items() if k != "astar").count("done") == 1
+    report = write_report(out, third, sobol_n=16)
+    assert "Table 13" in report.read_text() and (out / "report.html").stat().st_size > 10_000
