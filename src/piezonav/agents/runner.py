@@ -149,6 +149,23 @@ def init_state(algo: str, cfg, env, env_params_batched, seeds: Sequence[int]):
     return _init_fn(get_algorithm(algo), cfg, env)(keys, env_params_batched)
 
 
+INIT_GROUP = 8
+
+
+def init_state_in_groups(algo: str, cfg, env, env_params_batched, seeds: Sequence[int], group: int = INIT_GROUP):
+    """:func:`init_state` evaluated ``group`` runs at a time and joined on the host.
+
+    Same result; it avoids an XLA:CPU hang (jaxlib 0.10, 2 cores) when one vmapped init produces the
+    replay buffers of a dozen or more runs at once.
+    """
+    seeds = list(seeds)
+    parts = []
+    for i in range(0, len(seeds), group):
+        params = jax.tree.map(lambda x, i=i: x[i:i + group], env_params_batched)
+        parts.append(jax.device_get(init_state(algo, cfg, env, params, seeds[i:i + group])))
+    return jax.tree.map(lambda *xs: jnp.asarray(np.concatenate(xs)), *parts)
+
+
 # ── checkpoints ─────────────────────────────────────────────────────────────────────────────────
 
 def _atomic_write_bytes(path: str, write: Callable) -> None:
@@ -227,7 +244,7 @@ def train(algo: str, env, env_params, seeds: Sequence[int], total_steps: int, co
                                  f"({saved.get(k)!r} vs {meta[k]!r})")
         windows_done = int(saved["windows_done"])
     else:
-        state = init_state(algo, cfg, env, params_b, seeds)
+        state = init_state_in_groups(algo, cfg, env, params_b, seeds)
         curve_sums, windows_done = None, 0
 
     result = TrainResult(algo, cfg, seeds, state, windows_done, sched, curve_sums or {})
