@@ -22,9 +22,9 @@ from piezonav.data import paper_values  # noqa: E402
 from piezonav.experiments import stats  # noqa: E402
 from piezonav.experiments.runner import load_results  # noqa: E402
 from piezonav.experiments.summary import astar_summary, cell_summary, curves, sample_efficiency  # noqa: E402
-from piezonav.harvest.report import _figures as harvest_figures  # noqa: E402
-from piezonav.harvest.report import _md_table, _save, atomic_write_text, render_markdown  # noqa: E402
+from piezonav.harvest.report import atomic_write_text, md_table, render_markdown, save_figure  # noqa: E402
 from piezonav.harvest.report import compute as harvest_compute  # noqa: E402
+from piezonav.harvest.report import draw_figures as harvest_figures  # noqa: E402
 
 ALGO_NAMES = {"sac": "SAC", "ppo": "PPO", "dqn": "DQN"}
 
@@ -77,7 +77,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict) -> dict[str, str]:
     for ax in axes.flat[:3]:
         ax.legend(fontsize=7)
     fig.tight_layout()
-    _save(fig, fig_dir / "fig1_training.png")
+    save_figure(fig, fig_dir / "fig1_training.png")
     out["fig1"] = "figures/fig1_training.png"
 
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
@@ -92,7 +92,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict) -> dict[str, str]:
     axes[2].set(title="(c) final success (%)")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    _save(fig, fig_dir / "fig2_ablation.png")
+    save_figure(fig, fig_dir / "fig2_ablation.png")
     out["fig2"] = "figures/fig2_ablation.png"
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
@@ -110,7 +110,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict) -> dict[str, str]:
         axes[2].annotate(c.split("/")[-1], (b[0], s[0]), fontsize=8)
     axes[2].set(title="(c) success vs battery, incl. A*+PID", xlabel="battery used (%)", ylabel="success (%)")
     fig.tight_layout()
-    _save(fig, fig_dir / "fig3_trajectories_robustness.png")
+    save_figure(fig, fig_dir / "fig3_trajectories_robustness.png")
     out["fig3"] = "figures/fig3_trajectories_robustness.png"
 
     hyp = _cells(results, "hyperparameters")
@@ -130,7 +130,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict) -> dict[str, str]:
         ax.legend(fontsize=7)
     fig.suptitle("Hyperparameter sensitivity (side seeds and steps, illustrative)", fontsize=9)
     fig.tight_layout()
-    _save(fig, fig_dir / "fig4_hyperparameters.png")
+    save_figure(fig, fig_dir / "fig4_hyperparameters.png")
     out["fig4"] = "figures/fig4_hyperparameters.png"
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
@@ -145,7 +145,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict) -> dict[str, str]:
     axes[1].set(title="obstacle density", xlabel="obstacles", ylabel="success (%)")
     axes[1].legend(fontsize=7)
     fig.tight_layout()
-    _save(fig, fig_dir / "fig5_efficiency_density.png")
+    save_figure(fig, fig_dir / "fig5_efficiency_density.png")
     out["fig5"] = "figures/fig5_efficiency_density.png"
     return out
 
@@ -227,7 +227,7 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
     rows.append(["mean ± std", *[_pm(sums[f"main/{a}"].get(k)) for a in ("sac", "ppo", "dqn")
                                  for k in ("success_pct", "battery_pct")],
                  " / ".join(_paper_pm(t11["mean_std"][f"{a}_sr"]) for a in ("sac", "ppo", "dqn"))])
-    md.append(_md_table(["seed", "SAC SR %", "SAC bat %", "PPO SR %", "PPO bat %", "DQN SR %", "DQN bat %",
+    md.append(md_table(["seed", "SAC SR %", "SAC bat %", "PPO SR %", "PPO bat %", "DQN SR %", "DQN bat %",
                          "paper SR % SAC / PPO / DQN"], rows))
 
     # Table 12
@@ -248,10 +248,10 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
         an = stats.anova(groups)
         rows.append(["ANOVA (all 3)", "—", f"F = {an['f']:.2f}", f"{an['p']:.2g}", "—", "yes" if an["p"] < 0.05 else "no",
                      "—", f"F {t12['anova_f']}"])
-        md.append(_md_table(["comparison", "Δ SR (pp)", "t", "p", "Cohen's d", "significant", "P(improvement) [95 % CI]",
+        md.append(md_table(["comparison", "Δ SR (pp)", "t", "p", "Cohen's d", "significant", "P(improvement) [95 % CI]",
                              "paper"], rows))
         md += ["", "Interquartile mean of per-seed success with stratified-bootstrap 95 % CIs (Agarwal et al. 2021):", ""]
-        md.append(_md_table(["algorithm", "IQM success % [95 % CI]", "mean"],
+        md.append(md_table(["algorithm", "IQM success % [95 % CI]", "mean"],
                             [[a, "{:.1f} [{:.1f}, {:.1f}]".format(*stats.stratified_bootstrap_ci(v, n_boot=1000)),
                               f"{np.mean(v):.1f}"] for a, v in groups.items()]))
         welch = stats.pairwise_tests(groups, equal_var=False)
@@ -265,7 +265,7 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
     md += ["", "## Table 13 — all methods vs A*+PID", ""]
     comp = [("SAC + harvest bonus", "main/sac_harvest", "sac_harvest"), ("SAC (energy-aware)", "main/sac", "sac"),
             ("PPO", "main/ppo", "ppo"), ("DQN", "main/dqn", "dqn"), ("A*+PID (knows obstacles)", "astar", "astar_pid")]
-    md.append(_md_table(["method", "SR % ours", "SR % paper", "battery % ours", "battery % paper", "reward ours", "reward paper"],
+    md.append(md_table(["method", "SR % ours", "SR % paper", "battery % ours", "battery % paper", "reward ours", "reward paper"],
                         [[n, _pm(sums[c].get("success_pct")), _paper_pm(t13[p]["sr_pct"]), _pm(sums[c].get("battery_pct")),
                           _paper_pm(t13[p]["battery_pct"]), _pm(sums[c].get("reward")), _paper_pm(t13[p]["reward"])]
                          for n, c, p in comp]))
@@ -281,7 +281,7 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
         rows.append([n, _pm(s.get("success_pct")), _paper_pm(t10[p]["sr_pct"]), _pm(s.get("battery_pct")),
                      _paper_pm(t10[p]["battery_pct"]), _pm(s.get("harvest_mj"), 3), f"~{t10[p]['harvest_mj']}",
                      _pm(s.get("climb_pct")), f"{t10[p]['climb_pct']}"])
-    md.append(_md_table(["configuration", "SR % ours", "SR % paper", "battery % ours", "battery % paper",
+    md.append(md_table(["configuration", "SR % ours", "SR % paper", "battery % ours", "battery % paper",
                          "harvest/ep mJ ours", "paper", "climb % ours", "paper"], rows))
     md += ["", "Climb share = fraction of steps at or above the climb speed (7,100 RPM, ‖a‖ ≥ 1.73 m/s²). Harvest per "
            "episode is the P3 coupled-model power integrated over the episode (one arm)."]
@@ -298,14 +298,14 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
         rows.append([c.split("/")[1], f"{e['steps_to_threshold']:,.0f}" if e["steps_to_threshold"] else "not reached",
                      f"{se[p]['steps_to_50']:,}", f"{e['auc']:.3f}" if e["auc"] is not None else "—", se[p]["auc"], ratio,
                      se[p]["vs_dqn"] or "—"])
-    md.append(_md_table(["algorithm", "steps to 50 % SR ours", "paper", "AUC ours", "paper", "vs DQN ours", "paper"], rows))
+    md.append(md_table(["algorithm", "steps to 50 % SR ours", "paper", "AUC ours", "paper", "vs DQN ours", "paper"], rows))
     md += ["", "AUC = mean of the seed-mean success curve over training (0–1)."]
 
     md += ["", f"![Figure 1]({figs['fig1']})", ""]
     for title, exp in (("Reward ablation (Figure 2)", "ablation"), ("Robustness (Figure 3b)", "robustness"),
                        ("Hyperparameter sensitivity (Figure 4)", "hyperparameters"), ("Obstacle density (Figure 5)", "density")):
         md += [f"## {title}", ""]
-        md.append(_md_table(["cell", "seeds", "SR %", "battery %", "reward"],
+        md.append(md_table(["cell", "seeds", "SR %", "battery %", "reward"],
                             [[c.split("/", 1)[1], len(sums[c]["per_seed"]), _pm(sums[c].get("success_pct")),
                               _pm(sums[c].get("battery_pct")), _pm(sums[c].get("reward"))] for c in _cells(results, exp)]))
         md.append("")
@@ -319,7 +319,7 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
     if timings:
         md += ["## Compute", ""]
         rows = [[k, v["status"], f"{v['seconds']:.0f}"] for k, v in timings.items()]
-        md.append(_md_table(["batch", "status", "seconds"], rows))
+        md.append(md_table(["batch", "status", "seconds"], rows))
         md.append("")
 
     md += ["## Audit — Sections 4–5", ""]

@@ -40,7 +40,7 @@ def atomic_write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def _save(fig, path: Path) -> None:
+def save_figure(fig, path: Path) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
     os.close(fd)
     fig.savefig(tmp, dpi=110, bbox_inches="tight")
@@ -48,7 +48,7 @@ def _save(fig, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def _md_table(headers: list[str], rows: list[list]) -> str:
+def md_table(headers: list[str], rows: list[list]) -> str:
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
     return "\n".join(lines)
@@ -78,7 +78,7 @@ def compute(study: Study, sobol_n: int = 128) -> dict:
     }
 
 
-def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
+def draw_figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     fig_dir.mkdir(parents=True, exist_ok=True)
     names = {}
     conds = study.conditions
@@ -96,7 +96,7 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
         ax.plot(x * 1e3, exact[:, r], "k--", lw=0.8)
     ax.set(xlabel="x (mm from hub)", ylabel="mass-normalised φ (1/√kg)", title="Mode shapes (dashed: closed form)")
     ax.legend(fontsize=8)
-    _save(fig, fig_dir / "mode_shapes.png")
+    save_figure(fig, fig_dir / "mode_shapes.png")
     names["mode_shapes"] = "figures/mode_shapes.png"
 
     # FRFs with the excitation lines.
@@ -118,7 +118,7 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     a3.semilogy(ol["freq_hz"], ol["matched_capacitor_ohm"] / 1e3, "k--", lw=0.8, label="1/(ωC_p)")
     a3.set(xlabel="frequency (Hz)", ylabel="load (kΩ)")
     a3.legend(fontsize=8)
-    _save(fig, fig_dir / "frf.png")
+    save_figure(fig, fig_dir / "frf.png")
     names["frf"] = "figures/frf.png"
 
     # Strain along the arm.
@@ -130,7 +130,7 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
         ax.axvspan(p.start_m * 1e3, p.end_m * 1e3, alpha=0.05, color="k")
     ax.set(xlabel="x (mm from hub)", ylabel="surface strain amplitude (µε)", title="Bending strain along the bare arm")
     ax.legend()
-    _save(fig, fig_dir / "strain_along_arm.png")
+    save_figure(fig, fig_dir / "strain_along_arm.png")
     names["strain"] = "figures/strain_along_arm.png"
 
     # Power vs RPM.
@@ -145,7 +145,7 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
         ax.semilogy([r["rpm"] for r in pub], [r["power_p1_mw"] for r in pub], "k^", label="P1 paper Table 7")
     ax.set(xlabel="motor speed (RPM)", ylabel="harvested power (mW)", title="Power vs motor speed")
     ax.legend(fontsize=8)
-    _save(fig, fig_dir / "power_vs_rpm.png")
+    save_figure(fig, fig_dir / "power_vs_rpm.png")
     names["power_rpm"] = "figures/power_vs_rpm.png"
 
     # Patch comparison.
@@ -159,7 +159,7 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     ax.set_xticks(xs, [r["patch"] for r in rows])
     ax.set(ylabel="average power over 3 conditions (mW)", title="Patch locations")
     ax.legend()
-    _save(fig, fig_dir / "patches.png")
+    save_figure(fig, fig_dir / "patches.png")
     names["patches"] = "figures/patches.png"
 
     # Contour.
@@ -172,7 +172,7 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     ax.set_xscale("log")
     ax.set(xlabel="load (kΩ)", ylabel="patch length (mm)", title=f"{op['patch']} at {op['condition']}: length × load")
     ax.legend()
-    _save(fig, fig_dir / "optimise_contour.png")
+    save_figure(fig, fig_dir / "optimise_contour.png")
     names["contour"] = "figures/optimise_contour.png"
 
     # Tornado.
@@ -185,7 +185,7 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     ax.axvline(0, color="k", lw=0.8)
     ax.set(xlabel="change in power (%)", title="One-at-a-time sensitivity (P3, hover)")
     ax.legend()
-    _save(fig, fig_dir / "tornado.png")
+    save_figure(fig, fig_dir / "tornado.png")
     names["tornado"] = "figures/tornado.png"
 
     # Mission timeline.
@@ -196,7 +196,7 @@ def _figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     a2 = a1.twinx()
     a2.plot(tl["t_s"], tl["rpm"], color="gray", lw=0.8)
     a2.set_ylabel("RPM")
-    _save(fig, fig_dir / "mission.png")
+    save_figure(fig, fig_dir / "mission.png")
     names["mission"] = "figures/mission.png"
     return names
 
@@ -229,7 +229,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
     ]
     t4 = pv["table4"]
     md.append(
-        _md_table(
+        md_table(
             [
                 "mode",
                 "FE ours (Hz)",
@@ -256,7 +256,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
     md += ["", "Mesh convergence (error % of modes 1–4; FE converges to the closed form from above):", ""]
     conv = res["convergence"]
     md.append(
-        _md_table(
+        md_table(
             ["elements", *[f"mode {i + 1}" for i in range(conv["n_modes"])]],
             [[r["n_elements"], *[f"{e:.2e}" for e in r["error_pct"]]] for r in conv["rows"]],
         )
@@ -264,7 +264,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
     md += ["", f"![mode shapes]({figs['mode_shapes']})", "", "## Table 5 — displacement response (bare arm)", ""]
     t5 = pv["table5"]
     md.append(
-        _md_table(
+        md_table(
             [
                 "condition",
                 "f_exc (Hz)",
@@ -311,7 +311,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
     conds = list(study.conditions)
     t6 = pv["table6_mw"]
     md.append(
-        _md_table(
+        md_table(
             [
                 "patch",
                 "location",
@@ -352,7 +352,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
         md += ["## Table 7 — power at P1 vs motor speed", ""]
         pub = pv["table7"]
         md.append(
-            _md_table(
+            md_table(
                 [
                     "RPM",
                     "F ours (mN)",
@@ -406,7 +406,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
         "",
     ]
     md.append(
-        _md_table(
+        md_table(
             ["condition", "optimal load (kΩ)", "1/(ωC_p) (kΩ)", "power at optimum (mW)"],
             [
                 [k, f"{v['optimal_load_ohm'] / 1e3:.1f}", f"{v['matched_capacitor_ohm'] / 1e3:.1f}", _fmt(v["power_w"] * 1e3)]
@@ -420,7 +420,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
         "",
         "## §2.10 — patch length × load optimisation",
         "",
-        _md_table(
+        md_table(
             ["", "length (mm)", "load (kΩ)", "power (mW)"],
             [
                 [
@@ -458,7 +458,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
     md += [
         "## §2.11 — sensitivity",
         "",
-        _md_table(
+        md_table(
             ["parameter", "−10 % (%)", "+10 % (%)", "Sobol S1", "Sobol ST"],
             [
                 [
@@ -483,7 +483,7 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
     md += [
         "## §2.12 — mission energy budget",
         "",
-        _md_table(
+        md_table(
             ["quantity", "ours", "paper"],
             [
                 [
@@ -528,7 +528,7 @@ def write_report(study: Study, out_dir: str | Path, sobol_n: int = 128) -> Path:
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a directory")
     res = compute(study, sobol_n=sobol_n)
-    figs = _figures(study, res, out / "figures")
+    figs = draw_figures(study, res, out / "figures")
     atomic_write_text(out / "harvest_results.json", json.dumps(to_jsonable(res), indent=1))
     path = out / "harvest_report.md"
     atomic_write_text(path, render_markdown(study, res, figs))
