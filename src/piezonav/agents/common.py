@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from typing import Any
 
@@ -71,3 +72,21 @@ def jsonable(obj: Any) -> Any:
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj
+
+
+def read_npz_record(path: str, what: str, fmt: str) -> tuple[dict, dict]:
+    """(arrays, meta) of a piezonav ``.npz`` file carrying a JSON ``meta`` record of format ``fmt``.
+
+    Any unreadable, foreign or wrong-format file is a ``ValueError`` naming ``path`` and ``what`` it should be.
+    """
+    try:
+        with np.load(path) as z:
+            files = dict(z.items())
+    except Exception as exc:  # noqa: BLE001 — any unreadable file is reported the same way
+        raise ValueError(f"{path}: not a readable {what} ({exc})") from exc
+    if "meta" not in files:
+        raise ValueError(f"{path}: not a piezonav {what} (no meta record)")
+    meta = json.loads(files.pop("meta").tobytes().decode())
+    if meta.get("format") != fmt:
+        raise ValueError(f"{path}: unknown {what} format {meta.get('format')!r}")
+    return files, meta

@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import traverse_util
 
-from piezonav.agents.common import jsonable
+from piezonav.agents.common import jsonable, read_npz_record
 from piezonav.agents.networks import mlp_layers
 from piezonav.agents.runner import config_to_dict, get_algorithm, make_config
 
@@ -75,16 +75,7 @@ def save_policy(path: str, policy: Policy) -> None:
 
 
 def load_policy(path: str) -> Policy:
-    try:
-        with np.load(path) as z:
-            files = dict(z.items())
-    except Exception as exc:  # noqa: BLE001
-        raise ValueError(f"{path}: not a readable policy file ({exc})") from exc
-    if "meta" not in files:
-        raise ValueError(f"{path}: not a piezonav policy file")
-    meta = json.loads(files.pop("meta").tobytes().decode())
-    if meta.get("format") != POLICY_FORMAT:
-        raise ValueError(f"{path}: unknown policy format {meta.get('format')!r}")
+    files, meta = read_npz_record(path, "policy file", POLICY_FORMAT)
     params = traverse_util.unflatten_dict({k: jnp.asarray(v) for k, v in files.items()}, sep="/")
     return Policy(meta["algo"], make_config(meta["algo"], meta["config"]), EnvSpec(**meta["spec"]), params)
 

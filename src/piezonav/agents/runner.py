@@ -33,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from piezonav.agents import dqn, ppo, sac
-from piezonav.agents.common import EPISODE_STAT_KEYS, config_from_dict, jsonable
+from piezonav.agents.common import EPISODE_STAT_KEYS, config_from_dict, jsonable, read_npz_record
 
 ALGORITHMS = {"dqn": dqn, "ppo": ppo, "sac": sac}
 CHECKPOINT_FORMAT = "piezonav-agents-checkpoint/1"
@@ -192,16 +192,7 @@ def save_checkpoint(path: str, result: TrainResult, meta: dict) -> None:
 
 def load_checkpoint(path: str, template_state) -> tuple[Any, dict, dict]:
     """(state, curve_sums, meta); ValueError if the file is not a checkpoint matching the template."""
-    try:
-        with np.load(path) as z:
-            files = dict(z.items())
-    except Exception as exc:  # noqa: BLE001 — any unreadable file is reported the same way
-        raise ValueError(f"{path}: not a readable checkpoint ({exc})") from exc
-    if "meta" not in files:
-        raise ValueError(f"{path}: not a piezonav checkpoint (no meta record)")
-    meta = json.loads(files.pop("meta").tobytes().decode())
-    if meta.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path}: unknown checkpoint format {meta.get('format')!r}")
+    files, meta = read_npz_record(path, "checkpoint", CHECKPOINT_FORMAT)
     leaves_t, treedef = jax.tree.flatten(template_state)
     leaves = [files.get(f"leaf_{i:05d}") for i in range(len(leaves_t))]
     for i, (a, t) in enumerate(zip(leaves, leaves_t, strict=True)):
