@@ -16,7 +16,7 @@ from piezonav.agents.networks import (
     tanh_log_det_jacobian,
 )
 from piezonav.agents.reference_envs import CartPole, CartPoleParams, Pendulum, PendulumParams
-from piezonav.agents.replay import Transition, replay_add, replay_init, replay_sample
+from piezonav.agents.replay import NStepBatch, Transition, replay_add, replay_init, replay_sample, replay_sample_nstep
 
 jax.config.update("jax_enable_x64", False)
 
@@ -143,8 +143,8 @@ def test_dqn_td_target_bootstraps_on_truncation_only():
     net = dqn.actor_network(cfg, env)
     params = net.init(jax.random.PRNGKey(0), jnp.zeros(4))
     nxt = jnp.ones((2, 4))
-    b = Transition(obs=nxt, action=jnp.zeros(2, jnp.int32), reward=jnp.array([1.0, 1.0]), next_obs=nxt,
-                   terminated=jnp.array([0.0, 1.0]))
+    b = NStepBatch(obs=nxt, action=jnp.zeros(2, jnp.int32), reward=jnp.array([1.0, 1.0]), next_obs=nxt,
+                   terminated=jnp.array([0.0, 1.0]), discount=jnp.full(2, cfg.gamma))
     y = np.asarray(dqn.td_target(cfg, net, params, params, b))
     qmax = float(jnp.max(net.apply(params, nxt[0])))
     assert y[0] == pytest.approx(1.0 + cfg.gamma * qmax, rel=1e-5)
@@ -228,6 +228,58 @@ def test_replay_ring_buffer_wraps_and_samples_filled_part():
     assert sorted(np.asarray(buf.data["x"]).tolist()) == [2.0, 3.0, 4.0, 5.0, 6.0]
 
 
+def _nstep_reference(stream, t, n, gamma):
+    """Hand-rolled n-step fold of ``stream`` (list of dicts in time order) from index ``t``."""
+    ret, m = 0.0, 0
+    for k in range(n):
+        if t + k >= len(stream):
+            break
+        tr = stream[t + k]
+        ret += gamma**k * tr["reward"]
+        m += 1
+        if tr["done"]:
+            break
+    last = stream[t + m - 1]
+    return ret, last["next_obs"], last["terminated"], gamma**m
+
+
+@pytest.mark.parametrize("n", [1, 3, 5])
+def test_replay_nstep_matches_hand_fold_across_wrap_and_episode_ends(n):
+    gamma, cap = 0.9, 6
+    # 9 transitions into 6 slots (wraps); episode ends at t=3 (terminated) and t=6 (truncated)
+    stream = [dict(obs=float(t), action=0, reward=float(t + 1), next_obs=100.0 + t,
+                   terminated=float(t == 3), done=float(t in (3, 6))) for t in range(9)]
+    buf = replay_init(Transition(obs=jnp.float32(0), action=jnp.int32(0), reward=jnp.float32(0),
+                                 next_obs=jnp.float32(0), terminated=jnp.float32(0), done=jnp.float32(0)), cap)
+    for tr in stream:
+        buf = replay_add(buf, Transition(**{k: jnp.asarray(v) for k, v in tr.items()}))
+    kept = stream[-cap:]                       # what the ring buffer still holds, oldest first
+    b = replay_sample_nstep(buf, jax.random.PRNGKey(1), 400, n, gamma)
+    seen = set()
+    for i in range(400):
+        t = int(b.obs[i]) - (len(stream) - cap)
+        seen.add(t)
+        ret, nxt, term, disc = _nstep_reference(kept, t, n, gamma)
+        assert float(b.reward[i]) == pytest.approx(ret, rel=1e-6)
+        assert float(b.next_obs[i]) == nxt and float(b.terminated[i]) == term
+        assert float(b.discount[i]) == pytest.approx(disc, rel=1e-6)
+    assert seen == set(range(cap))             # only the filled part, all of it
+
+
+def test_replay_nstep_one_step_equals_plain_transition():
+    buf = replay_init(Transition(obs=jnp.float32(0), action=jnp.int32(0), reward=jnp.float32(0),
+                                 next_obs=jnp.float32(0), terminated=jnp.float32(0), done=jnp.float32(0)), 8)
+    for t in range(5):
+        buf = replay_add(buf, Transition(obs=jnp.float32(t), action=jnp.int32(t), reward=jnp.float32(2 * t),
+                                         next_obs=jnp.float32(t + 1), terminated=jnp.float32(0), done=jnp.float32(0)))
+    b = replay_sample_nstep(buf, jax.random.PRNGKey(0), 50, 1, 0.99)
+    np.testing.assert_array_equal(np.asarray(b.reward), 2 * np.asarray(b.obs))
+    np.testing.assert_array_equal(np.asarray(b.next_obs), np.asarray(b.obs) + 1)
+    np.testing.assert_allclose(np.asarray(b.discount), 0.99)
+    with pytest.raises(ValueError, match="n_step"):
+        replay_sample_nstep(buf, jax.random.PRNGKey(0), 4, 0, 0.99)
+
+
 def test_config_validation_names_field():
     with pytest.raises(ValueError, match="tau"):
         sac.SACConfig(tau=0.0)
@@ -235,3 +287,6 @@ def test_config_validation_names_field():
         ppo.PPOConfig(num_envs=3, num_steps=5, num_minibatches=4)
     with pytest.raises(ValueError, match="eps"):
         dqn.DQNConfig(eps_end=0.5, eps_start=0.1)
+    for cls in (sac.SACConfig, dqn.DQNConfig):
+        with pytest.raises(ValueError, match="n_step"):
+            cls(n_step=0)

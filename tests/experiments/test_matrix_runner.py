@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from piezonav.experiments.matrix import (
+    AGENT_BASE,
     PAPER_SEEDS,
     canonical_env,
     experiment_matrix,
@@ -49,8 +50,15 @@ def test_batches_partition_the_runs(full):
     for b in batches:  # one compiled program: one algorithm, agent config and step count
         assert {(r.algo, json.dumps(r.agent, sort_keys=True), r.steps) for r in b.runs} == {
             (b.algo, json.dumps(b.agent, sort_keys=True), b.steps)}
-    sac_main = next(b for b in batches if b.algo == "sac" and b.steps == 200_000 and not b.agent)
+    sac_main = next(b for b in batches if b.algo == "sac" and b.steps == 200_000 and b.agent == AGENT_BASE["sac"])
     assert len(sac_main.runs) >= 30  # main, ablation, harvest and robustness SAC train together
+
+
+def test_value_based_agents_use_multi_step_targets_everywhere(full):
+    cells, _ = full
+    for c in cells.values():
+        assert c.agent.get("n_step", 1) == (5 if c.algo in ("sac", "dqn") else 1), c.name
+    assert cells["hyperparameters/sac/lr=0.001"].agent == {"n_step": 5, "lr": 1e-3}
 
 
 def test_quick_matrix_is_smaller_with_the_same_experiments(full):

@@ -5,7 +5,9 @@ One env per seed, one gradient step per env step after a warm-up (uniform random
 * ε-greedy: ε = max(ε_end, ε_start·decay^n) with n the number of gradient updates done so far
   (paper: 1.0 → 0.05, ×0.9997 per update; ε stays at ε_start through the warm-up).
 * Target: y = r + γ·(1 − terminated)·max_a′ Q̄(s′, a′), s′ = ``info["final_obs"]`` at an episode end, so
-  a time-limit truncation still bootstraps (the paper's code zeroes it; we do not).
+  a time-limit truncation still bootstraps (the paper's code zeroes it; we do not). With ``n_step`` = n > 1
+  (not the paper's; see :mod:`piezonav.agents.sac`) r is the discounted sum of up to n rewards, cut at
+  the episode's end, and γ becomes γ^m for the m rewards summed.
 * Hard target copy θ̄ ← θ whenever the env-step count is a multiple of ``target_update_every``.
 * Loss: mean squared TD error (paper), Adam; optional global-norm gradient clipping.
 
@@ -23,7 +25,7 @@ from flax import struct
 
 from piezonav.agents.common import check, check_common, episode_log, select_fields
 from piezonav.agents.networks import MLP
-from piezonav.agents.replay import ReplayBuffer, Transition, replay_add, replay_init, replay_sample
+from piezonav.agents.replay import NStepBatch, ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep
 
 
 @dataclass(frozen=True)
@@ -41,6 +43,7 @@ class DQNConfig:
     reward_scale: float = 1.0
     max_grad_norm: float = 10.0        # 0 = no clipping
     double_q: bool = False             # paper: plain DQN target
+    n_step: int = 1                    # paper: one-step targets
 
     def __post_init__(self):
         check_common(self)
@@ -52,6 +55,7 @@ class DQNConfig:
               (self.eps_start, self.eps_end), "0 <= eps_end <= eps_start <= 1")
         check(0.0 < self.eps_decay <= 1.0, "eps_decay", self.eps_decay, "(0, 1]")
         check(self.max_grad_norm >= 0, "max_grad_norm", self.max_grad_norm, ">= 0")
+        check(isinstance(self.n_step, int) and self.n_step >= 1, "n_step", self.n_step, "integer >= 1")
 
 
 Config = DQNConfig
@@ -106,25 +110,25 @@ def init(cfg: DQNConfig, env, key, env_params) -> DQNState:
     obs, env_state = env.reset(k_env, env_params)
     q_params = actor_network(cfg, env).init(k_q, obs)
     example = Transition(obs=obs, action=jnp.int32(0), reward=jnp.float32(0), next_obs=obs,
-                         terminated=jnp.float32(0))
+                         terminated=jnp.float32(0), done=jnp.float32(0))
     return DQNState(q_params=q_params, target_params=q_params, opt_state=_optimizer(cfg).init(q_params),
                     buffer=replay_init(example, cfg.buffer_size), env_state=env_state, obs=obs, key=key,
                     step=jnp.int32(0), n_updates=jnp.int32(0))
 
 
-def td_target(cfg: DQNConfig, q_net, target_params, online_params, b: Transition):
+def td_target(cfg: DQNConfig, q_net, target_params, online_params, b: NStepBatch):
     q_next_t = q_net.apply(target_params, b.next_obs)
     if cfg.double_q:
         a_star = jnp.argmax(q_net.apply(online_params, b.next_obs), axis=-1)
         q_next = jnp.take_along_axis(q_next_t, a_star[:, None], axis=-1)[:, 0]
     else:
         q_next = jnp.max(q_next_t, axis=-1)
-    return b.reward + cfg.gamma * (1.0 - b.terminated) * q_next
+    return b.reward + b.discount * (1.0 - b.terminated) * q_next
 
 
 def update(cfg: DQNConfig, env, s: DQNState, key) -> DQNState:
     q_net = actor_network(cfg, env)
-    b = replay_sample(s.buffer, key, cfg.batch_size)
+    b = replay_sample_nstep(s.buffer, key, cfg.batch_size, cfg.n_step, cfg.gamma)
     y = jax.lax.stop_gradient(td_target(cfg, q_net, s.target_params, s.q_params, b))
 
     def loss(p):
@@ -149,7 +153,8 @@ def iteration(cfg: DQNConfig, env, s: DQNState, env_params):
     obs2, env_state, reward, terminated, truncated, info = env.step(k_env, s.env_state, action, env_params)
     real_next = jnp.where(info["done"], info["final_obs"], obs2)
     tr = Transition(obs=s.obs, action=action, reward=jnp.float32(reward) * cfg.reward_scale,
-                    next_obs=real_next, terminated=jnp.asarray(terminated, jnp.float32))
+                    next_obs=real_next, terminated=jnp.asarray(terminated, jnp.float32),
+                    done=jnp.asarray(info["done"], jnp.float32))
     s = s.replace(buffer=replay_add(s.buffer, tr), env_state=env_state, obs=obs2, key=key, step=s.step + 1)
     ready = s.step >= max(cfg.warmup_steps, cfg.batch_size)
     s = select_fields(ready, update(cfg, env, s, k_upd), s, _LEARNER_FIELDS)

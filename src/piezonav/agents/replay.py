@@ -1,8 +1,9 @@
 """A functional, fixed-capacity replay buffer (ring buffer over a pytree of arrays).
 
 Every field has a leading ``capacity`` axis; ``add`` writes one transition at ``pos`` and wraps
-around; ``sample`` draws indices uniformly, with replacement, from the filled part. Pure functions,
-jit/vmap-able.
+around; ``sample`` draws indices uniformly, with replacement, from the filled part. ``sample_nstep``
+reads the ``n`` transitions that follow each drawn one (the buffer holds one env's stream in order)
+and folds them into an n-step transition. Pure functions, jit/vmap-able.
 """
 
 from __future__ import annotations
@@ -21,6 +22,17 @@ class Transition:
     reward: jnp.ndarray
     next_obs: jnp.ndarray       # final_obs of the finished episode where done (bootstrapping target)
     terminated: jnp.ndarray     # 1.0 only on true termination; truncation still bootstraps
+    done: jnp.ndarray           # 1.0 where the episode ended here (terminated or truncated)
+
+
+@struct.dataclass
+class NStepBatch:
+    obs: jnp.ndarray            # s_i
+    action: jnp.ndarray         # a_i
+    reward: jnp.ndarray         # Σ_{k<m} γ^k r_{i+k}
+    next_obs: jnp.ndarray       # s'_{i+m-1}, the state to bootstrap from
+    terminated: jnp.ndarray     # terminated flag of transition i+m-1
+    discount: jnp.ndarray       # γ^m
 
 
 @struct.dataclass
@@ -51,3 +63,31 @@ def replay_add(buf: ReplayBuffer, item: Any) -> ReplayBuffer:
 def replay_sample(buf: ReplayBuffer, key, batch_size: int) -> Any:
     idx = jax.random.randint(key, (batch_size,), 0, jnp.maximum(buf.size, 1))
     return jax.tree.map(lambda d: d[idx], buf.data)
+
+
+def replay_sample_nstep(buf: ReplayBuffer, key, batch_size: int, n: int, gamma: float) -> NStepBatch:
+    """``batch_size`` n-step transitions from a buffer holding one env's transitions in time order.
+
+    From a uniformly drawn transition i, the window runs over i … i+m−1 with m ≤ ``n``: it stops after
+    the first transition that ends an episode (``done``) and at the newest transition stored. The
+    bootstrap state is the window's last ``next_obs`` with weight γ^m; a terminated last transition
+    does not bootstrap (the caller multiplies by 1 − terminated). ``n = 1`` is the one-step transition.
+    """
+    if n < 1:
+        raise ValueError(f"n_step = {n} is invalid; allowed: >= 1")
+    cap = buf.capacity
+    oldest = (buf.pos - buf.size) % cap
+    j = jax.random.randint(key, (batch_size,), 0, jnp.maximum(buf.size, 1))        # logical, 0 = oldest
+    ks = jnp.arange(n)
+    idx = (oldest + j[:, None] + ks[None, :]) % cap                                    # (batch, n)
+    available = (j[:, None] + ks[None, :]) < jnp.maximum(buf.size, 1)
+    done = buf.data.done[idx] > 0
+    ended_before = jnp.cumsum(done, axis=1) - done                                      # dones strictly before k
+    include = available & (ended_before == 0)                                           # a prefix, k = 0 always
+    m = jnp.sum(include, axis=1)
+    last = idx[jnp.arange(batch_size), m - 1]
+    reward = jnp.sum(jnp.where(include, buf.data.reward[idx] * gamma ** ks[None, :], 0.0), axis=1)
+    first = idx[:, 0]
+    return NStepBatch(obs=buf.data.obs[first], action=buf.data.action[first], reward=reward,
+                      next_obs=buf.data.next_obs[last], terminated=buf.data.terminated[last],
+                      discount=jnp.float32(gamma) ** m.astype(jnp.float32))

@@ -9,6 +9,11 @@ One env per seed, one gradient update per env step after a warm-up of uniformly 
 * Target: y = r + γ·(1 − terminated)·(min Q̄(s′, a′) − α·log π(a′|s′)), a′ ~ π(·|s′), where s′ is
   ``info["final_obs"]`` at an episode end: truncation (time limit) bootstraps, termination does not.
 * α fixed (paper: 0.2) or tuned towards the target entropy −|A| (``autotune_alpha``).
+* ``n_step`` (default 1, the paper's): with n > 1, r is the discounted sum of up to n rewards from the
+  buffer (cut at the episode's end) and γ becomes γ^m for the m rewards summed; the entropy terms of
+  the intermediate steps are left out, as is usual for n-step SAC. On the nav env a single 50 ms action
+  changes the return by ≈ 0.2 against Q-values of ±100, and one-step targets barely learn in 200k steps;
+  see the issue-4 note in the README for the measured effect.
 
 Observations are used as the env gives them (the nav env normalises its own); rewards are multiplied
 by ``reward_scale`` (default 1, i.e. untouched) before they enter the buffer.
@@ -25,7 +30,7 @@ from flax import struct
 
 from piezonav.agents.common import check, check_common, episode_log, select_fields
 from piezonav.agents.networks import MLP, squashed_gaussian_sample
-from piezonav.agents.replay import ReplayBuffer, Transition, replay_add, replay_init, replay_sample
+from piezonav.agents.replay import ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep
 
 
 @dataclass(frozen=True)
@@ -44,6 +49,7 @@ class SACConfig:
     log_std_max: float = 2.0
     reward_scale: float = 1.0
     max_grad_norm: float = 0.0        # 0 = no clipping
+    n_step: int = 1                   # paper: one-step targets
 
     def __post_init__(self):
         check_common(self)
@@ -54,6 +60,7 @@ class SACConfig:
         check(self.alpha > 0, "alpha", self.alpha, "> 0")
         check(self.log_std_min < self.log_std_max, "log_std_min", self.log_std_min, "< log_std_max")
         check(self.max_grad_norm >= 0, "max_grad_norm", self.max_grad_norm, ">= 0")
+        check(isinstance(self.n_step, int) and self.n_step >= 1, "n_step", self.n_step, "integer >= 1")
 
 
 Config = SACConfig
@@ -126,7 +133,7 @@ def init(cfg: SACConfig, env, key, env_params) -> SACState:
                                  critic.init(k_c2, jnp.concatenate([obs, act0])))
     log_alpha = jnp.log(jnp.float32(cfg.alpha))
     example = Transition(obs=obs, action=act0, reward=jnp.float32(0), next_obs=obs,
-                         terminated=jnp.float32(0))
+                         terminated=jnp.float32(0), done=jnp.float32(0))
     return SACState(
         actor_params=actor_params, critic_params=critic_params, target_params=critic_params,
         actor_opt=_optimizer(cfg.lr, cfg.max_grad_norm).init(actor_params),
@@ -146,13 +153,13 @@ def update(cfg: SACConfig, env, s: SACState, key) -> SACState:
     actor, critic = _nets(cfg, env)
     opt = _optimizer(cfg.lr, cfg.max_grad_norm)
     k_batch, k_next, k_pi = jax.random.split(key, 3)
-    b = replay_sample(s.buffer, k_batch, cfg.batch_size)
+    b = replay_sample_nstep(s.buffer, k_batch, cfg.batch_size, cfg.n_step, cfg.gamma)
     alpha = jnp.exp(s.log_alpha)
 
     mean2, log_std2 = actor_dist(cfg, actor, s.actor_params, b.next_obs)
     a2, logp2 = squashed_gaussian_sample(k_next, mean2, log_std2)
     q_next = jnp.min(_twin_q(critic, s.target_params, b.next_obs, a2), axis=0) - alpha * logp2
-    y = jax.lax.stop_gradient(b.reward + cfg.gamma * (1.0 - b.terminated) * q_next)
+    y = jax.lax.stop_gradient(b.reward + b.discount * (1.0 - b.terminated) * q_next)
 
     def critic_loss(cp):
         q = _twin_q(critic, cp, b.obs, b.action)
@@ -197,7 +204,8 @@ def iteration(cfg: SACConfig, env, s: SACState, env_params):
     obs2, env_state, reward, terminated, truncated, info = env.step(k_env, s.env_state, action, env_params)
     real_next = jnp.where(info["done"], info["final_obs"], obs2)
     tr = Transition(obs=s.obs, action=action, reward=jnp.float32(reward) * cfg.reward_scale,
-                    next_obs=real_next, terminated=jnp.asarray(terminated, jnp.float32))
+                    next_obs=real_next, terminated=jnp.asarray(terminated, jnp.float32),
+                    done=jnp.asarray(info["done"], jnp.float32))
     s = s.replace(buffer=replay_add(s.buffer, tr), env_state=env_state, obs=obs2, key=key, step=s.step + 1)
     ready = s.step >= max(cfg.warmup_steps, cfg.batch_size)
     s = select_fields(ready, update(cfg, env, s, k_upd), s, _LEARNER_FIELDS)

@@ -10,6 +10,11 @@ traced leaves, one per run).
 
 Reward settings: the paper's "energy-aware" SAC is reward mode ``full`` without the harvest bonus; "+
 harvest bonus" switches it on; the ablation modes run without the bonus.
+
+Agent settings: the paper's Table 9 hyperparameters, except that SAC and DQN learn from 5-step targets
+(:data:`AGENT_BASE`). With the paper's one-step targets neither learns this env in 200k steps (a 50 ms
+action moves the return by ≈ 0.2 against Q-values of ±100): SAC 0–5 % and DQN 0–7.5 % success per seed,
+where 5-step targets give ≈ 80–98 %. PPO's GAE(λ = 0.95) is multi-step already.
 """
 
 from __future__ import annotations
@@ -35,7 +40,10 @@ class Cell:
     seeds: tuple[int, ...]
     steps: int
     env: dict = field(default_factory=dict)
-    agent: dict = field(default_factory=dict)
+    agent: dict = field(default_factory=dict)   # on top of AGENT_BASE[algo]
+
+    def __post_init__(self):
+        object.__setattr__(self, "agent", {**AGENT_BASE[self.algo], **self.agent})
 
     @property
     def name(self) -> str:
@@ -94,6 +102,10 @@ SCALE = {
     "quick": Scale(20_000, 10_000, PAPER_SEEDS[:2], PAPER_SEEDS[:2], (3e-4, 1e-3), (64,), (40_000,),
                    (4, 16), 10),
 }
+
+
+#: Agent overrides every cell starts from (one-step targets do not learn this env; see the module docstring).
+AGENT_BASE = {"sac": {"n_step": 5}, "dqn": {"n_step": 5}, "ppo": {}}
 
 
 def _agent_override(algo: str, name: str, value) -> dict | None:
