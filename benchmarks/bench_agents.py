@@ -6,7 +6,9 @@
 Side by side, on this machine, on the navigation env (default params: full reward, 8 obstacles):
 
 * **ours** — ``piezonav.agents.runner.train``: the whole loop (env + agent) in one jitted program, the
-  seeds vmapped (and sharded over one XLA host device per core). Timed end to end including compile,
+  seeds vmapped (and sharded over one XLA host device per core), with the configuration the reproduction
+  trains (``piezonav.experiments.matrix.AGENT_BASE``: 5-step targets for SAC and DQN; ``--one-step``
+  gives the paper's one-step targets, the agents' defaults). Timed end to end including compile,
   then the 5-seed wall time divided by 5 is the per-seed figure. Evaluated afterwards (40 episodes per
   seed, deterministic, env seeds + 9999) next to a uniformly random policy on the same episodes.
 * **Stable-Baselines3** (the ``sb3`` extra) — same hyperparameters, same env through the Gymnasium
@@ -38,6 +40,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from piezonav.agents import runner  # noqa: E402
+from piezonav.experiments.matrix import AGENT_BASE  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
 
 PAPER_SEEDS = (42, 123, 456, 789, 1011)
@@ -45,9 +48,9 @@ PAPER_SEEDS = (42, 123, 456, 789, 1011)
 
 # ── ours ────────────────────────────────────────────────────────────────────────────────────────
 
-def bench_ours(algo: str, steps: int, seeds, episodes: int) -> dict:
+def bench_ours(algo: str, steps: int, seeds, episodes: int, one_step: bool = False) -> dict:
     env, params = DroneNavEnv(discrete=algo == "dqn"), make_params()
-    cfg = runner.make_config(algo)
+    cfg = runner.make_config(algo, {} if one_step else AGENT_BASE[algo])
     marks = []
     t0 = time.perf_counter()
     res = runner.train(algo, env, params, seeds, steps, cfg, checkpoint_every=20_000,
@@ -58,7 +61,8 @@ def bench_ours(algo: str, steps: int, seeds, episodes: int) -> dict:
     stats = runner.evaluate(algo, cfg, env, res.policy_params(), params, seeds, episodes=episodes)
     summ = runner.summarize_evaluation(stats, seeds)
     rnd = random_policy_success(env, params, seeds, episodes)
-    return {"algo": algo, "steps_per_seed": res.steps_done, "seeds": len(seeds), "wall_s": wall,
+    return {"algo": algo, "config": runner.config_to_dict(cfg), "steps_per_seed": res.steps_done,
+            "seeds": len(seeds), "wall_s": wall,
             "wall_per_seed_s": wall / len(seeds), "steady_per_seed_s": steady / len(seeds),
             "first_chunk_s_incl_compile": t1 - t0, "devices": jax.local_device_count(),
             "eval_success_per_seed": [r["success_rate"] for r in summ["per_seed"]],
@@ -296,6 +300,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sb3-steps", type=int, default=5_000, help="SB3 steps timed after warm-up (0: skip)")
     ap.add_argument("--numpy-updates", type=int, default=20, help="paper-NumPy updates timed (0: skip)")
     ap.add_argument("--no-ours", action="store_true")
+    ap.add_argument("--one-step", action="store_true", help="our SAC/DQN with the paper's one-step targets")
     ap.add_argument("--json", help="write all figures to this JSON file")
     args = ap.parse_args(argv)
     algos = args.algos.split(",")
@@ -304,7 +309,7 @@ def main(argv=None) -> int:
               "numpy_paper": {}}
     for algo in algos:
         if not args.no_ours:
-            report["ours"][algo] = r = bench_ours(algo, args.steps, seeds, args.episodes)
+            report["ours"][algo] = r = bench_ours(algo, args.steps, seeds, args.episodes, args.one_step)
             print(f"ours {algo}: {r['wall_s']:.1f} s for {len(seeds)} seeds × {r['steps_per_seed']:,} steps "
                   f"({r['wall_per_seed_s']:.1f} s/seed incl. compile); eval success {r['eval_success_per_seed']} "
                   f"vs random {r['random_success_per_seed']}", file=sys.stderr, flush=True)

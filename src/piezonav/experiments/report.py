@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import html
+import json
 import re
 from pathlib import Path
 
@@ -203,6 +204,12 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
            + (f", {len(results['missing'])} missing" if results["missing"] else "") + ". Evaluation: deterministic policy "
            "on env keys from seed + 9999; success and battery are per-seed means over the evaluation episodes, then "
            "mean ± sample std (ddof 1) across seeds. \"Energy-aware\" = reward mode `full` without the harvest bonus.", ""]
+    base = {a: m["cells"][f"main/{a}"]["agent"] for a in ("sac", "ppo", "dqn") if f"main/{a}" in m["cells"]}
+    md += ["Agents: the paper's Table 9 hyperparameters; main-comparison overrides "
+           + ", ".join(f"{ALGO_NAMES[a]} `{json.dumps(v, sort_keys=True)}`" for a, v in base.items())
+           + ". `n_step` = 5 means 5-step TD targets for the value-based learners. The paper's one-step targets "
+           "reach only 0–5 % (SAC) and 0–7.5 % (DQN) success per seed in 200k steps on this env, measured by "
+           "`python benchmarks/bench_agents.py --one-step` (see `piezonav.experiments.matrix`).", ""]
     if m["scale"] != "full":
         md += ["**This is the reduced (`--quick`) matrix**: fewer seeds and steps through the same code paths. Its "
                "numbers show the pipeline works, not what the paper's protocol gives; run `piezonav reproduce` for that.", ""]
