@@ -13,7 +13,7 @@ One env per seed, one gradient update per env step after a warm-up of uniformly 
   buffer (cut at the episode's end) and γ becomes γ^m for the m rewards summed; the entropy terms of
   the intermediate steps are left out, as is usual for n-step SAC. On the nav env a single 50 ms action
   changes the return by ≈ 0.2 against Q-values of ±100, and one-step targets barely learn in 200k steps;
-  see the issue-4 note in the README for the measured effect.
+  the README's "The agents" section gives the measured effect.
 
 Observations are used as the env gives them (the nav env normalises its own); rewards are multiplied
 by ``reward_scale`` (default 1, i.e. untouched) before they enter the buffer.
