@@ -13,8 +13,9 @@ harvest bonus" switches it on; the ablation modes run without the bonus.
 
 Agent settings: the paper's Table 9 hyperparameters, except that SAC and DQN learn from 5-step targets
 (:data:`AGENT_BASE`). With the paper's one-step targets neither learns this env in 200k steps (a 50 ms
-action moves the return by ≈ 0.2 against Q-values of ±100): SAC 0–5 % and DQN 0–7.5 % success per seed,
-where 5-step targets give ≈ 80–98 %. PPO's GAE(λ = 0.95) is multi-step already.
+action moves the return by ≈ 0.2 against Q-values of ±100): SAC 0–5 % and DQN 0–10 % success per seed
+(``benchmarks/bench_agents.py --one-step``), where 5-step targets give 87.5–100 % (the full-scale main
+cells). PPO's GAE(λ = 0.95) is multi-step already.
 """
 
 from __future__ import annotations

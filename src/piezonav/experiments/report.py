@@ -208,7 +208,7 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
     md += ["Agents: the paper's Table 9 hyperparameters; main-comparison overrides "
            + ", ".join(f"{ALGO_NAMES[a]} `{json.dumps(v, sort_keys=True)}`" for a, v in base.items())
            + ". `n_step` = 5 means 5-step TD targets for the value-based learners. The paper's one-step targets "
-           "reach only 0–5 % (SAC) and 0–7.5 % (DQN) success per seed in 200k steps on this env, measured by "
+           "reach only 0–5 % (SAC) and 0–10 % (DQN) success per seed in 200k steps on this env, measured by "
            "`python benchmarks/bench_agents.py --one-step` (see `piezonav.experiments.matrix`).", ""]
     if m["scale"] != "full":
         md += ["**This is the reduced (`--quick`) matrix**: fewer seeds and steps through the same code paths. Its "
