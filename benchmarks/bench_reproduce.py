@@ -28,7 +28,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from piezonav.experiments.matrix import experiment_matrix
+from piezonav.experiments.matrix import experiment_matrix, plan_batches
 
 TARGET_S = {"full": 90 * 60, "quick": 10 * 60}
 
@@ -36,26 +36,23 @@ TARGET_S = {"full": 90 * 60, "quick": 10 * 60}
 def breakdown(scale: str, summary: dict) -> dict:
     """Per-batch and per-experiment seconds from ``piezonav reproduce --json``'s summary."""
     cells = experiment_matrix(scale)
+    batch_runs = {b.key: [r.key for r in b.runs] for b in plan_batches(cells)}
     users: dict[str, set[str]] = defaultdict(set)        # run key -> experiments using it
     for c in cells:
         for key in c.run_keys():
             users[key].add(c.experiment)
-    batches, per_exp = [], defaultdict(lambda: {"runs": 0, "seconds": 0.0})
-    seen = set()
-    for c in cells:
-        for key in c.run_keys():
-            if key not in seen:
-                seen.add(key)
-                for e in users[key]:
-                    per_exp[e]["runs"] += 1
+    per_exp = defaultdict(lambda: {"runs": 0, "seconds": 0.0})
+    for exps in users.values():
+        for e in exps:
+            per_exp[e]["runs"] += 1
+    batches = []
     for bkey, t in summary["batches"].items():
         if bkey == "astar":
             per_exp["astar"] = {"runs": 0, "seconds": t["seconds"]}
             continue
         batches.append({"batch": bkey, **t, "steps_per_s": t["runs"] * t["steps"] / max(t["seconds"], 1e-9)})
-        run_keys = [k for k in users if k.startswith(bkey + "-")]
-        for key in run_keys:
-            share = t["seconds"] / len(run_keys) / len(users[key])
+        for key in batch_runs[bkey]:
+            share = t["seconds"] / len(batch_runs[bkey]) / len(users[key])
             for e in users[key]:
                 per_exp[e]["seconds"] += share
     return {"batches": batches, "experiments": dict(per_exp)}
