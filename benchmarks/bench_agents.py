@@ -6,11 +6,11 @@
 Side by side, on this machine, on the navigation env (default params: full reward, 8 obstacles):
 
 * **ours** — ``piezonav.agents.runner.train``: the whole loop (env + agent) in one jitted program, the
-  seeds vmapped (and sharded over one XLA host device per core), with the configuration the reproduction
-  trains (``piezonav.experiments.matrix.AGENT_BASE``: 5-step targets for SAC and DQN; ``--one-step``
-  gives the paper's one-step targets, the agents' defaults). Timed end to end including compile,
-  then the 5-seed wall time divided by 5 is the per-seed figure. Evaluated afterwards (40 episodes per
-  seed, deterministic, env seeds + 9999) next to a uniformly random policy on the same episodes.
+  seeds vmapped and split over one pinned worker process per core (``workers``), with the agents'
+  ``default`` preset (``--preset paper`` for Table 9's settings). Timed end to end including process
+  start-up and compile, then the 5-seed wall time divided by 5 is the per-seed figure. Evaluated
+  afterwards (40 episodes per seed, deterministic, env seeds + 9999) next to a uniformly random policy
+  on the same episodes.
 * **Stable-Baselines3** (the ``sb3`` extra) — same hyperparameters, same env through the Gymnasium
   wrapper ``gymnasium.make("piezonav/DroneNav-v0")``, one seed. It is timed for ``--sb3-steps`` steps
   after its warm-up and **extrapolated** linearly to 200k steps (warm-up time + per-step cost × the rest).
@@ -40,7 +40,6 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from piezonav.agents import runner  # noqa: E402
-from piezonav.experiments.matrix import AGENT_BASE  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
 
 PAPER_SEEDS = (42, 123, 456, 789, 1011)
@@ -48,12 +47,13 @@ PAPER_SEEDS = (42, 123, 456, 789, 1011)
 
 # ── ours ────────────────────────────────────────────────────────────────────────────────────────
 
-def bench_ours(algo: str, steps: int, seeds, episodes: int, one_step: bool = False) -> dict:
+def bench_ours(algo: str, steps: int, seeds, episodes: int, preset: str = "default", workers: int | None = None) -> dict:
     env, params = DroneNavEnv(discrete=algo == "dqn"), make_params()
-    cfg = runner.make_config(algo, {} if one_step else AGENT_BASE[algo])
+    cfg = runner.make_config(algo, preset=preset)
     marks = []
     t0 = time.perf_counter()
     res = runner.train(algo, env, params, seeds, steps, cfg, checkpoint_every=20_000,
+                       workers=runner.default_workers() if workers is None else workers,
                        progress=lambda d: marks.append((time.perf_counter(), d["steps_done"])))
     wall = time.perf_counter() - t0
     (t1, s1), (t2, s2) = marks[0], marks[-1]
@@ -61,7 +61,7 @@ def bench_ours(algo: str, steps: int, seeds, episodes: int, one_step: bool = Fal
     stats = runner.evaluate(algo, cfg, env, res.policy_params(), params, seeds, episodes=episodes)
     summ = runner.summarize_evaluation(stats, seeds)
     rnd = random_policy_success(env, params, seeds, episodes)
-    return {"algo": algo, "config": runner.config_to_dict(cfg), "steps_per_seed": res.steps_done,
+    return {"algo": algo, "preset": preset, "config": runner.config_to_dict(cfg), "steps_per_seed": res.steps_done,
             "seeds": len(seeds), "wall_s": wall,
             "wall_per_seed_s": wall / len(seeds), "steady_per_seed_s": steady / len(seeds),
             "first_chunk_s_incl_compile": t1 - t0, "devices": jax.local_device_count(),
@@ -300,7 +300,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sb3-steps", type=int, default=5_000, help="SB3 steps timed after warm-up (0: skip)")
     ap.add_argument("--numpy-updates", type=int, default=20, help="paper-NumPy updates timed (0: skip)")
     ap.add_argument("--no-ours", action="store_true")
-    ap.add_argument("--one-step", action="store_true", help="our SAC/DQN with the paper's one-step targets")
+    ap.add_argument("--preset", default="default", choices=runner.PRESET_NAMES, help="our agents' preset")
+    ap.add_argument("--workers", type=int, default=None, help="our training processes (default: one per core)")
     ap.add_argument("--json", help="write all figures to this JSON file")
     args = ap.parse_args(argv)
     algos = args.algos.split(",")
@@ -309,7 +310,7 @@ def main(argv=None) -> int:
               "numpy_paper": {}}
     for algo in algos:
         if not args.no_ours:
-            report["ours"][algo] = r = bench_ours(algo, args.steps, seeds, args.episodes, args.one_step)
+            report["ours"][algo] = r = bench_ours(algo, args.steps, seeds, args.episodes, args.preset, args.workers)
             print(f"ours {algo}: {r['wall_s']:.1f} s for {len(seeds)} seeds × {r['steps_per_seed']:,} steps "
                   f"({r['wall_per_seed_s']:.1f} s/seed incl. compile); eval success {r['eval_success_per_seed']} "
                   f"vs random {r['random_success_per_seed']}", file=sys.stderr, flush=True)
@@ -345,7 +346,7 @@ def main(argv=None) -> int:
     print(f"single-obs SAC actor latency: JAX jit {lat['jax_jit_single_obs']['median_ms']:.3f} ms, "
           f"onnxruntime {ort_ms} ms (paper: 0.22 ms on a Raspberry Pi 4B)")
     if args.json:
-        from piezonav.agents.common import jsonable
+        from piezonav.util import jsonable
         with open(args.json, "w") as f:
             json.dump(jsonable(report), f, indent=2)
     return 0

@@ -12,7 +12,7 @@ from piezonav.cli import main
 # same config and schedule as tests/agents/test_training.py, so the compiled programs are shared
 ARGS = ["--env", "pendulum", "--seeds", "1,2", "--steps", "192", "--curve-every", "32", "--checkpoint-every",
         "64", "--episodes", "6", "--set", "hidden=[8]", "--set", "warmup_steps=40", "--set", "batch_size=8",
-        "--set", "buffer_size=128"]
+        "--set", "buffer_size=128", "--workers", "1"]
 
 
 def test_train_then_evaluate_json(tmp_path, capsys):
@@ -21,7 +21,9 @@ def test_train_then_evaluate_json(tmp_path, capsys):
     first = json.loads(capsys.readouterr().out)
     assert [r["seed"] for r in first["per_seed"]] == [1, 2]
     conf = json.load(open(os.path.join(out, "config.json")))
-    assert conf["algo"] == "sac" and conf["agent_config"]["hidden"] == [8]
+    assert conf["algo"] == "sac" and conf["agent_config"]["hidden"] == [8] and conf["preset"] == "default"
+    assert main(["plot", out]) == 0 and os.path.getsize(os.path.join(out, "curves.png")) > 10_000
+    capsys.readouterr()
     assert main(["evaluate", out, "--episodes", "6", "--json"]) == 0
     again = json.loads(capsys.readouterr().out)
     assert again["per_seed"] == first["per_seed"]
@@ -43,6 +45,26 @@ def test_cli_errors_are_one_line_exit_2(tmp_path, capsys):
     assert "tau" in capsys.readouterr().err
     assert main(["train", "--algo", "sac", "--env", "pendulum", "--set", "bogus=1", "--out", out]) == 2
     assert "bogus" in capsys.readouterr().err
+
+
+def test_paper_preset_is_recorded_with_table9_values(tmp_path, capsys):
+    out = str(tmp_path / "p")
+    args = ["train", "--algo", "sac", "--preset", "paper", "--env", "pendulum", "--seeds", "1", "--steps", "64",
+            "--curve-every", "32", "--checkpoint-every", "64", "--episodes", "2", "--workers", "1", "--out", out]
+    assert main(args) == 0
+    conf = json.load(open(os.path.join(out, "config.json")))
+    agent = conf["agent_config"]
+    assert conf["preset"] == "paper"
+    assert (agent["n_step"], agent["alpha"], agent["tau"], agent["batch_size"], agent["buffer_size"],
+            agent["warmup_steps"], agent["matmul_dtype"]) == (1, 0.2, 0.005, 64, 40_000, 1_500, "float32")
+
+
+def test_plot_and_report_refuse_what_is_not_theirs(tmp_path, capsys):
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "not a piezonav run directory" in capsys.readouterr().err
+    assert main(["report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "not a piezonav results directory" in err and err.count("\n") == 1
 
 
 def test_bad_seeds_rejected_by_parser():

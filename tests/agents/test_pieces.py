@@ -17,6 +17,7 @@ from piezonav.agents.networks import (
 )
 from piezonav.agents.reference_envs import CartPole, CartPoleParams, Pendulum, PendulumParams
 from piezonav.agents.replay import NStepBatch, Transition, replay_add, replay_init, replay_sample, replay_sample_nstep
+from piezonav.agents.runner import init_run, static_config
 
 jax.config.update("jax_enable_x64", False)
 
@@ -103,39 +104,45 @@ def test_gae_batched_over_envs():
 # ── DQN: ε schedule, target copies, TD target ──────────────────────────────────────────────────
 
 def test_epsilon_schedule_paper_values():
-    cfg = dqn.DQNConfig()
-    assert float(dqn.epsilon(cfg, 0)) == pytest.approx(1.0)
-    assert float(dqn.epsilon(cfg, 1000)) == pytest.approx(0.9997**1000, rel=1e-4)
+    hp = dqn.hyperparams(dqn.DQNConfig())
+    assert float(dqn.epsilon(hp, 0)) == pytest.approx(1.0)
+    assert float(dqn.epsilon(hp, 1000)) == pytest.approx(0.9997**1000, rel=1e-4)
     n_floor = int(np.ceil(np.log(0.05) / np.log(0.9997)))  # ≈ 9,985 updates
-    assert float(dqn.epsilon(cfg, n_floor - 50)) > 0.05
-    assert float(dqn.epsilon(cfg, n_floor + 1)) == pytest.approx(0.05)
-    assert float(dqn.epsilon(cfg, 10**6)) == pytest.approx(0.05)
+    assert float(dqn.epsilon(hp, n_floor - 50)) > 0.05
+    assert float(dqn.epsilon(hp, n_floor + 1)) == pytest.approx(0.05)
+    assert float(dqn.epsilon(hp, 10**6)) == pytest.approx(0.05)
+
+
+def _stepper(mod, cfg, env, params):
+    """Jitted single-run ``iteration``; call as ``step(state, t)`` with the env-step count ``t``."""
+    return jax.jit(lambda st, t: mod.iteration(static_config(mod, cfg), env, st, params, t))
 
 
 def _tiny_dqn():
     return dqn.DQNConfig(hidden=(8,), buffer_size=32, batch_size=4, warmup_steps=6, target_update_every=3)
 
 
+def _same(a, b) -> bool:
+    return jax.tree.all(jax.tree.map(lambda x, y: bool(jnp.array_equal(x, y)), a, b))
+
+
 def test_dqn_updates_start_after_warmup_and_target_copies_every_n():
     cfg, env = _tiny_dqn(), CartPole()
     p = env.default_params()
-    s = dqn.init(cfg, env, jax.random.PRNGKey(0), p)
-    step = jax.jit(lambda st: dqn.iteration(cfg, env, st, p)[0])
-    prev_target = s.target_params
-    for _ in range(15):
-        s = step(s)
-        n = int(s.step)
-        assert int(s.n_updates) == max(0, n - cfg.warmup_steps + 1)
-        same_as_online = jax.tree.all(jax.tree.map(lambda a, b: bool(jnp.array_equal(a, b)),
-                                                   s.target_params, s.q_params))
-        unchanged = jax.tree.all(jax.tree.map(lambda a, b: bool(jnp.array_equal(a, b)),
-                                              s.target_params, prev_target))
+    s = init_run("dqn", cfg, env, jax.random.PRNGKey(0), p)
+    step = _stepper(dqn, cfg, env, p)
+    q0, prev_target = s.q_params, s.target_params
+    for t in range(15):
+        prev_q = s.q_params
+        s = step(s, t)[0]
+        n = t + 1                                   # env steps taken
+        assert _same(s.q_params, prev_q) == (n < dqn.updates_start(cfg))     # one update per step once warm
         if n % cfg.target_update_every == 0:
-            assert same_as_online
+            assert _same(s.target_params, s.q_params)
         else:
-            assert unchanged
+            assert _same(s.target_params, prev_target)
         prev_target = s.target_params
-    assert int(s.n_updates) > 0
+    assert not _same(s.q_params, q0)
 
 
 def test_dqn_td_target_bootstraps_on_truncation_only():
@@ -145,7 +152,7 @@ def test_dqn_td_target_bootstraps_on_truncation_only():
     nxt = jnp.ones((2, 4))
     b = NStepBatch(obs=nxt, action=jnp.zeros(2, jnp.int32), reward=jnp.array([1.0, 1.0]), next_obs=nxt,
                    terminated=jnp.array([0.0, 1.0]), discount=jnp.full(2, cfg.gamma))
-    y = np.asarray(dqn.td_target(cfg, net, params, params, b))
+    y = np.asarray(dqn.td_target(cfg, dqn.hyperparams(cfg), net, params, params, b))
     qmax = float(jnp.max(net.apply(params, nxt[0])))
     assert y[0] == pytest.approx(1.0 + cfg.gamma * qmax, rel=1e-5)
     assert y[1] == pytest.approx(1.0)
@@ -158,15 +165,15 @@ def _tiny_sac(**kw):
 
 
 def test_sac_polyak_target_update():
-    cfg, env = _tiny_sac(), Pendulum()
+    cfg, env = _tiny_sac(tau=0.02), Pendulum()
     p = env.default_params()
-    s = sac.init(cfg, env, jax.random.PRNGKey(0), p)
-    step = jax.jit(lambda st: sac.iteration(cfg, env, st, p)[0])
-    for _ in range(6):
-        s = step(s)
+    s = init_run("sac", cfg, env, jax.random.PRNGKey(0), p)
+    step = _stepper(sac, cfg, env, p)
+    for t in range(6):
+        s = step(s, t)[0]
     # make target differ from online, then one update: θ̄' = τ θ' + (1 − τ) θ̄
     s = s.replace(target_params=jax.tree.map(lambda x: x + 1.0, s.target_params))
-    s2 = jax.jit(lambda st: sac.update(cfg, env, st, jax.random.PRNGKey(3)))(s)
+    s2 = jax.jit(lambda st: sac.update(static_config(sac, cfg), env, st, jax.random.PRNGKey(3)))(s)
     expect = jax.tree.map(lambda new, old: cfg.tau * new + (1 - cfg.tau) * old, s2.critic_params, s.target_params)
     for a, b in zip(jax.tree.leaves(s2.target_params), jax.tree.leaves(expect), strict=True):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-6, atol=1e-6)
@@ -174,14 +181,16 @@ def test_sac_polyak_target_update():
                            np.asarray(jax.tree.leaves(s.actor_params)[0]))
 
 
-def test_sac_autotune_alpha_moves_alpha():
-    cfg, env = _tiny_sac(autotune_alpha=True), Pendulum()
+@pytest.mark.parametrize("autotune", [False, True])
+def test_sac_alpha_moves_only_when_autotuned(autotune):
+    cfg, env = _tiny_sac(autotune_alpha=autotune, alpha=0.3), Pendulum()
     p = env.default_params()
-    s = sac.init(cfg, env, jax.random.PRNGKey(0), p)
-    step = jax.jit(lambda st: sac.iteration(cfg, env, st, p)[0])
-    for _ in range(8):
-        s = step(s)
-    assert float(s.log_alpha) != pytest.approx(float(np.log(0.2)))
+    s = init_run("sac", cfg, env, jax.random.PRNGKey(0), p)
+    assert float(s.log_alpha) == pytest.approx(float(np.log(0.3)))
+    step = _stepper(sac, cfg, env, p)
+    for t in range(8):
+        s = step(s, t)[0]
+    assert (float(s.log_alpha) != pytest.approx(float(np.log(0.3)))) == autotune
 
 
 def test_replay_stores_final_obs_on_truncation_and_flags_termination():
@@ -189,10 +198,10 @@ def test_replay_stores_final_obs_on_truncation_and_flags_termination():
     # and terminated stays 0 so the target bootstraps.
     cfg, env = _tiny_sac(), Pendulum()
     p = PendulumParams(max_steps=3)
-    s = sac.init(cfg, env, jax.random.PRNGKey(0), p)
-    step = jax.jit(lambda st: sac.iteration(cfg, env, st, p))
-    for _ in range(3):
-        s, log = step(s)
+    s = init_run("sac", cfg, env, jax.random.PRNGKey(0), p)
+    step = _stepper(sac, cfg, env, p)
+    for t in range(3):
+        s, log = step(s, t)
     d = s.buffer.data
     assert float(log["count"]) == 1.0
     np.testing.assert_array_equal(np.asarray(d.next_obs[0]), np.asarray(d.obs[1]))
@@ -204,10 +213,10 @@ def test_replay_stores_final_obs_on_truncation_and_flags_termination():
     # CartPole pushed one way terminates: terminated = 1 is stored on that transition
     cenv, cp = CartPole(), CartPoleParams()
     cd = dqn.DQNConfig(hidden=(8,), buffer_size=64, batch_size=4, warmup_steps=1000)
-    st = dqn.init(cd, cenv, jax.random.PRNGKey(0), cp)
-    dstep = jax.jit(lambda x: dqn.iteration(cd, cenv, x, cp)[0])
-    for _ in range(60):
-        st = dstep(st)
+    st = init_run("dqn", cd, cenv, jax.random.PRNGKey(0), cp)
+    dstep = _stepper(dqn, cd, cenv, cp)
+    for t in range(60):
+        st = dstep(st, t)[0]
     term = np.asarray(st.buffer.data.terminated[:60])
     assert term.sum() >= 1
 
@@ -264,6 +273,10 @@ def test_replay_nstep_matches_hand_fold_across_wrap_and_episode_ends(n):
         assert float(b.next_obs[i]) == nxt and float(b.terminated[i]) == term
         assert float(b.discount[i]) == pytest.approx(disc, rel=1e-6)
     assert seen == set(range(cap))             # only the filled part, all of it
+    # a wider window with the fold limited to n (a traced n_step) gives the same batch
+    wide = replay_sample_nstep(buf, jax.random.PRNGKey(1), 400, 8, gamma, jnp.int32(n))
+    for f in ("obs", "reward", "next_obs", "terminated", "discount"):
+        np.testing.assert_array_equal(np.asarray(getattr(wide, f)), np.asarray(getattr(b, f)))
 
 
 def test_replay_nstep_one_step_equals_plain_transition():
@@ -276,7 +289,7 @@ def test_replay_nstep_one_step_equals_plain_transition():
     np.testing.assert_array_equal(np.asarray(b.reward), 2 * np.asarray(b.obs))
     np.testing.assert_array_equal(np.asarray(b.next_obs), np.asarray(b.obs) + 1)
     np.testing.assert_allclose(np.asarray(b.discount), 0.99)
-    with pytest.raises(ValueError, match="n_step"):
+    with pytest.raises(ValueError, match="n-step window"):
         replay_sample_nstep(buf, jax.random.PRNGKey(0), 4, 0, 0.99)
 
 
@@ -290,3 +303,7 @@ def test_config_validation_names_field():
     for cls in (sac.SACConfig, dqn.DQNConfig):
         with pytest.raises(ValueError, match="n_step"):
             cls(n_step=0)
+        with pytest.raises(ValueError, match="n_step"):
+            cls(n_step=11)                  # beyond max_n_step = 10
+        with pytest.raises(ValueError, match="matmul_dtype"):
+            cls(matmul_dtype="float16")

@@ -56,12 +56,56 @@ def test_checkpoint_mismatch_and_foreign_file_are_refused(tmp_path):
     ck = str(tmp_path / "ck.npz")
     runner.train("sac", env, env.default_params(), [3, 7], 192, cfg, **KW, checkpoint_path=ck, max_chunks=1)
     other = runner.make_config("sac", {**TINY["sac"], "lr": 1e-3})
-    with pytest.raises(ValueError, match="config differs"):
+    with pytest.raises(ValueError, match="configs do not match"):
         runner.train("sac", env, env.default_params(), [3, 7], 192, other, **KW, checkpoint_path=ck)
+    with pytest.raises(ValueError, match=r"other env params \(run 0, g: 10.0 there, 9.0 now\)"):
+        runner.train("sac", env, PendulumParams(g=9.0), [3, 7], 192, cfg, **KW, checkpoint_path=ck)
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="not a readable checkpoint"):
         runner.train("sac", env, env.default_params(), [1], 64, cfg, checkpoint_path=str(bad))
+
+
+def test_traced_settings_are_per_run_in_one_program():
+    """Runs that differ only in traced settings train in one program, each with its own values."""
+    env = _env("sac")
+    a = runner.make_config("sac", TINY["sac"])
+    b = runner.make_config("sac", {**TINY["sac"], "lr": 1e-3, "n_step": 3, "tau": 0.02, "autotune_alpha": True})
+    assert runner.static_config(runner.sac, a) == runner.static_config(runner.sac, b)
+
+    def actor(cfgs):
+        return jax.device_get(runner.train("sac", env, env.default_params(), [7, 7], 192, cfgs, **KW).policy_params())
+
+    ab, aa, ba = actor([a, b]), actor([a, a]), actor([b, a])
+    first = lambda tree, i: jax.tree.map(lambda x: x[i], tree)  # noqa: E731
+    assert _leaves_equal(first(ab, 0), first(aa, 0))      # run 0 does not see run 1's settings
+    assert _leaves_equal(first(ab, 1), first(ba, 0))      # nor its own position in the batch
+    assert not _leaves_equal(first(ab, 0), first(ab, 1))  # and the settings do act
+    with pytest.raises(ValueError, match="static field"):
+        runner.train("sac", env, env.default_params(), [1, 2], 64, [a, runner.make_config("sac", {**TINY["sac"],
+                                                                                      "batch_size": 4})], **KW)
+
+
+def test_snapshot_equals_shorter_run():
+    env, cfg = _env("dqn"), runner.make_config("dqn", TINY["dqn"])
+    long = runner.train("dqn", env, env.default_params(), [1, 2], 192, cfg, snapshot_steps=(96,), **KW)
+    short = runner.train("dqn", env, env.default_params(), [1, 2], 96, cfg, **KW)
+    assert _leaves_equal(long.snapshots[96], short.policy_params())
+    with pytest.raises(ValueError, match="snapshot_steps"):
+        runner.train("dqn", env, env.default_params(), [1], 192, cfg, snapshot_steps=(50,), **KW)
+
+
+def test_workers_train_resume_and_match_an_uninterrupted_worker_run(tmp_path):
+    env, cfg = _env("ppo"), runner.make_config("ppo", TINY["ppo"])
+    kw = dict(KW, workers=2, snapshot_steps=(64,))
+    full = runner.train("ppo", env, env.default_params(), [3, 7, 9], 192, cfg, **kw)
+    assert full.finished and full.curve_sums["count"].shape == (3, 6) and 64 in full.snapshots
+    ck = str(tmp_path / "ck.npz")
+    part = runner.train("ppo", env, env.default_params(), [3, 7, 9], 192, cfg, checkpoint_path=ck, max_chunks=1, **kw)
+    assert not part.finished
+    resumed = runner.train("ppo", env, env.default_params(), [3, 7, 9], 192, cfg, checkpoint_path=ck, **kw)
+    assert _leaves_equal(resumed.state, full.state)
+    assert _leaves_equal(resumed.snapshots[64], full.snapshots[64])
 
 
 def test_vmap_over_env_params_and_curves():
@@ -69,7 +113,7 @@ def test_vmap_over_env_params_and_curves():
     params = [PendulumParams(g=10.0), PendulumParams(g=0.0)]
     res = runner.train("sac", env, params, [5, 5], 400, cfg, curve_every=200, checkpoint_every=400)
     c = res.curves()
-    assert c["episode_return"].shape == (2, 2) and list(c["steps"]) == [200, 400]
+    assert c["episode_return"].shape == (2, 2) and list(c["env_steps"]) == [200, 400]
     assert np.all(c["episodes"] == 1)
     # same seed, different gravity → different experience
     assert not np.allclose(c["episode_return"][0], c["episode_return"][1])
@@ -119,7 +163,10 @@ def test_run_dir_train_resume_skip_and_refusals(tmp_path):
         rundir.load_result(run, env, env.default_params())
     out = rundir.train_run(run, "sac", env, env.default_params(), [1, 2], 192, cfg, **kw)
     assert out["status"] == "trained" and len(out["metrics"]["per_seed"]) == 2
-    assert sorted(os.listdir(run)) == ["checkpoint.npz", "config.json", "curves.json", "metrics.json", "policies"]
+    assert {"checkpoint.npz", "config.json", "curves.json", "metrics.json", "policies", "progress.csv"} <= set(os.listdir(run))
+    rows = open(os.path.join(run, "progress.csv")).read().splitlines()
+    assert rows[0].split(",") == list(rundir.PROGRESS_COLUMNS) and len(rows) == 1 + 2 * 6   # 2 seeds × 6 points
+    assert [int(r.split(",")[1]) for r in rows[1:7]] == [32, 64, 96, 128, 160, 192]
     assert rundir.train_run(run, "sac", env, env.default_params(), [1, 2], 192, cfg, **kw)["status"] == "done"
     with pytest.raises(ValueError, match="different run"):
         rundir.train_run(run, "sac", env, env.default_params(), [1, 3], 192, cfg, **kw)

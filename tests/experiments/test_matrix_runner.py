@@ -7,9 +7,10 @@ import json
 import numpy as np
 import pytest
 
+from piezonav.agents.runner import make_config
 from piezonav.experiments.matrix import (
-    AGENT_BASE,
     PAPER_SEEDS,
+    SCALE,
     canonical_env,
     experiment_matrix,
     plan_batches,
@@ -29,7 +30,10 @@ def test_full_matrix_covers_the_paper(full):
     assert {c.split("/")[0] for c in cells} == {"main", "ablation", "harvest", "robustness", "hyperparameters", "density"}
     assert cells["main/sac"].seeds == PAPER_SEEDS and cells["main/sac"].steps == 200_000
     assert cells["robustness/noise_5_wind_0.3"].env["wind_std"] == 0.3
-    assert cells["hyperparameters/sac/lr=0.001"].steps == 50_000
+    # the side experiments run where the agents have learned (>= 150k), 3 seeds as the paper, and are also
+    # evaluated at the paper's 50k
+    assert cells["hyperparameters/sac/lr=0.001"].steps >= 150_000 and len(cells["density/dqn/16"].seeds) == 3
+    assert SCALE["full"].paper_budget_steps == 50_000
     assert len([c for c in cells if c.startswith("density/")]) == 12
 
 
@@ -39,32 +43,43 @@ def test_shared_configurations_share_runs(full):
     assert set(cells["ablation/full"].run_keys()) == main
     assert set(cells["harvest/energy_no_bonus"].run_keys()) == main
     assert set(cells["robustness/clean"].run_keys()) < main
+    # an override equal to the default is the same run as no override
     assert set(cells["density/sac/8"].run_keys()) == set(cells["hyperparameters/sac/lr=0.0003"].run_keys())
+    assert set(cells["density/sac/8"].run_keys()) < main
     assert set(cells["harvest/energy_bonus"].run_keys()) == set(cells["main/sac_harvest"].run_keys())
 
 
-def test_batches_partition_the_runs(full):
+def test_batches_share_one_static_config_and_traced_variants_train_together(full):
     cells, batches = full
     keys = [r.key for b in batches for r in b.runs]
     assert len(keys) == len(set(keys)) == len({k for c in cells.values() for k in c.run_keys()})
-    for b in batches:  # one compiled program: one algorithm, agent config and step count
-        assert {(r.algo, json.dumps(r.agent, sort_keys=True), r.steps) for r in b.runs} == {
-            (b.algo, json.dumps(b.agent, sort_keys=True), b.steps)}
-    sac_main = next(b for b in batches if b.algo == "sac" and b.steps == 200_000 and b.agent == AGENT_BASE["sac"])
-    assert len(sac_main.runs) >= 30  # main, ablation, harvest and robustness SAC train together
+    from piezonav.agents.runner import config_from_dict, get_algorithm, static_config
+    for b in batches:  # one compiled program: one algorithm, static agent config and step count
+        mod = get_algorithm(b.algo)
+        assert len({static_config(mod, config_from_dict(mod.Config, r.agent)) for r in b.runs}) == 1
+        assert {r.steps for r in b.runs} == {b.steps}
+    sac_main = next(b for b in batches if cells["main/sac"].run_keys()[0] in {r.key for r in b.runs})
+    members = {r.key for r in sac_main.runs}
+    for name in ("ablation/no_energy", "robustness/wind_0.5", "hyperparameters/sac/lr=0.0001", "density/sac/16"):
+        assert set(cells[name].run_keys()) <= members, name         # traced: same program as the main runs
+    assert not set(cells["hyperparameters/sac/batch_size=128"].run_keys()) & members   # static: its own
 
 
-def test_value_based_agents_use_multi_step_targets_everywhere(full):
+def test_cells_use_the_default_preset_unless_asked(full):
     cells, _ = full
-    for c in cells.values():
-        assert c.agent.get("n_step", 1) == (5 if c.algo in ("sac", "dqn") else 1), c.name
-    assert cells["hyperparameters/sac/lr=0.001"].agent == {"n_step": 5, "lr": 1e-3}
+    for algo in ("sac", "ppo", "dqn"):
+        from piezonav.agents.runner import config_to_dict
+        assert cells[f"main/{algo}"].config_dict() == config_to_dict(make_config(algo))
+    paper = {c.name: c for c in experiment_matrix("full", agent_preset="paper")}
+    assert paper["main/sac"].config_dict()["n_step"] == 1 and paper["main/dqn"].config_dict()["n_step"] == 1
+    assert cells["hyperparameters/sac/lr=0.001"].config_dict()["lr"] == 1e-3
 
 
-def test_quick_matrix_is_smaller_with_the_same_experiments(full):
+def test_quick_matrix_is_smaller_with_the_same_experiments_and_says_what_it_cuts(full):
     quick = experiment_matrix("quick")
     assert {c.experiment for c in quick} == {c.split("/")[0] for c in full[0]}
     assert sum(len(c.seeds) * c.steps for c in quick) < 0.1 * sum(len(c.seeds) * c.steps for c in full[0].values())
+    assert SCALE["quick"].reduced and not SCALE["full"].reduced
 
 
 def test_canonical_env_rejects_unknown_settings():
@@ -99,6 +114,13 @@ def test_results_dir_refuses_foreign_or_other_scale(tmp_path):
     prepare_results_dir(ok, _manifest("quick"))  # same matrix: reused
     with pytest.raises(ValueError, match="quick"):
         prepare_results_dir(ok, _manifest("full"))
+    with pytest.raises(ValueError, match="agent_preset"):
+        cells = experiment_matrix("quick", "paper")
+        prepare_results_dir(ok, manifest_for("quick", cells, plan_batches(cells), "paper"))
+    with pytest.raises(ValueError, match="not a piezonav results directory"):
+        load_results(stray)
+    with pytest.raises(ValueError, match="no such results directory"):
+        load_results(tmp_path / "nowhere")
     assert (stray / "notes.txt").read_text() == "mine"
 
 
@@ -122,15 +144,20 @@ def _fake_results(tmp_path):
             d.mkdir(parents=True)
             p = level[cell["algo"]]
             succ = (rng.random(10) < p).astype(float)
-            (d / "run.json").write_text(json.dumps({"algo": cell["algo"], "agent": cell["agent"], "env": cell["env"],
+            (d / "run.json").write_text(json.dumps({"algo": cell["algo"], "agent": cell["config"], "env": cell["env"],
                                                     "steps": cell["steps"], "seed": seed}))
             (d / "eval.json").write_text(json.dumps({
                 "success": succ.tolist(), "battery_used_pct": (30 + 10 * rng.random(10)).tolist(),
                 "episode_return": (100 * succ).tolist(), "harvested_energy_j": (1e-3 * rng.random(10)).tolist(),
                 "climb_fraction": rng.random(10).tolist(), "crash": (1 - succ).tolist(), "steps": [100.0] * 10}))
+            early = (rng.random(10) < p / 2).astype(float)
+            (d / f"eval_at_{manifest['paper_budget_steps']}.json").write_text(json.dumps({
+                "success": early.tolist(), "battery_used_pct": [50.0] * 10, "episode_return": (100 * early).tolist(),
+                "harvested_energy_j": [1e-3] * 10, "climb_fraction": [0.5] * 10, "crash": (1 - early).tolist(),
+                "steps": [200.0] * 10}))
             steps = np.linspace(1000, cell["steps"], 10)
             (d / "curves.json").write_text(json.dumps({
-                "steps": steps.tolist(), "success": np.linspace(0, p, 10).tolist(),
+                "env_steps": steps.tolist(), "success": np.linspace(0, p, 10).tolist(),
                 "episode_return": np.linspace(-50, 100, 10).tolist(), "battery_used_pct": [40.0] * 10}))
     return out
 
@@ -140,13 +167,20 @@ def test_report_renders_every_table_from_results(tmp_path):
     results = load_results(out)
     assert results["missing"] == []
     results["dir"] = out
-    md = render(results, summaries(results), None, "## Table 4 — stub", {f"fig{i}": "x.png" for i in range(1, 6)})
-    for heading in ("Table 11", "Table 12", "Table 13", "Table 10", "Sample efficiency", "ablation", "Robustness",
-                    "Hyperparameter", "Obstacle density", "Audit", "Section 2"):
-        assert heading.lower() in md.lower()
+    from piezonav.harvest.presets import preset
+    from piezonav.harvest.report import compute
+    hres = dict(compute(preset("paper"), sobol_n=16), audit_count=3)
+    md = render(results, summaries(results), summaries(results, "eval_paper_budget"), None,
+                {"md": "# stub\n## Table 4 — stub", "res": hres}, {f"fig{i}": "x.png" for i in range(1, 6)})
+    for heading in ("Summary", "Contents", "Table 11", "Table 12", "Table 13", "Table 10", "Sample efficiency", "ablation",
+                    "Robustness", "Hyperparameter", "Obstacle density", "Audit — Sections 4–5", "code appendix",
+                    "Section 2", "reduced matrix"):
+        assert heading.lower() in md.lower(), heading
     assert "A*+PID" in md and "P(improvement)" in md and "IQM" in md
     html = markdown_to_html(md.replace("![", "[").replace("](x.png)", ""), out)
     assert html.count("<table>") >= 8
+    assert 'id="table-11-per-seed-evaluation"' in html and 'href="#table-11-per-seed-evaluation"' in html
+    assert "SR % at 15k (paper's budget)" in md
 
 
 def test_markdown_to_html_embeds_images(tmp_path):

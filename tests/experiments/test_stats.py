@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from piezonav.data import paper_values
+from piezonav.experiments import stats
 from piezonav.experiments.stats import (
     anova,
     cohens_d,
@@ -89,3 +90,13 @@ def test_bad_scores_raise(bad):
 def test_pairwise_needs_two_runs_per_group():
     with pytest.raises(ValueError, match="at least two runs"):
         pairwise_tests({"a": [1.0], "b": [1.0, 2.0]})
+
+
+def test_identical_constant_groups_have_no_t_statistic():
+    rows = stats.pairwise_tests({"A": [100.0, 100.0, 100.0], "B": [100.0, 100.0, 100.0], "C": [90.0, 95.0, 100.0]})
+    ab = rows[0]
+    assert ab["identical"] and ab["t"] == 0.0 and ab["p"] == 1.0 and not ab["significant"] and ab["cohens_d"] == 0.0
+    assert not rows[1]["identical"] and np.isfinite(rows[1]["t"])
+    # constant but different groups are not 'identical': the difference is certain (t = ±inf, p = 0)
+    diff = stats.pairwise_tests({"A": [1.0, 1.0], "B": [0.0, 0.0]})[0]
+    assert not diff["identical"] and diff["p"] == 0.0

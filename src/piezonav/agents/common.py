@@ -1,14 +1,16 @@
-"""Pieces shared by the three agents: episode bookkeeping and config validation."""
+"""Pieces shared by the three agents: episode bookkeeping, optimisers, config handling."""
 
 from __future__ import annotations
 
 import dataclasses
 import json
-import math
-from typing import Any
 
+import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
+
+from piezonav.util import check
 
 # Finished-episode statistics the env reports in ``info`` (valid where ``info["done"]``). Agents log
 # whichever of these the env provides; the reference envs provide the first three.
@@ -26,22 +28,25 @@ def episode_log(info: dict) -> dict:
     return out
 
 
-def select_fields(pred, new, old, fields: tuple[str, ...]):
-    """``old`` with ``fields`` taken from ``new`` where ``pred``.
+def make_optimizer(learning_rate, max_grad_norm: float, eps: float = 1e-8):
+    """Adam whose learning rate lives in its state (``optax.inject_hyperparams``), so each run of a
+    vmapped batch carries its own; optionally after global-norm gradient clipping (``max_grad_norm > 0``).
 
-    Used instead of ``lax.cond`` for "update once warm": under ``vmap`` a cond becomes a select over
-    its whole operand, which would copy the replay buffer every step; selecting only the learner
-    fields keeps the per-step cost at one update.
+    Updates read the rate from the state, so ``make_optimizer(0.0, ...)`` serves every run's update.
     """
-    import jax
-    return old.replace(**{f: jax.tree.map(lambda a, b: jnp.where(pred, a, b), getattr(new, f),
-                                          getattr(old, f)) for f in fields})
+    adam = optax.inject_hyperparams(optax.adam)(learning_rate=learning_rate, eps=eps)
+    return optax.chain(optax.clip_by_global_norm(max_grad_norm), adam) if max_grad_norm > 0 else adam
 
 
-def check(cond: bool, field: str, value: Any, allowed: str) -> None:
-    """Raise a ValueError naming the field, the value and the allowed range."""
-    if not cond:
-        raise ValueError(f"{field} = {value!r} is invalid; allowed: {allowed}")
+def traced_values(cfg, static_fields: tuple[str, ...], ints: tuple[str, ...] = (), drop: tuple[str, ...] = ()) -> dict:
+    """The traced settings of ``cfg`` as JAX scalars (float32; ``ints`` as int32; bools as 0/1)."""
+    out = {}
+    for f in dataclasses.fields(cfg):
+        if f.name in static_fields or f.name in drop:
+            continue
+        v = getattr(cfg, f.name)
+        out[f.name] = jnp.int32(v) if f.name in ints else jnp.float32(float(v))
+    return out
 
 
 def config_from_dict(cls, d: dict):
@@ -49,29 +54,17 @@ def config_from_dict(cls, d: dict):
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = set(d) - names
     if unknown:
-        raise ValueError(f"unknown {cls.__name__} field(s): {', '.join(sorted(unknown))}")
+        raise ValueError(f"unknown {cls.__name__} field(s): {', '.join(sorted(unknown))}; allowed: "
+                         f"{', '.join(sorted(names))}")
     return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 
 
 def check_common(cfg) -> None:
-    check(len(cfg.hidden) >= 1 and all(int(h) > 0 for h in cfg.hidden), "hidden", cfg.hidden,
-          "non-empty tuple of positive ints")
+    check(len(cfg.hidden) >= 1 and all(isinstance(h, int) and h > 0 for h in cfg.hidden), "hidden", cfg.hidden,
+          "non-empty list of positive integers")
     check(cfg.lr > 0, "lr", cfg.lr, "> 0")
     check(0.0 <= cfg.gamma <= 1.0, "gamma", cfg.gamma, "[0, 1]")
     check(cfg.reward_scale > 0, "reward_scale", cfg.reward_scale, "> 0")
-
-
-def jsonable(obj: Any) -> Any:
-    """NumPy/JAX values (and nested containers) as plain JSON types; non-finite floats → None."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [jsonable(v) for v in obj]
-    if hasattr(obj, "tolist"):
-        return jsonable(np.asarray(obj).tolist())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def read_npz_record(path: str, what: str, fmt: str) -> tuple[dict, dict]:
@@ -90,3 +83,8 @@ def read_npz_record(path: str, what: str, fmt: str) -> tuple[dict, dict]:
     if meta.get("format") != fmt:
         raise ValueError(f"{path}: unknown {what} format {meta.get('format')!r}")
     return files, meta
+
+
+def tree_select(pred, new, old):
+    """``new`` where ``pred`` else ``old``, leaf by leaf."""
+    return jax.tree.map(lambda a, b: jnp.where(pred, a, b), new, old)

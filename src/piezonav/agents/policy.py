@@ -13,7 +13,6 @@ The ONNX graph is built directly from the weights with the ``onnx`` helper API
 from __future__ import annotations
 
 import json
-import os
 import statistics
 import time
 from dataclasses import dataclass
@@ -22,11 +21,11 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 import numpy as np
-from flax import traverse_util
 
-from piezonav.agents.common import jsonable, read_npz_record
+from piezonav.agents.common import config_from_dict, read_npz_record
 from piezonav.agents.networks import mlp_layers
-from piezonav.agents.runner import config_to_dict, get_algorithm, make_config
+from piezonav.agents.runner import config_to_dict, get_algorithm
+from piezonav.util import atomic_write_bytes, jsonable
 
 POLICY_FORMAT = "piezonav-policy/1"
 
@@ -62,22 +61,43 @@ class Policy:
         return np.asarray(self._act(self.params, jnp.asarray(obs, jnp.float32)))
 
 
+def _flatten(tree: dict, prefix: str = "") -> dict:
+    """Nested dict of arrays → ``{"a/b/c": array}``."""
+    out = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}/"))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _unflatten(flat: dict) -> dict:
+    """Inverse of :func:`_flatten`."""
+    tree: dict = {}
+    for path, v in flat.items():
+        *parents, leaf = path.split("/")
+        node = tree
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = v
+    return tree
+
+
 def save_policy(path: str, policy: Policy) -> None:
-    flat = traverse_util.flatten_dict(jax.device_get(policy.params), sep="/")
+    flat = _flatten(jax.device_get(policy.params))
     meta = {"format": POLICY_FORMAT, "algo": policy.algo, "config": config_to_dict(policy.config),
             "spec": policy.spec.__dict__}
     arrays = {k: np.asarray(v) for k, v in flat.items()}
     arrays["meta"] = np.frombuffer(json.dumps(jsonable(meta)).encode(), dtype=np.uint8)
-    tmp = f"{path}.tmp-{os.getpid()}"
-    with open(tmp, "wb") as f:
-        np.savez(f, **arrays)
-    os.replace(tmp, path)
+    atomic_write_bytes(path, lambda f: np.savez(f, **arrays))
 
 
 def load_policy(path: str) -> Policy:
     files, meta = read_npz_record(path, "policy file", POLICY_FORMAT)
-    params = traverse_util.unflatten_dict({k: jnp.asarray(v) for k, v in files.items()}, sep="/")
-    return Policy(meta["algo"], make_config(meta["algo"], meta["config"]), EnvSpec(**meta["spec"]), params)
+    params = _unflatten({k: jnp.asarray(v) for k, v in files.items()})
+    return Policy(meta["algo"], config_from_dict(get_algorithm(meta["algo"]).Config, meta["config"]),
+                  EnvSpec(**meta["spec"]), params)
 
 
 # ── ONNX ────────────────────────────────────────────────────────────────────────────────────────
@@ -125,11 +145,7 @@ def to_onnx(policy: Policy):
 
 def export_onnx(policy: Policy, path: str) -> None:
     model = to_onnx(policy)
-    data = model.SerializeToString()
-    tmp = f"{path}.tmp-{os.getpid()}"
-    with open(tmp, "wb") as f:
-        f.write(data)
-    os.replace(tmp, path)
+    atomic_write_bytes(path, model.SerializeToString())
 
 
 def onnx_session(path_or_model):

@@ -26,29 +26,34 @@ from dataclasses import dataclass
 import jax
 import jax.numpy as jnp
 import optax
-from flax import struct
 
-from piezonav.agents.common import check, check_common, episode_log
-from piezonav.agents.networks import MLP, gaussian_log_prob
+from piezonav.agents.common import check_common, episode_log, make_optimizer, traced_values
+from piezonav.agents.networks import MATMUL_DTYPES, MLP, gaussian_log_prob
+from piezonav.util import check, pytree_dataclass
 
 
 @dataclass(frozen=True)
 class PPOConfig:
+    """Field defaults: the paper's Table 9 where it states a value, else the documented choices above."""
+
+    # static
     hidden: tuple[int, ...] = (128, 128)
-    lr: float = 3e-4
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_eps: float = 0.2
-    log_std: float = -0.5          # fixed (paper); initial value if learn_log_std
     learn_log_std: bool = False
-    ent_coef: float = 0.01
-    vf_coef: float = 0.5
     num_envs: int = 4
     num_steps: int = 512
     update_epochs: int = 10
     num_minibatches: int = 32
     max_grad_norm: float = 0.5     # 0 = no clipping
     normalize_advantages: bool = True
+    matmul_dtype: str = "float32"
+    # traced
+    lr: float = 3e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_eps: float = 0.2
+    log_std: float = -0.5          # fixed (paper); initial value if learn_log_std
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
     reward_scale: float = 1.0
 
     def __post_init__(self):
@@ -56,40 +61,58 @@ class PPOConfig:
         check(0.0 <= self.gae_lambda <= 1.0, "gae_lambda", self.gae_lambda, "[0, 1]")
         check(self.clip_eps > 0, "clip_eps", self.clip_eps, "> 0")
         for name in ("num_envs", "num_steps", "update_epochs", "num_minibatches"):
-            check(getattr(self, name) >= 1, name, getattr(self, name), ">= 1")
+            check(isinstance(getattr(self, name), int) and getattr(self, name) >= 1, name, getattr(self, name),
+                  "integer >= 1")
         check((self.num_envs * self.num_steps) % self.num_minibatches == 0, "num_minibatches",
               self.num_minibatches, "a divisor of num_envs*num_steps")
         check(self.max_grad_norm >= 0, "max_grad_norm", self.max_grad_norm, ">= 0")
+        check(self.matmul_dtype in MATMUL_DTYPES, "matmul_dtype", self.matmul_dtype, ", ".join(MATMUL_DTYPES))
 
 
 Config = PPOConfig
+STATIC_FIELDS = ("hidden", "learn_log_std", "num_envs", "num_steps", "update_epochs", "num_minibatches",
+                 "max_grad_norm", "normalize_advantages", "matmul_dtype")
+
+#: ``paper``: Table 9 where it states a value. ``default``: the best measured on the navigation env by
+#: ``benchmarks/study_agents.py`` (table in ``benchmarks/README.md``).
+PRESETS = {
+    "paper": {},
+    "default": {},
+}
 
 
-@struct.dataclass
+@pytree_dataclass
 class PPOState:
     params: dict              # {"actor": ..., "critic": ..., "log_std": (action_size,)}
-    opt_state: optax.OptState
+    opt_state: optax.OptState # holds the learning rate (inject_hyperparams)
+    hp: dict                  # the traced settings of this run
     env_state: object         # batched over num_envs
     obs: jnp.ndarray          # (num_envs, obs_size)
     key: jnp.ndarray
-    step: jnp.ndarray         # env steps taken (all envs of this seed)
 
 
-def steps_per_iteration(cfg: PPOConfig) -> int:
+def steps_per_iteration(cfg) -> int:
     return cfg.num_envs * cfg.num_steps
 
 
-def actor_network(cfg: PPOConfig, env) -> MLP:
-    return MLP(out=env.action_size, hidden=cfg.hidden, out_scale=0.01)
+def hyperparams(cfg: PPOConfig) -> dict:
+    return traced_values(cfg, STATIC_FIELDS, drop=("lr",))
 
 
-def _critic(cfg: PPOConfig) -> MLP:
-    return MLP(out=1, hidden=cfg.hidden, out_scale=1.0)
+def learning_rates(cfg: PPOConfig) -> dict:
+    return {"lr": cfg.lr}
 
 
-def _optimizer(cfg: PPOConfig):
-    adam = optax.adam(cfg.lr, eps=1e-5)
-    return optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm), adam) if cfg.max_grad_norm > 0 else adam
+def actor_network(cfg, env) -> MLP:
+    return MLP(out=env.action_size, hidden=cfg.hidden, out_scale=0.01, matmul_dtype=cfg.matmul_dtype)
+
+
+def _critic(cfg) -> MLP:
+    return MLP(out=1, hidden=cfg.hidden, out_scale=1.0, matmul_dtype=cfg.matmul_dtype)
+
+
+def _optimizer(lr, cfg):
+    return make_optimizer(lr, cfg.max_grad_norm, eps=1e-5)
 
 
 def _mean(cfg, env, actor_params, obs):
@@ -123,7 +146,7 @@ def gae(rewards, values, next_values, terminated, dones, gamma: float, lam: floa
     return adv, adv + values
 
 
-def init(cfg: PPOConfig, env, key, env_params) -> PPOState:
+def init(cfg: PPOConfig, env, key, env_params, hp: dict, lrs: dict) -> PPOState:
     if env.discrete:
         raise ValueError("PPO here is the continuous-action variant; use discrete=False")
     k_a, k_c, k_env, key = jax.random.split(key, 4)
@@ -131,18 +154,19 @@ def init(cfg: PPOConfig, env, key, env_params) -> PPOState:
                                                             env_params)
     params = {"actor": actor_network(cfg, env).init(k_a, obs[0]),
               "critic": _critic(cfg).init(k_c, obs[0]),
-              "log_std": jnp.full((env.action_size,), cfg.log_std, jnp.float32)}
-    return PPOState(params=params, opt_state=_optimizer(cfg).init(params), env_state=env_state, obs=obs,
-                    key=key, step=jnp.int32(0))
+              "log_std": jnp.full((env.action_size,), hp["log_std"], jnp.float32)}
+    return PPOState(params=params, opt_state=_optimizer(lrs["lr"], cfg).init(params), hp=hp, env_state=env_state,
+                    obs=obs, key=key)
 
 
 def _log_std(cfg, params):
     return params["log_std"] if cfg.learn_log_std else jax.lax.stop_gradient(params["log_std"])
 
 
-def iteration(cfg: PPOConfig, env, s: PPOState, env_params):
-    """One rollout of ``num_envs × num_steps`` transitions followed by the PPO update."""
+def iteration(cfg, env, s: PPOState, env_params, t):
+    """One rollout of ``num_envs × num_steps`` transitions (from env step ``t``) and the PPO update."""
     critic = _critic(cfg)
+    hp = s.hp
     log_std = s.params["log_std"]
 
     def env_step(carry, _):
@@ -155,7 +179,7 @@ def iteration(cfg: PPOConfig, env, s: PPOState, env_params):
             env.step, in_axes=(0, 0, 0, None))(jax.random.split(k_env, cfg.num_envs), env_state,
                                                jnp.clip(u, -1.0, 1.0), env_params)
         real_next = jnp.where(info["done"][:, None], info["final_obs"], obs2)
-        out = dict(obs=obs, action=u, logp=logp, reward=jnp.asarray(reward, jnp.float32) * cfg.reward_scale,
+        out = dict(obs=obs, action=u, logp=logp, reward=jnp.asarray(reward, jnp.float32) * hp["reward_scale"],
                    terminated=terminated, done=info["done"], next_obs=real_next, log=episode_log(info))
         return (env_state, obs2, key), out
 
@@ -163,13 +187,13 @@ def iteration(cfg: PPOConfig, env, s: PPOState, env_params):
     values = critic.apply(s.params["critic"], traj["obs"])[..., 0]
     next_values = critic.apply(s.params["critic"], traj["next_obs"])[..., 0]
     adv, returns = gae(traj["reward"], values, next_values, traj["terminated"], traj["done"],
-                       cfg.gamma, cfg.gae_lambda)
+                       hp["gamma"], hp["gae_lambda"])
 
     n = cfg.num_envs * cfg.num_steps
     batch = jax.tree.map(lambda x: x.reshape((n, *x.shape[2:])),
                          dict(obs=traj["obs"], action=traj["action"], logp=traj["logp"], adv=adv,
                               returns=returns))
-    opt = _optimizer(cfg)
+    opt = _optimizer(0.0, cfg)         # the learning rate comes from the state
 
     def loss_fn(params, mb):
         mean = _mean(cfg, env, params["actor"], mb["obs"])
@@ -179,11 +203,11 @@ def iteration(cfg: PPOConfig, env, s: PPOState, env_params):
         a = mb["adv"]
         if cfg.normalize_advantages:
             a = (a - a.mean()) / (a.std() + 1e-8)
-        pg = -jnp.mean(jnp.minimum(ratio * a, jnp.clip(ratio, 1 - cfg.clip_eps, 1 + cfg.clip_eps) * a))
+        pg = -jnp.mean(jnp.minimum(ratio * a, jnp.clip(ratio, 1 - hp["clip_eps"], 1 + hp["clip_eps"]) * a))
         v = critic.apply(params["critic"], mb["obs"])[..., 0]
         vf = 0.5 * jnp.mean((v - mb["returns"]) ** 2)
         entropy = jnp.sum(ls + 0.5 * (1.0 + jnp.log(2 * jnp.pi)))
-        return pg + cfg.vf_coef * vf - cfg.ent_coef * entropy
+        return pg + hp["vf_coef"] * vf - hp["ent_coef"] * entropy
 
     def epoch(carry, _):
         params, opt_state, key = carry
@@ -202,5 +226,4 @@ def iteration(cfg: PPOConfig, env, s: PPOState, env_params):
 
     (params, opt_state, key), _ = jax.lax.scan(epoch, (s.params, s.opt_state, key), None, cfg.update_epochs)
     log = jax.tree.map(jnp.sum, traj["log"])
-    return s.replace(params=params, opt_state=opt_state, env_state=env_state, obs=obs, key=key,
-                     step=s.step + n), log
+    return s.replace(params=params, opt_state=opt_state, env_state=env_state, obs=obs, key=key), log

@@ -29,10 +29,11 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from flax import struct
+
+from piezonav.util import pytree_dataclass, static_field
 
 
-@struct.dataclass
+@pytree_dataclass
 class PendulumParams:
     max_speed: float = 8.0
     max_torque: float = 2.0
@@ -40,10 +41,10 @@ class PendulumParams:
     g: float = 10.0
     m: float = 1.0
     length_m: float = 1.0
-    max_steps: int = struct.field(pytree_node=False, default=200)
+    max_steps: int = static_field(default=200)
 
 
-@struct.dataclass
+@pytree_dataclass
 class PendulumState:
     theta: jnp.ndarray
     theta_dot: jnp.ndarray
@@ -102,7 +103,7 @@ class Pendulum(_Stateless):
         return _auto_reset(self, key, nxt, reward, terminated, truncated, success, params)
 
 
-@struct.dataclass
+@pytree_dataclass
 class CartPoleParams:
     gravity: float = 9.8
     masscart: float = 1.0
@@ -112,10 +113,10 @@ class CartPoleParams:
     tau_s: float = 0.02
     x_threshold: float = 2.4
     theta_threshold_rad: float = 12 * 2 * jnp.pi / 360
-    max_steps: int = struct.field(pytree_node=False, default=500)
+    max_steps: int = static_field(default=500)
 
 
-@struct.dataclass
+@pytree_dataclass
 class CartPoleState:
     x: jnp.ndarray
     x_dot: jnp.ndarray

@@ -2,8 +2,8 @@
 
 Every field has a leading ``capacity`` axis; ``add`` writes one transition at ``pos`` and wraps
 around; ``sample`` draws indices uniformly, with replacement, from the filled part. ``sample_nstep``
-reads the ``n`` transitions that follow each drawn one (the buffer holds one env's stream in order)
-and folds them into an n-step transition. Pure functions, jit/vmap-able.
+reads the transitions that follow each drawn one (the buffer holds one env's stream in order) and folds
+up to n of them into an n-step transition. Pure functions, jit/vmap-able.
 """
 
 from __future__ import annotations
@@ -12,10 +12,11 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
-from flax import struct
+
+from piezonav.util import pytree_dataclass
 
 
-@struct.dataclass
+@pytree_dataclass
 class Transition:
     obs: jnp.ndarray
     action: jnp.ndarray
@@ -25,7 +26,7 @@ class Transition:
     done: jnp.ndarray           # 1.0 where the episode ended here (terminated or truncated)
 
 
-@struct.dataclass
+@pytree_dataclass
 class NStepBatch:
     obs: jnp.ndarray            # s_i
     action: jnp.ndarray         # a_i
@@ -35,7 +36,7 @@ class NStepBatch:
     discount: jnp.ndarray       # γ^m
 
 
-@struct.dataclass
+@pytree_dataclass
 class ReplayBuffer:
     data: Any
     pos: jnp.ndarray
@@ -60,34 +61,44 @@ def replay_add(buf: ReplayBuffer, item: Any) -> ReplayBuffer:
     return ReplayBuffer(data=data, pos=(buf.pos + 1) % cap, size=jnp.minimum(buf.size + 1, cap))
 
 
+def _uniform_index(key, batch_size: int, n):
+    """``batch_size`` indices uniform in [0, n) (n ≥ 1): one draw of random bits, half the cost of randint."""
+    u = jax.random.uniform(key, (batch_size,))
+    return jnp.minimum((u * n).astype(jnp.int32), n - 1)
+
+
 def replay_sample(buf: ReplayBuffer, key, batch_size: int) -> Any:
-    idx = jax.random.randint(key, (batch_size,), 0, jnp.maximum(buf.size, 1))
+    idx = _uniform_index(key, batch_size, jnp.maximum(buf.size, 1))
     return jax.tree.map(lambda d: d[idx], buf.data)
 
 
-def replay_sample_nstep(buf: ReplayBuffer, key, batch_size: int, n: int, gamma: float) -> NStepBatch:
+def replay_sample_nstep(buf: ReplayBuffer, key, batch_size: int, window: int, gamma, n_step=None) -> NStepBatch:
     """``batch_size`` n-step transitions from a buffer holding one env's transitions in time order.
 
-    From a uniformly drawn transition i, the window runs over i … i+m−1 with m ≤ ``n``: it stops after
-    the first transition that ends an episode (``done``) and at the newest transition stored. The
-    bootstrap state is the window's last ``next_obs`` with weight γ^m; a terminated last transition
-    does not bootstrap (the caller multiplies by 1 − terminated). ``n = 1`` is the one-step transition.
+    From a uniformly drawn transition i, the fold runs over i … i+m−1 with m ≤ ``n_step`` ≤ ``window``: it
+    stops after the first transition that ends an episode (``done``) and at the newest transition stored.
+    The bootstrap state is the last folded transition's ``next_obs`` with weight γ^m; a terminated last
+    transition does not bootstrap (the caller multiplies by 1 − terminated). ``window`` (static) is how
+    many transitions are read; ``n_step`` (traced, default ``window``) how many may be folded, so runs
+    with different n share one program. ``n_step = 1`` is the one-step transition.
     """
-    if n < 1:
-        raise ValueError(f"n_step = {n} is invalid; allowed: >= 1")
+    if window < 1:
+        raise ValueError(f"n-step window = {window} is invalid; allowed: >= 1")
+    n_step = window if n_step is None else n_step
     cap = buf.capacity
     oldest = (buf.pos - buf.size) % cap
-    j = jax.random.randint(key, (batch_size,), 0, jnp.maximum(buf.size, 1))        # logical, 0 = oldest
-    ks = jnp.arange(n)
-    idx = (oldest + j[:, None] + ks[None, :]) % cap                                    # (batch, n)
-    available = (j[:, None] + ks[None, :]) < jnp.maximum(buf.size, 1)
+    j = _uniform_index(key, batch_size, jnp.maximum(buf.size, 1))                   # logical, 0 = oldest
+    ks = jnp.arange(window)
+    idx = (oldest + j[:, None] + ks[None, :]) % cap                                    # (batch, window)
+    available = ((j[:, None] + ks[None, :]) < jnp.maximum(buf.size, 1)) & (ks[None, :] < n_step)
     done = buf.data.done[idx] > 0
     ended_before = jnp.cumsum(done, axis=1) - done                                      # dones strictly before k
     include = available & (ended_before == 0)                                           # a prefix, k = 0 always
     m = jnp.sum(include, axis=1)
     last = idx[jnp.arange(batch_size), m - 1]
+    gamma = jnp.asarray(gamma, jnp.float32)
     reward = jnp.sum(jnp.where(include, buf.data.reward[idx] * gamma ** ks[None, :], 0.0), axis=1)
     first = idx[:, 0]
     return NStepBatch(obs=buf.data.obs[first], action=buf.data.action[first], reward=reward,
                       next_obs=buf.data.next_obs[last], terminated=buf.data.terminated[last],
-                      discount=jnp.float32(gamma) ** m.astype(jnp.float32))
+                      discount=gamma ** m.astype(jnp.float32))

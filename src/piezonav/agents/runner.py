@@ -1,16 +1,29 @@
-"""Training driver shared by the agents: one jitted program per chunk, vmapped over runs.
+"""Training driver shared by the agents: one jitted program per chunk, vmapped over runs, one worker per core.
 
-A *run* is one (seed, env params) pair; ``R`` runs train together in one compiled program::
+A *run* is one (seed, env params, agent config) triple; ``R`` runs train together in one compiled program::
 
-    chunk(carry[R], env_params[R]) = vmap(scan_windows(scan_iterations(algo.iteration)))
+    chunk(carry[R], env_params[R], t0) = scan_windows(scan_iterations(vmap(algo.iteration)))
+
+The runs of one program share the *static* part of their agent config (array shapes, program structure);
+the *traced* settings (learning rates, γ, τ, α, n-step, ε schedule, …; see each algorithm's
+``STATIC_FIELDS``) are per-run values in the training state, so e.g. a learning-rate sweep trains in the
+same program as the default runs. The iteration gets the batch's env-step count ``t`` unbatched (every run
+of a batch is at the same step), which keeps warm-up tests real ``lax.cond`` branches under ``vmap``.
 
 Each algorithm iteration is one env step + one update (DQN, SAC) or one rollout + PPO update. Curve
-points are aggregated over windows of ``curve_every`` env steps (rounded to whole iterations); a
-chunk is ``checkpoint_every`` steps (rounded to whole windows). Between chunks the host reports
-progress and writes the whole carry — networks, optimiser states, replay buffer, env states, RNG
-keys — to an ``.npz`` atomically (temp file + rename). Because the carry is the complete training
-state and every chunk runs the same compiled per-step computation, a run resumed from a checkpoint
-ends bit-identical to an uninterrupted one.
+points are aggregated over windows of ``curve_every`` env steps (rounded to whole iterations); a chunk
+is ``checkpoint_every`` steps (rounded to whole windows). Between chunks the host reports progress and
+writes the whole carry — networks, optimiser states, traced settings, replay buffer, env states, RNG
+keys — to an ``.npz`` atomically. Because the carry is the complete training state and every chunk runs
+the same compiled per-step computation, a resumed run ends bit-identical to an uninterrupted one.
+
+**Workers.** XLA:CPU runs all host devices of one process on one shared thread pool, and a run's work
+then migrates between cores (and their L2 caches); measured on the 2-core machine, two pinned processes
+train ≈ 30 % faster than two host devices in one process (``benchmarks/README.md``). So with
+``workers > 1`` the runs are split into contiguous groups, each trained by its own spawned process
+pinned to one core; the parent merges their chunks, writes the single checkpoint and reports progress.
+The checkpoint does not depend on the number of workers. A run's numbers do not depend on which runs it
+is batched with, up to float rounding of the batched kernels.
 
 The total step count is rounded up to a whole number of curve windows.
 """
@@ -22,10 +35,15 @@ import functools
 import json
 import math
 import os
+import pickle
+import queue as queue_mod
+import re
+import subprocess
+import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import partial
 from typing import Any
 
 import jax
@@ -33,10 +51,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from piezonav.agents import dqn, ppo, sac
-from piezonav.agents.common import EPISODE_STAT_KEYS, config_from_dict, jsonable, read_npz_record
+from piezonav.agents.common import EPISODE_STAT_KEYS, config_from_dict, read_npz_record
+from piezonav.util import atomic_write_bytes, eval_episode_keys, eval_step_key, jsonable
 
 ALGORITHMS = {"dqn": dqn, "ppo": ppo, "sac": sac}
-CHECKPOINT_FORMAT = "piezonav-agents-checkpoint/1"
+PRESET_NAMES = ("default", "paper")
+CHECKPOINT_FORMAT = "piezonav-agents-checkpoint/2"
 
 
 def get_algorithm(name: str):
@@ -45,13 +65,37 @@ def get_algorithm(name: str):
     return ALGORITHMS[name]
 
 
-def make_config(algo: str, overrides: dict | None = None):
-    """The algorithm's config dataclass with paper defaults, updated by ``overrides``."""
-    return config_from_dict(get_algorithm(algo).Config, dict(overrides or {}))
+def make_config(algo: str, overrides: dict | None = None, preset: str = "default"):
+    """The algorithm's config: the named preset (``default``: measured best; ``paper``: Table 9), then ``overrides``."""
+    if preset not in PRESET_NAMES:
+        raise ValueError(f"preset = {preset!r} is invalid; allowed: {', '.join(PRESET_NAMES)}")
+    mod = get_algorithm(algo)
+    return config_from_dict(mod.Config, {**mod.PRESETS[preset], **dict(overrides or {})})
 
 
 def config_to_dict(cfg) -> dict:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(cfg).items()}
+
+
+def static_config(algo_mod, cfg):
+    """``cfg`` with every traced field at its class default: what identifies the compiled program."""
+    defaults = algo_mod.Config()
+    return dataclasses.replace(cfg, **{f.name: getattr(defaults, f.name) for f in dataclasses.fields(cfg)
+                                       if f.name not in algo_mod.STATIC_FIELDS})
+
+
+def per_run_configs(algo_mod, config, num_runs: int) -> list:
+    """One config per run (``config`` may be one shared config or a list); all must share one program."""
+    cfgs = list(config) if isinstance(config, list | tuple) else [config or algo_mod.Config()] * num_runs
+    if len(cfgs) != num_runs:
+        raise ValueError(f"got {len(cfgs)} agent configs for {num_runs} seeds")
+    first = static_config(algo_mod, cfgs[0])
+    for c in cfgs[1:]:
+        if static_config(algo_mod, c) != first:
+            diff = [f for f in algo_mod.STATIC_FIELDS if getattr(c, f) != getattr(cfgs[0], f)]
+            raise ValueError(f"agent configs differ in static field(s) {', '.join(diff)}: such runs cannot "
+                             "train in one program; train them separately")
+    return cfgs
 
 
 def broadcast_env_params(env_params, num_runs: int):
@@ -61,6 +105,13 @@ def broadcast_env_params(env_params, num_runs: int):
             raise ValueError(f"got {len(env_params)} env params for {num_runs} seeds")
         return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *env_params)
     return jax.tree.map(lambda x: jnp.broadcast_to(jnp.asarray(x), (num_runs, *jnp.shape(x))), env_params)
+
+
+def env_params_records(params_b, num_runs: int) -> list[dict]:
+    """Each run's env params as a JSON-able ``{path: value}`` dict (recorded in checkpoints)."""
+    flat = jax.tree_util.tree_flatten_with_path(params_b)[0]
+    names = [jax.tree_util.keystr(p).lstrip(".") for p, _ in flat]
+    return [{n: np.asarray(v[i]).tolist() for n, (_, v) in zip(names, flat, strict=True)} for i in range(num_runs)]
 
 
 @dataclass(frozen=True)
@@ -94,12 +145,19 @@ def make_schedule(algo_mod, cfg, total_steps: int, curve_every: int, checkpoint_
 @dataclass
 class TrainResult:
     algo: str
-    config: Any
+    configs: list               # one agent config per run
     seeds: list[int]
     state: Any                  # the batched carry (leading axis = run)
     windows_done: int
     schedule: Schedule
     curve_sums: dict            # key -> (R, windows_done) sums over finished episodes; "count" too
+    snapshot_steps: tuple[int, ...] = ()
+    snapshots: dict = dataclasses.field(default_factory=dict)   # env steps -> batched policy params (host)
+
+    @property
+    def config(self):
+        """The static config shared by the runs (what acting and evaluation need)."""
+        return static_config(get_algorithm(self.algo), self.configs[0])
 
     @property
     def steps_done(self) -> int:
@@ -110,49 +168,74 @@ class TrainResult:
         return self.windows_done >= self.schedule.num_windows
 
     def curves(self) -> dict:
-        """Per-window means over finished episodes, (R, W); NaN where no episode ended in a window."""
+        """Per-window means over finished episodes, (R, W); NaN where no episode ended in a window.
+
+        Keys: each episode statistic the env reports (``steps`` = mean episode length), ``episodes``
+        (episodes finished in the window) and ``env_steps`` (per seed, at the end of each window).
+        """
         cnt = self.curve_sums["count"]
         with np.errstate(invalid="ignore", divide="ignore"):
             out = {k: np.where(cnt > 0, v / np.maximum(cnt, 1), np.nan)
                    for k, v in self.curve_sums.items() if k != "count"}
         out["episodes"] = cnt
-        out["steps"] = (np.arange(self.windows_done) + 1) * self.schedule.window_steps
+        out["env_steps"] = (np.arange(self.windows_done) + 1) * self.schedule.window_steps
         return out
 
     def policy_params(self):
         return get_algorithm(self.algo).policy_params(self.state)
 
 
+# ── compiled programs ───────────────────────────────────────────────────────────────────────────────
+
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(algo_mod, cfg, env, sched: Schedule):
-    """The jitted chunk program (cached: same algo/config/env/schedule → same compiled program)."""
-    def run_windows(carry, env_params, n_windows):
+    """The jitted chunk program for static config ``cfg`` (cached: same inputs → same compiled program)."""
+    step = jax.vmap(functools.partial(algo_mod.iteration, cfg, env), in_axes=(0, 0, None))
+
+    def chunk(carry, env_params, t0, n_windows):
         def window(c, _):
-            c, logs = jax.lax.scan(lambda cc, __: algo_mod.iteration(cfg, env, cc, env_params), c, None,
-                                   sched.iterations_per_window)
-            return c, jax.tree.map(jnp.sum, logs)
-        return jax.lax.scan(window, carry, None, n_windows)
+            def it(cc, __):
+                st, t = cc
+                st, log = step(st, env_params, t)
+                return (st, t + sched.steps_per_iteration), log
+            c, logs = jax.lax.scan(it, c, None, sched.iterations_per_window)
+            return c, jax.tree.map(lambda x: jnp.sum(x, axis=0), logs)
+        (carry, _), logs = jax.lax.scan(window, (carry, jnp.int32(t0)), None, n_windows)
+        return carry, jax.tree.map(lambda x: x.T, logs)          # (R, n_windows)
 
-    def chunk(carry, env_params, n_windows):
-        return jax.vmap(partial(run_windows, n_windows=n_windows))(carry, env_params)
-
-    return jax.jit(chunk, static_argnums=2, donate_argnums=0)
+    return jax.jit(chunk, static_argnums=3, donate_argnums=0)
 
 
 @functools.lru_cache(maxsize=32)
 def _init_fn(algo_mod, cfg, env):
-    return jax.jit(jax.vmap(partial(algo_mod.init, cfg, env)))
+    return jax.jit(jax.vmap(functools.partial(algo_mod.init, cfg, env)))
 
 
-def init_state(algo: str, cfg, env, env_params_batched, seeds: Sequence[int]):
+def init_run(algo: str, cfg, env, key, env_params):
+    """One run's fresh training state, unbatched (what :func:`init_state` vmaps; for tests and single runs)."""
+    mod = get_algorithm(algo)
+    lrs = {k: jnp.float32(v) for k, v in mod.learning_rates(cfg).items()}
+    return mod.init(static_config(mod, cfg), env, key, env_params, mod.hyperparams(cfg), lrs)
+
+
+def _stack(dicts: list[dict]) -> dict:
+    return jax.tree.map(lambda *xs: jnp.stack(xs), *dicts)
+
+
+def init_state(algo: str, cfgs: list, env, env_params_batched, seeds: Sequence[int]):
+    """Fresh training states of the runs (``cfgs``: one config per run, sharing one program)."""
+    mod = get_algorithm(algo)
     keys = jax.vmap(jax.random.PRNGKey)(jnp.asarray(seeds, jnp.uint32))
-    return _init_fn(get_algorithm(algo), cfg, env)(keys, env_params_batched)
+    hp = _stack([mod.hyperparams(c) for c in cfgs])
+    lrs = _stack([{k: jnp.float32(v) for k, v in mod.learning_rates(c).items()} for c in cfgs])
+    return _init_fn(mod, static_config(mod, cfgs[0]), env)(keys, env_params_batched, hp, lrs)
 
 
 INIT_GROUP = 8
 
 
-def init_state_in_groups(algo: str, cfg, env, env_params_batched, seeds: Sequence[int], group: int = INIT_GROUP):
+def init_state_in_groups(algo: str, cfgs: list, env, env_params_batched, seeds: Sequence[int],
+                         group: int = INIT_GROUP):
     """:func:`init_state` evaluated ``group`` runs at a time and joined on the host.
 
     Same result; it avoids an XLA:CPU hang (jaxlib 0.10, 2 cores) when one vmapped init produces the
@@ -162,32 +245,21 @@ def init_state_in_groups(algo: str, cfg, env, env_params_batched, seeds: Sequenc
     parts = []
     for i in range(0, len(seeds), group):
         params = jax.tree.map(lambda x, i=i: x[i:i + group], env_params_batched)
-        parts.append(jax.device_get(init_state(algo, cfg, env, params, seeds[i:i + group])))
+        parts.append(jax.device_get(init_state(algo, cfgs[i:i + group], env, params, seeds[i:i + group])))
     return jax.tree.map(lambda *xs: jnp.asarray(np.concatenate(xs)), *parts)
 
 
-# ── checkpoints ─────────────────────────────────────────────────────────────────────────────────
-
-def _atomic_write_bytes(path: str, write: Callable) -> None:
-    tmp = f"{path}.tmp-{os.getpid()}"
-    with open(tmp, "wb") as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def atomic_write_json(path: str, obj: Any) -> None:
-    data = json.dumps(jsonable(obj), indent=2).encode()
-    _atomic_write_bytes(path, lambda f: f.write(data))
-
+# ── checkpoints ─────────────────────────────────────────────────────────────────────────────────────
 
 def save_checkpoint(path: str, result: TrainResult, meta: dict) -> None:
     arrays = {f"leaf_{i:05d}": np.asarray(x) for i, x in enumerate(jax.tree.leaves(result.state))}
     arrays.update({f"curve_{k}": np.asarray(v) for k, v in result.curve_sums.items()})
-    full_meta = dict(meta, format=CHECKPOINT_FORMAT, windows_done=result.windows_done)
-    arrays["meta"] = np.frombuffer(json.dumps(full_meta).encode(), dtype=np.uint8)
-    _atomic_write_bytes(path, lambda f: np.savez(f, **arrays))
+    for steps, pp in result.snapshots.items():
+        arrays.update({f"snap_{steps}_{i:05d}": np.asarray(x) for i, x in enumerate(jax.tree.leaves(pp))})
+    full_meta = dict(meta, format=CHECKPOINT_FORMAT, windows_done=result.windows_done,
+                     snapshots_taken=sorted(result.snapshots))
+    arrays["meta"] = np.frombuffer(json.dumps(jsonable(full_meta)).encode(), dtype=np.uint8)
+    atomic_write_bytes(path, lambda f: np.savez(f, **arrays))
 
 
 def load_checkpoint(path: str, template_state) -> tuple[Any, dict, dict]:
@@ -201,79 +273,137 @@ def load_checkpoint(path: str, template_state) -> tuple[Any, dict, dict]:
                              f"({None if a is None else (a.shape, a.dtype)} vs {(t.shape, t.dtype)})")
     state = jax.tree.unflatten(treedef, [jnp.asarray(a) for a in leaves])
     curves = {k[len("curve_"):]: v for k, v in files.items() if k.startswith("curve_")}
+    meta["snapshot_leaves"] = {int(s): [files[f"snap_{s}_{i:05d}"] for i in range(len(
+        [k for k in files if k.startswith(f"snap_{s}_")]))] for s in meta.get("snapshots_taken", [])}
     return state, curves, meta
 
 
-# ── training ────────────────────────────────────────────────────────────────────────────────────
+def _check_resumable(path: str, saved: dict, meta: dict) -> None:
+    """Refuse a checkpoint made for another run: algorithm, configs, seeds, schedule or env params."""
+    for k in ("algo", "seeds", "schedule", "configs", "snapshot_steps"):
+        if saved.get(k) != json.loads(json.dumps(jsonable(meta[k]))):
+            raise ValueError(f"{path}: the checkpoint's {k} do not match this run ({saved.get(k)!r} there, "
+                             f"{meta[k]!r} now); use another checkpoint path or the original settings")
+    new = json.loads(json.dumps(jsonable(meta["env_params"])))
+    for i, (old_run, new_run) in enumerate(zip(saved.get("env_params") or [{}] * len(new), new, strict=True)):
+        for name in sorted(set(old_run) | set(new_run)):
+            if old_run.get(name) != new_run.get(name):
+                raise ValueError(f"{path}: checkpoint was made under other env params (run {i}, {name}: "
+                                 f"{old_run.get(name)!r} there, {new_run.get(name)!r} now); use another "
+                                 "checkpoint path or the original env settings")
+
+
+# ── training ────────────────────────────────────────────────────────────────────────────────────────
+
+def default_workers() -> int:
+    """One worker per CPU core this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - platforms without sched_getaffinity
+        return os.cpu_count() or 1
+
 
 def train(algo: str, env, env_params, seeds: Sequence[int], total_steps: int, config=None, *,
           curve_every: int = 5_000, checkpoint_every: int = 20_000, checkpoint_path: str | None = None,
           progress: Callable[[dict], None] | None = None, max_chunks: int | None = None,
-          on_chunk: Callable[[TrainResult], None] | None = None) -> TrainResult:
+          on_chunk: Callable[[TrainResult], None] | None = None, workers: int = 1,
+          snapshot_steps: Sequence[int] = ()) -> TrainResult:
     """Train ``len(seeds)`` runs of ``algo`` together; resumes from ``checkpoint_path`` if it exists.
 
-    ``env_params``: one params pytree shared by all runs, or a list with one per run (a sweep).
+    ``env_params``: one params pytree shared by all runs, or a list with one per run (a sweep); ``config``
+    likewise (the configs must share their static fields). ``workers`` > 1 trains the runs in that many
+    pinned processes (see the module docstring; :func:`default_workers` is one per core).
     ``max_chunks`` stops early after that many chunks (the run can be resumed later); ``progress``
     gets a dict (steps, ETA, latest episode statistics) and ``on_chunk`` the result after each chunk.
+    ``snapshot_steps`` (multiples of the curve window) keep the policy parameters at those step counts in
+    ``result.snapshots`` (and the checkpoint): e.g. the paper's 50k budget read off a 200k-step run, which
+    is exactly what a 50k-step run would end with (nothing in training depends on the total budget).
     """
     algo_mod = get_algorithm(algo)
-    cfg = config if config is not None else algo_mod.Config()
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds must not be empty")
-    sched = make_schedule(algo_mod, cfg, total_steps, curve_every, checkpoint_every)
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers = {workers!r} is invalid; allowed: integer >= 1")
+    cfgs = per_run_configs(algo_mod, config, len(seeds))
+    sched = make_schedule(algo_mod, cfgs[0], total_steps, curve_every, checkpoint_every)
+    snapshot_steps = tuple(sorted({int(s) for s in snapshot_steps}))
+    for s in snapshot_steps:
+        if s <= 0 or s > sched.total_steps or s % sched.window_steps:
+            raise ValueError(f"snapshot_steps = {s} is invalid; allowed: multiples of the curve window "
+                             f"({sched.window_steps} steps) up to {sched.total_steps}")
     params_b = broadcast_env_params(env_params, len(seeds))
-    meta = {"algo": algo, "config": config_to_dict(cfg), "seeds": seeds,
-            "schedule": dataclasses.asdict(sched)}
+    meta = {"algo": algo, "configs": [config_to_dict(c) for c in cfgs], "seeds": seeds,
+            "schedule": dataclasses.asdict(sched), "snapshot_steps": list(snapshot_steps),
+            "env_params": env_params_records(params_b, len(seeds))}
 
-    template = jax.eval_shape(lambda p: init_state(algo, cfg, env, p, seeds), params_b)
+    template = jax.eval_shape(lambda p: init_state(algo, cfgs, env, p, seeds), params_b)
     if checkpoint_path and os.path.exists(checkpoint_path):
         state, curve_sums, saved = load_checkpoint(checkpoint_path, template)
-        for k in ("algo", "config", "seeds", "schedule"):
-            if saved.get(k) != json.loads(json.dumps(meta[k])):
-                raise ValueError(f"{checkpoint_path}: checkpoint {k} differs from this run "
-                                 f"({saved.get(k)!r} vs {meta[k]!r})")
+        _check_resumable(checkpoint_path, saved, meta)
         windows_done = int(saved["windows_done"])
+        pp_def = jax.tree.structure(algo_mod.policy_params(template))
+        snapshots = {s: jax.tree.unflatten(pp_def, leaves) for s, leaves in saved["snapshot_leaves"].items()}
     else:
-        state = init_state_in_groups(algo, cfg, env, params_b, seeds)
-        curve_sums, windows_done = None, 0
+        state, curve_sums, windows_done, snapshots = None, {}, 0, {}
+    result = TrainResult(algo, cfgs, seeds, state, windows_done, sched, curve_sums, snapshot_steps, snapshots)
+    if result.finished:
+        return result
 
-    result = TrainResult(algo, cfg, seeds, state, windows_done, sched, curve_sums or {})
-    chunk = _chunk_fn(algo_mod, cfg, env, sched)
-    place = _run_placement(len(seeds))
+    def after_chunk(res: TrainResult, t0: float, steps0: int, logs: dict) -> None:
+        if checkpoint_path:
+            save_checkpoint(checkpoint_path, res, meta)
+        if on_chunk is not None:
+            on_chunk(res)
+        if progress is not None:
+            elapsed = time.perf_counter() - t0
+            rate = (res.steps_done - steps0) / max(elapsed, 1e-9)
+            progress(dict(steps_done=res.steps_done, total_steps=sched.total_steps, elapsed_s=elapsed,
+                          eta_s=(sched.total_steps - res.steps_done) / max(rate, 1e-9), **_last_window_means(logs)))
+
+    n_workers = min(workers, len(seeds))
+    if n_workers > 1:
+        _train_in_workers(result, env, params_b, template, n_workers, max_chunks, after_chunk,
+                          want_state=bool(checkpoint_path))
+    else:
+        if result.state is None:
+            result.state = init_state_in_groups(algo, cfgs, env, params_b, seeds)
+        _train_in_process(result, env, params_b, max_chunks, after_chunk)
+    return result
+
+
+def _merge_logs(result: TrainResult, logs: dict) -> None:
+    result.curve_sums = logs if not result.curve_sums else {
+        k: np.concatenate([result.curve_sums[k], logs[k]], axis=1) for k in logs}
+
+
+def _train_in_process(result: TrainResult, env, params_b, max_chunks, after_chunk) -> None:
+    """Train ``result`` in this process, its runs sharded over the local devices."""
+    algo_mod = get_algorithm(result.algo)
+    sched = result.schedule
+    chunk = _chunk_fn(algo_mod, result.config, env, sched)
+    n_runs = len(result.seeds)
+    place = _run_placement(n_runs)
     params_dev = place(params_b)
     t0, steps0, chunks = time.perf_counter(), result.steps_done, 0
     while not result.finished and (max_chunks is None or chunks < max_chunks):
-        n = min(sched.windows_per_chunk, sched.num_windows - result.windows_done)
-        state, logs = chunk(place(result.state), params_dev, n)
-        state = jax.tree.map(lambda x: x[: len(seeds)], state)
-        logs = {k: np.asarray(v)[: len(seeds)] for k, v in logs.items()}
-        if not result.curve_sums:
-            result.curve_sums = logs
-        else:
-            result.curve_sums = {k: np.concatenate([result.curve_sums[k], logs[k]], axis=1) for k in logs}
-        result.state, result.windows_done, chunks = state, result.windows_done + n, chunks + 1
-        if checkpoint_path:
-            save_checkpoint(checkpoint_path, result, meta)
-        if on_chunk is not None:
-            on_chunk(result)
-        if progress is not None:
-            elapsed = time.perf_counter() - t0
-            rate = (result.steps_done - steps0) / max(elapsed, 1e-9)
-            last = _last_window_means(logs)
-            progress(dict(steps_done=result.steps_done, total_steps=sched.total_steps, elapsed_s=elapsed,
-                          eta_s=(sched.total_steps - result.steps_done) / max(rate, 1e-9), **last))
-    return result
+        n = min(sched.windows_per_chunk, sched.num_windows - result.windows_done,
+                *[s // sched.window_steps - result.windows_done for s in result.snapshot_steps if s > result.steps_done])
+        state, logs = chunk(place(result.state), params_dev, result.steps_done, n)
+        result.state = jax.tree.map(lambda x: x[:n_runs], state)
+        logs = {k: np.asarray(v)[:n_runs] for k, v in logs.items()}
+        _merge_logs(result, logs)
+        result.windows_done += n
+        if result.steps_done in result.snapshot_steps:
+            result.snapshots[result.steps_done] = jax.device_get(result.policy_params())
+        chunks += 1
+        after_chunk(result, t0, steps0, logs)
 
 
 def _run_placement(num_runs: int) -> Callable:
     """Spread the run axis over all local devices (pads with copies of the last run).
 
-    On a CPU host, XLA gives each *device* one compute thread for these small matmuls, so the
-    vmapped runs use one core however many there are. ``enable_cpu_devices()`` (called by the CLI
-    and the benchmark before JAX starts) exposes one host device per core; sharding the runs over
-    them uses every core. Runs never interact, so the partitioned program has no communication, and
-    padded copies are dropped after each chunk. With one device this is the identity.
+    With one device (what a worker has) this is the identity. Padded copies are dropped after each chunk.
     """
     devices = jax.local_devices()
     if len(devices) == 1:
@@ -288,6 +418,113 @@ def _run_placement(num_runs: int) -> Callable:
         return jax.device_put(tree, sharding)
 
     return place
+
+
+# ── worker processes ────────────────────────────────────────────────────────────────────────────────
+
+def _split(n: int, parts: int) -> list[range]:
+    """``parts`` contiguous, near-equal index ranges covering ``range(n)`` (larger ones first)."""
+    base, extra = divmod(n, parts)
+    out, start = [], 0
+    for k in range(parts):
+        size = base + (1 if k < extra else 0)
+        out.append(range(start, start + size))
+        start += size
+    return out
+
+
+def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: int, max_chunks, after_chunk,
+                      want_state: bool) -> None:
+    """Train ``result`` in ``n_workers`` processes (:mod:`piezonav.agents.worker`), one pinned core each.
+
+    Workers are started with ``python -m piezonav.agents.worker`` (not ``multiprocessing``, so a user's
+    script needs no ``__main__`` guard); each reads its share of the runs from stdin and writes pickled
+    messages to a pipe: ``("chunk", part, windows_done, state leaves | None, logs, snapshot leaves | None)``,
+    ``("done", part)`` or ``("error", part, kind, text)``. A chunk is merged here once every worker has
+    finished it.
+    """
+    try:
+        cores = sorted(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover
+        cores = list(range(os.cpu_count() or 1))
+    host_params, host_state = jax.device_get(params_b), jax.device_get(result.state)
+    messages: queue_mod.Queue = queue_mod.Queue()
+    procs = []
+    for k, idx in enumerate(_split(len(result.seeds), n_workers)):
+        sl = slice(idx.start, idx.stop)
+        spec = {"algo": result.algo, "configs": result.configs[sl], "seeds": result.seeds[sl], "env": env,
+                "env_params": jax.tree.map(lambda x, sl=sl: np.asarray(x)[sl], host_params),
+                "state": None if host_state is None else jax.tree.map(lambda x, sl=sl: np.asarray(x)[sl], host_state),
+                "windows_done": result.windows_done, "schedule": result.schedule, "max_chunks": max_chunks,
+                "snapshot_steps": result.snapshot_steps, "want_state": want_state, "part": k}
+        procs.append(_start_worker(spec, cores[k % len(cores)], k, messages))
+    treedef = jax.tree.structure(template)
+    pp_def = jax.tree.structure(get_algorithm(result.algo).policy_params(template))
+    t0, steps0 = time.perf_counter(), result.steps_done
+    pending: dict[int, dict] = {}          # windows_done → part → (leaves, logs)
+    finished = 0
+    try:
+        while finished < n_workers:
+            msg = messages.get()
+            if msg[0] == "error":
+                _, part, kind, text = msg
+                raise ValueError(text) if kind == "ValueError" else RuntimeError(f"training worker {part} failed:\n{text}")
+            if msg[0] == "eof":
+                raise RuntimeError(f"training worker {msg[1]} exited without finishing "
+                                   f"(exit code {procs[msg[1]].wait()}); see its output above")
+            if msg[0] == "done":
+                finished += 1
+                continue
+            _, part, windows_done, leaves, logs, snap = msg
+            pending.setdefault(windows_done, {})[part] = (leaves, logs, snap)
+            if len(pending[windows_done]) < n_workers:
+                continue
+            by_part = pending.pop(windows_done)
+            got = [by_part[p] for p in range(n_workers)]
+            logs = {k: np.concatenate([g[1][k] for g in got]) for k in got[0][1]}
+            if got[0][0] is not None:
+                leaves = [np.concatenate(xs) for xs in zip(*[g[0] for g in got], strict=True)]
+                result.state = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in leaves])
+            if got[0][2] is not None:
+                snap = [np.concatenate(xs) for xs in zip(*[g[2] for g in got], strict=True)]
+                result.snapshots[windows_done * result.schedule.window_steps] = jax.tree.unflatten(pp_def, snap)
+            _merge_logs(result, logs)
+            result.windows_done = windows_done
+            after_chunk(result, t0, steps0, logs)
+    finally:
+        for p in procs:
+            if p.poll() is None and finished < n_workers:
+                p.kill()
+            p.wait()
+
+
+def _start_worker(spec: dict, core: int, part: int, messages: queue_mod.Queue) -> subprocess.Popen:
+    """Spawn one worker pinned to ``core`` with one XLA host device; a thread forwards its messages."""
+    env_vars = dict(os.environ)
+    flags = re.sub(r"--xla_force_host_platform_device_count=\d+", "", env_vars.get("XLA_FLAGS", ""))
+    env_vars["XLA_FLAGS"] = f"{flags} {XLA_CPU_SCHEDULER_FLAG}".strip()
+    env_vars["PIEZONAV_WORKER_CORE"] = str(core)
+    r, w = os.pipe()
+    proc = subprocess.Popen([sys.executable, "-m", "piezonav.agents.worker", str(w)], stdin=subprocess.PIPE,
+                            pass_fds=(w,), env=env_vars)
+    os.close(w)
+    proc.stdin.write(pickle.dumps(spec))
+    proc.stdin.close()
+
+    def forward() -> None:
+        with os.fdopen(r, "rb") as f:
+            while True:
+                try:
+                    msg = pickle.load(f)
+                except EOFError:
+                    messages.put(("eof", part))
+                    return
+                messages.put(msg)
+                if msg[0] in ("done", "error"):
+                    return
+
+    threading.Thread(target=forward, daemon=True).start()
+    return proc
 
 
 # XLA:CPU (jaxlib 0.10) deadlocks executing the vmapped init of ≥ 12 runs with 20k+-slot replay
@@ -314,9 +551,9 @@ def enable_cpu_devices(count: int | None = None) -> None:
     """Ask XLA for one host device per CPU core; must run before JAX initialises its backend.
 
     Leaves an explicit ``--xla_force_host_platform_device_count`` in ``XLA_FLAGS`` alone and does
-    nothing when the backend is already up (then training simply runs on the existing devices).
+    nothing when the backend is already up (then evaluation simply runs on the existing devices).
     """
-    configure_xla_cpu(count or os.cpu_count() or 1)
+    configure_xla_cpu(count or default_workers())
 
 
 def _last_window_means(logs: dict) -> dict:
@@ -326,32 +563,30 @@ def _last_window_means(logs: dict) -> dict:
             for k, v in logs.items() if k != "count"}
 
 
-# ── evaluation ──────────────────────────────────────────────────────────────────────────────────
+# ── evaluation ──────────────────────────────────────────────────────────────────────────────────────
 
 @functools.lru_cache(maxsize=32)
 def _eval_fn(algo_mod, cfg, env, episodes: int, seed_offset: int, max_steps: int):
     """The jitted evaluation program, vmapped over runs and episodes (cached like ``_chunk_fn``)."""
     def one_episode(pp, ep, key):
-        obs, st = env.reset(key, ep)      # episode i starts from reset(split(PRNGKey(seed+offset))[i])
-        _, _, _, _, _, info0 = env.step(key, st, algo_mod.deterministic_action(cfg, env, pp, obs), ep)
+        obs, st = env.reset(key, ep)
+        act = functools.partial(algo_mod.deterministic_action, cfg, env, pp)
+        _, _, _, _, _, info0 = env.step(key, st, act(obs), ep)        # only for the info structure
         stats0 = {k: jnp.zeros((), jnp.float32) for k in EPISODE_STAT_KEYS if k in info0}
 
         def cond(c):
             return (~c[0]) & (c[1] < max_steps)
 
         def body(c):
-            done, t, st, obs, key, stats = c
-            k = jax.random.fold_in(key, t)
-            obs, st, _, _, _, info = env.step(k, st, algo_mod.deterministic_action(cfg, env, pp, obs), ep)
-            stats = {kk: jnp.where(info["done"], jnp.asarray(info[kk], jnp.float32), v)
-                     for kk, v in stats.items()}
-            return info["done"], t + 1, st, obs, key, stats
+            done, t, st, obs, stats = c
+            obs, st, _, _, _, info = env.step(eval_step_key(key, t), st, act(obs), ep)
+            stats = {kk: jnp.where(info["done"], jnp.asarray(info[kk], jnp.float32), v) for kk, v in stats.items()}
+            return info["done"], t + 1, st, obs, stats
 
-        out = jax.lax.while_loop(cond, body, (jnp.bool_(False), jnp.int32(0), st, obs, key, stats0))
-        return out[5]
+        return jax.lax.while_loop(cond, body, (jnp.bool_(False), jnp.int32(0), st, obs, stats0))[4]
 
     def per_run(pp, ep, seed):
-        keys = jax.random.split(jax.random.PRNGKey(seed + seed_offset), episodes)
+        keys = eval_episode_keys(seed, episodes, seed_offset)
         return jax.vmap(one_episode, in_axes=(None, None, 0))(pp, ep, keys)
 
     return jax.jit(jax.vmap(per_run))
@@ -359,21 +594,22 @@ def _eval_fn(algo_mod, cfg, env, episodes: int, seed_offset: int, max_steps: int
 
 def evaluate(algo: str, cfg, env, policy_params, env_params, seeds: Sequence[int], *, episodes: int = 40,
              seed_offset: int = 9_999, max_steps: int = 100_000) -> dict:
-    """Deterministic-policy evaluation: ``episodes`` episodes per run, env keys from ``seed + offset``.
+    """Deterministic-policy evaluation: ``episodes`` episodes per run (:func:`piezonav.util.eval_episode_keys`).
 
     ``policy_params`` and ``env_params`` carry a leading run axis (``env_params`` may be shared).
     Returns per-episode statistics, each ``(R, episodes)`` NumPy arrays.
     """
     seeds = [int(s) for s in seeds]
+    algo_mod = get_algorithm(algo)
     params_b = broadcast_env_params(env_params, len(seeds))
-    fn = _eval_fn(get_algorithm(algo), cfg, env, int(episodes), int(seed_offset), int(max_steps))
+    fn = _eval_fn(algo_mod, static_config(algo_mod, cfg), env, int(episodes), int(seed_offset), int(max_steps))
     place = _run_placement(len(seeds))
     out = fn(place(policy_params), place(params_b), place(jnp.asarray(seeds, jnp.uint32)))
     return {k: np.asarray(v)[: len(seeds)] for k, v in out.items()}
 
 
 def summarize_evaluation(stats: dict, seeds: Sequence[int]) -> dict:
-    """Per-seed means of the evaluation statistics, plus mean and std across seeds."""
+    """Per-seed means of the evaluation statistics, plus mean and sample std (ddof 1) across seeds."""
     per_seed = []
     for i, s in enumerate(seeds):
         row = {"seed": int(s), "episodes": int(stats["episode_return"].shape[1])}
@@ -385,4 +621,5 @@ def summarize_evaluation(stats: dict, seeds: Sequence[int]) -> dict:
     keys = [k for k in per_seed[0] if k not in ("seed", "episodes")]
     return {"per_seed": per_seed,
             "mean": {k: float(np.mean([r[k] for r in per_seed])) for k in keys},
-            "std": {k: float(np.std([r[k] for r in per_seed])) for k in keys}}
+            "std": {k: float(np.std([r[k] for r in per_seed], ddof=1)) if len(per_seed) > 1 else 0.0
+                    for k in keys}}

@@ -8,15 +8,19 @@ One env per seed, one gradient update per env step after a warm-up of uniformly 
 * Twin critics Q₁, Q₂ (stacked parameters, vmapped), Polyak-averaged targets (τ).
 * Target: y = r + γ·(1 − terminated)·(min Q̄(s′, a′) − α·log π(a′|s′)), a′ ~ π(·|s′), where s′ is
   ``info["final_obs"]`` at an episode end: truncation (time limit) bootstraps, termination does not.
-* α fixed (paper: 0.2) or tuned towards the target entropy −|A| (``autotune_alpha``).
-* ``n_step`` (default 1, the paper's): with n > 1, r is the discounted sum of up to n rewards from the
-  buffer (cut at the episode's end) and γ becomes γ^m for the m rewards summed; the entropy terms of
-  the intermediate steps are left out, as is usual for n-step SAC. On the nav env a single 50 ms action
-  changes the return by ≈ 0.2 against Q-values of ±100, and one-step targets barely learn in 200k steps;
-  the README's "The agents" section gives the measured effect.
+* α fixed (paper: 0.2) or tuned towards the target entropy −|A| (``autotune_alpha``, Haarnoja et al.
+  2018b), starting from ``alpha``.
+* ``n_step`` (paper: 1): r is the discounted sum of up to n rewards from the buffer (cut at the
+  episode's end) and γ becomes γ^m for the m rewards summed; the entropy terms of the intermediate
+  steps are left out, as is usual for n-step SAC.
 
-Observations are used as the env gives them (the nav env normalises its own); rewards are multiplied
-by ``reward_scale`` (default 1, i.e. untouched) before they enter the buffer.
+Observations are used as the env gives them (the nav env normalises its own); rewards are multiplied by
+``reward_scale`` before they enter the buffer.
+
+Static and traced settings: the fields under "static" fix array shapes or the program's structure; the
+others are *traced*, stored per run in the training state (``state.hp``, learning rates in the optimiser
+states through ``optax.inject_hyperparams``), so runs that differ only in them train in one compiled
+program (:mod:`piezonav.agents.runner`).
 """
 
 from __future__ import annotations
@@ -26,29 +30,35 @@ from dataclasses import dataclass
 import jax
 import jax.numpy as jnp
 import optax
-from flax import struct
 
-from piezonav.agents.common import check, check_common, episode_log, select_fields
-from piezonav.agents.networks import MLP, squashed_gaussian_sample
+from piezonav.agents.common import check_common, episode_log, make_optimizer, traced_values, tree_select
+from piezonav.agents.networks import MATMUL_DTYPES, MLP, squashed_gaussian, squashed_gaussian_sample
 from piezonav.agents.replay import ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep
+from piezonav.util import check, pytree_dataclass
 
 
 @dataclass(frozen=True)
 class SACConfig:
+    """Field defaults are the paper's Table 9 (``--preset paper``); :data:`PRESETS` holds the others."""
+
+    # static
     hidden: tuple[int, ...] = (128, 128)
-    lr: float = 3e-4                  # actor and critic Adam
-    gamma: float = 0.99
-    tau: float = 0.005                # Polyak coefficient for the target critics
     buffer_size: int = 40_000
     batch_size: int = 64
     warmup_steps: int = 1_500         # uniformly random actions, no updates, until this many transitions
+    max_grad_norm: float = 0.0        # 0 = no clipping
+    max_n_step: int = 10              # transitions the n-step sampler reads (n_step ≤ max_n_step)
+    matmul_dtype: str = "float32"     # or "bfloat16" (mixed precision, see piezonav.agents.networks)
+    # traced
+    lr: float = 3e-4                  # actor and critic Adam
+    gamma: float = 0.99
+    tau: float = 0.005                # Polyak coefficient for the target critics
     alpha: float = 0.2                # entropy temperature (initial value if autotuned)
     autotune_alpha: bool = False
     alpha_lr: float = 3e-4
     log_std_min: float = -5.0
     log_std_max: float = 2.0
     reward_scale: float = 1.0
-    max_grad_norm: float = 0.0        # 0 = no clipping
     n_step: int = 1                   # paper: one-step targets
 
     def __post_init__(self):
@@ -56,71 +66,87 @@ class SACConfig:
         check(0.0 < self.tau <= 1.0, "tau", self.tau, "(0, 1]")
         check(self.buffer_size >= self.batch_size > 0, "buffer_size/batch_size",
               (self.buffer_size, self.batch_size), "buffer_size >= batch_size > 0")
-        check(self.warmup_steps >= 0, "warmup_steps", self.warmup_steps, ">= 0")
+        check(isinstance(self.warmup_steps, int) and self.warmup_steps >= 0, "warmup_steps", self.warmup_steps,
+              "integer >= 0")
         check(self.alpha > 0, "alpha", self.alpha, "> 0")
+        check(self.alpha_lr > 0, "alpha_lr", self.alpha_lr, "> 0")
+        check(isinstance(self.autotune_alpha, bool), "autotune_alpha", self.autotune_alpha, "true or false")
         check(self.log_std_min < self.log_std_max, "log_std_min", self.log_std_min, "< log_std_max")
         check(self.max_grad_norm >= 0, "max_grad_norm", self.max_grad_norm, ">= 0")
-        check(isinstance(self.n_step, int) and self.n_step >= 1, "n_step", self.n_step, "integer >= 1")
+        check(isinstance(self.max_n_step, int) and 1 <= self.max_n_step <= 64, "max_n_step", self.max_n_step,
+              "integer in [1, 64]")
+        check(isinstance(self.n_step, int) and 1 <= self.n_step <= self.max_n_step, "n_step", self.n_step,
+              f"integer in [1, max_n_step = {self.max_n_step}]")
+        check(self.matmul_dtype in MATMUL_DTYPES, "matmul_dtype", self.matmul_dtype, ", ".join(MATMUL_DTYPES))
 
 
 Config = SACConfig
+STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_grad_norm", "max_n_step",
+                 "matmul_dtype")
+
+#: Named configurations. ``paper``: Table 9 exactly. ``default``: the best configuration measured on the
+#: navigation env by ``benchmarks/study_agents.py`` (table in ``benchmarks/README.md``).
+PRESETS = {
+    "paper": {},
+    "default": {"n_step": 5, "matmul_dtype": "bfloat16"},
+}
 
 
-@struct.dataclass
+@pytree_dataclass
 class SACState:
     actor_params: dict
     critic_params: dict          # two critics stacked on a leading axis
     target_params: dict
-    actor_opt: optax.OptState
+    actor_opt: optax.OptState    # holds the learning rate (inject_hyperparams)
     critic_opt: optax.OptState
     log_alpha: jnp.ndarray
     alpha_opt: optax.OptState
+    hp: dict                     # the traced settings of this run
     buffer: ReplayBuffer
     env_state: object
     obs: jnp.ndarray
     key: jnp.ndarray
-    step: jnp.ndarray            # env steps taken
 
 
-_LEARNER_FIELDS = ("actor_params", "critic_params", "target_params", "actor_opt", "critic_opt",
-                "log_alpha", "alpha_opt")
-
-
-def steps_per_iteration(cfg: SACConfig) -> int:
+def steps_per_iteration(cfg) -> int:
     return 1
 
 
-def _nets(cfg: SACConfig, env):
-    actor = MLP(out=2 * env.action_size, hidden=cfg.hidden, out_scale=0.01)
-    critic = MLP(out=1, hidden=cfg.hidden, out_scale=1.0)
+def updates_start(cfg) -> int:
+    """Env steps after which the first update happens (warm-up, and at least one batch stored)."""
+    return max(cfg.warmup_steps, cfg.batch_size)
+
+
+def hyperparams(cfg: SACConfig) -> dict:
+    return traced_values(cfg, STATIC_FIELDS, ints=("n_step",), drop=("lr", "alpha_lr"))
+
+
+def _nets(cfg, env):
+    actor = MLP(out=2 * env.action_size, hidden=cfg.hidden, out_scale=0.01, matmul_dtype=cfg.matmul_dtype)
+    critic = MLP(out=1, hidden=cfg.hidden, out_scale=1.0, matmul_dtype=cfg.matmul_dtype)
     return actor, critic
 
 
-def _optimizer(lr: float, max_grad_norm: float):
-    adam = optax.adam(lr)
-    return optax.chain(optax.clip_by_global_norm(max_grad_norm), adam) if max_grad_norm > 0 else adam
-
-
-def actor_network(cfg: SACConfig, env) -> MLP:
+def actor_network(cfg, env) -> MLP:
     return _nets(cfg, env)[0]
 
 
-def actor_dist(cfg: SACConfig, actor: MLP, params, obs):
+def actor_dist(hp: dict, actor: MLP, params, obs):
     out = actor.apply(params, obs)
     mean, log_std = jnp.split(out, 2, axis=-1)
-    return mean, jnp.clip(log_std, cfg.log_std_min, cfg.log_std_max)
+    return mean, jnp.clip(log_std, hp["log_std_min"], hp["log_std_max"])
 
 
-def deterministic_action(cfg: SACConfig, env, actor_params, obs):
-    mean, _ = actor_dist(cfg, actor_network(cfg, env), actor_params, obs)
-    return jnp.tanh(mean)
+def deterministic_action(cfg, env, actor_params, obs):
+    return jnp.tanh(jnp.split(actor_network(cfg, env).apply(actor_params, obs), 2, axis=-1)[0])
 
 
 def policy_params(state: SACState):
     return state.actor_params
 
 
-def init(cfg: SACConfig, env, key, env_params) -> SACState:
+def init(cfg: SACConfig, env, key, env_params, hp: dict, lrs: dict) -> SACState:
+    """A fresh state; ``hp`` and ``lrs`` (``lr``, ``alpha_lr``) are this run's traced values."""
     if env.discrete:
         raise ValueError("SAC needs a continuous-action env (discrete=False)")
     actor, critic = _nets(cfg, env)
@@ -131,16 +157,19 @@ def init(cfg: SACConfig, env, key, env_params) -> SACState:
     critic_params = jax.tree.map(lambda a, b: jnp.stack([a, b]),
                                  critic.init(k_c1, jnp.concatenate([obs, act0])),
                                  critic.init(k_c2, jnp.concatenate([obs, act0])))
-    log_alpha = jnp.log(jnp.float32(cfg.alpha))
+    log_alpha = jnp.log(hp["alpha"])
     example = Transition(obs=obs, action=act0, reward=jnp.float32(0), next_obs=obs,
                          terminated=jnp.float32(0), done=jnp.float32(0))
     return SACState(
         actor_params=actor_params, critic_params=critic_params, target_params=critic_params,
-        actor_opt=_optimizer(cfg.lr, cfg.max_grad_norm).init(actor_params),
-        critic_opt=_optimizer(cfg.lr, cfg.max_grad_norm).init(critic_params),
-        log_alpha=log_alpha, alpha_opt=optax.adam(cfg.alpha_lr).init(log_alpha),
-        buffer=replay_init(example, cfg.buffer_size), env_state=env_state, obs=obs, key=key,
-        step=jnp.int32(0))
+        actor_opt=make_optimizer(lrs["lr"], cfg.max_grad_norm).init(actor_params),
+        critic_opt=make_optimizer(lrs["lr"], cfg.max_grad_norm).init(critic_params),
+        log_alpha=log_alpha, alpha_opt=make_optimizer(lrs["alpha_lr"], 0.0).init(log_alpha), hp=hp,
+        buffer=replay_init(example, cfg.buffer_size), env_state=env_state, obs=obs, key=key)
+
+
+def learning_rates(cfg: SACConfig) -> dict:
+    return {"lr": cfg.lr, "alpha_lr": cfg.alpha_lr}
 
 
 def _twin_q(critic: MLP, params, obs, action):
@@ -148,16 +177,18 @@ def _twin_q(critic: MLP, params, obs, action):
     return jax.vmap(critic.apply, in_axes=(0, None))(params, x)[..., 0]   # (2, batch)
 
 
-def update(cfg: SACConfig, env, s: SACState, key) -> SACState:
+def update(cfg, env, s: SACState, key) -> SACState:
     """One critic + actor (+ α) gradient step and a Polyak target update on a sampled batch."""
     actor, critic = _nets(cfg, env)
-    opt = _optimizer(cfg.lr, cfg.max_grad_norm)
-    k_batch, k_next, k_pi = jax.random.split(key, 3)
-    b = replay_sample_nstep(s.buffer, k_batch, cfg.batch_size, cfg.n_step, cfg.gamma)
+    hp = s.hp
+    opt = make_optimizer(0.0, cfg.max_grad_norm)       # the learning rates come from the states
+    k_batch, k_noise = jax.random.split(key)
+    b = replay_sample_nstep(s.buffer, k_batch, cfg.batch_size, cfg.max_n_step, hp["gamma"], hp["n_step"])
     alpha = jnp.exp(s.log_alpha)
+    noise_next, noise_pi = jax.random.normal(k_noise, (2, cfg.batch_size, env.action_size))   # one draw: cheaper
 
-    mean2, log_std2 = actor_dist(cfg, actor, s.actor_params, b.next_obs)
-    a2, logp2 = squashed_gaussian_sample(k_next, mean2, log_std2)
+    mean2, log_std2 = actor_dist(hp, actor, s.actor_params, b.next_obs)
+    a2, logp2 = squashed_gaussian(mean2, log_std2, noise_next)
     q_next = jnp.min(_twin_q(critic, s.target_params, b.next_obs, a2), axis=0) - alpha * logp2
     y = jax.lax.stop_gradient(b.reward + b.discount * (1.0 - b.terminated) * q_next)
 
@@ -170,8 +201,8 @@ def update(cfg: SACConfig, env, s: SACState, key) -> SACState:
     critic_params = optax.apply_updates(s.critic_params, c_upd)
 
     def actor_loss(ap):
-        mean, log_std = actor_dist(cfg, actor, ap, b.obs)
-        a, logp = squashed_gaussian_sample(k_pi, mean, log_std)
+        mean, log_std = actor_dist(hp, actor, ap, b.obs)
+        a, logp = squashed_gaussian(mean, log_std, noise_pi)
         q = jnp.min(_twin_q(critic, critic_params, b.obs, a), axis=0)
         return jnp.mean(alpha * logp - q), logp
 
@@ -179,34 +210,37 @@ def update(cfg: SACConfig, env, s: SACState, key) -> SACState:
     a_upd, actor_opt = opt.update(a_grads, s.actor_opt, s.actor_params)
     actor_params = optax.apply_updates(s.actor_params, a_upd)
 
-    log_alpha, alpha_opt = s.log_alpha, s.alpha_opt
-    if cfg.autotune_alpha:
-        target_entropy = -float(env.action_size)
-        ent = jax.lax.stop_gradient(logp + target_entropy)
-        g = jax.grad(lambda la: -jnp.mean(la * ent))(s.log_alpha)
-        upd, alpha_opt = optax.adam(cfg.alpha_lr).update(g, s.alpha_opt, s.log_alpha)
-        log_alpha = optax.apply_updates(s.log_alpha, upd)
+    target_entropy = -float(env.action_size)
+    ent = jax.lax.stop_gradient(logp + target_entropy)
+    g = jax.grad(lambda la: -jnp.mean(la * ent))(s.log_alpha)
+    upd, alpha_opt = make_optimizer(0.0, 0.0).update(g, s.alpha_opt, s.log_alpha)
+    tuned = hp["autotune_alpha"] > 0
+    log_alpha = jnp.where(tuned, optax.apply_updates(s.log_alpha, upd), s.log_alpha)
+    alpha_opt = tree_select(tuned, alpha_opt, s.alpha_opt)
 
-    target_params = optax.incremental_update(critic_params, s.target_params, cfg.tau)
+    target_params = optax.incremental_update(critic_params, s.target_params, hp["tau"])
     return s.replace(actor_params=actor_params, critic_params=critic_params, target_params=target_params,
                      actor_opt=actor_opt, critic_opt=critic_opt, log_alpha=log_alpha, alpha_opt=alpha_opt)
 
 
-def iteration(cfg: SACConfig, env, s: SACState, env_params):
-    """One env step (random during warm-up, else a policy sample) then one update once warm."""
+def iteration(cfg, env, s: SACState, env_params, t):
+    """Env step ``t`` (random during warm-up, else a policy sample), then one update once warm.
+
+    ``t`` is the batch's step count, the same for every run, so the warm-up test is an unbatched
+    ``lax.cond``: no update is computed (and no learner state copied) before it.
+    """
     actor = actor_network(cfg, env)
     key, k_rand, k_pi, k_env, k_upd = jax.random.split(s.key, 5)
-    mean, log_std = actor_dist(cfg, actor, s.actor_params, s.obs)
+    mean, log_std = actor_dist(s.hp, actor, s.actor_params, s.obs)
     a_pi, _ = squashed_gaussian_sample(k_pi, mean, log_std)
     a_rand = jax.random.uniform(k_rand, (env.action_size,), minval=-1.0, maxval=1.0)
-    action = jnp.where(s.step < cfg.warmup_steps, a_rand, a_pi)
+    action = jnp.where(t < cfg.warmup_steps, a_rand, a_pi)
 
     obs2, env_state, reward, terminated, truncated, info = env.step(k_env, s.env_state, action, env_params)
     real_next = jnp.where(info["done"], info["final_obs"], obs2)
-    tr = Transition(obs=s.obs, action=action, reward=jnp.float32(reward) * cfg.reward_scale,
+    tr = Transition(obs=s.obs, action=action, reward=jnp.float32(reward) * s.hp["reward_scale"],
                     next_obs=real_next, terminated=jnp.asarray(terminated, jnp.float32),
                     done=jnp.asarray(info["done"], jnp.float32))
-    s = s.replace(buffer=replay_add(s.buffer, tr), env_state=env_state, obs=obs2, key=key, step=s.step + 1)
-    ready = s.step >= max(cfg.warmup_steps, cfg.batch_size)
-    s = select_fields(ready, update(cfg, env, s, k_upd), s, _LEARNER_FIELDS)
+    s = s.replace(buffer=replay_add(s.buffer, tr), env_state=env_state, obs=obs2, key=key)
+    s = jax.lax.cond(t + 1 >= updates_start(cfg), lambda st: update(cfg, env, st, k_upd), lambda st: st, s)
     return s, episode_log(info)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 
@@ -46,6 +47,9 @@ def register(subparsers) -> None:
                     "when run again with the same arguments, then evaluates (40 episodes per seed, "
                     "deterministic policy, env seeds + 9999).")
     t.add_argument("--algo", required=True, choices=("dqn", "ppo", "sac"))
+    t.add_argument("--preset", default="default", choices=("default", "paper"),
+                   help="default: the configuration measured best on this env (benchmarks/README.md); "
+                        "paper: the paper's Table 9 exactly")
     t.add_argument("--seeds", type=_seeds, default=[42, 123, 456, 789, 1011], help="comma-separated seeds")
     t.add_argument("--steps", type=int, default=200_000, help="env steps per seed (default 200000)")
     t.add_argument("--reward-mode", default="full", choices=("full", "no_energy", "no_bat_scale", "standard"))
@@ -57,14 +61,23 @@ def register(subparsers) -> None:
     t.add_argument("--env", default="nav", choices=ENV_NAMES,
                    help="nav (default) or a reference task for checks; nav options apply to nav only")
     t.add_argument("--set", dest="overrides", type=_override, action="append", default=[],
-                   metavar="NAME=VALUE", help="override an agent hyperparameter, e.g. --set lr=1e-3 "
-                   "--set hidden=[64,64] (repeatable)")
+                   metavar="NAME=VALUE", help="override an agent hyperparameter of the preset, e.g. "
+                   "--set lr=1e-3 --set hidden=[64,64] (repeatable)")
+    t.add_argument("--workers", type=int, default=None,
+                   help="training processes, one pinned core each (default: one per core)")
     t.add_argument("--curve-every", type=int, default=5_000, help="env steps per learning-curve point")
     t.add_argument("--checkpoint-every", type=int, default=20_000, help="env steps per checkpoint chunk")
     t.add_argument("--episodes", type=int, default=40, help="evaluation episodes per seed (default 40)")
     t.add_argument("--out", required=True, help="run directory, e.g. runs/sac_full")
     t.add_argument("--json", action="store_true", help="print the final metrics as JSON")
     t.set_defaults(handler=cmd_train)
+
+    pl = subparsers.add_parser("plot", help="learning curves (success, return vs steps, seed band) of training runs",
+                               description="Draw success rate and episode return against env steps for one or more "
+                                           "run directories (from their progress.csv) on one figure.")
+    pl.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
+    pl.add_argument("--out", default=None, help="PNG path (default: RUN_DIR/curves.png for one run, curves.png for several)")
+    pl.set_defaults(handler=cmd_plot)
 
     e = subparsers.add_parser("evaluate", help="evaluate a trained run (40 episodes per seed, seed + 9999)")
     e.add_argument("run_dir")
@@ -127,7 +140,7 @@ def _progress_printer(algo: str):
 
 
 def _check_counts(args) -> None:
-    for name in ("steps", "curve_every", "checkpoint_every", "episodes"):
+    for name in ("steps", "curve_every", "checkpoint_every", "episodes", "workers"):
         v = getattr(args, name, None)
         if v is not None and v < 1:
             raise ValueError(f"--{name.replace('_', '-')} = {v} is invalid; allowed: ≥ 1")
@@ -139,19 +152,28 @@ def cmd_train(args: argparse.Namespace) -> int:
     enable_cpu_devices()                 # before JAX starts: one host device per core
     from piezonav.agents import rundir, runner
 
-    cfg = runner.make_config(args.algo, dict(args.overrides))
+    cfg = runner.make_config(args.algo, dict(args.overrides), preset=args.preset)
     spec = _env_spec(args)
     env, params = build_env(spec, args.algo)
+    workers = runner.default_workers() if args.workers is None else args.workers
     t0 = time.perf_counter()
-    out = rundir.train_run(args.out, args.algo, env, params, args.seeds, args.steps, cfg, env_spec=spec,
-                           curve_every=args.curve_every, checkpoint_every=args.checkpoint_every,
-                           eval_episodes=args.episodes, progress=_progress_printer(args.algo))
+    out = rundir.train_run(args.out, args.algo, env, params, args.seeds, args.steps, cfg, preset=args.preset,
+                           env_spec=spec, curve_every=args.curve_every, checkpoint_every=args.checkpoint_every,
+                           eval_episodes=args.episodes, progress=_progress_printer(args.algo), workers=workers)
     if out["status"] == "done":
         print(f"piezonav: {args.out} is already trained; showing its metrics", file=sys.stderr)
     else:
         print(f"piezonav: trained {args.algo} in {time.perf_counter() - t0:.1f} s -> {args.out}",
               file=sys.stderr)
     _print_metrics(out["metrics"], args.json)
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from piezonav.agents.plots import plot_runs
+
+    out = args.out or (os.path.join(args.run_dirs[0], "curves.png") if len(args.run_dirs) == 1 else "curves.png")
+    print(f"piezonav: learning curves -> {plot_runs(args.run_dirs, out)}")
     return 0
 
 

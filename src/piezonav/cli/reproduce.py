@@ -1,31 +1,36 @@
-"""``piezonav reproduce``: the paper's whole experiment matrix, its statistics, figures and report."""
+"""``piezonav reproduce`` and ``piezonav report``: the paper's whole experiment matrix, its statistics, figures, report."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
+
+from piezonav.cli.output import print_json
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from piezonav.agents.runner import enable_cpu_devices
 
-    enable_cpu_devices()  # before JAX starts: one host device per core
+    enable_cpu_devices()  # before JAX starts: evaluation uses one host device per core
     from piezonav.cli.agents import _progress_printer
-    from piezonav.experiments.report import write_report
-    from piezonav.experiments.runner import reproduce
+    from piezonav.experiments.report import cell_table, write_report
+    from piezonav.experiments.runner import load_results, reproduce
 
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers = {args.workers} is invalid; allowed: ≥ 1")
     scale = "quick" if args.quick else "full"
     t0 = time.perf_counter()
     timings = reproduce(args.out, scale=scale, executor=args.executor, address=args.address,
-                        log=lambda m: print(m, file=sys.stderr), progress_factory=_progress_printer)
+                        log=lambda m: print(m, file=sys.stderr), progress_factory=_progress_printer,
+                        agent_preset=args.agent_preset, workers=args.workers)
     t1 = time.perf_counter()
     path = write_report(args.out, timings)
     summary = {"report": str(path), "html": str(path.with_suffix(".html")), "scale": scale,
-               "train_s": t1 - t0, "report_s": time.perf_counter() - t1, "batches": timings}
+               "agent_preset": args.agent_preset, "train_s": t1 - t0, "report_s": time.perf_counter() - t1,
+               "batches": timings, "cells": cell_table(load_results(args.out))}
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print_json(summary)
     else:
         print(f"{scale} reproduction: trained in {t1 - t0:.0f} s, report in {summary['report_s']:.0f} s -> {path}")
     return 0
@@ -40,12 +45,22 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("reproduce", help="run the paper's experiment matrix and write the report")
+    p = sub.add_parser(
+        "reproduce", help="run the paper's experiment matrix and write the report",
+        description="Train and evaluate every cell of the paper's Sections 4–5 (resumable: rerun to continue), then "
+                    "write report.md and report.html. --json prints: report, html, scale, agent_preset, train_s, "
+                    "report_s, batches (per batch: status, seconds, …) and cells (per cell: algo, steps, seeds, "
+                    "success_pct, success_pct_std, battery_used_pct, battery_used_pct_std, reward, reward_std, "
+                    "per_seed, success_pct_at_paper_budget; std = sample std across seeds).")
     p.add_argument("--out", default="results", help="results directory (default results/); rerun to resume")
-    p.add_argument("--quick", action="store_true", help="reduced matrix (fewer seeds and steps, same code paths)")
+    p.add_argument("--quick", action="store_true",
+                   help="reduced matrix (fewer seeds, steps and conditions; same code paths, every table and figure)")
+    p.add_argument("--agent-preset", default="default", choices=("default", "paper"),
+                   help="agents' settings: default (measured best on this env) or paper (Table 9)")
     p.add_argument("--executor", default="local", help="local (default, in-process) | ray")
     p.add_argument("--address", default=None, help="Ray cluster address (with --executor ray; default: start locally)")
-    p.add_argument("--json", action="store_true", help="print a machine-readable summary")
+    p.add_argument("--workers", type=int, default=None, help="training processes per batch (default: one per core)")
+    p.add_argument("--json", action="store_true", help="print a machine-readable summary (keys above)")
     p.set_defaults(handler=cmd_reproduce)
 
     p = sub.add_parser("report", help="(re)write the reproduction report of a results directory")

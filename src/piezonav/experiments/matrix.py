@@ -3,32 +3,46 @@
 A **cell** is one entry of a paper table or figure (e.g. "robustness / noise 5 %"): an algorithm, agent
 and env overrides, seeds, training steps. A **run** is one seed of one such configuration; cells that
 ask for the same configuration share runs (the main SAC runs serve the main comparison, the ablation's
-``full`` mode, Table 10's energy-aware row and the robustness ``clean`` condition). A **batch** is every
-run with the same algorithm, agent config and step count: they share one compiled program and train
-together under ``vmap`` (their env params — reward mode, harvest bonus, noise, wind, obstacle count — are
-traced leaves, one per run).
+``full`` mode, Table 10's energy-aware row and the robustness ``clean`` condition). A run is identified by
+its *complete* agent config, env settings, steps and seed, so an override equal to the default is the
+same run as no override. A **batch** is every run with the same algorithm, *static* agent config (array
+shapes, program structure; :func:`piezonav.agents.runner.static_config`) and step count: they share one
+compiled program and train together under ``vmap``, with their env params (reward mode, harvest bonus,
+noise, wind, obstacle count) and traced agent settings (learning rate, n-step, …) as per-run values. So
+e.g. the learning-rate sweep of Figure 4 trains inside the main SAC batch.
 
 Reward settings: the paper's "energy-aware" SAC is reward mode ``full`` without the harvest bonus; "+
 harvest bonus" switches it on; the ablation modes run without the bonus.
 
-Agent settings: the paper's Table 9 hyperparameters, except that SAC and DQN learn from 5-step targets
-(:data:`AGENT_BASE`). With the paper's one-step targets neither learns this env in 200k steps (a 50 ms
-action moves the return by ≈ 0.2 against Q-values of ±100): SAC 0–5 % and DQN 0–10 % success per seed
-(``benchmarks/bench_agents.py --one-step``), where 5-step targets give 87.5–100 % (the full-scale main
-cells). PPO's GAE(λ = 0.95) is multi-step already.
+Agent settings: every cell starts from the agents' ``default`` preset (the configuration measured best on
+this env, ``benchmarks/study_agents.py``) or, with ``agent_preset="paper"``, from the paper's Table 9.
+
+Budgets: the paper runs Figures 4–5 (hyperparameters, obstacle density) at 50k steps, where no algorithm
+has learned this env yet; the full matrix runs them at 200k steps (3 seeds, as the paper) and also
+evaluates every run's policy at the paper's 50k steps (:attr:`Scale.paper_budget_steps`, a snapshot of the
+same run, which is exactly what a 50k-step run would end with), so both budgets are reported.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from dataclasses import dataclass, field
 
-from piezonav.harvest.validation import require_choice
+from piezonav.util import require_choice
 
 PAPER_SEEDS = (42, 123, 456, 789, 1011)
 ALGOS = ("sac", "ppo", "dqn")
 SCALES = ("full", "quick")
+AGENT_PRESETS = ("default", "paper")
+
+
+def agent_config(algo: str, agent: dict, preset: str):
+    """The complete agent config of a cell (the preset, then its overrides)."""
+    from piezonav.agents.runner import make_config
+
+    return make_config(algo, agent, preset=preset)
 
 
 @dataclass(frozen=True)
@@ -41,28 +55,34 @@ class Cell:
     seeds: tuple[int, ...]
     steps: int
     env: dict = field(default_factory=dict)
-    agent: dict = field(default_factory=dict)   # on top of AGENT_BASE[algo]
-
-    def __post_init__(self):
-        object.__setattr__(self, "agent", {**AGENT_BASE[self.algo], **self.agent})
+    agent: dict = field(default_factory=dict)   # on top of the preset
+    preset: str = "default"
 
     @property
     def name(self) -> str:
         return f"{self.experiment}/{self.label}"
 
-    def run_keys(self) -> list[str]:
-        return [run_key(self.algo, self.agent, self.env, self.steps, s) for s in self.seeds]
+    def config_dict(self) -> dict:
+        from piezonav.agents.runner import config_to_dict
 
-    def batch_key(self) -> str:
-        return batch_key(self.algo, self.agent, self.steps)
+        return config_to_dict(agent_config(self.algo, self.agent, self.preset))
+
+    def run_keys(self) -> list[str]:
+        conf = self.config_dict()
+        return [run_key(self.algo, conf, self.env, self.steps, s) for s in self.seeds]
 
 
 def _digest(obj) -> str:
     return hashlib.sha1(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:12]
 
 
-def batch_key(algo: str, agent: dict, steps: int) -> str:
-    return f"{algo}-{steps}-{_digest({'agent': agent})}"
+def batch_key(algo: str, config: dict, steps: int) -> str:
+    """Identity of the compiled program: algorithm, static agent config, steps."""
+    from piezonav.agents.runner import config_from_dict, config_to_dict, get_algorithm, static_config
+
+    mod = get_algorithm(algo)
+    static = config_to_dict(static_config(mod, config_from_dict(mod.Config, config)))
+    return f"{algo}-{steps}-{_digest(static)}"
 
 
 ENERGY = {"reward_mode": "full", "harvest_bonus": 0.0}
@@ -78,35 +98,46 @@ def canonical_env(env: dict) -> dict:
     return {**ENV_DEFAULTS, **env}
 
 
-def run_key(algo: str, agent: dict, env: dict, steps: int, seed: int) -> str:
-    return f"{batch_key(algo, agent, steps)}-{_digest({'env': canonical_env(env)})}-s{seed}"
+def run_key(algo: str, config: dict, env: dict, steps: int, seed: int) -> str:
+    return f"{algo}-{steps}-{_digest({'agent': config, 'env': canonical_env(env)})}-s{seed}"
 
 
 @dataclass(frozen=True)
 class Scale:
-    """Steps and seeds of one matrix size (the paper's, or a reduced one with the same code paths)."""
+    """Steps, seeds and sweeps of one matrix size (the paper's, or a reduced one with the same code paths)."""
 
     main_steps: int
-    side_steps: int
+    side_steps: int                      # hyperparameter sensitivity and obstacle density
     seeds: tuple[int, ...]
-    side_seeds: tuple[int, ...]
+    side_seeds: tuple[int, ...]          # robustness, hyperparameters, density (paper: 3 seeds)
+    robustness: tuple[str, ...]          # conditions, see ROBUSTNESS
+    ablation_seeds: tuple[int, ...]
     learning_rates: tuple[float, ...]
     batch_sizes: tuple[int, ...]
     buffer_sizes: tuple[int, ...]
     obstacle_counts: tuple[int, ...]
     eval_episodes: int
+    paper_budget_steps: int              # the side experiments are also evaluated at this step count
+    curve_every: int
+    reduced: tuple[str, ...] = ()        # what this scale cuts compared to the paper (for the report)
 
+
+#: Robustness conditions (Figure 3b): label → (sensor noise std, wind std m/s²).
+ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.0), "wind_0.5": (0.0, 0.5),
+              "noise_5_wind_0.3": (0.05, 0.3)}
 
 SCALE = {
-    "full": Scale(200_000, 50_000, PAPER_SEEDS, PAPER_SEEDS[:3], (1e-4, 3e-4, 1e-3), (32, 64, 128),
-                  (10_000, 40_000, 100_000), (4, 8, 12, 16), 40),
-    "quick": Scale(20_000, 10_000, PAPER_SEEDS[:2], PAPER_SEEDS[:2], (3e-4, 1e-3), (64,), (40_000,),
-                   (4, 16), 10),
+    "full": Scale(200_000, 200_000, PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS), PAPER_SEEDS,
+                  (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40, 50_000, 5_000),
+    "quick": Scale(60_000, 60_000, PAPER_SEEDS[:2], PAPER_SEEDS[:1], ("clean", "noise_10", "wind_0.5"), PAPER_SEEDS[:1],
+                   (3e-4, 1e-3), (32, 64), (10_000, 40_000), (4, 8, 16), 20, 15_000, 3_000,
+                   reduced=("60k instead of 200k training steps per run, evaluated at 15k in place of the paper's 50k",
+                            "2 seeds in the main comparison (paper: 5), 1 seed in the ablation, robustness, "
+                            "hyperparameter and density cells (paper: 5 / 3)",
+                            "3 of the 5 robustness conditions, 2 values per hyperparameter (paper: 3), "
+                            "3 of the 4 obstacle counts",
+                            "20 evaluation episodes per seed (paper: 40)")),
 }
-
-
-#: Agent overrides every cell starts from (one-step targets do not learn this env; see the module docstring).
-AGENT_BASE = {"sac": {"n_step": 5}, "dqn": {"n_step": 5}, "ppo": {}}
 
 
 def _agent_override(algo: str, name: str, value) -> dict | None:
@@ -120,31 +151,36 @@ def _agent_override(algo: str, name: str, value) -> dict | None:
     raise ValueError(f"unknown hyperparameter {name!r}")
 
 
-def experiment_matrix(scale: str = "full") -> list[Cell]:
+def experiment_matrix(scale: str = "full", agent_preset: str = "default") -> list[Cell]:
     """Every cell of the paper's Sections 4–5 at ``scale`` (``full``: the paper's; ``quick``: reduced)."""
     require_choice("scale", scale, SCALES)
+    require_choice("agent_preset", agent_preset, AGENT_PRESETS)
     s = SCALE[scale]
+
+    def cell(experiment, label, algo, seeds, steps, env, agent=None):
+        return Cell(experiment, label, algo, tuple(seeds), steps, dict(env), dict(agent or {}), agent_preset)
+
     cells: list[Cell] = []
     # Main comparison (Tables 11–13, Figure 1) and the harvest-bonus SAC row of Tables 10 and 13.
     for algo in ALGOS:
-        cells.append(Cell("main", algo, algo, s.seeds, s.main_steps, dict(ENERGY)))
-    cells.append(Cell("main", "sac_harvest", "sac", s.seeds, s.main_steps, {"reward_mode": "full", "harvest_bonus": 1.0}))
+        cells.append(cell("main", algo, algo, s.seeds, s.main_steps, ENERGY))
+    cells.append(cell("main", "sac_harvest", "sac", s.seeds, s.main_steps, {"reward_mode": "full", "harvest_bonus": 1.0}))
     # Reward ablation (Figure 2).
     for mode in ("full", "no_energy", "no_bat_scale", "standard"):
-        cells.append(Cell("ablation", mode, "sac", s.seeds, s.main_steps, {"reward_mode": mode, "harvest_bonus": 0.0}))
+        cells.append(cell("ablation", mode, "sac", s.ablation_seeds, s.main_steps, {"reward_mode": mode, "harvest_bonus": 0.0}))
     # Harvest-aware comparison (Table 10).
-    cells.append(Cell("harvest", "standard", "sac", s.seeds, s.main_steps, {"reward_mode": "standard", "harvest_bonus": 0.0}))
-    cells.append(Cell("harvest", "energy_no_bonus", "sac", s.seeds, s.main_steps, dict(ENERGY)))
-    cells.append(Cell("harvest", "energy_bonus", "sac", s.seeds, s.main_steps, {"reward_mode": "full", "harvest_bonus": 1.0}))
+    cells.append(cell("harvest", "standard", "sac", s.seeds, s.main_steps, {"reward_mode": "standard", "harvest_bonus": 0.0}))
+    cells.append(cell("harvest", "energy_no_bonus", "sac", s.seeds, s.main_steps, ENERGY))
+    cells.append(cell("harvest", "energy_bonus", "sac", s.seeds, s.main_steps, {"reward_mode": "full", "harvest_bonus": 1.0}))
     # Robustness (Figure 3b), SAC, side seeds.
-    for label, noise, wind in (("clean", 0.0, 0.0), ("noise_5", 0.05, 0.0), ("noise_10", 0.10, 0.0),
-                               ("wind_0.5", 0.0, 0.5), ("noise_5_wind_0.3", 0.05, 0.3)):
+    for label in s.robustness:
+        noise, wind = ROBUSTNESS[label]
         env = dict(ENERGY)
         if noise:
             env["noise_std"] = noise
         if wind:
             env["wind_std"] = wind
-        cells.append(Cell("robustness", label, "sac", s.side_seeds, s.main_steps, env))
+        cells.append(cell("robustness", label, "sac", s.side_seeds, s.main_steps, env))
     # Hyperparameter sensitivity (Figure 4): all algorithms, side seeds and steps.
     defaults = {"lr": 3e-4, "batch_size": 64, "buffer_size": 40_000}
     for algo in ALGOS:
@@ -153,12 +189,12 @@ def experiment_matrix(scale: str = "full") -> list[Cell]:
                 agent = {} if v == defaults[name] else _agent_override(algo, name, v)
                 if agent is None:
                     continue
-                cells.append(Cell("hyperparameters", f"{algo}/{name}={v:g}", algo, s.side_seeds, s.side_steps,
-                                  dict(ENERGY), agent))
+                cells.append(cell("hyperparameters", f"{algo}/{name}={v:g}", algo, s.side_seeds, s.side_steps,
+                                  ENERGY, agent))
     # Obstacle density (Figure 5): all algorithms, side seeds and steps.
     for algo in ALGOS:
         for n in s.obstacle_counts:
-            cells.append(Cell("density", f"{algo}/{n}", algo, s.side_seeds, s.side_steps, {**ENERGY, "num_obstacles": n}))
+            cells.append(cell("density", f"{algo}/{n}", algo, s.side_seeds, s.side_steps, {**ENERGY, "num_obstacles": n}))
     return cells
 
 
@@ -166,7 +202,7 @@ def experiment_matrix(scale: str = "full") -> list[Cell]:
 class Run:
     key: str
     algo: str
-    agent: dict
+    agent: dict          # the complete agent config
     env: dict
     steps: int
     seed: int
@@ -174,24 +210,39 @@ class Run:
 
 @dataclass(frozen=True)
 class Batch:
-    """Runs that share one compiled program (same algorithm, agent config and steps)."""
+    """Runs that share one compiled program (same algorithm, static agent config and steps)."""
 
     key: str
     algo: str
-    agent: dict
     steps: int
     runs: tuple[Run, ...]
+
+    def describe(self) -> str:
+        labels = sorted({json.dumps(_traced_part(r), sort_keys=True) for r in self.runs})
+        return f"{self.algo} × {len(self.runs)} runs × {self.steps:,} steps ({len(labels)} agent configs)"
+
+
+def _traced_part(run: Run) -> dict:
+    from piezonav.agents.runner import get_algorithm
+
+    static = get_algorithm(run.algo).STATIC_FIELDS
+    return {k: v for k, v in run.agent.items() if k not in static}
 
 
 def plan_batches(cells: list[Cell]) -> list[Batch]:
     """Deduplicate the cells' runs and group them into batches, in a deterministic order."""
     runs: dict[str, Run] = {}
     for c in cells:
+        conf = c.config_dict()
         for seed, key in zip(c.seeds, c.run_keys(), strict=True):
-            runs.setdefault(key, Run(key, c.algo, c.agent, canonical_env(c.env), c.steps, seed))
+            runs.setdefault(key, Run(key, c.algo, conf, canonical_env(c.env), c.steps, seed))
     groups: dict[str, list[Run]] = {}
     for r in runs.values():
         groups.setdefault(batch_key(r.algo, r.agent, r.steps), []).append(r)
-    batches = [Batch(k, rs[0].algo, rs[0].agent, rs[0].steps, tuple(sorted(rs, key=lambda r: r.key)))
-               for k, rs in groups.items()]
+    batches = [Batch(k, rs[0].algo, rs[0].steps, tuple(sorted(rs, key=lambda r: r.key))) for k, rs in groups.items()]
     return sorted(batches, key=lambda b: (-b.steps * len(b.runs), b.key))
+
+
+def replace_scale(scale: str, **changes) -> Scale:
+    """A copy of ``SCALE[scale]`` with ``changes`` (for tests and benchmarks)."""
+    return dataclasses.replace(SCALE[scale], **changes)

@@ -1,8 +1,9 @@
-"""The reproduction report: every table of the paper with its numbers beside ours, tests, figures, audit.
+"""The reproduction report: a one-screen summary, every table of the paper beside ours, tests, figures, audit.
 
-Writes ``report.md`` and a self-contained ``report.html`` (figures embedded as base64 PNG) into the
-results directory, with figures under ``figures/``. Section 2 comes from the harvesting model's own
-report; Sections 4–5 from the finished runs of the experiment matrix.
+Writes ``report.md`` and a self-contained ``report.html`` (figures embedded as base64 PNG, headings with
+anchors for the table of contents) into the results directory, with figures under ``figures/``.
+Section 2 comes from the harvesting model's own report; Sections 4–5 from the finished runs of the
+experiment matrix. Every statement that compares or concludes is computed from the numbers beside it.
 """
 
 from __future__ import annotations
@@ -21,11 +22,14 @@ import numpy as np  # noqa: E402
 
 from piezonav.data import paper_values  # noqa: E402
 from piezonav.experiments import stats  # noqa: E402
+from piezonav.experiments.audit import appendix_findings, section45_findings  # noqa: E402
 from piezonav.experiments.runner import load_results  # noqa: E402
 from piezonav.experiments.summary import astar_summary, cell_summary, curves, sample_efficiency  # noqa: E402
-from piezonav.harvest.report import atomic_write_text, md_table, render_markdown, save_figure  # noqa: E402
+from piezonav.harvest.audit import formula_findings, section2_findings  # noqa: E402
 from piezonav.harvest.report import compute as harvest_compute  # noqa: E402
 from piezonav.harvest.report import draw_figures as harvest_figures  # noqa: E402
+from piezonav.harvest.report import render_markdown  # noqa: E402
+from piezonav.util import atomic_write_text, md_table, save_figure  # noqa: E402
 
 ALGO_NAMES = {"sac": "SAC", "ppo": "PPO", "dqn": "DQN"}
 
@@ -45,6 +49,11 @@ def _cells(results: dict, experiment: str) -> list[str]:
     return [c for c in results["manifest"]["cells"] if c.startswith(experiment + "/")]
 
 
+def slug(title: str) -> str:
+    """The anchor of a heading (lower case, words joined by '-'); the table of contents links to it."""
+    return re.sub(r"[^a-z0-9]+", "-", title.lower()).strip("-")
+
+
 # ── figures ──────────────────────────────────────────────────────────────────────────────────────────
 
 def _band(ax, results, cell, key, label, scale=1.0):
@@ -56,7 +65,7 @@ def _band(ax, results, cell, key, label, scale=1.0):
     ax.fill_between(steps, m - s, m + s, alpha=0.2)
 
 
-def _figures(results: dict, fig_dir: Path, sums: dict) -> dict[str, str]:
+def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dict[str, str]:
     fig_dir.mkdir(parents=True, exist_ok=True)
     out = {}
     main = [f"main/{a}" for a in ("sac", "ppo", "dqn")] + ["main/sac_harvest"]
@@ -115,35 +124,50 @@ def _figures(results: dict, fig_dir: Path, sums: dict) -> dict[str, str]:
     out["fig3"] = "figures/fig3_trajectories_robustness.png"
 
     hyp = _cells(results, "hyperparameters")
+    budget = results["manifest"]["paper_budget_steps"]
+    side_steps = max((results["manifest"]["cells"][c]["steps"] for c in hyp), default=0)
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
     for ax, name in zip(axes, ("lr", "batch_size", "buffer_size"), strict=True):
-        for algo in ("sac", "ppo", "dqn"):
+        for k, algo in enumerate(("sac", "ppo", "dqn")):
             pts = []
             for c in hyp:
                 _, a, spec = c.split("/")
                 if a == algo and spec.startswith(name + "="):
-                    pts.append((float(spec.split("=")[1]), sums[c].get("success_pct", (np.nan, 0))[0]))
+                    pts.append((float(spec.split("=")[1]), sums[c].get("success_pct", (np.nan, 0))[0],
+                                budget_sums[c].get("success_pct", (np.nan, 0))[0]))
             if pts:
                 pts.sort()
-                ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=ALGO_NAMES[algo])
+                color = f"C{k}"
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=color,
+                        label=f"{ALGO_NAMES[algo]} {side_steps // 1000}k")
+                ax.plot([p[0] for p in pts], [p[2] for p in pts], "s--", color=color, alpha=0.6,
+                        label=f"{ALGO_NAMES[algo]} {budget // 1000}k (paper budget)")
         ax.set_xscale("log")
-        ax.set(title=name, ylabel="success (%)")
-        ax.legend(fontsize=7)
-    fig.suptitle("Hyperparameter sensitivity (side seeds and steps, illustrative)", fontsize=9)
+        ax.set(title=name, ylabel="success (%)", ylim=(-5, 105))
+        ax.legend(fontsize=6)
+    fig.suptitle(f"Hyperparameter sensitivity: {side_steps // 1000}k steps (solid) and the paper's "
+                 f"{budget // 1000}k (dashed), side seeds", fontsize=9)
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig4_hyperparameters.png")
     out["fig4"] = "figures/fig4_hyperparameters.png"
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
     eff = [sample_efficiency(results, c) for c in main]
-    axes[0].bar([e["cell"].split("/")[1] for e in eff], [e["steps_to_threshold"] or np.nan for e in eff])
-    axes[0].set(title="steps to 50 % success (seed-mean curve)")
-    for algo in ("sac", "ppo", "dqn"):
-        pts = sorted((int(c.split("/")[-1]), sums[c].get("success_pct", (np.nan, 0))[0])
+    axes[0].bar([e["cell"].split("/")[1] for e in eff], [e["steps_to_threshold"] or 0 for e in eff])
+    for i, e in enumerate(eff):
+        if not e["steps_to_threshold"]:
+            axes[0].text(i, 0, "not\nreached", ha="center", va="bottom", fontsize=7)
+    axes[0].set(title="steps to 50 % success (seed-mean training curve)")
+    for k, algo in enumerate(("sac", "ppo", "dqn")):
+        pts = sorted((int(c.split("/")[-1]), sums[c].get("success_pct", (np.nan, 0))[0],
+                      budget_sums[c].get("success_pct", (np.nan, 0))[0])
                      for c in _cells(results, "density") if c.split("/")[1] == algo)
         if pts:
-            axes[1].plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=ALGO_NAMES[algo])
-    axes[1].set(title="obstacle density", xlabel="obstacles", ylabel="success (%)")
+            axes[1].plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=f"C{k}", label=f"{ALGO_NAMES[algo]}")
+            axes[1].plot([p[0] for p in pts], [p[2] for p in pts], "s--", color=f"C{k}", alpha=0.6,
+                         label=f"{ALGO_NAMES[algo]} at {budget // 1000}k")
+    axes[1].set(title="obstacle density (dashed: paper budget)", xlabel="obstacles", ylabel="success (%)",
+                ylim=(-5, 105))
     axes[1].legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig5_efficiency_density.png")
@@ -187,40 +211,109 @@ def _trajectories(ax, results: dict) -> None:
 
 # ── markdown ─────────────────────────────────────────────────────────────────────────────────────────
 
-def summaries(results: dict) -> dict:
-    """Cell name → :func:`cell_summary`, plus ``astar``."""
-    sums = {c: cell_summary(results, c) for c in results["manifest"]["cells"]}
+def summaries(results: dict, which: str = "eval") -> dict:
+    """Cell name → :func:`cell_summary` of evaluation ``which`` (``eval`` or ``eval_paper_budget``), plus ``astar``."""
+    sums = {c: cell_summary(results, c, which) for c in results["manifest"]["cells"]}
     sums["astar"] = astar_summary(results)
     return sums
 
 
-def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, figs: dict) -> str:
+def t_test_cells(r: dict) -> tuple[str, str, str]:
+    """(t, p, d) as printed; two constant groups have no t-statistic."""
+    if r["identical"]:
+        return "— (identical groups)", "1", "0"
+    return f"{r['t']:.3f}", f"{r['p']:.2g}", f"{r['cohens_d']:.2f}"
+
+
+def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
+    """The one-screen summary: headline numbers beside the paper's, the audit, the scale."""
     pv = paper_values()
     m = results["manifest"]
-    md = ["# piezonav — reproduction report", ""]
-    main_cell = m["cells"].get("main/sac", {})
-    md += [f"Scale **{m['scale']}**: main cells {main_cell.get('steps', 0):,} steps × seeds {main_cell.get('seeds')}; "
-           f"{len(m['cells'])} cells, {len(results['runs'])} finished runs"
-           + (f", {len(results['missing'])} missing" if results["missing"] else "") + ". Evaluation: deterministic policy "
-           "on env keys from seed + 9999; success and battery are per-seed means over the evaluation episodes, then "
-           "mean ± sample std (ddof 1) across seeds. \"Energy-aware\" = reward mode `full` without the harvest bonus.", ""]
-    base = {a: m["cells"][f"main/{a}"]["agent"] for a in ("sac", "ppo", "dqn") if f"main/{a}" in m["cells"]}
-    md += ["Agents: the paper's Table 9 hyperparameters; main-comparison overrides "
-           + ", ".join(f"{ALGO_NAMES[a]} `{json.dumps(v, sort_keys=True)}`" for a, v in base.items())
-           + ". `n_step` = 5 means 5-step TD targets for the value-based learners. The paper's one-step targets "
-           "reach only 0–5 % (SAC) and 0–10 % (DQN) success per seed in 200k steps on this env, measured by "
-           "`python benchmarks/bench_agents.py --one-step` (see `piezonav.experiments.matrix`).", ""]
-    if m["scale"] != "full":
-        md += ["**This is the reduced (`--quick`) matrix**: fewer seeds and steps through the same code paths. Its "
-               "numbers show the pipeline works, not what the paper's protocol gives; run `piezonav reproduce` for that.", ""]
+    t13 = pv["table13"]
+    rows = []
+    methods = (("SAC (energy-aware)", "main/sac", "sac"), ("SAC + harvest bonus", "main/sac_harvest", "sac_harvest"),
+               ("PPO", "main/ppo", "ppo"), ("DQN", "main/dqn", "dqn"), ("A*+PID", "astar", "astar_pid"))
+    for name, cell, paper in methods:
+        s = sums.get(cell, {})
+        rows.append([name, _pm(s.get("success_pct")), _paper_pm(t13[paper]["sr_pct"]), _pm(s.get("battery_pct")),
+                     _paper_pm(t13[paper]["battery_pct"])])
+    groups = {ALGO_NAMES[a]: [p["success_pct"] for p in sums[f"main/{a}"]["per_seed"]] for a in ("sac", "ppo", "dqn")}
+    lines = [md_table(["method", "success % ours", "paper", "battery used % ours", "paper"], rows), ""]
+    if all(len(v) >= 2 for v in groups.values()):
+        an = stats.anova(groups)
+        f_txt = "undefined (all groups constant)" if not np.isfinite(an["f"]) else f"{an['f']:.2f} (p = {an['p']:.2g})"
+        lines.append(f"- One-way ANOVA on per-seed success: F = {f_txt}; paper F = {pv['table12']['anova_f']}.")
+    best = max(("sac", "ppo", "dqn"), key=lambda a: sums[f"main/{a}"].get("success_pct", (-1, 0))[0])
+    astar = sums.get("astar", {}).get("success_pct")
+    if astar:
+        lead = sums[f"main/{best}"]["success_pct"][0] - astar[0]
+        lines.append(f"- Best agent: {ALGO_NAMES[best]} ({sums[f'main/{best}']['success_pct'][0]:.1f} % success), "
+                     f"{lead:+.1f} pp against A*+PID ({astar[0]:.1f} %); the paper ranks SAC first with "
+                     f"{pv['table13']['sac']['sr_pct'][0] - pv['table13']['astar_pid']['sr_pct'][0]:+.1f} pp over A*+PID.")
+    t10 = pv["table10"]
+    eb, en = sums.get("harvest/energy_bonus", {}), sums.get("harvest/energy_no_bonus", {})
+    if "climb_pct" in eb and "climb_pct" in en:
+        c0, c1 = t10["energy_no_harvest"]["climb_pct"], t10["energy_harvest"]["climb_pct"]
+        lines.append(f"- Harvest bonus: climb share {en['climb_pct'][0]:.1f} → {eb['climb_pct'][0]:.1f} % "
+                     f"({eb['climb_pct'][0] - en['climb_pct'][0]:+.1f} pp), harvest per episode "
+                     f"{en['harvest_mj'][0]:.3f} → {eb['harvest_mj'][0]:.3f} mJ; paper {c0} → {c1} % ({c1 - c0:+d} pp).")
+    p3 = next(p for p in hres["patches"] if p["patch"] == "P3")
+    t6 = pv["table6_mw"]["P3"]
+    hover_mw, max_mw = p3["power_w"]["hover"] * 1e3, p3["power_w"]["max_throttle"] * 1e3
+    lines.append(f"- Harvesting (coupled FE, P3, 100 kΩ): {hover_mw:.4f} / {max_mw:.4f} mW "
+                 f"at hover / max throttle (paper {t6['hover']} / {t6['max_throttle']}); first mode "
+                 f"{hres['modal'][0]['fe_hz']:.2f} Hz (paper {pv['table4']['fe_hz'][0]}); 10-min mission "
+                 f"{hres['mission']['energy_per_patch_j'] * 1e3:.1f} mJ per P3 patch "
+                 f"(paper {pv['section2_12']['energy_single_p3_mj']}).")
+    n_audit = hres["audit_count"] + len(section45_findings(sums)) + len(appendix_findings())
+    lines.append(f"- Audit: {n_audit} places where the paper's numbers, formulas or code do not follow from its own model "
+                 "or text, each with computed evidence ([§2](#section-2-harvesting-model), [§4–5](#audit-sections-4-5), "
+                 "[code appendix](#audit-the-code-appendix)).")
+    main = m["cells"].get("main/sac", {})
+    lines.append(f"- Scale: **{m['scale']}** — main cells {main.get('steps', 0):,} steps × {len(main.get('seeds', []))} seeds, "
+                 f"{len(m['cells'])} cells, {len(results['runs'])} finished runs"
+                 + (f", {len(results['missing'])} missing" if results["missing"] else "")
+                 + f"; agents: `{m['agent_preset']}` preset.")
+    return lines
+
+
+SECTIONS = ("Summary", "Setting", "Table 11 — per-seed evaluation", "Table 12 — pairwise tests on per-seed success",
+            "Table 13 — all methods vs A*+PID", "Table 10 — harvest-aware comparison (SAC)", "Sample efficiency (main runs)",
+            "Reward ablation (Figure 2)", "Robustness (Figure 3b)", "Hyperparameter sensitivity (Figure 4)",
+            "Obstacle density (Figure 5)", "Compute", "Audit — Sections 4–5", "Audit — the code appendix",
+            "Section 2 — harvesting model")
+
+
+def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, harvest: dict, figs: dict) -> str:
+    """The report's Markdown. ``harvest`` holds the Section-2 report's Markdown (``md``) and results (``res``)."""
+    pv = paper_values()
+    m = results["manifest"]
+    md = ["# piezonav — reproduction report", "", "## Summary", ""]
+    md += _headline(results, sums, harvest["res"])
+    md += ["", "Contents: " + " · ".join(f"[{s}](#{slug(s)})" for s in SECTIONS if s != "Compute" or timings), ""]
+
+    md += ["## Setting", ""]
+    md += ["Evaluation: deterministic policy on the evaluation episodes of each seed (env keys from seed + 9999, the same "
+           "episodes for every method, A*+PID included); success and battery are per-seed means over the evaluation "
+           f"episodes ({_eval_episodes(results)} per seed), then mean ± sample std (ddof 1) across seeds. \"Energy-aware\" = "
+           "reward mode `full` without the harvest bonus.", ""]
+    md += [f"Agents: the `{m['agent_preset']}` preset "
+           + ("(the configuration measured best on this env by `benchmarks/study_agents.py`; `piezonav reproduce "
+              "--agent-preset paper` uses the paper's Table 9 instead)" if m["agent_preset"] == "default" else
+              "(the paper's Table 9)") + ". Main-comparison settings that differ from Table 9: "
+           + "; ".join(f"{ALGO_NAMES[a]} `{json.dumps(_vs_paper(a, m['cells'][f'main/{a}']['config']), sort_keys=True)}`"
+                       for a in ("sac", "ppo", "dqn") if f"main/{a}" in m["cells"]) + ".", ""]
+    if m["reduced"]:
+        md += ["**This is a reduced matrix** (same code paths, every table and figure). What it cuts:", ""]
+        md += [f"- {r}" for r in m["reduced"]]
+        md += ["", "Run `piezonav reproduce` for the paper's scale.", ""]
 
     # Table 11
     md += ["## Table 11 — per-seed evaluation", ""]
     t11 = pv["table11"]
     rows = []
     per = {a: {p["seed"]: p for p in sums[f"main/{a}"]["per_seed"]} for a in ("sac", "ppo", "dqn")}
-    seeds = sorted({s for a in per for s in per[a]})
-    for s in seeds:
+    for s in sorted({s for a in per for s in per[a]}):
         row = [s]
         for a in ("sac", "ppo", "dqn"):
             p = per[a].get(s)
@@ -235,35 +328,35 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
                                  for k in ("success_pct", "battery_pct")],
                  " / ".join(_paper_pm(t11["mean_std"][f"{a}_sr"]) for a in ("sac", "ppo", "dqn"))])
     md.append(md_table(["seed", "SAC SR %", "SAC bat %", "PPO SR %", "PPO bat %", "DQN SR %", "DQN bat %",
-                         "paper SR % SAC / PPO / DQN"], rows))
+                        "paper SR % SAC / PPO / DQN"], rows))
 
     # Table 12
     groups = {ALGO_NAMES[a]: [p["success_pct"] for p in sums[f"main/{a}"]["per_seed"]] for a in ("sac", "ppo", "dqn")}
-    md += ["", "## Table 12 — pairwise tests on per-seed success (Student's t, Bonferroni α = 0.05/3)", ""]
+    md += ["", "## Table 12 — pairwise tests on per-seed success", "",
+           "Student's t (as the paper), Bonferroni α = 0.05/3; Cohen's d on the pooled sample std.", ""]
     if all(len(v) >= 2 for v in groups.values()):
         t12 = pv["table12"]
-        tests = stats.pairwise_tests(groups)
         rows = []
-        for r in tests:
-            key = f"{r['a'].lower()}_vs_{r['b'].lower()}"
-            p_ = t12.get(key, {})
+        for r in stats.pairwise_tests(groups):
+            p_ = t12.get(f"{r['a'].lower()}_vs_{r['b'].lower()}", {})
             poi = stats.probability_of_improvement_ci(groups[r["a"]], groups[r["b"]], n_boot=1000)
-            rows.append([f"{r['a']} vs {r['b']}", f"{r['delta']:.1f}", f"{r['t']:.3f}", f"{r['p']:.2g}",
-                         f"{r['cohens_d']:.2f}", "yes" if r["significant"] else "no",
+            t_s, p_s, d_s = t_test_cells(r)
+            rows.append([f"{r['a']} vs {r['b']}", f"{r['delta']:.1f}", t_s, p_s, d_s, "yes" if r["significant"] else "no",
                          f"{poi[0]:.2f} [{poi[1]:.2f}, {poi[2]:.2f}]",
                          f"Δ {p_.get('delta_pp')} t {p_.get('t')} d {p_.get('d')}"])
         an = stats.anova(groups)
-        rows.append(["ANOVA (all 3)", "—", f"F = {an['f']:.2f}", f"{an['p']:.2g}", "—", "yes" if an["p"] < 0.05 else "no",
-                     "—", f"F {t12['anova_f']}"])
+        rows.append(["ANOVA (all 3)", "—", f"F = {an['f']:.2f}" if np.isfinite(an["f"]) else "— (constant groups)",
+                     f"{an['p']:.2g}" if np.isfinite(an["p"]) else "—", "—",
+                     "yes" if an["p"] < 0.05 else "no", "—", f"F {t12['anova_f']}"])
         md.append(md_table(["comparison", "Δ SR (pp)", "t", "p", "Cohen's d", "significant", "P(improvement) [95 % CI]",
-                             "paper"], rows))
+                            "paper"], rows))
         md += ["", "Interquartile mean of per-seed success with stratified-bootstrap 95 % CIs (Agarwal et al. 2021):", ""]
         md.append(md_table(["algorithm", "IQM success % [95 % CI]", "mean"],
-                            [[a, "{:.1f} [{:.1f}, {:.1f}]".format(*stats.stratified_bootstrap_ci(v, n_boot=1000)),
-                              f"{np.mean(v):.1f}"] for a, v in groups.items()]))
+                           [[a, "{:.1f} [{:.1f}, {:.1f}]".format(*stats.stratified_bootstrap_ci(v, n_boot=1000)),
+                             f"{np.mean(v):.1f}"] for a, v in groups.items()]))
         welch = stats.pairwise_tests(groups, equal_var=False)
-        md += ["", "Welch's test (unequal variances) gives p = " + ", ".join(
-            f"{r['a']}–{r['b']} {r['p']:.2g}" for r in welch) + "."]
+        md += ["", "Welch's test (unequal variances): " + ", ".join(
+            f"{r['a']}–{r['b']} " + ("identical groups" if r["identical"] else f"p = {r['p']:.2g}") for r in welch) + "."]
     else:
         md += ["Needs at least two seeds per algorithm."]
 
@@ -273,9 +366,9 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
     comp = [("SAC + harvest bonus", "main/sac_harvest", "sac_harvest"), ("SAC (energy-aware)", "main/sac", "sac"),
             ("PPO", "main/ppo", "ppo"), ("DQN", "main/dqn", "dqn"), ("A*+PID (knows obstacles)", "astar", "astar_pid")]
     md.append(md_table(["method", "SR % ours", "SR % paper", "battery % ours", "battery % paper", "reward ours", "reward paper"],
-                        [[n, _pm(sums[c].get("success_pct")), _paper_pm(t13[p]["sr_pct"]), _pm(sums[c].get("battery_pct")),
-                          _paper_pm(t13[p]["battery_pct"]), _pm(sums[c].get("reward")), _paper_pm(t13[p]["reward"])]
-                         for n, c, p in comp]))
+                       [[n, _pm(sums[c].get("success_pct")), _paper_pm(t13[p]["sr_pct"]), _pm(sums[c].get("battery_pct")),
+                         _paper_pm(t13[p]["battery_pct"]), _pm(sums[c].get("reward")), _paper_pm(t13[p]["reward"])]
+                        for n, c, p in comp]))
 
     # Table 10
     t10 = pv["table10"]
@@ -289,7 +382,7 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
                      _paper_pm(t10[p]["battery_pct"]), _pm(s.get("harvest_mj"), 3), f"~{t10[p]['harvest_mj']}",
                      _pm(s.get("climb_pct")), f"{t10[p]['climb_pct']}"])
     md.append(md_table(["configuration", "SR % ours", "SR % paper", "battery % ours", "battery % paper",
-                         "harvest/ep mJ ours", "paper", "climb % ours", "paper"], rows))
+                        "harvest/ep mJ ours", "paper", "climb % ours", "paper"], rows))
     md += ["", "Climb share = fraction of steps at or above the climb speed (7,100 RPM, ‖a‖ ≥ 1.73 m/s²). Harvest per "
            "episode is the P3 coupled-model power integrated over the episode (one arm)."]
 
@@ -306,22 +399,42 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
                      f"{se[p]['steps_to_50']:,}", f"{e['auc']:.3f}" if e["auc"] is not None else "—", se[p]["auc"], ratio,
                      se[p]["vs_dqn"] or "—"])
     md.append(md_table(["algorithm", "steps to 50 % SR ours", "paper", "AUC ours", "paper", "vs DQN ours", "paper"], rows))
-    md += ["", "AUC = mean of the seed-mean success curve over training (0–1)."]
+    md += ["", "Steps to 50 % and AUC come from the seed-mean *training* success curve (stochastic policy, exploration "
+           "included); AUC = its mean over training (0–1). \"vs DQN\" = DQN's steps to 50 % divided by the algorithm's.",
+           "", f"![Figure 1]({figs['fig1']})", ""]
 
-    md += ["", f"![Figure 1]({figs['fig1']})", ""]
+    budget = m["paper_budget_steps"]
     for title, exp in (("Reward ablation (Figure 2)", "ablation"), ("Robustness (Figure 3b)", "robustness"),
                        ("Hyperparameter sensitivity (Figure 4)", "hyperparameters"), ("Obstacle density (Figure 5)", "density")):
         md += [f"## {title}", ""]
-        md.append(md_table(["cell", "seeds", "SR %", "battery %", "reward"],
-                            [[c.split("/", 1)[1], len(sums[c]["per_seed"]), _pm(sums[c].get("success_pct")),
-                              _pm(sums[c].get("battery_pct")), _pm(sums[c].get("reward"))] for c in _cells(results, exp)]))
+        side = exp in ("hyperparameters", "density")
+        head = ["cell", "seeds", "steps", "SR %", "battery %", "reward"]
+        if side:
+            head.insert(3, f"SR % at {budget // 1000}k (paper's budget)")
+        rows = []
+        for c in _cells(results, exp):
+            row = [c.split("/", 1)[1], len(sums[c]["per_seed"]), f"{m['cells'][c]['steps']:,}", _pm(sums[c].get("success_pct")),
+                   _pm(sums[c].get("battery_pct")), _pm(sums[c].get("reward"))]
+            if side:
+                row.insert(3, _pm(budget_sums[c].get("success_pct")))
+            rows.append(row)
+        md.append(md_table(head, rows))
         md.append("")
+        if side:
+            md += [f"Each run is also evaluated at {budget:,} steps (a snapshot of the same run: nothing in training "
+                   "depends on the total budget, so it is what a run of that length ends with)."
+                   + _budget_gap(budget_sums, sums, _cells(results, exp)), ""]
         md.append({"ablation": f"![Figure 2]({figs['fig2']})", "robustness": f"![Figure 3]({figs['fig3']})",
                    "hyperparameters": f"![Figure 4]({figs['fig4']})", "density": f"![Figure 5]({figs['fig5']})"}[exp])
         md.append("")
     if pv["figure5"]:
-        md += [f"Paper (Figure 5): SAC above {pv['figure5']['sac_sr_16_obstacles_pct']} % at 16 obstacles, DQN "
-               f"{pv['figure5']['dqn_sr_16_obstacles_pct']} %.", ""]
+        sac16, dqn16 = sums.get("density/sac/16", {}), sums.get("density/dqn/16", {})
+        if "success_pct" in sac16 and "success_pct" in dqn16:
+            md += [f"Paper (Figure 5, 50k steps): SAC above {pv['figure5']['sac_sr_16_obstacles_pct']} % at 16 obstacles, DQN "
+                   f"{pv['figure5']['dqn_sr_16_obstacles_pct']} %. Ours at 16 obstacles: SAC {_pm(sac16['success_pct'])} %, "
+                   f"DQN {_pm(dqn16['success_pct'])} % ({m['cells']['density/sac/16']['steps'] // 1000}k steps); "
+                   f"at {budget // 1000}k: SAC {_pm(budget_sums['density/sac/16'].get('success_pct'))} %, DQN "
+                   f"{_pm(budget_sums['density/dqn/16'].get('success_pct'))} %.", ""]
 
     if timings:
         md += ["## Compute", ""]
@@ -330,60 +443,54 @@ def render(results: dict, sums: dict, timings: dict | None, harvest_md: str, fig
         md.append("")
 
     md += ["## Audit — Sections 4–5", ""]
-    md += [f"- **{f['item']}.** {f['text']}" for f in section45_findings(results, sums)]
-    md += ["", "# Section 2 — harvesting model", ""]
-    md.append(re.sub(r"^(#+) ", lambda mm: "#" + mm.group(1) + " ", harvest_md, flags=re.M))
+    md += [f"- **{f['item']}.** {f['text']}" for f in section45_findings(sums)]
+    md += ["", "## Audit — the code appendix", ""]
+    md += [f"- **{f['item']}.** {f['text']}" for f in appendix_findings()]
+    md += ["", "## Section 2 — harvesting model", ""]
+    md.append(re.sub(r"^(#+) ", lambda mm: "#" + mm.group(1) + " ", harvest["md"].split("\n", 1)[1], flags=re.M))
     return "\n".join(md)
 
 
-def section45_findings(results: dict, sums: dict) -> list[dict]:
-    pv = paper_values()
-    t11 = pv["table11"]
-    out = []
-    values = t11["sac_sr"] + t11["ppo_sr"] + t11["dqn_sr"]
-    off = stats.off_lattice(values, 40)
-    out.append({"item": "Table 11 success rates vs 40 evaluation episodes",
-                "text": f"With 40 episodes per seed a success rate is a multiple of 2.5 %; {len(off)} of Table 11's "
-                        f"{len(values)} values ({', '.join(f'{v:g}' for v in off[:6])}, …) are not, so they cannot be "
-                        "the stated per-seed evaluations."})
-    groups = {"SAC": t11["sac_sr"], "PPO": t11["ppo_sr"], "DQN": t11["dqn_sr"]}
-    st = stats.pairwise_tests(groups)
-    out.append({"item": "Table 12 from Table 11",
-                "text": "Student's t on Table 11 gives t = " + ", ".join(f"{r['t']:.3f}" for r in st) + " and d = "
-                        + ", ".join(f"{r['cohens_d']:.3f}" for r in st) + f", ANOVA F = {stats.anova(groups)['f']:.2f}: "
-                        "the tests follow from Table 11 (Student's, not Welch's; d on the pooled sample std). Table 11's ± "
-                        "is the sample std (ddof 1), whereas the appendix code's `agg` uses np.std (ddof 0)."})
-    a = sums.get("astar", {})
-    if "success_pct" in a:
-        out.append({"item": "A*+PID baseline",
-                    "text": f"Ours, on the agents' evaluation episodes: {_pm(a['success_pct'])} % success, "
-                            f"{_pm(a['battery_pct'])} % battery. The paper's 43.5 ± 5.2 % is not reproduced: a planner that "
-                            "knows the obstacles and tracks an inflated A* path with a PID controller reaches the goal "
-                            "almost always in this arena."})
-    s3 = pv["section3_2"]
-    out.append({"item": "Harvest credit in the battery model",
-                "text": f"k_harvest = {s3['k_harvest']:g} %/mW turns even 1 mW into {s3['k_harvest']:.1e} % per step "
-                        f"against a drain of at least {s3['b_hover_pct_per_step']} % per step: the harvest term changes the "
-                        "battery by less than float32 resolution, so any battery difference between reward variants comes "
-                        "from flight behaviour, not from harvesting."})
-    return out
+def _eval_episodes(results: dict) -> int:
+    ev = next(iter(results["runs"].values()), {}).get("eval")
+    return len(ev["success"]) if ev else 0
+
+
+def _vs_paper(algo: str, config: dict) -> dict:
+    """The entries of ``config`` that differ from the paper's Table 9 preset."""
+    from piezonav.agents.runner import config_to_dict, make_config
+
+    paper = config_to_dict(make_config(algo, preset="paper"))
+    return {k: v for k, v in config.items() if paper.get(k) != v}
+
+
+def _budget_gap(budget_sums: dict, sums: dict, cells: list[str]) -> str:
+    pairs = [(budget_sums[c]["success_pct"][0], sums[c]["success_pct"][0]) for c in cells
+             if "success_pct" in budget_sums.get(c, {}) and "success_pct" in sums.get(c, {})]
+    if not pairs:
+        return ""
+    early, late = np.array(pairs).T
+    return (f" Across these cells, success is {np.mean(early):.1f} % on average at the paper's budget and "
+            f"{np.mean(late):.1f} % at the end (range {np.min(early):.1f}–{np.max(early):.1f} % vs "
+            f"{np.min(late):.1f}–{np.max(late):.1f} %).")
 
 
 # ── html ─────────────────────────────────────────────────────────────────────────────────────────────
 
 def _inline(text: str) -> str:
-    t = html.escape(text)
+    t = html.escape(text, quote=False)
     t = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", t)
+    t = re.sub(r"\[([^\]]+)\]\((#[a-z0-9-]+)\)", r'<a href="\2">\1</a>', t)
     return re.sub(r"`(.+?)`", r"<code>\1</code>", t)
 
 
 def markdown_to_html(md: str, base: Path) -> str:
-    """Self-contained HTML for the Markdown this module writes (headings, tables, lists, images)."""
+    """Self-contained HTML for the Markdown this module writes (headings with anchors, tables, lists, images)."""
     body, table, in_list = [], [], False
 
     def flush_table():
         if table:
-            rows = [r for r in table if not re.fullmatch(r"\|(-+\|)+", r.replace(" ", ""))]
+            rows = [r for r in table if not re.fullmatch(r"\|(-+:?\|)+", r.replace(" ", ""))]
             cells = [[c.strip() for c in r.strip("|").split("|")] for r in rows]
             head = "".join(f"<th>{_inline(c)}</th>" for c in cells[0])
             rest = "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in cells[1:])
@@ -400,7 +507,7 @@ def markdown_to_html(md: str, base: Path) -> str:
             in_list = False
         if m := re.match(r"^(#+) (.*)", line):
             n = min(len(m.group(1)), 6)
-            body.append(f"<h{n}>{_inline(m.group(2))}</h{n}>")
+            body.append(f'<h{n} id="{slug(m.group(2))}">{_inline(m.group(2))}</h{n}>')
         elif m := re.match(r"^!\[(.*?)\]\((.*?)\)", line):
             data = base64.b64encode((base / m.group(2)).read_bytes()).decode()
             body.append(f'<p><img alt="{html.escape(m.group(1))}" src="data:image/png;base64,{data}"></p>')
@@ -414,8 +521,10 @@ def markdown_to_html(md: str, base: Path) -> str:
     flush_table()
     if in_list:
         body.append("</ul>")
-    style = ("body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}table{border-collapse:collapse;"
-             "margin:.5em 0}td,th{border:1px solid #ccc;padding:2px 6px;font-size:13px}img{max-width:100%}")
+    style = ("body{font-family:system-ui,sans-serif;max-width:1100px;margin:auto;padding:1em;line-height:1.4;color:#222}"
+             "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:2px 6px;font-size:13px}"
+             "th{background:#f3f3f3}img{max-width:100%}h1,h2{border-bottom:1px solid #ddd}h2{margin-top:1.6em}"
+             "code{background:#f5f5f5;padding:0 3px}a{color:#0645ad}")
     return f"<!doctype html><html><head><meta charset='utf-8'><title>piezonav report</title><style>{style}</style></head>" \
            f"<body>{''.join(body)}</body></html>"
 
@@ -427,13 +536,38 @@ def write_report(out: str | Path, timings: dict | None = None, sobol_n: int = 12
     out = Path(out)
     results = load_results(out)
     results["dir"] = out
-    sums = summaries(results)
-    figs = _figures(results, out / "figures", sums)
+    sums, budget_sums = summaries(results), summaries(results, "eval_paper_budget")
+    figs = _figures(results, out / "figures", sums, budget_sums)
     study = preset("paper")
     hres = harvest_compute(study, sobol_n=sobol_n)
     hfigs = harvest_figures(study, hres, out / "figures" / "harvest")
     hfigs = {k: "figures/harvest/" + Path(v).name for k, v in hfigs.items()}
-    md = render(results, sums, timings, render_markdown(study, hres, hfigs), figs)
+    hres["audit_count"] = len(section2_findings(study)) + len(formula_findings(study))
+    md = render(results, sums, budget_sums, timings, {"md": render_markdown(study, hres, hfigs), "res": hres}, figs)
     atomic_write_text(out / "report.md", md)
     atomic_write_text(out / "report.html", markdown_to_html(md, out))
     return out / "report.md"
+
+
+def cell_table(results: dict) -> dict:
+    """Per-cell success, battery and reward (mean, sample std, per seed), final and at the paper's budget.
+
+    Keys (``piezonav reproduce --json``): cell name → ``{"algo", "steps", "seeds", "success_pct",
+    "success_pct_std", "battery_used_pct", "battery_used_pct_std", "reward", "reward_std", "per_seed":
+    [{"seed", "success_pct", "battery_used_pct", "reward"}], "success_pct_at_paper_budget"}``; plus ``astar``.
+    """
+    sums, budget = summaries(results), summaries(results, "eval_paper_budget")
+    out = {}
+    for name, s in sums.items():
+        if not s.get("per_seed"):
+            continue
+        cell = results["manifest"]["cells"].get(name, {})
+        row = {"algo": cell.get("algo", "astar"), "steps": cell.get("steps"), "seeds": [p["seed"] for p in s["per_seed"]]}
+        for key, src in (("success_pct", "success_pct"), ("battery_used_pct", "battery_pct"), ("reward", "reward")):
+            row[key], row[f"{key}_std"] = s[src]
+        row["per_seed"] = [{"seed": p["seed"], "success_pct": p["success_pct"], "battery_used_pct": p["battery_pct"],
+                            "reward": p["reward"]} for p in s["per_seed"]]
+        b = budget.get(name, {})
+        row["success_pct_at_paper_budget"] = b["success_pct"][0] if "success_pct" in b else None
+        out[name] = row
+    return out

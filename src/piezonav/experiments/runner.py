@@ -8,6 +8,7 @@ Layout (every file written atomically: temp file + rename)::
       runs/KEY/run.json             algo, agent overrides, env settings, steps, seed
       runs/KEY/curves.json          learning curve of this run (steps, return, success, battery, …)
       runs/KEY/eval.json            per-episode evaluation (40 episodes, env keys from seed + 9999)
+      runs/KEY/eval_at_50000.json   the same for the policy after the paper's 50k steps (a snapshot of the run)
       runs/KEY/policy.npz           the trained actor
       astar/SEED.json               A*+PID on the same evaluation episodes
 
@@ -26,30 +27,24 @@ from pathlib import Path
 
 import numpy as np
 
-from piezonav.experiments.matrix import Batch, Cell, experiment_matrix, plan_batches
+from piezonav.experiments.matrix import SCALE, Batch, Cell, experiment_matrix, plan_batches
+from piezonav.util import atomic_write_json as _write_json
+from piezonav.util import read_json, require_choice
 
-MANIFEST_FORMAT = "piezonav-reproduce/1"
+MANIFEST_FORMAT = "piezonav-reproduce/2"
 EXECUTORS = ("local", "ray")
 
 
-def _write_json(path: Path, obj) -> None:
-    from piezonav.agents.runner import atomic_write_json
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(str(path), obj)
-
-
-def _read_json(path: Path):
-    with open(path) as f:
-        return json.load(f)
-
-
-def manifest_for(scale: str, cells: list[Cell], batches: list[Batch]) -> dict:
+def manifest_for(scale: str, cells: list[Cell], batches: list[Batch], agent_preset: str = "default") -> dict:
+    s = SCALE[scale]
     return {
         "format": MANIFEST_FORMAT,
         "scale": scale,
+        "agent_preset": agent_preset,
+        "paper_budget_steps": s.paper_budget_steps,
+        "reduced": list(s.reduced),
         "cells": {c.name: {"algo": c.algo, "runs": c.run_keys(), "seeds": list(c.seeds), "steps": c.steps,
-                           "env": c.env, "agent": c.agent} for c in cells},
+                           "env": c.env, "agent": c.agent, "config": c.config_dict()} for c in cells},
         "batches": {b.key: [r.key for r in b.runs] for b in batches},
     }
 
@@ -63,15 +58,17 @@ def prepare_results_dir(out: Path, manifest: dict) -> None:
         if not path.exists():
             raise ValueError(f"{out}: not a piezonav results directory (no manifest.json); choose an empty --out")
         try:
-            old = _read_json(path)
-        except (OSError, json.JSONDecodeError) as exc:
+            with open(path) as f:
+                old = json.load(f)
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise ValueError(f"{path}: unreadable manifest ({exc}); the directory is not reused") from None
         if not isinstance(old, dict) or old.get("format") != MANIFEST_FORMAT:
             raise ValueError(f"{path}: foreign manifest (format {old.get('format') if isinstance(old, dict) else None!r}, "
                              f"expected {MANIFEST_FORMAT!r})")
-        if old.get("scale") != manifest["scale"]:
-            raise ValueError(f"{out}: holds a {old.get('scale')!r} reproduction; requested {manifest['scale']!r} "
-                             "(use another --out)")
+        for k in ("scale", "agent_preset"):
+            if old.get(k) != manifest[k]:
+                raise ValueError(f"{out}: holds a reproduction with {k} {old.get(k)!r}; requested {manifest[k]!r} "
+                                 "(use another --out)")
         if old != json.loads(json.dumps(manifest)):
             raise ValueError(f"{out}: its manifest differs from this version's experiment matrix; use another --out")
         return
@@ -88,9 +85,17 @@ def _env_and_params(algo: str, run_env: dict):
     return DroneNavEnv(discrete=(algo == "dqn")), make_params(**run_env)
 
 
+def snapshot_eval_name(steps: int) -> str:
+    return f"eval_at_{int(steps)}.json"
+
+
 def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: int,
-              progress: Callable[[dict], None] | None = None, checkpoint_every: int = 20_000) -> str:
-    """Train, evaluate and write every unfinished run of ``batch``; returns "done", "skipped"."""
+              progress: Callable[[dict], None] | None = None, checkpoint_every: int = 20_000,
+              snapshot_steps: tuple[int, ...] = (), workers: int | None = None) -> str:
+    """Train, evaluate and write every unfinished run of ``batch``; returns "done" or "skipped".
+
+    ``snapshot_steps``: also evaluate each run's policy at these step counts (``eval_at_STEPS.json``).
+    """
     import jax
 
     from piezonav.agents import runner
@@ -99,28 +104,36 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
     out = Path(out)
     if all(run_is_done(out, r.key) for r in batch.runs):
         return "skipped"
+    mod = runner.get_algorithm(batch.algo)
     env, _ = _env_and_params(batch.algo, {})
     params = [_env_and_params(batch.algo, r.env)[1] for r in batch.runs]
     seeds = [r.seed for r in batch.runs]
-    cfg = runner.make_config(batch.algo, batch.agent)
+    cfgs = [runner.config_from_dict(mod.Config, r.agent) for r in batch.runs]
+    snaps = tuple(s for s in snapshot_steps if s < batch.steps)
     ckpt = out / "batches" / batch.key / "checkpoint.npz"
-    ckpt.parent.mkdir(parents=True, exist_ok=True)
-    _write_json(ckpt.parent / "batch.json", {"algo": batch.algo, "agent": batch.agent, "steps": batch.steps,
+    _write_json(ckpt.parent / "batch.json", {"algo": batch.algo, "steps": batch.steps,
                                               "runs": [r.key for r in batch.runs]})
-    result = runner.train(batch.algo, env, params, seeds, batch.steps, cfg, curve_every=curve_every,
-                          checkpoint_every=checkpoint_every, checkpoint_path=str(ckpt), progress=progress)
-    stats = runner.evaluate(batch.algo, cfg, env, result.policy_params(), params, seeds, episodes=eval_episodes)
+    result = runner.train(batch.algo, env, params, seeds, batch.steps, cfgs, curve_every=curve_every,
+                          checkpoint_every=checkpoint_every, checkpoint_path=str(ckpt), progress=progress,
+                          workers=runner.default_workers() if workers is None else workers, snapshot_steps=snaps)
+    evals = {None: runner.evaluate(batch.algo, result.config, env, result.policy_params(), params, seeds,
+                                   episodes=eval_episodes)}
+    for s in snaps:
+        evals[s] = runner.evaluate(batch.algo, result.config, env, result.snapshots[s], params, seeds,
+                                   episodes=eval_episodes)
     curves = result.curves()
     policy = result.policy_params()
     for i, r in enumerate(batch.runs):
         d = out / "runs" / r.key
-        d.mkdir(parents=True, exist_ok=True)
         _write_json(d / "run.json", {"algo": r.algo, "agent": r.agent, "env": r.env, "steps": r.steps,
                                      "seed": r.seed, "batch": batch.key})
         _write_json(d / "curves.json", {k: np.asarray(v)[i] if np.ndim(v) == 2 else v for k, v in curves.items()})
-        save_policy(str(d / "policy.npz"), Policy(r.algo, cfg, EnvSpec.of(env),
+        save_policy(str(d / "policy.npz"), Policy(r.algo, cfgs[i], EnvSpec.of(env),
                                                   jax.tree.map(lambda x, i=i: np.asarray(x[i]), policy)))
-        _write_json(d / "eval.json", {k: np.asarray(v)[i] for k, v in stats.items()})
+        for s, stats in evals.items():
+            if s is not None:
+                _write_json(d / snapshot_eval_name(s), {k: np.asarray(v)[i] for k, v in stats.items()})
+        _write_json(d / "eval.json", {k: np.asarray(v)[i] for k, v in evals[None].items()})   # last: marks done
     shutil.rmtree(ckpt.parent)
     return "done"
 
@@ -144,7 +157,6 @@ def run_astar(out: str | Path, seeds: tuple[int, ...], episodes: int) -> None:
 def reproduce(out: str | Path, scale: str = "full", executor: str = "local", address: str | None = None,
               log: Callable[[str], None] = print, progress_factory=None) -> dict:
     """Run every unfinished batch of the matrix at ``scale``; returns timing per batch."""
-    from piezonav.harvest.validation import require_choice
 
     require_choice("executor", executor, EXECUTORS)
     from piezonav.experiments.matrix import SCALE
@@ -173,8 +185,8 @@ def reproduce(out: str | Path, scale: str = "full", executor: str = "local", add
     return timings
 
 
-def _run_ray(out: Path, batches: list[Batch], eval_episodes: int, curve_every: int, address: str | None,
-             log: Callable[[str], None]) -> dict:
+def _run_ray(out: Path, batches: list[Batch], eval_episodes: int, curve_every: int, snaps: tuple[int, ...],
+             address: str | None, log: Callable[[str], None]) -> dict:
     """One Ray Core task per batch (runs sharing a compiled program); results land in the same directory."""
     try:
         import ray
@@ -184,7 +196,7 @@ def _run_ray(out: Path, batches: list[Batch], eval_episodes: int, curve_every: i
         ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
     task = ray.remote(run_batch)
     t0 = time.perf_counter()
-    refs = {b.key: task.remote(str(out), b, eval_episodes, curve_every) for b in batches}
+    refs = {b.key: task.remote(str(out), b, eval_episodes, curve_every, snapshot_steps=snaps) for b in batches}
     timings = {}
     for key, ref in refs.items():
         timings[key] = {"status": ray.get(ref), "seconds": time.perf_counter() - t0}
@@ -192,20 +204,38 @@ def _run_ray(out: Path, batches: list[Batch], eval_episodes: int, curve_every: i
     return timings
 
 
-def load_results(out: str | Path) -> dict:
-    """Manifest, per-run curves and evaluations, and A*+PID results of a results directory."""
+def read_manifest(out: str | Path) -> dict:
+    """The manifest of a results directory; ValueError (one line) if ``out`` is not one."""
     out = Path(out)
-    manifest = _read_json(out / "manifest.json")
+    if not out.is_dir():
+        raise ValueError(f"{out}: no such results directory")
+    path = out / "manifest.json"
+    if not path.exists():
+        raise ValueError(f"{out}: not a piezonav results directory (no manifest.json); run `piezonav reproduce "
+                         f"--out {out}` first")
+    manifest = read_json(path, "manifest")
+    if not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT:
+        fmt = manifest.get("format") if isinstance(manifest, dict) else None
+        raise ValueError(f"{path}: foreign manifest (format {fmt!r}, expected {MANIFEST_FORMAT!r})")
+    return manifest
+
+
+def load_results(out: str | Path) -> dict:
+    """Manifest, per-run curves and evaluations (final and at the paper's budget), and A*+PID results."""
+    out = Path(out)
+    manifest = read_manifest(out)
+    budget = snapshot_eval_name(manifest["paper_budget_steps"])
     runs = {}
     for key in {k for c in manifest["cells"].values() for k in c["runs"]}:
         d = out / "runs" / key
         if (d / "eval.json").exists():
-            runs[key] = {"run": _read_json(d / "run.json"), "curves": _read_json(d / "curves.json"),
-                         "eval": _read_json(d / "eval.json")}
+            runs[key] = {"run": read_json(d / "run.json"), "curves": read_json(d / "curves.json"),
+                         "eval": read_json(d / "eval.json"),
+                         "eval_paper_budget": read_json(d / budget) if (d / budget).exists() else None}
     astar = {}
     if (out / "astar").is_dir():
         for p in sorted((out / "astar").glob("*.json")):
-            astar[int(p.stem)] = _read_json(p)
+            astar[int(p.stem)] = read_json(p)
     missing = sorted({k for c in manifest["cells"].values() for k in c["runs"]} - set(runs))
     return {"manifest": manifest, "runs": runs, "astar": astar, "missing": missing}
 

@@ -39,7 +39,11 @@ def cohens_d(x, y) -> float:
 
 
 def pairwise_tests(groups: dict[str, np.ndarray], alpha: float = 0.05, equal_var: bool = True) -> list[dict]:
-    """All pairwise t-tests in the order of ``groups``, Bonferroni-corrected (α/m)."""
+    """All pairwise t-tests in the order of ``groups``, Bonferroni-corrected (α/m).
+
+    Two groups that are each constant and equal have no t-statistic (0/0): they are reported as
+    ``identical`` with t = 0, p = 1 and d = 0 instead of NaN.
+    """
     if len(groups) < 2:
         raise ValueError("pairwise_tests needs at least two groups")
     for name, g in groups.items():
@@ -50,10 +54,14 @@ def pairwise_tests(groups: dict[str, np.ndarray], alpha: float = 0.05, equal_var
     rows = []
     for a, b in pairs:
         x, y = np.asarray(groups[a], float), np.asarray(groups[b], float)
-        res = stats.ttest_ind(x, y, equal_var=equal_var)
-        p = float(res.pvalue)
+        identical = bool(np.ptp(x) == 0 and np.ptp(y) == 0 and x[0] == y[0])
+        if identical:
+            t, p = 0.0, 1.0
+        else:
+            res = stats.ttest_ind(x, y, equal_var=equal_var)
+            t, p = float(res.statistic), float(res.pvalue)
         rows.append({
-            "a": a, "b": b, "delta": float(x.mean() - y.mean()), "t": float(res.statistic), "p": p,
+            "a": a, "b": b, "delta": float(x.mean() - y.mean()), "t": t, "p": p, "identical": identical,
             "p_bonferroni": min(1.0, p * len(pairs)), "alpha_corrected": alpha_corrected,
             "cohens_d": cohens_d(x, y), "significant": bool(p < alpha_corrected),
             "test": "Student" if equal_var else "Welch",

@@ -11,9 +11,12 @@ import numpy as np
 from piezonav.experiments.runner import cell_runs
 
 
-def seed_metrics(run: dict) -> dict:
-    """Evaluation means of one run, in report units (%, mJ)."""
-    ev = run["eval"]
+def seed_metrics(run: dict, which: str = "eval") -> dict | None:
+    """Evaluation means of one run, in report units (%, mJ); ``which``: ``eval`` (final) or
+    ``eval_paper_budget`` (the policy at the paper's budget; None where the run has no such evaluation)."""
+    ev = run.get(which)
+    if ev is None:
+        return None
     return {
         "seed": run["run"]["seed"],
         "success_pct": 100 * float(np.mean(ev["success"])),
@@ -31,9 +34,9 @@ def _mean_std(values) -> tuple[float, float]:
     return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0
 
 
-def cell_summary(results: dict, cell: str) -> dict:
+def cell_summary(results: dict, cell: str, which: str = "eval") -> dict:
     """Per-seed metrics and mean ± std of a cell (empty ``per_seed`` if it has no finished run)."""
-    per_seed = [seed_metrics(r) for r in cell_runs(results, cell)]
+    per_seed = [m for r in cell_runs(results, cell) if (m := seed_metrics(r, which)) is not None]
     out = {"cell": cell, "per_seed": per_seed}
     if per_seed:
         for k in per_seed[0]:
@@ -63,7 +66,7 @@ def curves(results: dict, cell: str, key: str = "success") -> tuple[np.ndarray, 
     runs = cell_runs(results, cell)
     if not runs:
         return np.array([]), np.zeros((0, 0))
-    steps = np.asarray(runs[0]["curves"]["steps"], float)
+    steps = np.asarray(runs[0]["curves"]["env_steps"], float)
     vals = []
     for r in runs:
         v = np.asarray(r["curves"][key], float)

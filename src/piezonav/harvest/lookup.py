@@ -17,7 +17,7 @@ from piezonav.harvest.excitation import check_rpm
 from piezonav.harvest.model import build_model
 from piezonav.harvest.presets import RpmGrid, Study, preset
 from piezonav.harvest.response import speed_response
-from piezonav.harvest.validation import require_choice, require_int_range
+from piezonav.util import require_choice, require_int_range
 
 EXTRAPOLATION = ("error", "clamp")
 

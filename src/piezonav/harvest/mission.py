@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezonav.harvest.lookup import HarvestLookup
-from piezonav.harvest.validation import require_int_range, require_positive
+from piezonav.util import require_int_range, require_positive
 
 BLE_TRANSMISSION_J = 8e-6
 ALTIMETER_W = 1e-3

@@ -7,8 +7,6 @@ Writes ``harvest_report.md``, ``harvest_results.json`` and ``figures/*.png`` int
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -17,10 +15,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from piezonav.cli.output import to_jsonable  # noqa: E402
 from piezonav.data import paper_values  # noqa: E402
 from piezonav.harvest import studies  # noqa: E402
-from piezonav.harvest.audit import paper_formula_fit_gap, section2_findings  # noqa: E402
+from piezonav.harvest.audit import formula_findings, paper_formula_fit_gap, section2_findings  # noqa: E402
 from piezonav.harvest.closed_form import cantilever_mode_shapes  # noqa: E402
 from piezonav.harvest.fe import field_operator  # noqa: E402
 from piezonav.harvest.lookup import build_lookup  # noqa: E402
@@ -29,31 +26,7 @@ from piezonav.harvest.model import build_model  # noqa: E402
 from piezonav.harvest.optimise import optimise_patch  # noqa: E402
 from piezonav.harvest.presets import Study, preset  # noqa: E402
 from piezonav.harvest.sensitivity import one_at_a_time, sobol_indices  # noqa: E402
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file in the same directory and an atomic rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.chmod(tmp, 0o644)  # mkstemp creates 0600; results are meant to be shared
-    os.replace(tmp, path)
-
-
-def save_figure(fig, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(fd)
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
-
-
-def md_table(headers: list[str], rows: list[list]) -> str:
-    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
-    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
-    return "\n".join(lines)
+from piezonav.util import atomic_write_text, jsonable, md_table, save_figure  # noqa: E402
 
 
 def compute(study: Study, sobol_n: int = 128) -> dict:
@@ -520,6 +493,9 @@ def render_markdown(study: Study, res: dict, figs: dict[str, str]) -> str:
     ]
     for f in section2_findings(preset("paper")):
         md += [f"- **{f['item']}.** Paper: {f['paper']}. Ours: {f['ours']}. {f['evidence']}"]
+    md += ["", "### The printed formulas", ""]
+    for f in formula_findings(preset("paper")):
+        md += [f"- **{f['item']}.** Paper: {f['paper']}. Ours: {f['ours']}. {f['evidence']}"]
     md.append("")
     return "\n".join(md)
 
@@ -531,7 +507,7 @@ def write_report(study: Study, out_dir: str | Path, sobol_n: int = 128) -> Path:
         raise ValueError(f"--out {str(out)!r} exists and is not a directory")
     res = compute(study, sobol_n=sobol_n)
     figs = draw_figures(study, res, out / "figures")
-    atomic_write_text(out / "harvest_results.json", json.dumps(to_jsonable(res), indent=1))
+    atomic_write_text(out / "harvest_results.json", json.dumps(jsonable(res), indent=1))
     path = out / "harvest_report.md"
     atomic_write_text(path, render_markdown(study, res, figs))
     return path

@@ -17,7 +17,7 @@ from piezonav.harvest.model import build_model
 from piezonav.harvest.presets import Study
 from piezonav.harvest.response import speed_response
 from piezonav.harvest.spec import HarvesterSpec
-from piezonav.harvest.validation import require_int_range, require_range
+from piezonav.util import require_int_range, require_range
 
 PARAMETERS = {
     "d31": "patch d31",

@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 from piezonav.harvest.materials import GFRN, PZT_5A, Material, PiezoMaterial
-from piezonav.harvest.validation import (
+from piezonav.util import (
     require_choice,
     require_int_range,
     require_positive,

@@ -16,7 +16,7 @@ from piezonav.harvest.paper_model import paper_formula_power
 from piezonav.harvest.presets import PAPER_RPM_TABLE, Study
 from piezonav.harvest.response import speed_response
 from piezonav.harvest.solvers import along_arm, open_circuit_frequencies_hz, solve_harmonic, tip_force_vector
-from piezonav.harvest.validation import require_int_range
+from piezonav.util import require_int_range
 
 
 def modal_table(study: Study, n_elements: int | None = None, n_modes: int = 6) -> list[dict]:

@@ -17,7 +17,6 @@ from piezonav.nav.env import (
     EnvParams,
     EnvState,
     default_params,
-    episode_keys,
     make_params,
     stack_params,
 )
@@ -35,7 +34,6 @@ __all__ = [
     "EnvParams",
     "EnvState",
     "default_params",
-    "episode_keys",
     "make_params",
     "stack_params",
 ]

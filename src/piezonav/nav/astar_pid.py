@@ -21,9 +21,9 @@ Tracking (JAX, through the env's own ``step_env``: same dynamics, battery and re
     plus a feed-forward that cancels the linear drag, gives the acceleration command, scaled down as a
     whole vector when a component exceeds the action box (a per-axis clip would bend the direction).
 
-Evaluation: episode ``i`` of seed ``s`` resets from ``episode_keys(s, n)[i]`` (``PRNGKey(s + 9999)`` split
-``n`` ways, the paper's evaluation offset), the same keys an agent evaluation uses; step keys are
-``split(fold_in(reset_key, 1), max_steps)``.
+Evaluation: the agents' evaluation episodes (:func:`piezonav.util.eval_episode_keys` and
+:func:`piezonav.util.eval_step_key`, the paper's seed + 9999 offset), flown with the same step, so
+A*+PID and the agents face the same worlds, sensor noise and wind (``env.step`` is ``step_env`` plus the reset).
 """
 
 from __future__ import annotations
@@ -39,7 +39,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from piezonav.nav.env import DroneNavEnv, EnvParams, EnvState, episode_keys
+from piezonav.nav.env import DroneNavEnv, EnvParams, EnvState
+from piezonav.util import eval_episode_keys, eval_step_key
 
 METRIC_KEYS = (
     "success",
@@ -280,7 +281,7 @@ def rollout_episode(
     """
     if env.discrete:
         raise ValueError("the A*+PID baseline needs the continuous-action env (discrete=False)")
-    _, state = env.reset_env(key, params)
+    _, state = env.reset(key, params)
     act = _controller(config, params, params.max_accel_mps2)
     ctrl0 = (jnp.int32(1), jnp.zeros(3), jnp.zeros(3))
     zero_metrics = {
@@ -300,10 +301,11 @@ def rollout_episode(
     m0["steps"] = jnp.int32(0)
     m0 = {k: (v.astype(jnp.float32) if v.dtype == jnp.float64 else v) for k, v in m0.items()}
 
-    def body(carry, k):
+    def body(carry, t):
         st, ctrl, done, metrics = carry
         action, ctrl_new = act(st, ctrl, waypoints, n_waypoints)
-        _, st_new, _, _, trunc, info = env.step_env(k, st, action, params)
+        # the evaluation step keys: the same noise and wind as an agent's evaluation (env.step's step is step_env)
+        _, st_new, _, _, trunc, info = env.step_env(eval_step_key(key, t), st, action, params)
         step_done = info["done"]
         new_metrics = {key_: info[key_] for key_ in METRIC_KEYS if key_ != "truncated"}
         new_metrics["truncated"] = trunc
@@ -312,8 +314,7 @@ def rollout_episode(
         ctrl = jax.tree.map(lambda n, o: jnp.where(done, o, n), ctrl_new, ctrl)
         return (st, ctrl, done | step_done, metrics), st.pos
 
-    keys = jax.random.split(jax.random.fold_in(key, 1), num_steps)
-    (_, _, _, metrics), traj = jax.lax.scan(body, (state, ctrl0, jnp.bool_(False), m0), keys)
+    (_, _, _, metrics), traj = jax.lax.scan(body, (state, ctrl0, jnp.bool_(False), m0), jnp.arange(num_steps))
     return metrics, jnp.concatenate([state.pos[None], traj])
 
 
@@ -328,7 +329,7 @@ def evaluate_seed(
     """Plan and fly ``episodes`` evaluation episodes of ``seed``; per-episode metrics as NumPy arrays."""
     env = env or DroneNavEnv()
     env.check_params(params)
-    keys = episode_keys(seed, episodes)
+    keys = eval_episode_keys(seed, episodes)
     _, states = _batched_reset(env)(keys, params)
     pos0 = np.asarray(states.pos)
     goals = np.asarray(states.goal)

@@ -101,7 +101,9 @@ holding 1.65 m/s against the drag already needs that much), ``path_length_m``, `
 The energy term uses Δb_net before clipping; the goal bonus uses the battery after the step.
 
 Evaluation convention (paper §3.5, "seed + 9999 offset"): episode ``i`` of seed ``s`` starts from
-``reset(episode_keys(s, n)[i])`` with ``episode_keys(s, n) = jax.random.split(PRNGKey(s + 9999), n)``.
+``reset(keys[i])`` with ``keys = piezonav.util.eval_episode_keys(s, n) = split(PRNGKey(s + 9999), n)`` and
+its step ``t`` is ``step(piezonav.util.eval_step_key(keys[i], t), …)``; the agents' evaluation, the
+trajectory recorder and the A*+PID baseline all use these helpers.
 """
 
 from __future__ import annotations
@@ -115,14 +117,14 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 import numpy as np
-from flax import struct
+
+from piezonav.util import pytree_dataclass
 
 REWARD_MODES = ("full", "no_energy", "no_bat_scale", "standard")
 MAX_OBSTACLES = 16
 HARVEST_TABLE_SIZE = 64
 OBSERVATION_SIZE = 17
 NUM_SENSORS = 8
-EVAL_SEED_OFFSET = 9999
 GOAL_CANDIDATES = 8
 OBSTACLE_CANDIDATES = 4
 
@@ -138,7 +140,7 @@ PAPER_P3_RPM = np.array([5200.0, 7100.0, 9000.0])
 PAPER_P3_POWER_W = np.array([0.0342, 0.0064, 0.1393]) * 1e-3
 
 
-@struct.dataclass
+@pytree_dataclass
 class EnvParams:
     """Traced environment parameters (every leaf a JAX array; vmap over a stacked batch of them).
 
@@ -188,7 +190,7 @@ class EnvParams:
     depletion_penalty: jax.Array
 
 
-@struct.dataclass
+@pytree_dataclass
 class EnvState:
     pos: jax.Array  # (3,) m
     vel: jax.Array  # (3,) m/s
@@ -385,11 +387,6 @@ def params_to_dict(params: EnvParams) -> dict[str, Any]:
         d[name] = v.tolist()
     d["reward_mode"] = REWARD_MODES[int(d["reward_mode"])]
     return d
-
-
-def episode_keys(seed: int, episodes: int) -> jax.Array:
-    """Reset keys of the evaluation episodes of ``seed`` (paper's ``seed + 9999`` offset)."""
-    return jax.random.split(jax.random.PRNGKey(int(seed) + EVAL_SEED_OFFSET), int(episodes))
 
 
 # ── pure physics helpers (public so tests and the baseline use the same code) ────────────────────────
@@ -772,10 +769,14 @@ class DroneNavEnv:
     def step(
         self, key: jax.Array, state: EnvState, action: jax.Array, params: EnvParams
     ) -> tuple[jax.Array, EnvState, jax.Array, jax.Array, jax.Array, dict[str, jax.Array]]:
-        """One step with auto-reset (see the class docstring)."""
-        k_step, k_reset = jax.random.split(key)
-        obs_st, st, reward, terminated, truncated, info = self.step_env(k_step, state, action, params)
-        obs_re, st_re = self.reset_env(k_reset, params)
+        """One step with auto-reset (see the class docstring).
+
+        The step itself is exactly ``step_env(key, …)`` (same noise and wind); the reset, where the episode
+        ended, starts from ``fold_in(key, 1)``. So a caller that stops at the episode's end (A*+PID, the
+        trajectory recorder) can use ``step_env`` with the same keys and fly the same episode.
+        """
+        obs_st, st, reward, terminated, truncated, info = self.step_env(key, state, action, params)
+        obs_re, st_re = self.reset_env(jax.random.fold_in(key, 1), params)
         done = info["done"]
         state = jax.tree.map(lambda r, s: jnp.where(done, r, s), st_re, st)
         obs = jnp.where(done, obs_re, obs_st)

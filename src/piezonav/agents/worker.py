@@ -1,0 +1,63 @@
+"""A training worker process: ``python -m piezonav.agents.worker FD`` (started by :mod:`piezonav.agents.runner`).
+
+Reads its share of the runs (a pickled spec) from stdin, pins itself to the core in
+``PIEZONAV_WORKER_CORE`` with one XLA host device (set by the parent in ``XLA_FLAGS``), trains chunk by
+chunk with :func:`piezonav.agents.runner._train_in_process` and writes pickled messages to file
+descriptor ``FD`` (see :func:`piezonav.agents.runner._train_in_workers` for the protocol).
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import sys
+import traceback
+
+
+def main(fd: int) -> None:
+    # Pin first: unpickling the spec imports JAX, whose CPU client sizes its thread pool from the
+    # affinity mask at start-up (one thread per allowed core).
+    if hasattr(os, "sched_setaffinity") and "PIEZONAV_WORKER_CORE" in os.environ:
+        os.sched_setaffinity(0, {int(os.environ["PIEZONAV_WORKER_CORE"])})
+    spec = pickle.load(sys.stdin.buffer)
+    part = spec["part"]
+    out = os.fdopen(fd, "wb")
+
+    def send(msg) -> None:
+        pickle.dump(msg, out)
+        out.flush()
+
+    try:
+        import jax
+        import jax.numpy as jnp
+        import numpy as np
+
+        from piezonav.agents import runner
+
+        cfgs, seeds, env, max_chunks = spec["configs"], spec["seeds"], spec["env"], spec["max_chunks"]
+        params_b = jax.tree.map(jnp.asarray, spec["env_params"])
+        state = (runner.init_state_in_groups(spec["algo"], cfgs, env, params_b, seeds) if spec["state"] is None
+                 else jax.tree.map(jnp.asarray, spec["state"]))
+        res = runner.TrainResult(spec["algo"], cfgs, seeds, state, spec["windows_done"], spec["schedule"], {},
+                                 spec["snapshot_steps"])
+        chunks = [0]
+
+        def report(r, _t0, _steps0, logs) -> None:
+            chunks[0] += 1
+            last = r.finished or (max_chunks is not None and chunks[0] >= max_chunks)
+            leaves = [np.asarray(x) for x in jax.tree.leaves(r.state)] if (spec["want_state"] or last) else None
+            snap = r.snapshots.get(r.steps_done)
+            send(("chunk", part, r.windows_done, leaves, logs,
+                  None if snap is None else [np.asarray(x) for x in jax.tree.leaves(snap)]))
+
+        runner._train_in_process(res, env, params_b, max_chunks, report)
+        send(("done", part))
+    except Exception as exc:  # noqa: BLE001 — every failure is reported to the parent
+        kind = "ValueError" if isinstance(exc, ValueError) else type(exc).__name__
+        send(("error", part, kind, str(exc) if kind == "ValueError" else traceback.format_exc()))
+    finally:
+        out.close()
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]))

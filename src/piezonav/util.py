@@ -1,0 +1,204 @@
+"""Helpers every layer shares and none owns: durable atomic writes, JSON conversion, input validators,
+Markdown tables and frozen pytree dataclasses.
+
+Nothing here knows about harvesting, navigation or learning; it sits below every layer (DESIGN.md), so
+no layer borrows helpers sideways or upward. NumPy is the only hard import; JAX and Matplotlib are
+imported where a helper needs them, so the harvest layer stays JAX-free.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable, Sequence
+from numbers import Integral, Real
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+# ── durable atomic writes ───────────────────────────────────────────────────────────────────────────
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes | Callable[[IO[bytes]], None]) -> None:
+    """Write ``data`` (bytes, or a function writing to a binary file) to ``path`` atomically and durably.
+
+    A temporary file in the same directory is written, flushed and fsync'ed, made world-readable (0644)
+    and renamed over ``path``; the directory is fsync'ed too, so after a crash ``path`` holds either the
+    old or the new content, never a half file.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            if callable(data):
+                data(fh)
+            else:
+                fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600; results are meant to be shared
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    try:
+        dir_fd = os.open(path.parent, os.O_RDONLY)
+    except OSError:  # pragma: no cover - platforms without directory fds
+        return
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    atomic_write_bytes(path, text.encode())
+
+
+def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
+    """``obj`` as indented JSON (NumPy/JAX values converted by :func:`jsonable`)."""
+    atomic_write_text(path, json.dumps(jsonable(obj), indent=2))
+
+
+def save_figure(fig, path: str | os.PathLike, dpi: int = 110) -> None:
+    """Save a Matplotlib figure as PNG atomically and close it."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+# ── JSON ────────────────────────────────────────────────────────────────────────────────────────────
+
+
+def jsonable(obj: Any) -> Any:
+    """NumPy/JAX values (and nested containers) as plain JSON types; non-finite floats become None."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, Path):
+        return str(obj)
+    if hasattr(obj, "tolist"):
+        return jsonable(np.asarray(obj).tolist())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def read_json(path: str | os.PathLike, what: str = "JSON file") -> Any:
+    """Parsed JSON of ``path``; a missing or malformed file is a ``ValueError`` naming it."""
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such {what}") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: unreadable {what} ({exc})") from None
+
+
+# ── input validation: each raises one ValueError naming the field, the value and the allowed range ────
+
+
+def check(cond: bool, field: str, value: Any, allowed: str) -> None:
+    if not cond:
+        raise ValueError(f"{field} = {value!r} is invalid; allowed: {allowed}")
+
+
+def require_finite(field: str, value: float) -> None:
+    if not isinstance(value, Real) or isinstance(value, bool) or not math.isfinite(value):
+        raise ValueError(f"{field} must be a finite number, got {value!r}")
+
+
+def require_positive(field: str, value: float) -> None:
+    require_finite(field, value)
+    if value <= 0.0:
+        raise ValueError(f"{field} must be > 0, got {value!r}")
+
+
+def require_range(field: str, value: float, low: float, high: float, *, closed: bool = True) -> None:
+    require_finite(field, value)
+    ok = low <= value <= high if closed else low < value < high
+    if not ok:
+        brackets = "[{}, {}]" if closed else "({}, {})"
+        raise ValueError(f"{field} must be in {brackets.format(low, high)}, got {value!r}")
+
+
+def require_int_range(field: str, value: int, low: int, high: int) -> None:
+    if not isinstance(value, Integral) or isinstance(value, bool) or not low <= value <= high:
+        raise ValueError(f"{field} must be an integer in [{low}, {high}], got {value!r}")
+
+
+def require_choice(field: str, value: str, choices: Sequence[str]) -> None:
+    if value not in choices:
+        raise ValueError(f"{field} must be one of {', '.join(choices)}; got {value!r}")
+
+
+# ── tables ──────────────────────────────────────────────────────────────────────────────────────────
+
+
+def md_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    """A GitHub-flavoured Markdown table (cells rendered with ``str``)."""
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+# ── pytrees ─────────────────────────────────────────────────────────────────────────────────────────
+
+
+def static_field(**kwargs):
+    """A dataclass field that is static (part of the tree structure, not a leaf) in :func:`pytree_dataclass`."""
+    return dataclasses.field(metadata={"static": True}, **kwargs)
+
+
+def pytree_dataclass(cls):
+    """A frozen dataclass registered as a JAX pytree, with ``.replace(**changes)``.
+
+    Fields are leaves unless declared with :func:`static_field`. Uses ``jax.tree_util.register_dataclass``
+    (what ``flax.struct.dataclass`` provides, without the dependency).
+    """
+    import jax
+
+    cls = dataclasses.dataclass(frozen=True)(cls)
+    fields = dataclasses.fields(cls)
+    jax.tree_util.register_dataclass(
+        cls, data_fields=[f.name for f in fields if not f.metadata.get("static")],
+        meta_fields=[f.name for f in fields if f.metadata.get("static")])
+    cls.replace = dataclasses.replace
+    return cls
+
+
+# ── evaluation episodes ─────────────────────────────────────────────────────────────────────────────
+
+#: The paper's evaluation convention (§3.5): the evaluation episodes of seed s come from seed s + 9999.
+EVAL_SEED_OFFSET = 9_999
+
+
+def eval_episode_keys(seed: int, episodes: int, offset: int = EVAL_SEED_OFFSET):
+    """Reset keys of the evaluation episodes of ``seed``: ``split(PRNGKey(seed + offset), episodes)``.
+
+    Episode ``i`` starts from ``env.reset(keys[i])``; its step ``t`` is ``env.step(eval_step_key(keys[i], t))``.
+    The agents' evaluation, the trajectory recorder and the A*+PID baseline all use these two helpers,
+    so the same seed gives the same episodes, sensor noise and wind included.
+    """
+    import jax
+
+    return jax.random.split(jax.random.PRNGKey(seed + offset), int(episodes))
+
+
+def eval_step_key(episode_key, t):
+    """Key of step ``t`` (0-based) of the evaluation episode that started from ``episode_key``."""
+    import jax
+
+    return jax.random.fold_in(episode_key, t)
