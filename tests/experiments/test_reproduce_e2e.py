@@ -13,8 +13,10 @@ from piezonav.experiments.runner import reproduce
 
 @pytest.mark.slow
 def test_tiny_reproduce_resumes_and_skips(tmp_path, monkeypatch):
-    tiny = dataclasses.replace(matrix.SCALE["quick"], main_steps=2_000, side_steps=1_000, seeds=(42,),
-                               side_seeds=(42,), learning_rates=(3e-4,), obstacle_counts=(8,), eval_episodes=2)
+    tiny = dataclasses.replace(matrix.SCALE["quick"], main_steps=4_096, side_steps=4_096, seeds=(42,),
+                               side_seeds=(42,), ablation_seeds=(42,), robustness=("clean",), learning_rates=(3e-4,),
+                               batch_sizes=(64,), buffer_sizes=(40_000,), obstacle_counts=(8,), eval_episodes=2,
+                               paper_budget_steps=2_048, curve_every=1_024)
     monkeypatch.setitem(matrix.SCALE, "quick", tiny)
     out = tmp_path / "res"
     first = reproduce(out, scale="quick", log=lambda m: None)
@@ -25,5 +27,7 @@ def test_tiny_reproduce_resumes_and_skips(tmp_path, monkeypatch):
     (victim / "eval.json").unlink()
     third = reproduce(out, scale="quick", log=lambda m: None)
     assert sorted(v["status"] for k, v in third.items() if k != "astar").count("done") == 1
+    snap = list((out / "runs").glob("*/eval_at_2048.json"))
+    assert len(snap) == len(list((out / "runs").iterdir()))       # every run also evaluated at the paper's budget
     report = write_report(out, third, sobol_n=16)
     assert "Table 13" in report.read_text() and (out / "report.html").stat().st_size > 10_000

@@ -25,7 +25,6 @@ same run, which is exactly what a 50k-step run would end with), so both budgets 
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 from dataclasses import dataclass, field
@@ -242,7 +241,3 @@ def plan_batches(cells: list[Cell]) -> list[Batch]:
     batches = [Batch(k, rs[0].algo, rs[0].steps, tuple(sorted(rs, key=lambda r: r.key))) for k, rs in groups.items()]
     return sorted(batches, key=lambda b: (-b.steps * len(b.runs), b.key))
 
-
-def replace_scale(scale: str, **changes) -> Scale:
-    """A copy of ``SCALE[scale]`` with ``changes`` (for tests and benchmarks)."""
-    return dataclasses.replace(SCALE[scale], **changes)

@@ -109,7 +109,11 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
     params = [_env_and_params(batch.algo, r.env)[1] for r in batch.runs]
     seeds = [r.seed for r in batch.runs]
     cfgs = [runner.config_from_dict(mod.Config, r.agent) for r in batch.runs]
-    snaps = tuple(s for s in snapshot_steps if s < batch.steps)
+    # a snapshot sits on a curve-window boundary: the requested step count, or the last boundary before it
+    # (PPO's windows are whole 2,048-step rollouts: 49,152 for 50,000)
+    window = runner.make_schedule(mod, cfgs[0], batch.steps, curve_every, checkpoint_every).window_steps
+    snap_at = {s: (s // window) * window for s in snapshot_steps if window <= s < batch.steps}
+    snaps = tuple(sorted(set(snap_at.values())))
     ckpt = out / "batches" / batch.key / "checkpoint.npz"
     _write_json(ckpt.parent / "batch.json", {"algo": batch.algo, "steps": batch.steps,
                                               "runs": [r.key for r in batch.runs]})
@@ -121,6 +125,7 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
     for s in snaps:
         evals[s] = runner.evaluate(batch.algo, result.config, env, result.snapshots[s], params, seeds,
                                    episodes=eval_episodes)
+        evals[s]["policy_steps"] = np.full((len(seeds),), s)
     curves = result.curves()
     policy = result.policy_params()
     for i, r in enumerate(batch.runs):
@@ -130,9 +135,8 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
         _write_json(d / "curves.json", {k: np.asarray(v)[i] if np.ndim(v) == 2 else v for k, v in curves.items()})
         save_policy(str(d / "policy.npz"), Policy(r.algo, cfgs[i], EnvSpec.of(env),
                                                   jax.tree.map(lambda x, i=i: np.asarray(x[i]), policy)))
-        for s, stats in evals.items():
-            if s is not None:
-                _write_json(d / snapshot_eval_name(s), {k: np.asarray(v)[i] for k, v in stats.items()})
+        for requested, s in snap_at.items():
+            _write_json(d / snapshot_eval_name(requested), {k: np.asarray(v)[i] for k, v in evals[s].items()})
         _write_json(d / "eval.json", {k: np.asarray(v)[i] for k, v in evals[None].items()})   # last: marks done
     shutil.rmtree(ckpt.parent)
     return "done"
@@ -155,27 +159,28 @@ def run_astar(out: str | Path, seeds: tuple[int, ...], episodes: int) -> None:
 
 
 def reproduce(out: str | Path, scale: str = "full", executor: str = "local", address: str | None = None,
-              log: Callable[[str], None] = print, progress_factory=None) -> dict:
-    """Run every unfinished batch of the matrix at ``scale``; returns timing per batch."""
+              log: Callable[[str], None] = print, progress_factory=None, agent_preset: str = "default",
+              workers: int | None = None) -> dict:
+    """Run every unfinished batch of the matrix at ``scale``; returns timing per batch.
 
+    ``workers``: training processes per batch with the local executor (default one per core).
+    """
     require_choice("executor", executor, EXECUTORS)
-    from piezonav.experiments.matrix import SCALE
-
     out = Path(out)
-    cells = experiment_matrix(scale)
+    cells = experiment_matrix(scale, agent_preset)
     batches = plan_batches(cells)
-    prepare_results_dir(out, manifest_for(scale, cells, batches))
+    prepare_results_dir(out, manifest_for(scale, cells, batches, agent_preset))
     s = SCALE[scale]
-    curve_every = max(1_000, min(b.steps for b in batches) // 25)
+    snaps = (s.paper_budget_steps,)
     timings = {}
     if executor == "ray":
-        timings = _run_ray(out, batches, s.eval_episodes, curve_every, address, log)
+        timings = _run_ray(out, batches, s.eval_episodes, s.curve_every, snaps, address, log)
     else:
         for i, b in enumerate(batches):
             t0 = time.perf_counter()
-            name = f"[{i + 1}/{len(batches)}] {b.algo} {b.agent or 'default'} × {len(b.runs)} runs × {b.steps:,} steps"
+            name = f"[{i + 1}/{len(batches)}] {b.describe()}"
             prog = progress_factory(name) if progress_factory else None
-            status = run_batch(out, b, s.eval_episodes, curve_every, prog)
+            status = run_batch(out, b, s.eval_episodes, s.curve_every, prog, snapshot_steps=snaps, workers=workers)
             timings[b.key] = {"status": status, "seconds": time.perf_counter() - t0, "algo": b.algo,
                               "runs": len(b.runs), "steps": b.steps}
             log(f"{name}: {status} in {timings[b.key]['seconds']:.0f} s")
@@ -196,7 +201,8 @@ def _run_ray(out: Path, batches: list[Batch], eval_episodes: int, curve_every: i
         ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
     task = ray.remote(run_batch)
     t0 = time.perf_counter()
-    refs = {b.key: task.remote(str(out), b, eval_episodes, curve_every, snapshot_steps=snaps) for b in batches}
+    # Ray runs batches in parallel; each task trains in its own process (workers=1), not in pinned sub-workers
+    refs = {b.key: task.remote(str(out), b, eval_episodes, curve_every, snapshot_steps=snaps, workers=1) for b in batches}
     timings = {}
     for key, ref in refs.items():
         timings[key] = {"status": ray.get(ref), "seconds": time.perf_counter() - t0}
