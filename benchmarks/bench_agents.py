@@ -65,9 +65,9 @@ def bench_ours(algo: str, steps: int, seeds, episodes: int, preset: str = "defau
             "seeds": len(seeds), "wall_s": wall,
             "wall_per_seed_s": wall / len(seeds), "steady_per_seed_s": steady / len(seeds),
             "first_chunk_s_incl_compile": t1 - t0, "devices": jax.local_device_count(),
-            "eval_success_per_seed": [r["success_rate"] for r in summ["per_seed"]],
-            "eval_battery_used_pct_per_seed": [r.get("battery_used_pct_mean") for r in summ["per_seed"]],
-            "eval_success_mean": summ["mean"]["success_rate"], "random_success_per_seed": rnd,
+            "eval_success_per_seed": [r["success"] for r in summ["per_seed"]],
+            "eval_battery_used_pct_per_seed": [r.get("battery_used_pct") for r in summ["per_seed"]],
+            "eval_success_mean": summ["mean"]["success"], "random_success_per_seed": rnd,
             "last_curve_success": np.nanmean(res.curves()["success"][:, -1]).item()}
 
 

@@ -202,3 +202,32 @@ def eval_step_key(episode_key, t):
     import jax
 
     return jax.random.fold_in(episode_key, t)
+
+
+# ── metrics: one naming scheme for every machine-readable output ────────────────────────────────────
+#
+# Per-episode statistics keep the env's ``info`` names and units (``success``, ``crash``, ``out_of_bounds``,
+# ``depleted`` as 0/1; ``battery_used_pct`` in %; ``harvested_energy_j`` in J; ``episode_return``;
+# ``climb_fraction`` in 0–1; ``steps``; ``path_length_m``). A seed's summary is the mean of each over its
+# evaluation episodes, under the same name (so ``success`` is the success *rate*, 0–1). Across seeds:
+# ``{"per_seed": [...], "mean": {name: …}, "std": {name: …}}`` with the sample standard deviation (ddof 1;
+# 0 for a single seed). Percent and mJ appear only in printed tables and the reports.
+
+
+def episode_means(per_episode: dict, seed: int) -> dict:
+    """One seed's summary: ``seed``, ``episodes`` and the mean of every per-episode statistic."""
+    arrays = {k: np.asarray(v, float) for k, v in per_episode.items()}
+    n = len(next(iter(arrays.values())))
+    return {"seed": int(seed), "episodes": int(n), **{k: float(np.mean(v)) for k, v in arrays.items()}}
+
+
+def across_seeds(per_seed: Sequence[dict]) -> dict:
+    """``{"per_seed", "mean", "std"}`` over seed summaries (sample std, ddof 1; NaN entries ignored)."""
+    keys = [k for k in per_seed[0] if k not in ("seed", "episodes")]
+    mean, std = {}, {}
+    for k in keys:
+        v = np.asarray([r[k] for r in per_seed], float)
+        v = v[np.isfinite(v)]
+        mean[k] = float(np.mean(v)) if v.size else float("nan")
+        std[k] = float(np.std(v, ddof=1)) if v.size > 1 else 0.0
+    return {"per_seed": list(per_seed), "mean": mean, "std": std}

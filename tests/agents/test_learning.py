@@ -51,6 +51,6 @@ def test_nav_env_train_and_evaluate_through_cli(tmp_path, capsys, algo):
             "--noise", "0.05", "--reward-mode", "no_energy", "--out", out, "--json"]
     assert main(args) == 0
     m = json.loads(capsys.readouterr().out)
-    assert {"success_rate", "battery_used_pct_mean", "harvested_energy_j_mean"} <= set(m["mean"])
+    assert {"success", "battery_used_pct", "harvested_energy_j"} <= set(m["mean"]) and set(m["mean"]) == set(m["std"])
     assert main(["evaluate", out, "--episodes", "4", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["per_seed"] == m["per_seed"]

@@ -127,7 +127,9 @@ def test_evaluation_deterministic_and_offset():
     assert a["episode_return"].shape == (2, 6)
     np.testing.assert_array_equal(a["episode_return"], b["episode_return"])
     s = runner.summarize_evaluation(a, res.seeds)
-    assert [r["seed"] for r in s["per_seed"]] == [1, 2] and "success_rate" in s["mean"]
+    assert [r["seed"] for r in s["per_seed"]] == [1, 2] and "success" in s["mean"]
+    v = [r["episode_return"] for r in s["per_seed"]]
+    assert s["std"]["episode_return"] == pytest.approx(float(np.std(v, ddof=1)))    # sample std
 
 
 @pytest.mark.parametrize("algo", ["sac", "ppo", "dqn"])

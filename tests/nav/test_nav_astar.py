@@ -82,8 +82,9 @@ def test_evaluate_is_deterministic_and_uses_eval_keys(evaluated):
     again = A.evaluate_seed(42, 6, p)
     for k in A.METRIC_KEYS:
         np.testing.assert_array_equal(out[k], again[k])
-    summary = A.summarize(out)
-    assert 0 <= summary["success_pct"] <= 100 and summary["episodes"] == 6
+    summary = A.summarize(out, 42)
+    assert 0 <= summary["success"] <= 1 and summary["episodes"] == 6 and summary["seed"] == 42
+    assert summary["success"] == pytest.approx(float(np.mean(out["success"])))
 
 
 def test_cli_baseline_astar_json(capsys):
@@ -92,7 +93,9 @@ def test_cli_baseline_astar_json(capsys):
     assert rc == 0
     data = json.loads(capsys.readouterr().out)
     assert [r["seed"] for r in data["per_seed"]] == [1, 2]
-    assert set(data["mean_std"]["success_pct"]) == {"mean", "std"}
+    assert set(data["mean"]) == set(data["std"]) and "success" in data["mean"]
+    v = [r["success"] for r in data["per_seed"]]
+    assert data["std"]["success"] == pytest.approx(float(np.std(v, ddof=1)))      # sample std everywhere
     assert data["episodes_per_seed"] == 6
 
 
@@ -110,6 +113,6 @@ def test_cli_table_and_bad_input(capsys):
 def test_full_protocol_five_seeds_forty_episodes():
     # the reported figure: 5 seeds × 40 evaluation episodes on the default 8-obstacle world
     res = A.evaluate([42, 123, 456, 789, 1011], 40, mk())
-    assert res["mean_std"]["success_pct"]["mean"] >= 95.0
-    assert 5.0 < res["mean_std"]["battery_used_pct"]["mean"] < 40.0
+    assert res["mean"]["success"] >= 0.95
+    assert 5.0 < res["mean"]["battery_used_pct"] < 40.0
     assert len(res["per_seed"]) == 5

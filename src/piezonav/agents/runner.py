@@ -52,7 +52,7 @@ import numpy as np
 
 from piezonav.agents import dqn, ppo, sac
 from piezonav.agents.common import EPISODE_STAT_KEYS, config_from_dict, read_npz_record
-from piezonav.util import atomic_write_bytes, eval_episode_keys, eval_step_key, jsonable
+from piezonav.util import across_seeds, atomic_write_bytes, episode_means, eval_episode_keys, eval_step_key, jsonable
 
 ALGORITHMS = {"dqn": dqn, "ppo": ppo, "sac": sac}
 PRESET_NAMES = ("default", "paper")
@@ -609,17 +609,6 @@ def evaluate(algo: str, cfg, env, policy_params, env_params, seeds: Sequence[int
 
 
 def summarize_evaluation(stats: dict, seeds: Sequence[int]) -> dict:
-    """Per-seed means of the evaluation statistics, plus mean and sample std (ddof 1) across seeds."""
-    per_seed = []
-    for i, s in enumerate(seeds):
-        row = {"seed": int(s), "episodes": int(stats["episode_return"].shape[1])}
-        for k, v in stats.items():
-            name = {"success": "success_rate", "crash": "crash_rate", "out_of_bounds": "out_of_bounds_rate",
-                    "depleted": "depleted_rate"}.get(k, f"{k}_mean")
-            row[name] = float(np.mean(v[i]))
-        per_seed.append(row)
-    keys = [k for k in per_seed[0] if k not in ("seed", "episodes")]
-    return {"per_seed": per_seed,
-            "mean": {k: float(np.mean([r[k] for r in per_seed])) for k in keys},
-            "std": {k: float(np.std([r[k] for r in per_seed], ddof=1)) if len(per_seed) > 1 else 0.0
-                    for k in keys}}
+    """Per-seed means of the evaluation statistics and their mean and sample std across seeds
+    (the metric scheme of :mod:`piezonav.util`: env ``info`` names, ``success`` as a rate 0–1)."""
+    return across_seeds([episode_means({k: v[i] for k, v in stats.items()}, s) for i, s in enumerate(seeds)])

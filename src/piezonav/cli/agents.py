@@ -190,9 +190,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-_COLUMNS = (("success_rate", "success_%", 100.0), ("battery_used_pct_mean", "battery_used_%", 1.0),
-            ("episode_return_mean", "return", 1.0), ("steps_mean", "steps", 1.0),
-            ("crash_rate", "crash_%", 100.0), ("harvested_energy_j_mean", "harvest_mJ", 1e3))
+_COLUMNS = (("success", "success_%", 100.0), ("battery_used_pct", "battery_used_%", 1.0),
+            ("episode_return", "return", 1.0), ("steps", "steps", 1.0),
+            ("crash", "crash_%", 100.0), ("harvested_energy_j", "harvest_mJ", 1e3))
 
 
 def _print_metrics(metrics: dict, as_json: bool) -> None:
@@ -202,7 +202,7 @@ def _print_metrics(metrics: dict, as_json: bool) -> None:
     cols = [c for c in _COLUMNS if c[0] in metrics["mean"]]
     rows = [[r["seed"], *[r[k] * s for k, _, s in cols]] for r in metrics["per_seed"]]
     rows.append(["mean", *[metrics["mean"][k] * s for k, _, s in cols]])
-    rows.append(["std", *[metrics["std"][k] * s for k, _, s in cols]])
+    rows.append(["std (ddof 1)", *[metrics["std"][k] * s for k, _, s in cols]])
     print(f"{metrics['algo']}: {metrics['episodes_per_seed']} deterministic episodes per seed "
           f"(env seeds + {metrics['eval_seed_offset']}), after {metrics['steps']:,} steps")
     print(format_table(["seed", *[h for _, h, _ in cols]], rows, floatfmt=".2f"))

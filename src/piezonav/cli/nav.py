@@ -74,14 +74,14 @@ def cmd_astar(args: argparse.Namespace) -> int:
         elapsed = time.perf_counter() - t0
         eta = elapsed / (i + 1) * (n - i - 1)
         print(
-            f"[{i + 1}/{n}] seed {summary['seed']}: success {summary['success_pct']:.1f} %  "
+            f"[{i + 1}/{n}] seed {summary['seed']}: success {100 * summary['success']:.1f} %  "
             f"(elapsed {elapsed:.0f} s, eta {eta:.0f} s)",
             file=sys.stderr,
             flush=True,
         )
 
     result = astar_pid.evaluate(args.seeds, args.episodes, params, astar_pid.AStarPIDConfig(), on_seed=progress)
-    per_seed, agg = result["per_seed"], result["mean_std"]
+    per_seed, mean, std = result["per_seed"], result["mean"], result["std"]
     if args.json:
         print_json(
             {
@@ -91,7 +91,8 @@ def cmd_astar(args: argparse.Namespace) -> int:
                 "env_overrides": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in overrides.items()},
                 "config": result["config"],
                 "per_seed": per_seed,
-                "mean_std": agg,
+                "mean": mean,
+                "std": std,
             }
         )
         return 0
@@ -99,29 +100,29 @@ def cmd_astar(args: argparse.Namespace) -> int:
     rows = [
         [
             r["seed"],
-            f"{r['success_pct']:.1f}",
-            f"{r['crash_pct']:.1f}",
-            f"{r['out_of_bounds_pct']:.1f}",
-            f"{r['truncated_pct'] + r['depleted_pct']:.1f}",
+            f"{100 * r['success']:.1f}",
+            f"{100 * r['crash']:.1f}",
+            f"{100 * r['out_of_bounds']:.1f}",
+            f"{100 * (r['truncated'] + r['depleted']):.1f}",
             f"{r['battery_used_pct']:.2f}",
-            f"{r['reward']:.1f}",
+            f"{r['episode_return']:.1f}",
             f"{r['steps']:.1f}",
         ]
         for r in per_seed
     ]
 
-    def ms(k: str, fmt: str) -> str:
-        return f"{agg[k]['mean']:{fmt}} ± {agg[k]['std']:{fmt}}"
+    def ms(k: str, fmt: str, scale: float = 1.0) -> str:
+        return f"{scale * mean[k]:{fmt}} ± {scale * std[k]:{fmt}}"
 
     rows.append(
         [
             "mean ± std",
-            ms("success_pct", ".1f"),
-            ms("crash_pct", ".1f"),
-            ms("out_of_bounds_pct", ".1f"),
+            ms("success", ".1f", 100),
+            ms("crash", ".1f", 100),
+            ms("out_of_bounds", ".1f", 100),
             "",
             ms("battery_used_pct", ".2f"),
-            ms("reward", ".1f"),
+            ms("episode_return", ".1f"),
             ms("steps", ".1f"),
         ]
     )

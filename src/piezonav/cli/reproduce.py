@@ -49,9 +49,9 @@ def register(sub) -> None:
         "reproduce", help="run the paper's experiment matrix and write the report",
         description="Train and evaluate every cell of the paper's Sections 4–5 (resumable: rerun to continue), then "
                     "write report.md and report.html. --json prints: report, html, scale, agent_preset, train_s, "
-                    "report_s, batches (per batch: status, seconds, …) and cells (per cell: algo, steps, seeds, "
-                    "success_pct, success_pct_std, battery_used_pct, battery_used_pct_std, reward, reward_std, "
-                    "per_seed, success_pct_at_paper_budget; std = sample std across seeds).")
+                    "report_s, batches (per batch: status, seconds, …) and cells (per cell: algo, steps, per_seed "
+                    "[{seed, episodes, success, battery_used_pct, episode_return}], mean {…}, std {…} (sample std "
+                    "across seeds), mean_at_paper_budget {…}; success is a rate 0–1, battery in %).")
     p.add_argument("--out", default="results", help="results directory (default results/); rerun to resume")
     p.add_argument("--quick", action="store_true",
                    help="reduced matrix (fewer seeds, steps and conditions; same code paths, every table and figure)")

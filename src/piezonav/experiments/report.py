@@ -550,24 +550,33 @@ def write_report(out: str | Path, timings: dict | None = None, sobol_n: int = 12
 
 
 def cell_table(results: dict) -> dict:
-    """Per-cell success, battery and reward (mean, sample std, per seed), final and at the paper's budget.
+    """Per-cell evaluation in the metric scheme of :mod:`piezonav.util` (``piezonav reproduce --json``).
 
-    Keys (``piezonav reproduce --json``): cell name → ``{"algo", "steps", "seeds", "success_pct",
-    "success_pct_std", "battery_used_pct", "battery_used_pct_std", "reward", "reward_std", "per_seed":
-    [{"seed", "success_pct", "battery_used_pct", "reward"}], "success_pct_at_paper_budget"}``; plus ``astar``.
+    Cell name (and ``astar``) → ``{"algo", "steps", "per_seed": [{"seed", "success", "battery_used_pct",
+    "episode_return"}], "mean": {...}, "std": {...}, "mean_at_paper_budget": {...} | None}``: ``success`` is a
+    rate (0–1), ``battery_used_pct`` in %, std the sample std across seeds; ``mean_at_paper_budget`` is the
+    same for the policy after the paper's budget (``paper_budget_steps`` of the manifest).
     """
-    sums, budget = summaries(results), summaries(results, "eval_paper_budget")
+    from piezonav.experiments.runner import cell_runs
+    from piezonav.util import across_seeds, episode_means
+
+    keys = ("success", "battery_used_pct", "episode_return")
+
+    def table(evals: list[tuple[int, dict]]) -> dict | None:
+        if not evals:
+            return None
+        return across_seeds([episode_means({k: ev[k] for k in keys}, seed) for seed, ev in evals])
+
     out = {}
-    for name, s in sums.items():
-        if not s.get("per_seed"):
+    for name, cell in results["manifest"]["cells"].items():
+        runs = cell_runs(results, name)
+        final = table([(r["run"]["seed"], r["eval"]) for r in runs])
+        if final is None:
             continue
-        cell = results["manifest"]["cells"].get(name, {})
-        row = {"algo": cell.get("algo", "astar"), "steps": cell.get("steps"), "seeds": [p["seed"] for p in s["per_seed"]]}
-        for key, src in (("success_pct", "success_pct"), ("battery_used_pct", "battery_pct"), ("reward", "reward")):
-            row[key], row[f"{key}_std"] = s[src]
-        row["per_seed"] = [{"seed": p["seed"], "success_pct": p["success_pct"], "battery_used_pct": p["battery_pct"],
-                            "reward": p["reward"]} for p in s["per_seed"]]
-        b = budget.get(name, {})
-        row["success_pct_at_paper_budget"] = b["success_pct"][0] if "success_pct" in b else None
-        out[name] = row
+        early = table([(r["run"]["seed"], r["eval_paper_budget"]) for r in runs if r.get("eval_paper_budget")])
+        out[name] = {"algo": cell["algo"], "steps": cell["steps"], **final,
+                     "mean_at_paper_budget": early["mean"] if early else None}
+    astar = table(sorted(results["astar"].items()))
+    if astar:
+        out["astar"] = {"algo": "astar_pid", "steps": None, **astar, "mean_at_paper_budget": None}
     return out

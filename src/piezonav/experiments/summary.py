@@ -11,14 +11,10 @@ import numpy as np
 from piezonav.experiments.runner import cell_runs
 
 
-def seed_metrics(run: dict, which: str = "eval") -> dict | None:
-    """Evaluation means of one run, in report units (%, mJ); ``which``: ``eval`` (final) or
-    ``eval_paper_budget`` (the policy at the paper's budget; None where the run has no such evaluation)."""
-    ev = run.get(which)
-    if ev is None:
-        return None
+def seed_metrics(ev: dict, seed: int) -> dict:
+    """Evaluation means of one seed's episodes ``ev`` (env info names), in report units (%, mJ)."""
     return {
-        "seed": run["run"]["seed"],
+        "seed": int(seed),
         "success_pct": 100 * float(np.mean(ev["success"])),
         "battery_pct": float(np.mean(ev["battery_used_pct"])),
         "reward": float(np.mean(ev["episode_return"])),
@@ -29,36 +25,25 @@ def seed_metrics(run: dict, which: str = "eval") -> dict | None:
     }
 
 
-def _mean_std(values) -> tuple[float, float]:
-    v = np.asarray(values, float)
-    return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0
+def _summary(name: str, per_seed: list[dict]) -> dict:
+    """Per-seed metrics and (mean, sample std) of each across seeds (empty ``per_seed``: nothing finished)."""
+    out = {"cell": name, "per_seed": per_seed}
+    for k in (per_seed[0] if per_seed else ()):
+        if k != "seed":
+            v = np.asarray([p[k] for p in per_seed], float)
+            out[k] = (float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0)
+    return out
 
 
 def cell_summary(results: dict, cell: str, which: str = "eval") -> dict:
-    """Per-seed metrics and mean ± std of a cell (empty ``per_seed`` if it has no finished run)."""
-    per_seed = [m for r in cell_runs(results, cell) if (m := seed_metrics(r, which)) is not None]
-    out = {"cell": cell, "per_seed": per_seed}
-    if per_seed:
-        for k in per_seed[0]:
-            if k != "seed":
-                out[k] = _mean_std([p[k] for p in per_seed])
-    return out
+    """A cell's summary; ``which``: ``eval`` (final policy) or ``eval_paper_budget`` (the policy at the
+    paper's budget; runs without one are left out)."""
+    return _summary(cell, [seed_metrics(r[which], r["run"]["seed"]) for r in cell_runs(results, cell)
+                           if r.get(which) is not None])
 
 
 def astar_summary(results: dict) -> dict:
-    per_seed = []
-    for seed, r in sorted(results["astar"].items()):
-        per_seed.append({"seed": seed, "success_pct": 100 * float(np.mean(r["success"])),
-                         "battery_pct": float(np.mean(r["battery_used_pct"])),
-                         "reward": float(np.mean(r["episode_return"])),
-                         "harvest_mj": 1e3 * float(np.mean(r["harvested_energy_j"])),
-                         "climb_pct": 100 * float(np.mean(r["climb_fraction"]))})
-    out = {"cell": "astar", "per_seed": per_seed}
-    if per_seed:
-        for k in per_seed[0]:
-            if k != "seed":
-                out[k] = _mean_std([p[k] for p in per_seed])
-    return out
+    return _summary("astar", [seed_metrics(r, seed) for seed, r in sorted(results["astar"].items())])
 
 
 def curves(results: dict, cell: str, key: str = "success") -> tuple[np.ndarray, np.ndarray]:

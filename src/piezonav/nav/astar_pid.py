@@ -40,7 +40,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from piezonav.nav.env import DroneNavEnv, EnvParams, EnvState
-from piezonav.util import eval_episode_keys, eval_step_key
+from piezonav.util import across_seeds, episode_means, eval_episode_keys, eval_step_key
 
 METRIC_KEYS = (
     "success",
@@ -379,25 +379,13 @@ def _batched_rollout(env: DroneNavEnv, config: AStarPIDConfig, num_steps: int):
     return _ROLLOUT_CACHE[key]
 
 
-def summarize(per_episode: dict[str, np.ndarray]) -> dict[str, float]:
-    """Per-seed summary: rates in %, means over all episodes (battery also over successes)."""
-    s = per_episode["success"].astype(bool)
-    out = {
-        "episodes": int(len(s)),
-        "success_pct": 100.0 * float(np.mean(s)),
-        "crash_pct": 100.0 * float(np.mean(per_episode["crash"])),
-        "out_of_bounds_pct": 100.0 * float(np.mean(per_episode["out_of_bounds"])),
-        "depleted_pct": 100.0 * float(np.mean(per_episode["depleted"])),
-        "truncated_pct": 100.0 * float(np.mean(per_episode["truncated"])),
-        "battery_used_pct": float(np.mean(per_episode["battery_used_pct"])),
-        "battery_used_success_pct": float(np.mean(per_episode["battery_used_pct"][s])) if s.any() else math.nan,
-        "reward": float(np.mean(per_episode["episode_return"])),
-        "steps": float(np.mean(per_episode["steps"])),
-        "path_length_m": float(np.mean(per_episode["path_length_m"])),
-        "harvested_energy_mj": 1e3 * float(np.mean(per_episode["harvested_energy_j"])),
-        "climb_fraction": float(np.mean(per_episode["climb_fraction"])),
-        "path_found_pct": 100.0 * float(np.mean(per_episode["path_found"])),
-    }
+def summarize(per_episode: dict[str, np.ndarray], seed: int = 0) -> dict[str, float]:
+    """One seed's summary in the metric scheme of :mod:`piezonav.util` (means of the env's episode statistics),
+    plus ``path_found`` (share of episodes with a plan) and ``battery_used_pct_on_success``."""
+    keys = (*METRIC_KEYS, "path_found")
+    out = episode_means({k: per_episode[k] for k in keys}, seed)
+    s = np.asarray(per_episode["success"], bool)
+    out["battery_used_pct_on_success"] = float(np.mean(per_episode["battery_used_pct"][s])) if s.any() else math.nan
     return out
 
 
@@ -408,7 +396,7 @@ def evaluate(
     config: AStarPIDConfig = AStarPIDConfig(),
     on_seed: Callable[[int, dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
-    """Per-seed summaries and mean ± std across seeds (population std, like the paper's ``np.std``).
+    """Per-seed summaries and their mean and sample std across seeds (:func:`piezonav.util.across_seeds`).
 
     ``on_seed(index, summary)`` is called after each seed (progress reporting).
     """
@@ -418,13 +406,7 @@ def evaluate(
         raise ValueError("seeds must not be empty")
     per_seed = []
     for seed in seeds:
-        summary = summarize(evaluate_seed(int(seed), episodes, params, config))
-        per_seed.append({"seed": int(seed), **summary})
+        per_seed.append(summarize(evaluate_seed(int(seed), episodes, params, config), seed))
         if on_seed is not None:
             on_seed(len(per_seed) - 1, per_seed[-1])
-    keys = [k for k in per_seed[0] if k not in ("seed", "episodes")]
-    agg = {}
-    for k in keys:
-        vals = np.array([r[k] for r in per_seed], dtype=float)
-        agg[k] = {"mean": float(np.nanmean(vals)), "std": float(np.nanstd(vals))}
-    return {"config": asdict(config), "episodes_per_seed": episodes, "per_seed": per_seed, "mean_std": agg}
+    return {"config": asdict(config), "episodes_per_seed": episodes, **across_seeds(per_seed)}

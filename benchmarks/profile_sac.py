@@ -1,0 +1,176 @@
+"""Where SAC's training time goes: per-step cost of each piece of one iteration, on one pinned core.
+
+    python benchmarks/profile_sac.py [--runs 3] [--steps 1000] [--json out.json]
+
+Times, on this process pinned to one core with one XLA host device (what a training worker has), the
+per-env-step cost for ``--runs`` vmapped runs (5 seeds on 2 cores = 3 runs on the busier core) of:
+
+* ``iteration``   — one full training iteration (env step + buffer add + update), as in training;
+* ``env step``    — the nav env's auto-resetting step alone (zero action);
+* ``actor + env`` — acting (actor forward, squashed-Gaussian sample) and the env step;
+* ``replay add``  — writing one transition into the 40k ring buffer;
+* ``n-step sample`` — drawing a batch of 64 five-step transitions from a 20k-full buffer;
+* ``update``      — one SAC update (critic, actor, α, Polyak) alone;
+* ``update, no actor`` / ``update, SGD`` — the update without the actor step / with SGD instead of Adam,
+
+each for float32 and bfloat16 matrix products, compile excluded, best of 3. Also the FLOPs of one update
+(XLA's cost analysis) and the achieved rate of its matrix products. Prints a table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+if hasattr(os, "sched_setaffinity"):
+    os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})   # before JAX sizes its thread pool
+
+from piezonav.agents.runner import configure_xla_cpu  # noqa: E402
+
+configure_xla_cpu(1)
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import optax  # noqa: E402
+
+from piezonav.agents import runner, sac  # noqa: E402
+from piezonav.agents.networks import squashed_gaussian, squashed_gaussian_sample  # noqa: E402
+from piezonav.agents.replay import Transition, replay_add, replay_sample_nstep  # noqa: E402
+from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
+
+
+def _state(cfg, env, params, runs: int, fill: int = 20_000):
+    pb = runner.broadcast_env_params(params, runs)
+    st = runner.init_state("sac", [cfg] * runs, env, pb, list(range(runs)))
+    buf = st.buffer.replace(size=jnp.full((runs,), fill, jnp.int32), pos=jnp.full((runs,), fill, jnp.int32))
+    return st.replace(buffer=buf), pb
+
+
+def _time(body, st, pb, steps: int) -> float:
+    """Seconds per env step of ``body(state, env_params, t) -> state`` vmapped over the runs."""
+    step = jax.vmap(body, in_axes=(0, 0, None))
+    f = jax.jit(lambda s, p: jax.lax.scan(lambda c, t: (step(c, p, t), None), s, jnp.arange(steps) + 5_000)[0])
+    copy = lambda: jax.tree.map(jnp.copy, st)  # noqa: E731
+    jax.block_until_ready(f(copy(), pb))
+    best = float("inf")
+    for _ in range(3):
+        s = copy()
+        t0 = time.perf_counter()
+        jax.block_until_ready(f(s, pb))
+        best = min(best, time.perf_counter() - t0)
+    return best / steps
+
+
+def pieces(cfg, env):
+    static = runner.static_config(sac, cfg)
+    actor, critic = sac._nets(static, env)
+
+    def iteration(s, p, t):
+        return sac.iteration(static, env, s, p, t)[0]
+
+    def env_step(s, p, t):
+        key, k = jax.random.split(s.key)
+        obs, es, *_ = env.step(k, s.env_state, jnp.zeros(env.action_size), p)
+        return s.replace(env_state=es, obs=obs, key=key)
+
+    def actor_env(s, p, t):
+        key, k_pi, k_env = jax.random.split(s.key, 3)
+        mean, log_std = sac.actor_dist(s.hp, actor, s.actor_params, s.obs)
+        a, _ = squashed_gaussian_sample(k_pi, mean, log_std)
+        obs, es, *_ = env.step(k_env, s.env_state, a, p)
+        return s.replace(env_state=es, obs=obs, key=key)
+
+    def add(s, p, t):
+        tr = Transition(obs=s.obs, action=jnp.zeros(env.action_size), reward=jnp.float32(0), next_obs=s.obs,
+                        terminated=jnp.float32(0), done=jnp.float32(0))
+        return s.replace(buffer=replay_add(s.buffer, tr), obs=s.obs + 1e-3)
+
+    def sample(s, p, t):
+        key, k = jax.random.split(s.key)
+        b = replay_sample_nstep(s.buffer, k, static.batch_size, static.max_n_step, s.hp["gamma"], s.hp["n_step"])
+        return s.replace(key=key, obs=s.obs + 1e-9 * (jnp.sum(b.obs) + jnp.sum(b.next_obs) + jnp.sum(b.reward)))
+
+    def update(s, p, t):
+        key, k = jax.random.split(s.key)
+        return sac.update(static, env, s, k).replace(key=key)
+
+    def update_variant(no_actor: bool, sgd: bool):
+        def body(s, p, t):
+            key, k_batch, k_noise = jax.random.split(s.key, 3)
+            b = replay_sample_nstep(s.buffer, k_batch, static.batch_size, static.max_n_step, s.hp["gamma"], s.hp["n_step"])
+            alpha = jnp.exp(s.log_alpha)
+            n_next, n_pi = jax.random.normal(k_noise, (2, static.batch_size, env.action_size))
+            a2, lp2 = squashed_gaussian(*sac.actor_dist(s.hp, actor, s.actor_params, b.next_obs), n_next)
+            y = b.reward + b.discount * (1 - b.terminated) * (jnp.min(sac._twin_q(critic, s.target_params, b.next_obs, a2), 0)
+                                                              - alpha * lp2)
+            y = jax.lax.stop_gradient(y)
+            g = jax.grad(lambda cp: jnp.sum(jnp.mean((sac._twin_q(critic, cp, b.obs, b.action) - y) ** 2, 1)))(s.critic_params)
+            if sgd:
+                cp, copt = jax.tree.map(lambda w, d: w - 3e-4 * d, s.critic_params, g), s.critic_opt
+            else:
+                u, copt = optax.adam(3e-4).update(g, optax.adam(3e-4).init(g), s.critic_params)
+                cp = optax.apply_updates(s.critic_params, u)
+            ap = s.actor_params
+            if not no_actor:
+                def aloss(ap):
+                    a, lp = squashed_gaussian(*sac.actor_dist(s.hp, actor, ap, b.obs), n_pi)
+                    return jnp.mean(alpha * lp - jnp.min(sac._twin_q(critic, cp, b.obs, a), 0))
+                ga = jax.grad(aloss)(ap)
+                ap = jax.tree.map(lambda w, d: w - 3e-4 * d, ap, ga) if sgd else optax.apply_updates(
+                    ap, optax.adam(3e-4).update(ga, optax.adam(3e-4).init(ga), ap)[0])
+            tp = optax.incremental_update(cp, s.target_params, 0.005)
+            return s.replace(key=key, critic_params=cp, actor_params=ap, target_params=tp)
+        return body
+
+    return {"iteration": iteration, "env step": env_step, "actor + env": actor_env, "replay add": add,
+            "n-step sample": sample, "update": update, "update, no actor": update_variant(True, False),
+            "update, SGD": update_variant(False, True)}
+
+
+def update_flops(cfg, env, params) -> float:
+    st, _ = _state(cfg, env, params, 1)
+    one = jax.tree.map(lambda x: x[0], st)
+    static = runner.static_config(sac, cfg)
+    ca = jax.jit(lambda s, k: sac.update(static, env, s, k)).lower(one, jax.random.PRNGKey(0)).compile().cost_analysis()
+    ca = ca[0] if isinstance(ca, list) else ca
+    return float(ca["flops"])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--steps", type=int, default=1_000)
+    ap.add_argument("--json")
+    args = ap.parse_args(argv)
+    env, params = DroneNavEnv(), make_params()
+    out = {"runs": args.runs, "steps": args.steps, "us_per_step": {}}
+    for dtype in ("float32", "bfloat16"):
+        cfg = runner.make_config("sac", {"n_step": 5, "matmul_dtype": dtype}, preset="paper")
+        st, pb = _state(cfg, env, params, args.runs)
+        for name, body in pieces(cfg, env).items():
+            us = 1e6 * _time(body, st, pb, args.steps)
+            out["us_per_step"].setdefault(name, {})[dtype] = us
+            print(f"{name:18s} {dtype:9s} {us:8.1f} µs per step ({args.runs} runs)", file=sys.stderr, flush=True)
+    flops = update_flops(runner.make_config("sac", {"n_step": 5}, preset="paper"), env, params)
+    out["update_mflop"] = flops / 1e6
+    print(f"\nSAC on one pinned core, {args.runs} runs vmapped, µs per env step (all runs); one update = "
+          f"{flops / 1e6:.1f} MFLOP per run")
+    print(f"{'piece':<18} {'float32':>9} {'bfloat16':>9}")
+    for name, v in out["us_per_step"].items():
+        print(f"{name:<18} {v['float32']:>9.0f} {v['bfloat16']:>9.0f}")
+    it = out["us_per_step"]["iteration"]
+    for dtype in ("float32", "bfloat16"):
+        total = it[dtype] * 200_000 / 1e6
+        print(f"{dtype}: iteration × 200k = {total:.0f} s for these {args.runs} runs; with 5 seeds split 3 + 2 over "
+              f"2 cores the busier core has 3 runs, so ≈ {total * 3 / args.runs / 5:.1f} s per seed (compile excluded)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
