@@ -54,3 +54,8 @@ def test_nav_env_train_and_evaluate_through_cli(tmp_path, capsys, algo):
     assert {"success", "battery_used_pct", "harvested_energy_j"} <= set(m["mean"]) and set(m["mean"]) == set(m["std"])
     assert main(["evaluate", out, "--episodes", "4", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["per_seed"] == m["per_seed"]
+    pytest.importorskip("tensorboardX")          # CI installs the `tensorboard` extra for the slow tests
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    ea = EventAccumulator(f"{out}/tb/seed_1")
+    ea.Reload()
+    assert [e.step for e in ea.Scalars("train/success")] == [2048, 4096]

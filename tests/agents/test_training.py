@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 
 import jax
@@ -169,6 +170,8 @@ def test_run_dir_train_resume_skip_and_refusals(tmp_path):
     rows = open(os.path.join(run, "progress.csv")).read().splitlines()
     assert rows[0].split(",") == list(rundir.PROGRESS_COLUMNS) and len(rows) == 1 + 2 * 6   # 2 seeds × 6 points
     assert [int(r.split(",")[1]) for r in rows[1:7]] == [32, 64, 96, 128, 160, 192]
+    if importlib.util.find_spec("tensorboardX"):     # the optional `tensorboard` extra
+        assert sorted(os.listdir(os.path.join(run, "tb"))) == ["seed_1", "seed_2"]
     assert rundir.train_run(run, "sac", env, env.default_params(), [1, 2], 192, cfg, **kw)["status"] == "done"
     with pytest.raises(ValueError, match="different run"):
         rundir.train_run(run, "sac", env, env.default_params(), [1, 3], 192, cfg, **kw)

@@ -135,9 +135,9 @@ class CurveWriter:
             for j, s in enumerate(c["env_steps"]):
                 if s <= self.tb_written:
                     continue
-                for k in CURVE_STATS:
+                for k, column in zip(CURVE_STATS, PROGRESS_COLUMNS[3:], strict=False):
                     if k in c and np.isfinite(c[k][i, j]):
-                        self._tb[seed].add_scalar(f"train/{k}", float(c[k][i, j]), int(s))
+                        self._tb[seed].add_scalar(f"train/{column}", float(c[k][i, j]), int(s))
             self._tb[seed].flush()
         self.tb_written = int(c["env_steps"][-1]) if len(c["env_steps"]) else self.tb_written
 

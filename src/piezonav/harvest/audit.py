@@ -34,7 +34,8 @@ def section2_findings(study: Study) -> list[dict]:
             + " %",
             "evidence": f"The FE column is reproduced to every printed digit, but the 'analytical' column is not the closed form "
             f"of the stated beam (up to {worst:.2f} % off). The true FE error grows with mode number, as it must "
-            "for a fixed mesh, from 1e-4 % to 0.54 % — not the printed non-monotonic 0.03–0.15 %.",
+            f"for a fixed mesh, from {modes[0]['error_pct']:.0e} % to {modes[-1]['error_pct']:.2f} % — not the printed "
+            f"non-monotonic {min(pv['table4']['error_pct'])}–{max(pv['table4']['error_pct'])} %.",
         }
     )
 
@@ -59,8 +60,9 @@ def section2_findings(study: Study) -> list[dict]:
             + ", ".join(f"{r['sdof_daf']:.3f}" for r in rows)
             + "; U_tip/U_static: "
             + ", ".join(f"{r['dynamic_amplification']:.4f}" for r in rows),
-            "evidence": "The first two values are the single-mode 1/|1 − r²|; the third (0.097) matches neither that formula "
-            "(0.038) nor the FE ratio (0.047).",
+            "evidence": "The first two values are the single-mode 1/|1 − r²|; the third "
+            f"({pv['table5'][rows[2]['condition']]['daf']:.3f}) matches neither that formula ({rows[2]['sdof_daf']:.3f}) "
+            f"nor the FE ratio ({rows[2]['dynamic_amplification']:.3f}).",
         }
     )
     f_ratio = (9000 / 5200) ** 2
@@ -69,7 +71,8 @@ def section2_findings(study: Study) -> list[dict]:
             "item": "§2.3 force ratio max throttle / hover",
             "paper": f"≈ {pv['section2_3']['max_to_hover_force_ratio']:g}×",
             "ours": f"(9000/5200)² = {f_ratio:.2f}×",
-            "evidence": "F ∝ ω², so the ratio is the square of the speed ratio: 3×, not 9×. Table 2's own forces give "
+            "evidence": f"F ∝ ω², so the ratio is the square of the speed ratio: {f_ratio:.1f}×, not "
+            f"{pv['section2_3']['max_to_hover_force_ratio']:g}×. Table 2's own forces give "
             f"{pv['table2']['max_throttle']['force_mn'] / pv['table2']['hover']['force_mn']:.2f}×.",
         }
     )
@@ -110,13 +113,16 @@ def section2_findings(study: Study) -> list[dict]:
         }
     )
     x5, x3 = 0.05, 0.15
+    arm_len = study.base.arm.length_m
+    patch_len = study.spec_for("P3").patch.length_m
     out.append(
         {
             "item": "Table 6 P5 vs P3",
             "paper": f"P5 {t6['P5']['average']} mW < P3 {t6['P3']['average']} mW",
             "ours": f"the paper's formula gives P5/P3 = ((1 − {x5})/(1 − {x3}))² = {((1 - x5) / (1 - x3)) ** 2:.3f}",
             "evidence": "Curvature of a cantilever is largest at the clamp, so by the paper's formula P5 (5 % span) must beat P3 "
-            "(15 %). A 50 mm patch also cannot be centred at 12.25 mm without entering the hub.",
+            f"(15 %). A {patch_len * 1e3:.0f} mm patch also cannot be centred at {x5 * arm_len * 1e3:.2f} mm without "
+            "entering the hub.",
         }
     )
     out.append(
