@@ -80,6 +80,7 @@ def train_variants(algo: str, variants: list[tuple[str, dict]], seeds: list[int]
         res = runner.train(algo, env, params, run_seeds, steps, run_cfgs, workers=workers)
         train_s = time.perf_counter() - t0
         ev = runner.evaluate(algo, res.config, env, res.policy_params(), params, run_seeds, episodes=episodes)
+        curves = res.curves()
         for k, name in enumerate(names):
             sl = slice(k * len(seeds), (k + 1) * len(seeds))
             succ = 100.0 * np.mean(ev["success"][sl], axis=1)
@@ -89,6 +90,8 @@ def train_variants(algo: str, variants: list[tuple[str, dict]], seeds: list[int]
                          "iqm_ci95": [lo, hi], "mean_success_pct": float(np.mean(succ)),
                          "battery_used_pct": np.mean(ev["battery_used_pct"][sl], axis=1).tolist(),
                          "return": np.mean(ev["episode_return"][sl], axis=1).tolist(),
+                         "training_success_curve": {"env_steps": curves["env_steps"].tolist(),
+                                                    "mean_over_seeds": np.nanmean(curves["success"][sl], axis=0).tolist()},
                          "batch_runs": len(run_seeds), "batch_train_s": train_s}
         print(f"[{algo}] trained {', '.join(names)} ({len(run_seeds)} runs) in {train_s:.0f} s", file=sys.stderr,
               flush=True)

@@ -399,7 +399,7 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
                      f"{se[p]['steps_to_50']:,}", f"{e['auc']:.3f}" if e["auc"] is not None else "—", se[p]["auc"], ratio,
                      se[p]["vs_dqn"] or "—"])
     md.append(md_table(["algorithm", "steps to 50 % SR ours", "paper", "AUC ours", "paper", "vs DQN ours", "paper"], rows))
-    md += ["", "Steps to 50 % and AUC come from the seed-mean *training* success curve (stochastic policy, exploration "
+    md += ["", "Steps to 50 % and AUC come from the seed-mean training success curve (stochastic policy, exploration "
            "included); AUC = its mean over training (0–1). \"vs DQN\" = DQN's steps to 50 % divided by the algorithm's.",
            "", f"![Figure 1]({figs['fig1']})", ""]
 

@@ -1,0 +1,77 @@
+"""How fast the default agents learn the nav env: evaluation success against training steps.
+
+    python benchmarks/learning_speed.py [--algos sac,dqn,ppo] [--seeds 42,123] [--steps 150000] [--every 10000]
+
+Trains each algorithm's ``default`` preset (``--preset paper`` for Table 9's) on the reproduction's main
+env (energy-aware reward, no harvest bonus, 8 obstacles) and evaluates the policy every ``--every`` steps
+(snapshots of the same run) on ``--episodes`` deterministic episodes per seed. This is the measurement
+behind the quick reproduction's budget (``piezonav.experiments.matrix.SCALE["quick"]``): the smallest step
+count where SAC and DQN are reliably past 80 % success. Prints one row per snapshot; ``--json`` writes them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from piezonav.agents.runner import enable_cpu_devices
+
+enable_cpu_devices()
+
+import numpy as np  # noqa: E402
+
+from piezonav.agents import runner  # noqa: E402
+from piezonav.experiments.matrix import ENERGY  # noqa: E402
+from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
+
+
+def learning_curve(algo: str, seeds: list[int], steps: int, every: int, episodes: int, preset: str) -> dict:
+    env, params = DroneNavEnv(discrete=algo == "dqn"), make_params(**ENERGY)
+    cfg = runner.make_config(algo, preset=preset)
+    curve_every = every if algo != "ppo" else 2_048 * max(1, round(every / 2_048))
+    snaps = tuple(range(curve_every, steps, curve_every))
+    t0 = time.perf_counter()
+    res = runner.train(algo, env, params, seeds, steps, cfg, curve_every=curve_every, checkpoint_every=steps,
+                       workers=runner.default_workers(), snapshot_steps=snaps)
+    train_s = time.perf_counter() - t0
+    points = {**res.snapshots, res.steps_done: res.policy_params()}
+    rows = []
+    for s in sorted(points):
+        ev = runner.evaluate(algo, res.config, env, points[s], params, seeds, episodes=episodes)
+        rows.append({"steps": int(s), "success_per_seed": np.mean(ev["success"], axis=1).tolist(),
+                     "battery_used_pct": float(np.mean(ev["battery_used_pct"]))})
+    return {"algo": algo, "preset": preset, "seeds": seeds, "train_s": train_s, "points": rows}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--algos", default="sac,dqn,ppo")
+    ap.add_argument("--seeds", default="42,123")
+    ap.add_argument("--steps", type=int, default=150_000)
+    ap.add_argument("--every", type=int, default=10_000)
+    ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("--preset", default="default", choices=runner.PRESET_NAMES)
+    ap.add_argument("--json")
+    args = ap.parse_args(argv)
+    seeds = [int(s) for s in args.seeds.split(",")]
+    out = []
+    for algo in args.algos.split(","):
+        r = learning_curve(algo, seeds, args.steps, args.every, args.episodes, args.preset)
+        out.append(r)
+        print(f"\n{algo.upper()} ({args.preset} preset), seeds {seeds}, trained {r['train_s']:.0f} s "
+              f"(incl. compile and snapshot copies)")
+        print(f"{'steps':>8} {'success per seed (%)':>24} {'mean':>6}")
+        for p in r["points"]:
+            s = p["success_per_seed"]
+            print(f"{p['steps']:>8,} {' / '.join(f'{100 * v:5.1f}' for v in s):>24} {100 * np.mean(s):6.1f}")
+        sys.stdout.flush()
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
