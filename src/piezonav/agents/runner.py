@@ -368,7 +368,8 @@ def train(algo: str, env, env_params, seeds: Sequence[int], total_steps: int, co
     else:
         if result.state is None:
             result.state = init_state_in_groups(algo, cfgs, env, params_b, seeds)
-        _train_in_process(result, env, params_b, max_chunks, after_chunk)
+        _train_in_process(result, env, params_b, max_chunks, after_chunk,
+                          group_size=GROUP_SIZE if jax.local_device_count() == 1 else None)
     return result
 
 
@@ -377,21 +378,32 @@ def _merge_logs(result: TrainResult, logs: dict) -> None:
         k: np.concatenate([result.curve_sums[k], logs[k]], axis=1) for k in logs}
 
 
-def _train_in_process(result: TrainResult, env, params_b, max_chunks, after_chunk) -> None:
-    """Train ``result`` in this process, its runs sharded over the local devices."""
+def _train_in_process(result: TrainResult, env, params_b, max_chunks, after_chunk, group_size: int | None = None) -> None:
+    """Train ``result`` in this process, its runs sharded over the local devices.
+
+    ``group_size``: run the chunk program on groups of at most this many runs one after the other instead
+    of on all runs at once (each group's networks, optimiser states and replay buffers then stay in the
+    core's cache for the whole chunk; see :data:`GROUP_SIZE`).
+    """
     algo_mod = get_algorithm(result.algo)
     sched = result.schedule
     chunk = _chunk_fn(algo_mod, result.config, env, sched)
     n_runs = len(result.seeds)
-    place = _run_placement(n_runs)
-    params_dev = place(params_b)
+    groups = _split(n_runs, -(-n_runs // group_size)) if group_size else [range(n_runs)]
+    places = [_run_placement(len(g)) for g in groups]
+    params_dev = [pl(jax.tree.map(lambda x, g=g: x[g.start:g.stop], params_b)) for pl, g in zip(places, groups, strict=True)]
     t0, steps0, chunks = time.perf_counter(), result.steps_done, 0
     while not result.finished and (max_chunks is None or chunks < max_chunks):
         n = min(sched.windows_per_chunk, sched.num_windows - result.windows_done,
                 *[s // sched.window_steps - result.windows_done for s in result.snapshot_steps if s > result.steps_done])
-        state, logs = chunk(place(result.state), params_dev, result.steps_done, n)
-        result.state = jax.tree.map(lambda x: x[:n_runs], state)
-        logs = {k: np.asarray(v)[:n_runs] for k, v in logs.items()}
+        states, logs = [], []
+        for g, pl, pd in zip(groups, places, params_dev, strict=True):
+            part = jax.tree.map(lambda x, g=g: x[g.start:g.stop], result.state) if len(groups) > 1 else result.state
+            st, lg = chunk(pl(part), pd, result.steps_done, n)
+            states.append(jax.tree.map(lambda x, k=len(g): x[:k], st))
+            logs.append({k: np.asarray(v)[:len(g)] for k, v in lg.items()})
+        result.state = states[0] if len(states) == 1 else jax.tree.map(lambda *xs: jnp.concatenate(xs), *states)
+        logs = {k: np.concatenate([lg[k] for lg in logs]) for k in logs[0]}
         _merge_logs(result, logs)
         result.windows_done += n
         if result.steps_done in result.snapshot_steps:
@@ -418,6 +430,12 @@ def _run_placement(num_runs: int) -> Callable:
         return jax.device_put(tree, sharding)
 
     return place
+
+
+#: Runs one compiled chunk program trains at once on a core. More runs per program amortise nothing
+#: (the cost is per run) but no longer fit the core's cache: measured per-run cost per env step on the
+#: 2-core machine in benchmarks/README.md ("Runs per program").
+GROUP_SIZE = 4
 
 
 # ── worker processes ────────────────────────────────────────────────────────────────────────────────

@@ -50,7 +50,7 @@ def main(fd: int) -> None:
             send(("chunk", part, r.windows_done, leaves, logs,
                   None if snap is None else [np.asarray(x) for x in jax.tree.leaves(snap)]))
 
-        runner._train_in_process(res, env, params_b, max_chunks, report)
+        runner._train_in_process(res, env, params_b, max_chunks, report, group_size=runner.GROUP_SIZE)
         send(("done", part))
     except Exception as exc:  # noqa: BLE001 — every failure is reported to the parent
         kind = "ValueError" if isinstance(exc, ValueError) else type(exc).__name__
