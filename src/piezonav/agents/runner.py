@@ -400,8 +400,9 @@ def _train_in_process(result: TrainResult, env, params_b, max_chunks, after_chun
         for g, pl, pd in zip(groups, places, params_dev, strict=True):
             part = jax.tree.map(lambda x, g=g: x[g.start:g.stop], result.state) if len(groups) > 1 else result.state
             st, lg = chunk(pl(part), pd, result.steps_done, n)
-            states.append(jax.tree.map(lambda x, k=len(g): x[:k], st))
-            logs.append({k: np.asarray(v)[:len(g)] for k, v in lg.items()})
+            size = len(g)
+            states.append(jax.tree.map(lambda x, size=size: x[:size], st))      # drop the placement's padding
+            logs.append({k: np.asarray(v)[:size] for k, v in lg.items()})
         result.state = states[0] if len(states) == 1 else jax.tree.map(lambda *xs: jnp.concatenate(xs), *states)
         logs = {k: np.concatenate([lg[k] for lg in logs]) for k in logs[0]}
         _merge_logs(result, logs)
