@@ -77,10 +77,12 @@ STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_gra
                  "max_n_step", "matmul_dtype")
 
 #: ``paper``: Table 9 exactly. ``default``: the best configuration measured on the navigation env by
-#: ``benchmarks/study_agents.py`` (table in ``benchmarks/README.md``).
+#: ``benchmarks/study_agents.py`` (5 seeds × 200k, table in ``benchmarks/README.md``): 10-step targets reach
+#: an IQM success of 94.2 % [86.7, 96.7] where the paper's one-step targets reach 3.3 % [0.8, 6.7] (double
+#: DQN does not help: 3.3 % one-step, 80.8 % five-step); bfloat16 products learn as well (94.2 % [86.7, 100]).
 PRESETS = {
     "paper": {},
-    "default": {"n_step": 5, "matmul_dtype": "bfloat16"},
+    "default": {"n_step": 10, "matmul_dtype": "bfloat16"},
 }
 
 

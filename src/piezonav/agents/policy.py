@@ -12,6 +12,7 @@ The ONNX graph is built directly from the weights with the ``onnx`` helper API
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import statistics
 import time
@@ -53,8 +54,11 @@ class Policy:
     params: Any
 
     def __post_init__(self):
+        # The weights are float32 whatever products training used (``matmul_dtype``); a deployed policy
+        # computes in float32, as its ONNX graph does.
         mod = get_algorithm(self.algo)
-        self._act = jax.jit(lambda p, o: mod.deterministic_action(self.config, self.spec, p, o))
+        cfg = dataclasses.replace(self.config, matmul_dtype="float32")
+        self._act = jax.jit(lambda p, o: mod.deterministic_action(cfg, self.spec, p, o))
 
     def act(self, obs) -> np.ndarray:
         """Deterministic action for one observation ``(obs_size,)`` or a batch ``(N, obs_size)``."""

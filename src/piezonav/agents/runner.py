@@ -436,7 +436,7 @@ def _run_placement(num_runs: int) -> Callable:
 #: Runs one compiled chunk program trains at once on a core. More runs per program amortise nothing
 #: (the cost is per run) but no longer fit the core's cache: measured per-run cost per env step on the
 #: 2-core machine in benchmarks/README.md ("Runs per program").
-GROUP_SIZE = 4
+GROUP_SIZE = 6
 
 
 # ── worker processes ────────────────────────────────────────────────────────────────────────────────
