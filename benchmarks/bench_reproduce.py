@@ -11,7 +11,8 @@ then prints:
   and the seconds attributed to it — each run's share of its batch's time (batch seconds / runs), split
   evenly between the experiments that use that run (e.g. a main SAC run also serves the ablation's
   ``full`` mode, Table 10's energy-aware row and the robustness ``clean`` condition);
-* total, training and report seconds, against the 90-minute target for the full scale.
+* total, training and report seconds, against the targets: the full scale end to end within 90 minutes,
+  the quick scale's training within 6 minutes (``TARGET_S``).
 
 ``DIR`` must be new or empty (finished runs in an existing directory are skipped and would not be
 timed). ``--json`` also writes the whole breakdown there.
@@ -30,7 +31,8 @@ from pathlib import Path
 
 from piezonav.experiments.matrix import experiment_matrix, plan_batches
 
-TARGET_S = {"full": 90 * 60, "quick": 10 * 60}
+#: scale → (what is timed, seconds): the full reproduction end to end, the quick one's training.
+TARGET_S = {"full": ("total_s", 90 * 60), "quick": ("train_s", 6 * 60)}
 
 
 def breakdown(scale: str, summary: dict) -> dict:
@@ -80,7 +82,7 @@ def main() -> int:
         return proc.returncode
     summary = json.loads(proc.stdout)
     result = {"scale": args.scale, "command": " ".join(cmd[1:]), "total_s": total, "train_s": summary["train_s"],
-              "report_s": summary["report_s"], "target_s": TARGET_S[args.scale], "load_avg_end": os.getloadavg(),
+              "report_s": summary["report_s"], "target": TARGET_S[args.scale], "load_avg_end": os.getloadavg(),
               "cpu_count": os.cpu_count(), **breakdown(args.scale, summary)}
 
     print(f"\n{'batch':<34} {'algo':<4} {'runs':>4} {'steps/run':>9} {'seconds':>8} {'env steps/s':>11}")
@@ -89,9 +91,10 @@ def main() -> int:
     print(f"\n{'experiment':<16} {'runs':>4} {'seconds':>8}")
     for e, v in sorted(result["experiments"].items(), key=lambda kv: -kv[1]["seconds"]):
         print(f"{e:<16} {v['runs']:>4} {v['seconds']:>8.0f}")
-    verdict = "within" if total <= result["target_s"] else "OVER"
+    timed, target_s = TARGET_S[args.scale]
+    verdict = "within" if result[timed] <= target_s else "OVER"
     print(f"\ntotal {total:.0f} s (training {summary['train_s']:.0f} s, report {summary['report_s']:.0f} s): "
-          f"{verdict} the {result['target_s'] // 60} min target")
+          f"{timed} {verdict} the {target_s // 60} min target")
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2))
     return 0

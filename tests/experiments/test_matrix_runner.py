@@ -78,7 +78,12 @@ def test_cells_use_the_default_preset_unless_asked(full):
 def test_quick_matrix_is_smaller_with_the_same_experiments_and_says_what_it_cuts(full):
     quick = experiment_matrix("quick")
     assert {c.experiment for c in quick} == {c.split("/")[0] for c in full[0]}
-    assert sum(len(c.seeds) * c.steps for c in quick) < 0.1 * sum(len(c.seeds) * c.steps for c in full[0].values())
+    def run_steps(cells):
+        return sum(r.steps for b in plan_batches(cells) for r in b.runs)
+
+    assert run_steps(quick) < 0.125 * run_steps(list(full[0].values()))
+    # one compiled program per algorithm (a static-shape variant would compile its own)
+    assert sorted(b.algo for b in plan_batches(quick)) == ["dqn", "ppo", "sac"]
     assert SCALE["quick"].reduced and not SCALE["full"].reduced
 
 
@@ -180,7 +185,7 @@ def test_report_renders_every_table_from_results(tmp_path):
     html = markdown_to_html(md.replace("![", "[").replace("](x.png)", ""), out)
     assert html.count("<table>") >= 8
     assert 'id="table-11-per-seed-evaluation"' in html and 'href="#table-11-per-seed-evaluation"' in html
-    assert "SR % at 15k (paper's budget)" in md
+    assert "SR % at 50k (paper's budget)" in md
 
 
 def test_markdown_to_html_embeds_images(tmp_path):

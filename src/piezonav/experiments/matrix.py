@@ -20,7 +20,8 @@ this env, ``benchmarks/study_agents.py``) or, with ``agent_preset="paper"``, fro
 Budgets: the paper runs Figures 4–5 (hyperparameters, obstacle density) at 50k steps, where no algorithm
 has learned this env yet; the full matrix runs them at 200k steps (3 seeds, as the paper) and also
 evaluates every run's policy at the paper's 50k steps (:attr:`Scale.paper_budget_steps`, a snapshot of the
-same run, which is exactly what a 50k-step run would end with), so both budgets are reported.
+same run, which is exactly what a 50k-step run would end with), so both budgets are reported. The
+quick matrix gives each algorithm the budget where its default has learned (:data:`SCALE`).
 """
 
 from __future__ import annotations
@@ -101,12 +102,17 @@ def run_key(algo: str, config: dict, env: dict, steps: int, seed: int) -> str:
     return f"{algo}-{steps}-{_digest({'agent': config, 'env': canonical_env(env)})}-s{seed}"
 
 
+def same_steps(steps: int) -> dict[str, int]:
+    """The same step budget for every algorithm."""
+    return dict.fromkeys(ALGOS, steps)
+
+
 @dataclass(frozen=True)
 class Scale:
     """Steps, seeds and sweeps of one matrix size (the paper's, or a reduced one with the same code paths)."""
 
-    main_steps: int
-    side_steps: int                      # hyperparameter sensitivity and obstacle density
+    main_steps: dict[str, int]           # per algorithm: main comparison, ablation, Table 10, robustness
+    side_steps: dict[str, int]           # per algorithm: hyperparameter sensitivity and obstacle density
     seeds: tuple[int, ...]
     side_seeds: tuple[int, ...]          # robustness, hyperparameters, density (paper: 3 seeds)
     robustness: tuple[str, ...]          # conditions, see ROBUSTNESS
@@ -118,6 +124,8 @@ class Scale:
     eval_episodes: int
     paper_budget_steps: int              # the side experiments are also evaluated at this step count
     curve_every: int
+    side_algos: tuple[str, ...] = ALGOS  # algorithms swept in Figures 4–5 (the others: default values only)
+    ablation_modes: tuple[str, ...] = ("full", "no_energy", "no_bat_scale", "standard")   # Figure 2
     reduced: tuple[str, ...] = ()        # what this scale cuts compared to the paper (for the report)
 
 
@@ -125,16 +133,28 @@ class Scale:
 ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.0), "wind_0.5": (0.0, 0.5),
               "noise_5_wind_0.3": (0.05, 0.3)}
 
+#: ``quick`` gives each algorithm the budget where its default preset has learned the main env
+#: (``benchmarks/learning_speed.py``, seeds 42/123: SAC 87.5 % mean evaluation success at 100k, 92.5 % at
+#: 120k; DQN 65 % at 150k, ≥ 80 % from ≈ 180k) and runs every cell of an algorithm at that budget, so each
+#: algorithm trains one compiled program (a batch- or buffer-size variant would compile its own, ≈ 20–40 s).
+#: Its cells are cut to 10 SAC runs (5 per core) so that training fits in 6 minutes on 2 cores
+#: (``benchmarks/bench_reproduce.py --scale quick``).
 SCALE = {
-    "full": Scale(200_000, 200_000, PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS), PAPER_SEEDS,
-                  (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40, 50_000, 5_000),
-    "quick": Scale(60_000, 60_000, PAPER_SEEDS[:2], PAPER_SEEDS[:1], ("clean", "noise_10", "wind_0.5"), PAPER_SEEDS[:1],
-                   (3e-4, 1e-3), (32, 64), (10_000, 40_000), (4, 8, 16), 20, 15_000, 3_000,
-                   reduced=("60k instead of 200k training steps per run, evaluated at 15k in place of the paper's 50k",
-                            "2 seeds in the main comparison (paper: 5), 1 seed in the ablation, robustness, "
-                            "hyperparameter and density cells (paper: 5 / 3)",
-                            "3 of the 5 robustness conditions, 2 values per hyperparameter (paper: 3), "
-                            "3 of the 4 obstacle counts",
+    "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
+                  PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,
+                  50_000, 5_000),
+    "quick": Scale({"sac": 110_000, "ppo": 110_000, "dqn": 200_000}, {"sac": 110_000, "ppo": 110_000, "dqn": 200_000},
+                   PAPER_SEEDS[:2], PAPER_SEEDS[:1], ("clean", "noise_5_wind_0.3"), PAPER_SEEDS[:1],
+                   (3e-4, 1e-3), (64,), (40_000,), (8, 16), 20, 50_000, 5_000, side_algos=("sac",),
+                   ablation_modes=("full", "no_energy", "standard"),
+                   reduced=("110k training steps per run for SAC and PPO, 200k for DQN (paper: 200k; its "
+                            "Figures 4–5: 50k, evaluated here from the 50k snapshot)",
+                            "2 seeds in the main comparison and Table 10 (paper: 5), 1 seed in the ablation, "
+                            "robustness, hyperparameter and density cells (paper: 5 / 3)",
+                            "3 of the 4 reward modes in the ablation (no `no_bat_scale`), 2 of the 5 robustness "
+                            "conditions (clean, noise 5 % + wind 0.3)",
+                            "Figures 4–5 sweep SAC only, over the learning rate (3e-4, 1e-3; batch and buffer size "
+                            "at their defaults) and 8 / 16 obstacles; PPO and DQN appear at their default values",
                             "20 evaluation episodes per seed (paper: 40)")),
 }
 
@@ -160,17 +180,18 @@ def experiment_matrix(scale: str = "full", agent_preset: str = "default") -> lis
         return Cell(experiment, label, algo, tuple(seeds), steps, dict(env), dict(agent or {}), agent_preset)
 
     cells: list[Cell] = []
+    sac_steps = s.main_steps["sac"]
     # Main comparison (Tables 11–13, Figure 1) and the harvest-bonus SAC row of Tables 10 and 13.
     for algo in ALGOS:
-        cells.append(cell("main", algo, algo, s.seeds, s.main_steps, ENERGY))
-    cells.append(cell("main", "sac_harvest", "sac", s.seeds, s.main_steps, {"reward_mode": "full", "harvest_bonus": 1.0}))
+        cells.append(cell("main", algo, algo, s.seeds, s.main_steps[algo], ENERGY))
+    cells.append(cell("main", "sac_harvest", "sac", s.seeds, sac_steps, {"reward_mode": "full", "harvest_bonus": 1.0}))
     # Reward ablation (Figure 2).
-    for mode in ("full", "no_energy", "no_bat_scale", "standard"):
-        cells.append(cell("ablation", mode, "sac", s.ablation_seeds, s.main_steps, {"reward_mode": mode, "harvest_bonus": 0.0}))
+    for mode in s.ablation_modes:
+        cells.append(cell("ablation", mode, "sac", s.ablation_seeds, sac_steps, {"reward_mode": mode, "harvest_bonus": 0.0}))
     # Harvest-aware comparison (Table 10).
-    cells.append(cell("harvest", "standard", "sac", s.seeds, s.main_steps, {"reward_mode": "standard", "harvest_bonus": 0.0}))
-    cells.append(cell("harvest", "energy_no_bonus", "sac", s.seeds, s.main_steps, ENERGY))
-    cells.append(cell("harvest", "energy_bonus", "sac", s.seeds, s.main_steps, {"reward_mode": "full", "harvest_bonus": 1.0}))
+    cells.append(cell("harvest", "standard", "sac", s.seeds, sac_steps, {"reward_mode": "standard", "harvest_bonus": 0.0}))
+    cells.append(cell("harvest", "energy_no_bonus", "sac", s.seeds, sac_steps, ENERGY))
+    cells.append(cell("harvest", "energy_bonus", "sac", s.seeds, sac_steps, {"reward_mode": "full", "harvest_bonus": 1.0}))
     # Robustness (Figure 3b), SAC, side seeds.
     for label in s.robustness:
         noise, wind = ROBUSTNESS[label]
@@ -179,21 +200,26 @@ def experiment_matrix(scale: str = "full", agent_preset: str = "default") -> lis
             env["noise_std"] = noise
         if wind:
             env["wind_std"] = wind
-        cells.append(cell("robustness", label, "sac", s.side_seeds, s.main_steps, env))
-    # Hyperparameter sensitivity (Figure 4): all algorithms, side seeds and steps.
+        cells.append(cell("robustness", label, "sac", s.side_seeds, sac_steps, env))
+    # Hyperparameter sensitivity (Figure 4): side seeds and steps; the algorithms outside ``side_algos``
+    # only at their default values.
     defaults = {"lr": 3e-4, "batch_size": 64, "buffer_size": 40_000}
     for algo in ALGOS:
         for name, values in (("lr", s.learning_rates), ("batch_size", s.batch_sizes), ("buffer_size", s.buffer_sizes)):
             for v in values:
+                if v != defaults[name] and algo not in s.side_algos:
+                    continue
                 agent = {} if v == defaults[name] else _agent_override(algo, name, v)
                 if agent is None:
                     continue
-                cells.append(cell("hyperparameters", f"{algo}/{name}={v:g}", algo, s.side_seeds, s.side_steps,
+                cells.append(cell("hyperparameters", f"{algo}/{name}={v:g}", algo, s.side_seeds, s.side_steps[algo],
                                   ENERGY, agent))
-    # Obstacle density (Figure 5): all algorithms, side seeds and steps.
+    # Obstacle density (Figure 5): side seeds and steps; outside ``side_algos`` only the default 8 obstacles.
     for algo in ALGOS:
         for n in s.obstacle_counts:
-            cells.append(cell("density", f"{algo}/{n}", algo, s.side_seeds, s.side_steps, {**ENERGY, "num_obstacles": n}))
+            if n != ENV_DEFAULTS["num_obstacles"] and algo not in s.side_algos:
+                continue
+            cells.append(cell("density", f"{algo}/{n}", algo, s.side_seeds, s.side_steps[algo], {**ENERGY, "num_obstacles": n}))
     return cells
 
 

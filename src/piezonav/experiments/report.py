@@ -125,7 +125,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
 
     hyp = _cells(results, "hyperparameters")
     budget = results["manifest"]["paper_budget_steps"]
-    side_steps = max((results["manifest"]["cells"][c]["steps"] for c in hyp), default=0)
+    side_steps = {c.split("/")[1]: results["manifest"]["cells"][c]["steps"] for c in hyp}
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
     for ax, name in zip(axes, ("lr", "batch_size", "buffer_size"), strict=True):
         for k, algo in enumerate(("sac", "ppo", "dqn")):
@@ -139,13 +139,13 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
                 pts.sort()
                 color = f"C{k}"
                 ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=color,
-                        label=f"{ALGO_NAMES[algo]} {side_steps // 1000}k")
+                        label=f"{ALGO_NAMES[algo]} {side_steps[algo] // 1000}k")
                 ax.plot([p[0] for p in pts], [p[2] for p in pts], "s--", color=color, alpha=0.6,
                         label=f"{ALGO_NAMES[algo]} {budget // 1000}k (paper budget)")
         ax.set_xscale("log")
         ax.set(title=name, ylabel="success (%)", ylim=(-5, 105))
         ax.legend(fontsize=6)
-    fig.suptitle(f"Hyperparameter sensitivity: {side_steps // 1000}k steps (solid) and the paper's "
+    fig.suptitle(f"Hyperparameter sensitivity: trained budget (solid) and the paper's "
                  f"{budget // 1000}k (dashed), side seeds", fontsize=9)
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig4_hyperparameters.png")
@@ -269,8 +269,10 @@ def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
     lines.append(f"- Audit: {n_audit} places where the paper's numbers, formulas or code do not follow from its own model "
                  "or text, each with computed evidence ([§2](#section-2-harvesting-model), [§4–5](#audit-sections-4-5), "
                  "[code appendix](#audit-the-code-appendix)).")
-    main = m["cells"].get("main/sac", {})
-    lines.append(f"- Scale: **{m['scale']}** — main cells {main.get('steps', 0):,} steps × {len(main.get('seeds', []))} seeds, "
+    main = {a: m["cells"][f"main/{a}"] for a in ("sac", "ppo", "dqn") if f"main/{a}" in m["cells"]}
+    budgets = " / ".join(f"{ALGO_NAMES[a]} {c['steps']:,}" for a, c in main.items())
+    seeds = len(next(iter(main.values()))["seeds"]) if main else 0
+    lines.append(f"- Scale: **{m['scale']}** — main cells {budgets} steps × {seeds} seeds, "
                  f"{len(m['cells'])} cells, {len(results['runs'])} finished runs"
                  + (f", {len(results['missing'])} missing" if results["missing"] else "")
                  + f"; agents: `{m['agent_preset']}` preset.")
