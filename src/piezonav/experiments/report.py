@@ -38,7 +38,7 @@ def _pm(ms, digits: int = 1) -> str:
     if ms is None:
         return "—"
     m, s = ms
-    return f"{m:.{digits}f} ± {s:.{digits}f}"
+    return f"{m:.{digits}f} ± {s:.{digits}f}" if np.isfinite(s) else f"{m:.{digits}f}"
 
 
 def _paper_pm(v, digits: int = 1) -> str:

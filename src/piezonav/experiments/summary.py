@@ -26,12 +26,13 @@ def seed_metrics(ev: dict, seed: int) -> dict:
 
 
 def _summary(name: str, per_seed: list[dict]) -> dict:
-    """Per-seed metrics and (mean, sample std) of each across seeds (empty ``per_seed``: nothing finished)."""
+    """Per-seed metrics and (mean, sample std) of each across seeds (empty ``per_seed``: nothing finished;
+    one seed: std NaN, a sample std needs two)."""
     out = {"cell": name, "per_seed": per_seed}
     for k in (per_seed[0] if per_seed else ()):
         if k != "seed":
             v = np.asarray([p[k] for p in per_seed], float)
-            out[k] = (float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0)
+            out[k] = (float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else float("nan"))
     return out
 
 
