@@ -12,7 +12,6 @@ count where SAC and DQN are reliably past 80 % success. Prints one row per snaps
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 
@@ -25,6 +24,7 @@ import numpy as np  # noqa: E402
 from piezonav.agents import runner  # noqa: E402
 from piezonav.experiments.matrix import ENERGY  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
+from piezonav.util import atomic_write_json  # noqa: E402
 
 
 def learning_curve(algo: str, seeds: list[int], steps: int, every: int, episodes: int, preset: str) -> dict:
@@ -68,8 +68,7 @@ def main(argv=None) -> int:
             print(f"{p['steps']:>8,} {' / '.join(f'{100 * v:5.1f}' for v in s):>24} {100 * np.mean(s):6.1f}")
         sys.stdout.flush()
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(out, f, indent=2)
+        atomic_write_json(args.json, out)
     return 0
 
 

@@ -20,7 +20,6 @@ each for float32 and bfloat16 matrix products, compile excluded, best of 3. Also
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -40,6 +39,7 @@ from piezonav.agents import runner, sac  # noqa: E402
 from piezonav.agents.networks import squashed_gaussian, squashed_gaussian_sample  # noqa: E402
 from piezonav.agents.replay import Transition, replay_add, replay_sample_nstep  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
+from piezonav.util import atomic_write_json  # noqa: E402
 
 
 def _state(cfg, env, params, runs: int, fill: int = 20_000):
@@ -167,8 +167,7 @@ def main(argv=None) -> int:
         print(f"{dtype}: iteration × 200k = {total:.0f} s for these {args.runs} runs; with 5 seeds split 3 + 2 over "
               f"2 cores the busier core has 3 runs, so ≈ {total * 3 / args.runs / 5:.1f} s per seed (compile excluded)")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(out, f, indent=2)
+        atomic_write_json(args.json, out)
     return 0
 
 

@@ -1,8 +1,8 @@
 """Helpers every layer shares and none owns: durable atomic writes, JSON conversion, input validators,
 Markdown tables and frozen pytree dataclasses.
 
-Nothing here knows about harvesting, navigation or learning; it sits below every layer (DESIGN.md), so
-no layer borrows helpers sideways or upward. NumPy is the only hard import; JAX and Matplotlib are
+Nothing here knows about harvesting, navigation or learning; it sits below every layer (harvest, nav →
+agents → experiments → cli), so no layer borrows helpers sideways or upward. NumPy is the only hard import; JAX and Matplotlib are
 imported where a helper needs them, so the harvest layer stays JAX-free.
 """
 
@@ -211,7 +211,7 @@ def eval_step_key(episode_key, t):
 # ``climb_fraction`` in 0–1; ``steps``; ``path_length_m``). A seed's summary is the mean of each over its
 # evaluation episodes, under the same name (so ``success`` is the success *rate*, 0–1). Across seeds:
 # ``{"per_seed": [...], "mean": {name: …}, "std": {name: …}}`` with the sample standard deviation (ddof 1;
-# 0 for a single seed). Percent and mJ appear only in printed tables and the reports.
+# NaN, JSON null, for a single seed). Percent and mJ appear only in printed tables and the reports.
 
 
 def episode_means(per_episode: dict, seed: int) -> dict:
@@ -229,5 +229,5 @@ def across_seeds(per_seed: Sequence[dict]) -> dict:
         v = np.asarray([r[k] for r in per_seed], float)
         v = v[np.isfinite(v)]
         mean[k] = float(np.mean(v)) if v.size else float("nan")
-        std[k] = float(np.std(v, ddof=1)) if v.size > 1 else 0.0
+        std[k] = float(np.std(v, ddof=1)) if v.size > 1 else float("nan")
     return {"per_seed": list(per_seed), "mean": mean, "std": std}

@@ -152,7 +152,7 @@ def test_dqn_td_target_bootstraps_on_truncation_only():
     nxt = jnp.ones((2, 4))
     b = NStepBatch(obs=nxt, action=jnp.zeros(2, jnp.int32), reward=jnp.array([1.0, 1.0]), next_obs=nxt,
                    terminated=jnp.array([0.0, 1.0]), discount=jnp.full(2, cfg.gamma))
-    y = np.asarray(dqn.td_target(cfg, dqn.hyperparams(cfg), net, params, params, b))
+    y = np.asarray(dqn.td_target(cfg, net, params, params, b))
     qmax = float(jnp.max(net.apply(params, nxt[0])))
     assert y[0] == pytest.approx(1.0 + cfg.gamma * qmax, rel=1e-5)
     assert y[1] == pytest.approx(1.0)

@@ -112,3 +112,16 @@ def test_bad_config_is_one_line_and_exit_2(capsys, tmp_path, text, field):
 def test_missing_config_file(capsys, tmp_path):
     code, _, err = run(capsys, "harvest", "patches", "--config", str(tmp_path / "none.toml"))
     assert code == 2 and "does not exist" in err
+
+
+def test_frame_modal_json_matches_the_one_arm_model(capsys):
+    code, out, _ = run(capsys, "harvest", "frame", "modal", "--preset", "paper-frame", "--hub", "clamped", "--json")
+    assert code == 0
+    frame_first = json.loads(out)["modes"][0]["freq_hz"]
+    code, out, _ = run(capsys, "harvest", "modal", "--json")
+    assert abs(frame_first / json.loads(out)["modes"][0]["fe_hz"] - 1) < 1e-4
+    code, out, _ = run(capsys, "harvest", "frame", "modal", "--hub", "free", "--json")
+    modes = json.loads(out)["modes"]
+    assert sum(m["freq_hz"] < 1.0 for m in modes) == 6
+    code, _, err = run(capsys, "harvest", "frame", "modal", "--elements", "0")
+    assert code == 2 and "frame.n_elements" in err and len(err.strip().splitlines()) == 1

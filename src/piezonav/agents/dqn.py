@@ -145,7 +145,7 @@ def init(cfg: DQNConfig, env, key, env_params, hp: dict, lrs: dict) -> DQNState:
                     buffer=replay_init(example, cfg.buffer_size), env_state=env_state, obs=obs, key=key)
 
 
-def td_target(cfg, hp: dict, q_net, target_params, online_params, b: NStepBatch):
+def td_target(cfg, q_net, target_params, online_params, b: NStepBatch):
     q_next_t = q_net.apply(target_params, b.next_obs)
     if cfg.double_q:
         a_star = jnp.argmax(q_net.apply(online_params, b.next_obs), axis=-1)
@@ -158,7 +158,7 @@ def td_target(cfg, hp: dict, q_net, target_params, online_params, b: NStepBatch)
 def update(cfg, env, s: DQNState, key) -> DQNState:
     q_net = actor_network(cfg, env)
     b = replay_sample_nstep(s.buffer, key, cfg.batch_size, cfg.max_n_step, s.hp["gamma"], s.hp["n_step"])
-    y = jax.lax.stop_gradient(td_target(cfg, s.hp, q_net, s.target_params, s.q_params, b))
+    y = jax.lax.stop_gradient(td_target(cfg, q_net, s.target_params, s.q_params, b))
 
     def loss(p):
         q = jnp.take_along_axis(q_net.apply(p, b.obs), b.action[:, None], axis=-1)[:, 0]

@@ -8,9 +8,9 @@ and the ONNX exporter read.
 
 ``matmul_dtype`` selects the precision of the matrix products: ``"float32"``, or ``"bfloat16"`` inputs
 with float32 accumulation (weights, biases, activations between layers, gradients' accumulation and
-the optimiser stay float32 — mixed precision as on TPUs, whose default matmul precision this is). On a
-CPU with AVX-512 BF16 the bf16 products run ≈ 2.5× faster; ``benchmarks/study_agents.py`` measures that
-it learns as well (``benchmarks/README.md``).
+the optimiser stay float32 — mixed precision as on TPUs, whose default matmul precision this is). On the
+2-core development machine SAC's update runs ≈ 1.4× faster with them (``benchmarks/profile_sac.py``), and
+``benchmarks/study_agents.py`` measures that it learns as well (``benchmarks/README.md``).
 """
 
 from __future__ import annotations

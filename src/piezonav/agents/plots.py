@@ -45,7 +45,8 @@ def read_progress(run_dir: str) -> dict:
     return out
 
 
-def _band(ax, x, values, label, color, scale=1.0, clip=None):
+def seed_band(ax, x, values, label, color=None, scale=1.0, clip=None):
+    """Mean over seeds (rows of ``values``) against ``x`` with a ± 1 sample-std band (ddof 1; none for one seed)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)     # all-NaN windows (no episode finished)
         mean = np.nanmean(values, axis=0) * scale
@@ -54,8 +55,8 @@ def _band(ax, x, values, label, color, scale=1.0, clip=None):
     lo, hi = mean - std, mean + std
     if clip is not None:
         lo, hi = np.clip(lo, *clip), np.clip(hi, *clip)
-    ax.plot(x, mean, color=color, label=label)
-    ax.fill_between(x, lo, hi, color=color, alpha=0.2, linewidth=0)
+    (line,) = ax.plot(x, mean, color=color, label=label)
+    ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
 
 
 def plot_runs(run_dirs: Sequence[str], out_png: str) -> str:
@@ -72,8 +73,8 @@ def plot_runs(run_dirs: Sequence[str], out_png: str) -> str:
     for k, (d, conf, p) in enumerate(data):
         label = f"{os.path.basename(os.path.normpath(d))} ({conf['algo'].upper()}, {conf.get('preset', '?')}, " \
                 f"{len(p['seeds'])} seed{'s' if len(p['seeds']) > 1 else ''})"
-        _band(a1, p["env_steps"], p["success"], label, f"C{k}", scale=100.0, clip=(0, 100))
-        _band(a2, p["env_steps"], p["episode_return"], label, f"C{k}")
+        seed_band(a1, p["env_steps"], p["success"], label, f"C{k}", scale=100.0, clip=(0, 100))
+        seed_band(a2, p["env_steps"], p["episode_return"], label, f"C{k}")
     a1.set(xlabel="env steps per seed", ylabel="training success (%)", ylim=(-2, 102),
            title="success of finished training episodes")
     a2.set(xlabel="env steps per seed", ylabel="episode return", title="episode return")

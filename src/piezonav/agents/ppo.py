@@ -73,8 +73,9 @@ Config = PPOConfig
 STATIC_FIELDS = ("hidden", "learn_log_std", "num_envs", "num_steps", "update_epochs", "num_minibatches",
                  "max_grad_norm", "normalize_advantages", "matmul_dtype")
 
-#: ``paper``: Table 9 where it states a value. ``default``: the best measured on the navigation env by
-#: ``benchmarks/study_agents.py`` (table in ``benchmarks/README.md``).
+#: ``paper``: Table 9 where it states a value. ``default``: the same. PPO's GAE targets are multi-step
+#: already (the one-step failure of SAC and DQN does not apply), and ``benchmarks/study_agents.py`` has not
+#: studied PPO, so nothing is changed without a measurement.
 PRESETS = {
     "paper": {},
     "default": {},

@@ -5,7 +5,7 @@ Layout (every file written atomically, temp file + rename)::
     runs/NAME/
       config.json          format tag, algo, preset, agent config, env spec, seeds, steps, intervals
       checkpoint.npz       full batched training state after the last finished chunk (resume point)
-      curves.json          per-seed learning curves: steps, episode_return, success, battery_used_pct, …
+      curves.json          per-seed learning curves: env_steps, episode_return, success, battery_used_pct, …
       progress.csv         the same curves as one row per (seed, curve point), with the wall time
       tb/seed_S/           TensorBoard event files (with the ``tensorboard`` extra installed)
       policies/seed_S.npz  the trained actor of seed S (:func:`piezonav.agents.policy.load_policy`)
@@ -37,7 +37,7 @@ import numpy as np
 
 from piezonav.agents import runner
 from piezonav.agents.policy import EnvSpec, Policy, save_policy
-from piezonav.util import atomic_write_json, atomic_write_text, jsonable, read_json
+from piezonav.util import EVAL_SEED_OFFSET, atomic_write_json, atomic_write_text, jsonable, read_json
 
 RUN_FORMAT = "piezonav-agents-run/2"
 CONFIG, CHECKPOINT, CURVES, PROGRESS, METRICS, POLICIES, TENSORBOARD = (
@@ -146,7 +146,7 @@ class CurveWriter:
 
 def train_run(run_dir: str, algo: str, env, env_params, seeds: Sequence[int], total_steps: int, config=None,
               *, preset: str = "default", env_spec: dict | None = None, curve_every: int = 5_000,
-              checkpoint_every: int = 20_000, eval_episodes: int = 40, seed_offset: int = 9_999,
+              checkpoint_every: int = 20_000, eval_episodes: int = 40, seed_offset: int = EVAL_SEED_OFFSET,
               progress: Callable | None = None, max_chunks: int | None = None, workers: int = 1) -> dict:
     """Train (or resume, or skip if done) into ``run_dir``; returns ``{"status", "steps_done", "metrics"}``.
 
@@ -184,7 +184,7 @@ def policy_path(run_dir: str, seed: int) -> str:
 
 
 def evaluate_result(result: runner.TrainResult, env, env_params, *, episodes: int = 40,
-                    seed_offset: int = 9_999) -> dict:
+                    seed_offset: int = EVAL_SEED_OFFSET) -> dict:
     stats = runner.evaluate(result.algo, result.config, env, result.policy_params(), env_params,
                             result.seeds, episodes=episodes, seed_offset=seed_offset)
     summary = runner.summarize_evaluation(stats, result.seeds)
@@ -213,7 +213,7 @@ def load_result(run_dir: str, env, env_params) -> runner.TrainResult:
     return res
 
 
-def evaluate_run(run_dir: str, env, env_params, *, episodes: int = 40, seed_offset: int = 9_999) -> dict:
+def evaluate_run(run_dir: str, env, env_params, *, episodes: int = 40, seed_offset: int = EVAL_SEED_OFFSET) -> dict:
     """Re-evaluate a finished run's policies and (re)write metrics.json."""
     res = load_result(run_dir, env, env_params)
     metrics = evaluate_result(res, env, env_params, episodes=episodes, seed_offset=seed_offset)

@@ -52,7 +52,15 @@ import numpy as np
 
 from piezonav.agents import dqn, ppo, sac
 from piezonav.agents.common import EPISODE_STAT_KEYS, config_from_dict, read_npz_record
-from piezonav.util import across_seeds, atomic_write_bytes, episode_means, eval_episode_keys, eval_step_key, jsonable
+from piezonav.util import (
+    EVAL_SEED_OFFSET,
+    across_seeds,
+    atomic_write_bytes,
+    episode_means,
+    eval_episode_keys,
+    eval_step_key,
+    jsonable,
+)
 
 ALGORITHMS = {"dqn": dqn, "ppo": ppo, "sac": sac}
 PRESET_NAMES = ("default", "paper")
@@ -85,8 +93,10 @@ def static_config(algo_mod, cfg):
 
 
 def per_run_configs(algo_mod, config, num_runs: int) -> list:
-    """One config per run (``config`` may be one shared config or a list); all must share one program."""
-    cfgs = list(config) if isinstance(config, list | tuple) else [config or algo_mod.Config()] * num_runs
+    """One config per run (``config`` may be one shared config or a list; None: the ``default`` preset); all
+    must share one program."""
+    default = config_from_dict(algo_mod.Config, algo_mod.PRESETS["default"]) if config is None else config
+    cfgs = list(config) if isinstance(config, list | tuple) else [default] * num_runs
     if len(cfgs) != num_runs:
         raise ValueError(f"got {len(cfgs)} agent configs for {num_runs} seeds")
     first = static_config(algo_mod, cfgs[0])
@@ -364,7 +374,7 @@ def train(algo: str, env, env_params, seeds: Sequence[int], total_steps: int, co
     n_workers = min(workers, len(seeds))
     if n_workers > 1:
         _train_in_workers(result, env, params_b, template, n_workers, max_chunks, after_chunk,
-                          want_state=bool(checkpoint_path))
+                          want_state=bool(checkpoint_path or on_chunk))
     else:
         if result.state is None:
             result.state = init_state_in_groups(algo, cfgs, env, params_b, seeds)
@@ -525,7 +535,7 @@ def _start_worker(spec: dict, core: int, part: int, messages: queue_mod.Queue) -
     env_vars["PIEZONAV_WORKER_CORE"] = str(core)
     r, w = os.pipe()
     proc = subprocess.Popen([sys.executable, "-m", "piezonav.agents.worker", str(w)], stdin=subprocess.PIPE,
-                            pass_fds=(w,), env=env_vars)
+                            pass_fds=(w,), env=env_vars, stdout=2)   # fd 2: keep the parent's stdout clean (--json)
     os.close(w)
     proc.stdin.write(pickle.dumps(spec))
     proc.stdin.close()
@@ -612,7 +622,7 @@ def _eval_fn(algo_mod, cfg, env, episodes: int, seed_offset: int, max_steps: int
 
 
 def evaluate(algo: str, cfg, env, policy_params, env_params, seeds: Sequence[int], *, episodes: int = 40,
-             seed_offset: int = 9_999, max_steps: int = 100_000) -> dict:
+             seed_offset: int = EVAL_SEED_OFFSET, max_steps: int = 100_000) -> dict:
     """Deterministic-policy evaluation: ``episodes`` episodes per run (:func:`piezonav.util.eval_episode_keys`).
 
     ``policy_params`` and ``env_params`` carry a leading run axis (``env_params`` may be shared).

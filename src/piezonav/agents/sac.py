@@ -88,7 +88,7 @@ STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_gra
 #: navigation env by ``benchmarks/study_agents.py`` (5 seeds × 200k, table in ``benchmarks/README.md``):
 #: 5-step targets with α tuned towards the target entropy −|A| reach an IQM success of 100 % [95, 100]
 #: where the paper's one-step, fixed-α targets reach 0.8 % [0, 2.5]; bfloat16 products learn as well
-#: (99.2 % [95.8, 100]) and run ≈ 1.3× faster.
+#: (99.2 % [95.8, 100]) and make a training step ≈ 1.3× faster (the update ≈ 1.4×).
 PRESETS = {
     "paper": {},
     "default": {"n_step": 5, "autotune_alpha": True, "matmul_dtype": "bfloat16"},

@@ -266,6 +266,20 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_frame_modal(args) -> int:
+    from dataclasses import replace
+
+    from piezonav.harvest.frame import frame_preset, modal_summary
+
+    spec = frame_preset(args.preset)
+    spec = replace(spec, **{k: v for k, v in (("hub", args.hub), ("n_elements", args.elements)) if v is not None})
+    payload = {"preset": args.preset, **modal_summary(spec, args.modes)}
+    return _emit(args, payload, ["mode", "f (Hz)", "family", "arms", "energy share (out / in / torsion / axial)"],
+                 [[m["mode"], f"{m['freq_hz']:.2f}", m["family"], m["arm_pattern"],
+                   " / ".join(f"{v:.2f}" for v in m["energy_share"].values())] for m in payload["modes"]],
+                 f"Modes of the {args.preset} X-frame, hub {spec.hub}, {spec.n_elements} elements per arm")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     harvest = sub.add_parser("harvest", help="piezoelectric harvesting model of the arm (Section 2)")
     hs = harvest.add_subparsers(dest="harvest_command", required=True, metavar="STUDY")
@@ -276,6 +290,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--modes", type=int, default=6)
     p.add_argument("--convergence", action="store_true", help="also run the mesh-convergence study")
     p.set_defaults(handler=cmd_modal)
+
+    frame = hs.add_parser("frame", help="the four-arm X-frame (3-D beam FE, hub clamped or free)")
+    fs = frame.add_subparsers(dest="frame_command", required=True, metavar="STUDY")
+    p = fs.add_parser("modal", help="modes of the frame, each classified (family, how the arms move together)")
+    p.add_argument("--preset", default="paper-frame", choices=("paper-frame", "f450-frame"),
+                   help="paper-frame: four of the paper's arms, no masses (default); f450-frame: a flying F450")
+    p.add_argument("--hub", choices=("clamped", "free"), help="hub boundary condition (default: the preset's)")
+    p.add_argument("--elements", type=int, help="elements per arm (default: the preset's)")
+    p.add_argument("--modes", type=int, default=16)
+    p.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    p.set_defaults(handler=cmd_frame_modal)
 
     p = hs.add_parser("response", help="harmonic response to motor excitation (Table 5) and FRFs")
     _common(p)

@@ -11,10 +11,7 @@ import numpy as np
 
 from piezonav.data import paper_values
 from piezonav.experiments import stats
-
-
-def _pm(ms) -> str:
-    return "—" if ms is None else f"{ms[0]:.1f} ± {ms[1]:.1f}"
+from piezonav.experiments.summary import pm
 
 
 def section45_findings(sums: dict) -> list[dict]:
@@ -50,8 +47,8 @@ def section45_findings(sums: dict) -> list[dict]:
     if "success_pct" in a:
         paper_sr = pv["table13"]["astar_pid"]["sr_pct"][0]
         out.append({"item": "A*+PID baseline",
-                    "text": f"Ours, on the agents' evaluation episodes: {_pm(a['success_pct'])} % success, "
-                            f"{_pm(a['battery_pct'])} % battery; paper {paper_sr} %, a gap of "
+                    "text": f"Ours, on the agents' evaluation episodes: {pm(a['success_pct'])} % success, "
+                            f"{pm(a['battery_pct'])} % battery; paper {paper_sr} %, a gap of "
                             f"{a['success_pct'][0] - paper_sr:+.1f} pp for a planner that knows the obstacles and tracks an "
                             "inflated A* path (the paper's environment code, which would show its baseline, is not printed)."})
     s3 = pv["section3_2"]
@@ -70,6 +67,7 @@ def appendix_findings() -> list[dict]:
     pv = paper_values()
     code, t9 = pv["appendix_code"], pv["table9"]
     obs_text = pv["section3_1"]["obs_dim"]
+    n_seeds = len(pv["table11"]["seeds"])
     out = [
         {"item": "Training budget",
          "text": f"Table 9 and §3.5 train {t9['steps']:,} steps per seed; the appendix's run script sets TRAIN_STEPS = "
@@ -91,14 +89,15 @@ def appendix_findings() -> list[dict]:
          "text": f"Table 9 lists an entropy coefficient {t9['ppo']['entropy']}; the appendix's PPO loss has only "
                  f"{' and '.join(code['ppo_loss_terms'])} terms (no entropy term), updates {code['ppo_update']}, and scales "
                  f"the actor's learning rate by {code['ppo_actor_lr_factor']}."},
-        {"item": "DQN and truncation",
-         "text": "§3.4.1's target multiplies by (1 − done); the appendix stores done = terminated or truncated, so a "
-                 "time-limit truncation is treated as a terminal state and never bootstraps (ours bootstraps it)."},
+        *([{"item": "DQN and truncation",
+            "text": "§3.4.1's target multiplies by (1 − done); the appendix stores done = terminated or truncated, so a "
+                    "time-limit truncation is treated as a terminal state and never bootstraps (ours bootstraps it)."}]
+          if code["dqn_stores_done_as_terminal"] else []),
         {"item": "A*+PID evaluation episodes",
          "text": f"The agents are evaluated on {code['eval_episodes_per_seed']} episodes per seed of env seed "
                  f"{code['agent_eval_env_seed']}; the appendix evaluates A*+PID on {code['astar_episodes_per_seed']} episodes "
-                 f"per seed of env seed {code['astar_env_seed']} ({code['astar_episodes_per_seed'] * 5} in all), so the "
-                 "baseline of Table 13 did not fly the agents' worlds (ours does)."},
+                 f"per seed of env seed {code['astar_env_seed']} ({code['astar_episodes_per_seed'] * n_seeds} in all), so "
+                 "the baseline of Table 13 did not fly the agents' worlds (ours does)."},
         {"item": "Unit tests",
          "text": f"The abstract claims {code['claimed_unit_tests']} unit tests; the only test printed, test_sac_quick.py, "
                  f"contains {code['test_sac_quick_assertions']} assertions and prints 'SAC TEST PASSED' unconditionally."},

@@ -21,7 +21,7 @@ Budgets: the paper runs Figures 4–5 (hyperparameters, obstacle density) at 50k
 has learned this env yet; the full matrix runs them at 200k steps (3 seeds, as the paper) and also
 evaluates every run's policy at the paper's 50k steps (:attr:`Scale.paper_budget_steps`, a snapshot of the
 same run, which is exactly what a 50k-step run would end with), so both budgets are reported. The
-quick matrix gives each algorithm the budget where its default has learned (:data:`SCALE`).
+quick matrix gives SAC and DQN the budget where their defaults have learned, PPO SAC's (:data:`SCALE`).
 """
 
 from __future__ import annotations
@@ -133,10 +133,11 @@ class Scale:
 ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.0), "wind_0.5": (0.0, 0.5),
               "noise_5_wind_0.3": (0.05, 0.3)}
 
-#: ``quick`` gives each algorithm the budget where its default preset has learned the main env
+#: ``quick`` gives SAC and DQN the budget where their default presets have learned the main env
 #: (``benchmarks/learning_speed.py``, seeds 42/123: SAC 87.5 % mean evaluation success at 100k, 92.5 % at
-#: 120k; DQN 65 % at 150k, ≥ 80 % from ≈ 180k) and runs every cell of an algorithm at that budget, so each
-#: algorithm trains one compiled program (a batch- or buffer-size variant would compile its own, ≈ 20–40 s).
+#: 120k; DQN 65 % at 150k, 90 % at 200k in the quick run itself), PPO SAC's (it is far from learned even
+#: at 200k), and runs every cell of an algorithm at that budget, so each algorithm trains one compiled
+#: program (a batch- or buffer-size variant would compile its own).
 #: Its cells are cut to 10 SAC runs (5 per core) so that training fits in 6 minutes on 2 cores
 #: (``benchmarks/bench_reproduce.py --scale quick``).
 SCALE = {

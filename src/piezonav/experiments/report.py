@@ -20,11 +20,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from piezonav.agents.plots import seed_band  # noqa: E402
 from piezonav.data import paper_values  # noqa: E402
 from piezonav.experiments import stats  # noqa: E402
 from piezonav.experiments.audit import appendix_findings, section45_findings  # noqa: E402
 from piezonav.experiments.runner import load_results  # noqa: E402
-from piezonav.experiments.summary import astar_summary, cell_summary, curves, sample_efficiency  # noqa: E402
+from piezonav.experiments.summary import astar_summary, cell_summary, curves, pm, sample_efficiency  # noqa: E402
 from piezonav.harvest.audit import formula_findings, section2_findings  # noqa: E402
 from piezonav.harvest.report import compute as harvest_compute  # noqa: E402
 from piezonav.harvest.report import draw_figures as harvest_figures  # noqa: E402
@@ -32,13 +33,6 @@ from piezonav.harvest.report import render_markdown  # noqa: E402
 from piezonav.util import atomic_write_text, md_table, save_figure  # noqa: E402
 
 ALGO_NAMES = {"sac": "SAC", "ppo": "PPO", "dqn": "DQN"}
-
-
-def _pm(ms, digits: int = 1) -> str:
-    if ms is None:
-        return "—"
-    m, s = ms
-    return f"{m:.{digits}f} ± {s:.{digits}f}" if np.isfinite(s) else f"{m:.{digits}f}"
 
 
 def _paper_pm(v, digits: int = 1) -> str:
@@ -60,9 +54,7 @@ def _band(ax, results, cell, key, label, scale=1.0):
     steps, v = curves(results, cell, key)
     if v.size == 0:
         return
-    m, s = np.nanmean(v, 0) * scale, np.nanstd(v, 0) * scale
-    ax.plot(steps, m, label=label)
-    ax.fill_between(steps, m - s, m + s, alpha=0.2)
+    seed_band(ax, steps, v, label, scale=scale)
 
 
 def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dict[str, str]:
@@ -235,7 +227,7 @@ def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
                ("PPO", "main/ppo", "ppo"), ("DQN", "main/dqn", "dqn"), ("A*+PID", "astar", "astar_pid"))
     for name, cell, paper in methods:
         s = sums.get(cell, {})
-        rows.append([name, _pm(s.get("success_pct")), _paper_pm(t13[paper]["sr_pct"]), _pm(s.get("battery_pct")),
+        rows.append([name, pm(s.get("success_pct")), _paper_pm(t13[paper]["sr_pct"]), pm(s.get("battery_pct")),
                      _paper_pm(t13[paper]["battery_pct"])])
     groups = {ALGO_NAMES[a]: [p["success_pct"] for p in sums[f"main/{a}"]["per_seed"]] for a in ("sac", "ppo", "dqn")}
     lines = [md_table(["method", "success % ours", "paper", "battery used % ours", "paper"], rows), ""]
@@ -266,9 +258,9 @@ def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
                  f"{hres['mission']['energy_per_patch_j'] * 1e3:.1f} mJ per P3 patch "
                  f"(paper {pv['section2_12']['energy_single_p3_mj']}).")
     n_audit = hres["audit_count"] + len(section45_findings(sums)) + len(appendix_findings())
-    lines.append(f"- Audit: {n_audit} places where the paper's numbers, formulas or code do not follow from its own model "
-                 "or text, each with computed evidence ([§2](#section-2-harvesting-model), [§4–5](#audit-sections-4-5), "
-                 "[code appendix](#audit-the-code-appendix)).")
+    lines.append(f"- Audit: {n_audit} findings where the paper's numbers, formulas and code are checked against its own "
+                 "model, text and stated method, each with computed evidence ([§2](#section-2-harvesting-model), "
+                 "[§4–5](#audit-sections-4-5), [code appendix](#audit-the-code-appendix)).")
     main = {a: m["cells"][f"main/{a}"] for a in ("sac", "ppo", "dqn") if f"main/{a}" in m["cells"]}
     budgets = " / ".join(f"{ALGO_NAMES[a]} {c['steps']:,}" for a, c in main.items())
     seeds = len(next(iter(main.values()))["seeds"]) if main else 0
@@ -326,7 +318,7 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
         else:
             row += ["—"]
         rows.append(row)
-    rows.append(["mean ± std", *[_pm(sums[f"main/{a}"].get(k)) for a in ("sac", "ppo", "dqn")
+    rows.append(["mean ± std", *[pm(sums[f"main/{a}"].get(k)) for a in ("sac", "ppo", "dqn")
                                  for k in ("success_pct", "battery_pct")],
                  " / ".join(_paper_pm(t11["mean_std"][f"{a}_sr"]) for a in ("sac", "ppo", "dqn"))])
     md.append(md_table(["seed", "SAC SR %", "SAC bat %", "PPO SR %", "PPO bat %", "DQN SR %", "DQN bat %",
@@ -368,8 +360,8 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
     comp = [("SAC + harvest bonus", "main/sac_harvest", "sac_harvest"), ("SAC (energy-aware)", "main/sac", "sac"),
             ("PPO", "main/ppo", "ppo"), ("DQN", "main/dqn", "dqn"), ("A*+PID (knows obstacles)", "astar", "astar_pid")]
     md.append(md_table(["method", "SR % ours", "SR % paper", "battery % ours", "battery % paper", "reward ours", "reward paper"],
-                       [[n, _pm(sums[c].get("success_pct")), _paper_pm(t13[p]["sr_pct"]), _pm(sums[c].get("battery_pct")),
-                         _paper_pm(t13[p]["battery_pct"]), _pm(sums[c].get("reward")), _paper_pm(t13[p]["reward"])]
+                       [[n, pm(sums[c].get("success_pct")), _paper_pm(t13[p]["sr_pct"]), pm(sums[c].get("battery_pct")),
+                         _paper_pm(t13[p]["battery_pct"]), pm(sums[c].get("reward")), _paper_pm(t13[p]["reward"])]
                         for n, c, p in comp]))
 
     # Table 10
@@ -380,9 +372,9 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
                     ("Energy-aware (no harvest bonus)", "harvest/energy_no_bonus", "energy_no_harvest"),
                     ("Energy-aware + harvest bonus", "harvest/energy_bonus", "energy_harvest")):
         s = sums[c]
-        rows.append([n, _pm(s.get("success_pct")), _paper_pm(t10[p]["sr_pct"]), _pm(s.get("battery_pct")),
-                     _paper_pm(t10[p]["battery_pct"]), _pm(s.get("harvest_mj"), 3), f"~{t10[p]['harvest_mj']}",
-                     _pm(s.get("climb_pct")), f"{t10[p]['climb_pct']}"])
+        rows.append([n, pm(s.get("success_pct")), _paper_pm(t10[p]["sr_pct"]), pm(s.get("battery_pct")),
+                     _paper_pm(t10[p]["battery_pct"]), pm(s.get("harvest_mj"), 3), f"~{t10[p]['harvest_mj']}",
+                     pm(s.get("climb_pct")), f"{t10[p]['climb_pct']}"])
     md.append(md_table(["configuration", "SR % ours", "SR % paper", "battery % ours", "battery % paper",
                         "harvest/ep mJ ours", "paper", "climb % ours", "paper"], rows))
     md += ["", "Climb share = fraction of steps at or above the climb speed (7,100 RPM, ‖a‖ ≥ 1.73 m/s²). Harvest per "
@@ -415,10 +407,10 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
             head.insert(3, f"SR % at {budget // 1000}k (paper's budget)")
         rows = []
         for c in _cells(results, exp):
-            row = [c.split("/", 1)[1], len(sums[c]["per_seed"]), f"{m['cells'][c]['steps']:,}", _pm(sums[c].get("success_pct")),
-                   _pm(sums[c].get("battery_pct")), _pm(sums[c].get("reward"))]
+            row = [c.split("/", 1)[1], len(sums[c]["per_seed"]), f"{m['cells'][c]['steps']:,}", pm(sums[c].get("success_pct")),
+                   pm(sums[c].get("battery_pct")), pm(sums[c].get("reward"))]
             if side:
-                row.insert(3, _pm(budget_sums[c].get("success_pct")))
+                row.insert(3, pm(budget_sums[c].get("success_pct")))
             rows.append(row)
         md.append(md_table(head, rows))
         md.append("")
@@ -433,10 +425,10 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
         sac16, dqn16 = sums.get("density/sac/16", {}), sums.get("density/dqn/16", {})
         if "success_pct" in sac16 and "success_pct" in dqn16:
             md += [f"Paper (Figure 5, 50k steps): SAC above {pv['figure5']['sac_sr_16_obstacles_pct']} % at 16 obstacles, DQN "
-                   f"{pv['figure5']['dqn_sr_16_obstacles_pct']} %. Ours at 16 obstacles: SAC {_pm(sac16['success_pct'])} %, "
-                   f"DQN {_pm(dqn16['success_pct'])} % ({m['cells']['density/sac/16']['steps'] // 1000}k steps); "
-                   f"at {budget // 1000}k: SAC {_pm(budget_sums['density/sac/16'].get('success_pct'))} %, DQN "
-                   f"{_pm(budget_sums['density/dqn/16'].get('success_pct'))} %.", ""]
+                   f"{pv['figure5']['dqn_sr_16_obstacles_pct']} %. Ours at 16 obstacles: SAC {pm(sac16['success_pct'])} %, "
+                   f"DQN {pm(dqn16['success_pct'])} % ({m['cells']['density/sac/16']['steps'] // 1000}k steps); "
+                   f"at {budget // 1000}k: SAC {pm(budget_sums['density/sac/16'].get('success_pct'))} %, DQN "
+                   f"{pm(budget_sums['density/dqn/16'].get('success_pct'))} %.", ""]
 
     if timings:
         md += ["## Compute", ""]

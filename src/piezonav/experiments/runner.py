@@ -6,7 +6,7 @@ Layout (every file written atomically: temp file + rename)::
       manifest.json                 format tag, scale, cells (name → run keys), batches (key → run keys)
       batches/KEY/checkpoint.npz    the batch's full training state while it trains (deleted when done)
       runs/KEY/run.json             algo, agent overrides, env settings, steps, seed
-      runs/KEY/curves.json          learning curve of this run (steps, return, success, battery, …)
+      runs/KEY/curves.json          learning curve of this run (env_steps, return, success, battery, …)
       runs/KEY/eval.json            per-episode evaluation (40 episodes, env keys from seed + 9999)
       runs/KEY/eval_at_50000.json   the same for the policy after the paper's 50k steps (a snapshot of the run)
       runs/KEY/policy.npz           the trained actor

@@ -72,3 +72,11 @@ def sample_efficiency(results: dict, cell: str, threshold: float = 0.5) -> dict:
     hit = np.flatnonzero(mean >= threshold)
     return {"cell": cell, "steps_to_threshold": float(steps[hit[0]]) if hit.size else None,
             "auc": float(np.nanmean(mean)), "final_success": float(mean[-1])}
+
+
+def pm(ms, digits: int = 1) -> str:
+    """``mean ± std`` of a (mean, std) pair; ``—`` for None, the mean alone when std is NaN (one seed)."""
+    if ms is None:
+        return "—"
+    m, s = ms
+    return f"{m:.{digits}f} ± {s:.{digits}f}" if np.isfinite(s) else f"{m:.{digits}f}"

@@ -10,6 +10,7 @@ import numpy as np
 
 from piezonav.data import paper_values
 from piezonav.harvest.fe import field_operator
+from piezonav.harvest.materials import VACUUM_PERMITTIVITY_F_M
 from piezonav.harvest.mission import PACK_J
 from piezonav.harvest.model import build_model
 from piezonav.harvest.presets import Study
@@ -199,8 +200,9 @@ def formula_findings(study: Study) -> list[dict]:
         "ours": f"static FE cantilever under a tip load: κ/U_tip = {kappa_per_tip:.2f} 1/m² (closed form 3(L − x)/L³ = "
                 f"{3 * (length - x) / length**3:.2f})",
         "evidence": f"The printed curvature is {printed / kappa_per_tip:.2f}× the static one of a tip-loaded cantilever "
-                    "(Euler-Bernoulli: v = F x²(3L − x)/(6EI), κ = F(L − x)/EI, U_tip = FL³/(3EI)), so every strain, "
-                    "voltage and power of the formula is 2×, 2× and 4× too high before any other error.",
+                    "(Euler-Bernoulli: v = F x²(3L − x)/(6EI), κ = F(L − x)/EI, U_tip = FL³/(3EI)), so the formula's "
+                    f"strain and voltage are {printed / kappa_per_tip:.2f}× and its power "
+                    f"{(printed / kappa_per_tip) ** 2:.2f}× the static ones before any other error.",
     }]
     # (2) voltage: V_oc = Q/C_p with C_p from the constant-stress permittivity
     k2 = mat.k31**2
@@ -208,7 +210,7 @@ def formula_findings(study: Study) -> list[dict]:
         "item": "§2.1 voltage V_oc = Q/C_p, C_p = ε33ᵀ·A/t_p",
         "paper": f"ε33ᵀ/ε0 = {mat.relative_permittivity_t:g} (constant stress) in C_p",
         "ours": f"a bonded patch is strain-driven: C_p = ε33ˢ·A/t_p with ε33ˢ = ε33ᵀ(1 − k31²) = "
-                f"{mat.permittivity_s_f_m / 8.8541878128e-12:.0f} ε0 (k31 = {mat.k31:.3f} from d31, E_p, ε33ᵀ)",
+                f"{mat.permittivity_s_f_m / VACUUM_PERMITTIVITY_F_M:.0f} ε0 (k31 = {mat.k31:.3f} from d31, E_p, ε33ᵀ)",
         "evidence": f"Using ε33ᵀ understates the open-circuit voltage by the factor 1 − k31² = {1 - k2:.3f} "
                     f"({100 * k2:.1f} %) and overstates C_p by the same factor; the coupled model uses ε33ˢ.",
     })
@@ -222,7 +224,6 @@ def formula_findings(study: Study) -> list[dict]:
         paper = r / (r + z) ** 2                      # P / V_oc² as printed
         exact = r / (2 * (r**2 + z**2))               # time-averaged power of a sinusoidal source with series C_p
         rows.append((cond, f, z, paper / exact))
-    cond_h, f_h, z_h, ratio_h = rows[0]
     out.append({
         "item": "§2.1 load expression P = V_oc²·R_L/(R_L + |Z_p|)²",
         "paper": "resistor and capacitor impedances added as magnitudes; V²/R (peak) power",
@@ -239,7 +240,7 @@ def formula_findings(study: Study) -> list[dict]:
     lo, hi = opt["optimal_load_kohm"]
     t_needed = [patch.thickness_m * z * 1e3 / z_opt for z in (lo, hi)]
     out.append({
-        "item": "§2.10 optimal load 65–80 kΩ",
+        "item": f"§2.10 optimal load {lo}–{hi} kΩ",
         "paper": f"{lo}–{hi} kΩ at P3, maximum throttle ({f_max:.0f} Hz)",
         "ours": f"both the printed and the exact expression peak at R_L = |Z_p| = 1/(2πfC_p) = {z_opt / 1e3:.1f} kΩ for a "
                 f"{patch.length_m * 1e3:.0f} × {patch.width_m * 1e3:.0f} × {patch.thickness_m * 1e3:.1f} mm PZT-5A patch",

@@ -1,0 +1,365 @@
+"""3-D beam finite elements of a multirotor X-frame: four arms joined to a hub, motors at the tips.
+
+Each node has six DOFs (u, v, w, θx, θy, θz) in the global frame: x, y in the rotor plane, z up. An arm
+element is a 2-node Euler-Bernoulli frame element (axial, torsion, bending in the rotor plane, bending out
+of it; cubic Hermite bending, linear axial and torsion, consistent mass with the section's torsional
+inertia). Local element axes: x̂ along the arm, ẑ = global z (out of plane), ŷ = ẑ × x̂ (in plane); the
+rectangular arm bends out of plane about ŷ with I = b·h³/12 and in plane about ẑ with I = h·b³/12.
+
+The **hub** is a rigid body (mass, principal inertias) at the origin; each arm's root node is slaved to
+it by a rigid link of length ``hub_radius_m`` (u_root = u_hub + θ_hub × r, θ_root = θ_hub). ``clamped``
+fixes the hub (the bench test, and the paper's one-arm model four times); ``free`` leaves it flying,
+which adds the six rigid-body modes at 0 Hz. A motor + propeller is a lumped mass and inertia at each tip.
+
+The out-of-plane bending of one arm uses the same Hermite matrices as :mod:`piezonav.harvest.fe`, so a
+clamped frame without motor masses has each arm's out-of-plane frequencies equal to the 1-D cantilever's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import scipy.linalg
+
+from piezonav.harvest.fe import element_mass, element_stiffness
+from piezonav.harvest.spec import ArmSpec
+from piezonav.util import require_choice, require_int_range, require_range
+
+HUB_MODES = ("clamped", "free")
+DOFS_PER_NODE = 6
+#: A free frame's modes below this are rigid-body modes [Hz] (elastic modes of an F450 arm start near 50 Hz).
+RIGID_BODY_HZ = 1.0
+#: Mode families by the strain energy that dominates the mode.
+FAMILIES = ("out-of-plane bending", "in-plane bending", "torsion", "axial")
+
+
+def rectangle_torsion_constant(b_m: float, h_m: float) -> float:
+    """Saint-Venant torsion constant J of a b × h rectangle [m⁴] (Roark's Formulas, 8th ed., Table 10.7:
+    J = a·c³·(1/3 − 0.21·(c/a)·(1 − c⁴/(12·a⁴))), a ≥ c the long and short sides; error < 0.5 %)."""
+    a, c = max(b_m, h_m), min(b_m, h_m)
+    return a * c**3 * (1.0 / 3.0 - 0.21 * (c / a) * (1.0 - c**4 / (12.0 * a**4)))
+
+
+@dataclass(frozen=True)
+class BeamSection:
+    """Stiffnesses and inertias of one prismatic member (SI units)."""
+
+    ea_n: float                 # axial rigidity EA [N]
+    gj_n_m2: float              # torsional rigidity GJ [N·m²]
+    ei_out_n_m2: float          # out-of-plane bending rigidity E·b·h³/12 [N·m²]
+    ei_in_n_m2: float           # in-plane bending rigidity E·h·b³/12 [N·m²]
+    rho_a_kg_m: float           # mass per length ρA [kg/m]
+    rho_ip_kg_m: float          # torsional (polar) mass moment per length ρ(I_out + I_in) [kg·m]
+
+    @classmethod
+    def of_arm(cls, arm: ArmSpec, poisson_ratio: float) -> BeamSection:
+        b, h = arm.width_m, arm.thickness_m
+        e, rho = arm.material.youngs_modulus_pa, arm.material.density_kg_m3
+        g = e / (2.0 * (1.0 + poisson_ratio))
+        i_out, i_in = b * h**3 / 12.0, h * b**3 / 12.0
+        return cls(e * b * h, g * rectangle_torsion_constant(b, h), e * i_out, e * i_in, rho * b * h, rho * (i_out + i_in))
+
+
+def element_matrices(sec: BeamSection, le: float) -> tuple[np.ndarray, np.ndarray]:
+    """12×12 local stiffness and consistent mass for DOFs (u, v, w, θx, θy, θz) at node 1 then node 2."""
+    k = np.zeros((12, 12))
+    m = np.zeros((12, 12))
+    bar = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    bar_mass = np.array([[2.0, 1.0], [1.0, 2.0]]) * le / 6.0
+    for dof, stiff, inertia in ((0, sec.ea_n, sec.rho_a_kg_m), (3, sec.gj_n_m2, sec.rho_ip_kg_m)):
+        idx = [dof, dof + 6]
+        k[np.ix_(idx, idx)] += stiff / le * bar
+        m[np.ix_(idx, idx)] += inertia * bar_mass
+    # in plane: (v, θz) — θz = dv/dx, the 1-D element's convention
+    idx = [1, 5, 7, 11]
+    k[np.ix_(idx, idx)] += element_stiffness(sec.ei_in_n_m2, le)
+    m[np.ix_(idx, idx)] += element_mass(sec.rho_a_kg_m, le)
+    # out of plane: (w, θy) — θy = −dw/dx for a right-handed frame, hence the sign flips
+    idx = [2, 4, 8, 10]
+    flip = np.diag([1.0, -1.0, 1.0, -1.0])
+    k[np.ix_(idx, idx)] += flip @ element_stiffness(sec.ei_out_n_m2, le) @ flip
+    m[np.ix_(idx, idx)] += flip @ element_mass(sec.rho_a_kg_m, le) @ flip
+    return k, m
+
+
+def local_axes(start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Rows x̂ (along the member), ŷ = ẑ × x̂, ẑ (global z, or global y for a vertical member)."""
+    ex = (end - start) / np.linalg.norm(end - start)
+    up = np.array([0.0, 0.0, 1.0]) if abs(ex[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
+    ey = np.cross(up, ex)
+    ey /= np.linalg.norm(ey)
+    return np.stack([ex, ey, np.cross(ex, ey)])
+
+
+def _rotation12(axes: np.ndarray) -> np.ndarray:
+    return scipy.linalg.block_diag(*([axes] * 4))
+
+
+@dataclass(frozen=True)
+class Frame:
+    """Assembled frame: node positions, members, lumped inertias, and the map to the independent DOFs.
+
+    ``transform`` (n_full × n_dof) maps the independent DOFs (hub and arm nodes other than the roots, or
+    only the arm nodes when the hub is clamped) to every node's six DOFs; ``stiffness`` and ``mass`` are
+    on the independent DOFs.
+    """
+
+    nodes_m: np.ndarray                  # (n_nodes, 3)
+    members: tuple[tuple[int, int, int], ...]   # (node i, node j, arm index)
+    arm_nodes: tuple[tuple[int, ...], ...]      # node indices of each arm, root first
+    transform: np.ndarray
+    stiffness: np.ndarray
+    mass: np.ndarray
+    sections: tuple[BeamSection, ...]    # per arm
+    free_hub: bool
+
+    def full(self, q: np.ndarray) -> np.ndarray:
+        """Every node's six DOFs, shape (n_nodes, 6), from independent DOFs ``q``."""
+        return (self.transform @ q).reshape(-1, DOFS_PER_NODE)
+
+
+def assemble_frame(nodes_m: np.ndarray, members, sections, lumped: dict[int, np.ndarray], transform: np.ndarray,
+                   arm_nodes, free_hub: bool) -> Frame:
+    """Assemble members (i, j, arm) with their arm's section and 6×6 lumped inertias per node, reduce by
+    ``transform`` (full DOFs = transform · independent DOFs)."""
+    n = DOFS_PER_NODE * len(nodes_m)
+    k, m = np.zeros((n, n)), np.zeros((n, n))
+    for i, j, arm in members:
+        t = _rotation12(local_axes(nodes_m[i], nodes_m[j]))
+        ke, me = element_matrices(sections[arm], float(np.linalg.norm(nodes_m[j] - nodes_m[i])))
+        dofs = np.r_[DOFS_PER_NODE * i:DOFS_PER_NODE * (i + 1), DOFS_PER_NODE * j:DOFS_PER_NODE * (j + 1)]
+        k[np.ix_(dofs, dofs)] += t.T @ ke @ t
+        m[np.ix_(dofs, dofs)] += t.T @ me @ t
+    for node, inertia in lumped.items():
+        dofs = slice(DOFS_PER_NODE * node, DOFS_PER_NODE * (node + 1))
+        m[dofs, dofs] += inertia
+    kr, mr = transform.T @ k @ transform, transform.T @ m @ transform
+    return Frame(np.asarray(nodes_m), tuple(members), tuple(arm_nodes), transform, 0.5 * (kr + kr.T),
+                 0.5 * (mr + mr.T), tuple(sections), free_hub)
+
+
+def rigid_link(r_m: np.ndarray) -> np.ndarray:
+    """6×6 map from a reference node's DOFs to those of a point rigidly attached at offset ``r_m``."""
+    skew = np.array([[0.0, -r_m[2], r_m[1]], [r_m[2], 0.0, -r_m[0]], [-r_m[1], r_m[0], 0.0]])
+    out = np.eye(6)
+    out[:3, 3:] = -skew          # u = u_ref + θ × r = u_ref − r × θ
+    return out
+
+
+def inertia_block(mass_kg: float, inertia_kg_m2=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """6×6 lumped inertia: ``mass_kg`` on the translations, principal inertias (global axes) on the rotations."""
+    return np.diag([mass_kg] * 3 + list(inertia_kg_m2))
+
+
+@dataclass(frozen=True)
+class FrameSpec:
+    """An X-frame: ``n_arms`` identical arms at ``arm_angles_deg`` around a rigid hub, motors at the tips.
+
+    Masses and inertias: kg and kg·m² about the body's own centre, global axes. The arm's Poisson ratio
+    sets its shear modulus (torsion only).
+    """
+
+    arm: ArmSpec = field(default_factory=ArmSpec)
+    arm_angles_deg: tuple[float, ...] = (45.0, 135.0, 225.0, 315.0)
+    hub_radius_m: float = 0.0
+    hub_mass_kg: float = 0.0
+    hub_inertia_kg_m2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    motor_mass_kg: float = 0.0
+    motor_inertia_kg_m2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    hub: str = "clamped"
+    n_elements: int = 10                # per arm
+    #: Assumption: glass-fibre reinforced polyamide (the F450 arm's GFRN) datasheets give 0.33–0.40;
+    #: it enters the torsion modes only.
+    poisson_ratio: float = 0.35
+
+    def __post_init__(self) -> None:
+        require_choice("frame.hub", self.hub, HUB_MODES)
+        require_int_range("frame.n_elements", self.n_elements, 1, 2000)
+        require_range("frame.hub_radius_m", self.hub_radius_m, 0.0, 10.0)
+        require_range("frame.hub_mass_kg", self.hub_mass_kg, 0.0, 1e3)
+        require_range("frame.motor_mass_kg", self.motor_mass_kg, 0.0, 1e3)
+        require_range("frame.poisson_ratio", self.poisson_ratio, -1.0, 0.5, closed=False)
+        if len(self.arm_angles_deg) < 1:
+            raise ValueError("frame.arm_angles_deg must list at least one arm angle")
+        for name, vals in (("hub_inertia_kg_m2", self.hub_inertia_kg_m2), ("motor_inertia_kg_m2", self.motor_inertia_kg_m2)):
+            if len(vals) != 3:
+                raise ValueError(f"frame.{name} must be three principal inertias (kg·m²), got {vals!r}")
+            for v in vals:
+                require_range(f"frame.{name}", v, 0.0, 1e3)
+
+    @property
+    def n_arms(self) -> int:
+        return len(self.arm_angles_deg)
+
+    def with_hub(self, hub: str) -> FrameSpec:
+        return replace(self, hub=hub)
+
+
+def build_frame(spec: FrameSpec) -> Frame:
+    """Mesh and assemble ``spec``: node 0 is the hub, then each arm's nodes from root to tip."""
+    sec = BeamSection.of_arm(spec.arm, spec.poisson_ratio)
+    nodes = [np.zeros(3)]
+    members, arm_nodes = [], []
+    span = np.linspace(0.0, spec.arm.length_m, spec.n_elements + 1)
+    for a, angle in enumerate(spec.arm_angles_deg):
+        direction = np.array([math.cos(math.radians(angle)), math.sin(math.radians(angle)), 0.0])
+        ids = []
+        for s in span:
+            ids.append(len(nodes))
+            nodes.append((spec.hub_radius_m + s) * direction)
+        members += [(ids[e], ids[e + 1], a) for e in range(spec.n_elements)]
+        arm_nodes.append(tuple(ids))
+    nodes_m = np.array(nodes)
+    n_nodes = len(nodes_m)
+    roots = {ids[0] for ids in arm_nodes}
+    free_hub = spec.hub == "free"
+    independent = ([0] if free_hub else []) + [i for i in range(1, n_nodes) if i not in roots]
+    column = {node: c for c, node in enumerate(independent)}
+    t = np.zeros((DOFS_PER_NODE * n_nodes, DOFS_PER_NODE * len(independent)))
+    for node in range(n_nodes):
+        rows = slice(DOFS_PER_NODE * node, DOFS_PER_NODE * (node + 1))
+        if node in column:
+            c = column[node]
+            t[rows, DOFS_PER_NODE * c:DOFS_PER_NODE * (c + 1)] = np.eye(DOFS_PER_NODE)
+        elif free_hub:                      # hub itself (node 0 is independent) or a root slaved to it
+            t[rows, 0:DOFS_PER_NODE] = rigid_link(nodes_m[node])
+    lumped = {0: inertia_block(spec.hub_mass_kg, spec.hub_inertia_kg_m2)}
+    for ids in arm_nodes:
+        lumped[ids[-1]] = inertia_block(spec.motor_mass_kg, spec.motor_inertia_kg_m2)
+    return assemble_frame(nodes_m, members, [sec] * spec.n_arms, lumped, t, arm_nodes, free_hub)
+
+
+@dataclass(frozen=True)
+class FrameMode:
+    """One mode: frequency [Hz], its family, the share of strain energy per family, and the arm pattern."""
+
+    freq_hz: float
+    family: str                 # one of FAMILIES, or "rigid body"
+    energy_share: dict          # family → fraction of the mode's strain energy
+    arm_pattern: str            # how the arms move together (see :func:`arm_pattern`)
+    arm_energy_share: tuple[float, ...]
+
+
+def member_energies(frame: Frame, shape_full: np.ndarray) -> np.ndarray:
+    """Strain energy per arm and family (n_arms × 4, FAMILIES order) of a full-DOF shape (n_nodes, 6)."""
+    out = np.zeros((len(frame.sections), len(FAMILIES)))
+    groups = {"out-of-plane bending": [2, 4, 8, 10], "in-plane bending": [1, 5, 7, 11], "torsion": [3, 9], "axial": [0, 6]}
+    for i, j, arm in frame.members:
+        axes = local_axes(frame.nodes_m[i], frame.nodes_m[j])
+        q = _rotation12(axes) @ np.r_[shape_full[i], shape_full[j]]
+        ke, _ = element_matrices(frame.sections[arm], float(np.linalg.norm(frame.nodes_m[j] - frame.nodes_m[i])))
+        for f, name in enumerate(FAMILIES):
+            idx = groups[name]
+            out[arm, f] += 0.5 * q[idx] @ ke[np.ix_(idx, idx)] @ q[idx]
+    return out
+
+
+def arm_pattern(amplitudes: np.ndarray, energy_share: np.ndarray) -> str:
+    """How four arms move together from one signed amplitude per arm (e.g. tip deflection).
+
+    ``collective`` (all in phase), ``alternating`` (+ − + −), ``antisymmetric`` (one diagonal pair in
+    opposition, + 0 − 0: the pitch/roll-like pair), ``single arm`` (one arm holds ≥ 90 % of the energy,
+    which the degenerate modes of identical uncoupled arms are free to do), or ``mixed``.
+    """
+    if energy_share.max() >= 0.9:
+        return "single arm"
+    if len(amplitudes) != 4:
+        return "mixed"
+    a = amplitudes / (np.linalg.norm(amplitudes) or 1.0)
+    patterns = {"collective": np.array([1, 1, 1, 1]) / 2, "alternating": np.array([1, -1, 1, -1]) / 2}
+    scores = {name: abs(a @ p) for name, p in patterns.items()}
+    pair = np.array([[1, 0, -1, 0], [0, 1, 0, -1]]) / math.sqrt(2)
+    scores["antisymmetric"] = float(np.linalg.norm(pair @ a))
+    best = max(scores, key=scores.get)
+    return best if scores[best] ** 2 >= 0.8 else "mixed"
+
+
+def frame_modes(frame: Frame, n_modes: int = 12) -> list[FrameMode]:
+    """The lowest ``n_modes`` modes (rigid-body modes first when the hub is free), each classified."""
+    require_int_range("n_modes", n_modes, 1, frame.stiffness.shape[0])
+    w2, vecs = scipy.linalg.eigh(frame.stiffness, frame.mass, subset_by_index=(0, n_modes - 1))
+    out = []
+    for lam, v in zip(w2, vecs.T, strict=True):
+        f = math.sqrt(max(lam, 0.0)) / (2 * math.pi)
+        shape = frame.full(v)
+        energy = member_energies(frame, shape)
+        total = energy.sum()
+        share = energy.sum(axis=0) / total if total > 0 else np.zeros(len(FAMILIES))
+        arm_share = energy.sum(axis=1) / total if total > 0 else np.zeros(len(frame.sections))
+        if frame.free_hub and f < RIGID_BODY_HZ:        # no strain energy to share out
+            out.append(FrameMode(f, "rigid body", dict.fromkeys(FAMILIES, 0.0), "rigid", (0.0,) * len(frame.sections)))
+            continue
+        family = FAMILIES[int(np.argmax(share))]
+        comp = {"out-of-plane bending": 2, "in-plane bending": None, "torsion": 3, "axial": None}[family]
+        tips = [ids[-1] for ids in frame.arm_nodes]
+        if comp is None:        # in-plane / axial: tip displacement in the rotor plane, across / along the arm
+            amps = []
+            for a, tip in enumerate(tips):
+                axes = local_axes(frame.nodes_m[frame.arm_nodes[a][0]], frame.nodes_m[tip])
+                amps.append(axes[1 if family == "in-plane bending" else 0] @ shape[tip, :3])
+            amps = np.array(amps)
+        else:
+            amps = shape[tips, comp] if family != "torsion" else np.array(
+                [local_axes(frame.nodes_m[frame.arm_nodes[a][0]], frame.nodes_m[t])[0] @ shape[t, 3:]
+                 for a, t in enumerate(tips)])
+        out.append(FrameMode(f, family, dict(zip(FAMILIES, share.tolist(), strict=True)),
+                             arm_pattern(amps, arm_share), tuple(arm_share.tolist())))
+    return out
+
+
+def static_deflection(frame: Frame, node: int, force_n: np.ndarray) -> np.ndarray:
+    """Six DOFs of every node (n_nodes, 6) under a static ``force_n`` (3 components, global) at ``node``.
+
+    Needs a clamped hub (a free frame has no static equilibrium under a net force).
+    """
+    if frame.free_hub:
+        raise ValueError("static_deflection needs hub = clamped (a free frame accelerates under a net force)")
+    f_full = np.zeros(frame.transform.shape[0])
+    f_full[DOFS_PER_NODE * node:DOFS_PER_NODE * node + 3] = force_n
+    q = np.linalg.solve(frame.stiffness, frame.transform.T @ f_full)
+    return frame.full(q)
+
+
+def _paper_frame() -> FrameSpec:
+    """Four of the paper's arms (Table 1) joined at one point, no hub, motor or propeller mass."""
+    return FrameSpec()
+
+
+def _f450_frame() -> FrameSpec:
+    """A flying DJI F450: the paper's arm section from a hub of radius 40 mm, motors at a 225 mm radius.
+
+    Sources: DJI Flame Wheel F450 user manual (wheelbase 450 mm → motor axis 225 mm from the centre;
+    frame 282 g), DJI 2212/920KV motor 56 g and 9450 propeller 13 g (DJI E300 specification). Assumptions,
+    marked as such: the arm's free span is 185 mm past a 40 mm-radius hub clamp (so the motor sits at
+    225 mm); the hub carries the centre plates (282 g less four 27 g arms), a 3S 2200 mAh battery (185 g),
+    flight controller, ESCs and wiring (100 g): 0.44 kg, as a 0.18 × 0.18 × 0.05 m uniform box for its
+    inertias; motor + propeller 69 g as a 28 mm × 30 mm cylinder (I_z = ½ m r², I_x = I_y = m(3r² + h²)/12).
+    """
+    arm = ArmSpec(length_m=0.185)
+    hub_kg = 0.282 - 4 * 0.027 + 0.185 + 0.100
+    a, b, c = 0.18, 0.18, 0.05
+    hub_i = (hub_kg * (b**2 + c**2) / 12, hub_kg * (a**2 + c**2) / 12, hub_kg * (a**2 + b**2) / 12)
+    motor_kg, r, h = 0.056 + 0.013, 0.014, 0.030
+    motor_i = (motor_kg * (3 * r**2 + h**2) / 12,) * 2 + (0.5 * motor_kg * r**2,)
+    return FrameSpec(arm=arm, hub_radius_m=0.040, hub_mass_kg=hub_kg, hub_inertia_kg_m2=hub_i,
+                     motor_mass_kg=motor_kg, motor_inertia_kg_m2=motor_i, hub="free", n_elements=20)
+
+
+FRAME_PRESETS = {"paper-frame": _paper_frame, "f450-frame": _f450_frame}
+
+
+def frame_preset(name: str) -> FrameSpec:
+    """The named frame (``paper-frame`` or ``f450-frame``)."""
+    require_choice("preset", name, tuple(FRAME_PRESETS))
+    return FRAME_PRESETS[name]()
+
+
+def modal_summary(spec: FrameSpec, n_modes: int = 16) -> dict:
+    """JSON-ready modal analysis of ``spec``: frequencies, families, arm patterns, energy shares."""
+    modes = frame_modes(build_frame(spec), n_modes)
+    return {"hub": spec.hub, "n_arms": spec.n_arms, "n_elements_per_arm": spec.n_elements,
+            "modes": [{"mode": i + 1, "freq_hz": m.freq_hz, "family": m.family, "arm_pattern": m.arm_pattern,
+                       "energy_share": m.energy_share, "arm_energy_share": list(m.arm_energy_share)}
+                      for i, m in enumerate(modes)]}

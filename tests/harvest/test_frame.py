@@ -1,0 +1,133 @@
+"""The X-frame FE against closed forms, the 1-D arm model, statics, convergence, reciprocity, symmetry."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from piezonav.harvest import frame as fr
+from piezonav.harvest.closed_form import cantilever_frequencies_hz
+from piezonav.harvest.fe import assemble, build_mesh
+from piezonav.harvest.spec import ArmSpec
+
+ARM = ArmSpec()
+
+
+def _one_d_hz(arm: ArmSpec, n_elements: int, n_modes: int) -> np.ndarray:
+    k, m = assemble(build_mesh(arm, None, n_elements))
+    return np.sqrt(scipy.linalg.eigh(k, m, eigvals_only=True)[:n_modes]) / (2 * math.pi)
+
+
+def test_clamped_frame_without_masses_has_each_arms_cantilever_modes():
+    modes = fr.frame_modes(fr.build_frame(fr.frame_preset("paper-frame")), 16)
+    f = np.array([m.freq_hz for m in modes])
+    out = f[[m.family == "out-of-plane bending" for m in modes]]
+    one_d = _one_d_hz(ARM, 10, 2)
+    np.testing.assert_allclose(out[:4], one_d[0], rtol=1e-4)          # four identical arms, < 0.01 %
+    np.testing.assert_allclose(out[4:8], one_d[1], rtol=1e-4)
+    closed = cantilever_frequencies_hz(ARM.flexural_rigidity_n_m2, ARM.mass_per_length_kg_m, ARM.length_m, 1)
+    assert abs(out[0] / closed[0] - 1) < 1e-4
+    # in plane the section is b/h stiffer-per-mass: frequencies scale by b/h exactly
+    inplane = f[[m.family == "in-plane bending" for m in modes]]
+    np.testing.assert_allclose(inplane[:4], one_d[0] * ARM.width_m / ARM.thickness_m, rtol=1e-4)
+    assert {m.arm_pattern for m in modes} == {"single arm"}                # uncoupled arms
+
+
+def test_free_free_beam_matches_the_closed_form_in_both_planes():
+    n, length = 40, 0.3
+    nodes = np.c_[np.linspace(0, length, n + 1), np.zeros(n + 1), np.zeros(n + 1)]
+    sec = fr.BeamSection.of_arm(replace(ARM, length_m=length), 0.35)
+    members = [(i, i + 1, 0) for i in range(n)]
+    frame = fr.assemble_frame(nodes, members, [sec], {}, np.eye(6 * (n + 1)), [tuple(range(n + 1))], True)
+    f = np.sqrt(np.clip(scipy.linalg.eigh(frame.stiffness, frame.mass, eigvals_only=True)[:16], 0, None)) / (2 * math.pi)
+    assert np.all(f[:6] < 1e-3 * f[6])                                    # six rigid-body modes
+    beta_l = np.array([4.730041, 7.853205])
+
+    def closed(ei):
+        return beta_l**2 / (2 * math.pi * length**2) * math.sqrt(ei / sec.rho_a_kg_m)
+
+    expected = np.r_[closed(sec.ei_out_n_m2), closed(sec.ei_in_n_m2)]
+    elastic = f[6:]
+    for e in expected:      # every bending closed form among the elastic modes (torsion and axial ones too)
+        assert np.min(np.abs(elastic / e - 1)) < 1e-5, e
+
+
+@pytest.mark.parametrize("angle", [45.0, 200.0])
+def test_static_tip_deflections_in_both_planes_and_along_the_arm(angle):
+    spec = fr.FrameSpec(arm_angles_deg=(angle,), hub_radius_m=0.03, n_elements=7)
+    frame = fr.build_frame(spec)
+    tip = frame.arm_nodes[0][-1]
+    ex = np.array([math.cos(math.radians(angle)), math.sin(math.radians(angle)), 0.0])
+    ey = np.cross([0.0, 0.0, 1.0], ex)
+    sec, length = frame.sections[0], ARM.length_m
+    for direction, compliance in ((np.array([0.0, 0.0, 1.0]), length**3 / (3 * sec.ei_out_n_m2)),
+                                  (ey, length**3 / (3 * sec.ei_in_n_m2)), (ex, length / sec.ea_n)):
+        u = fr.static_deflection(frame, tip, 2.0 * direction)[tip, :3]
+        assert u @ direction == pytest.approx(2.0 * compliance, rel=1e-9)   # Hermite elements: exact
+        assert np.linalg.norm(u - (u @ direction) * direction) < 1e-9 * np.linalg.norm(u)
+
+
+def test_maxwell_betti_reciprocity_between_arbitrary_points_and_directions():
+    frame = fr.build_frame(fr.FrameSpec(arm_angles_deg=(30.0, 150.0, 270.0), n_elements=6))
+    rng = np.random.default_rng(1)
+    i, j = frame.arm_nodes[0][3], frame.arm_nodes[0][-1]
+    a, b = rng.normal(size=3), rng.normal(size=3)
+    u_i = fr.static_deflection(frame, j, b)[i, :3] @ a
+    u_j = fr.static_deflection(frame, i, a)[j, :3] @ b
+    assert u_i == pytest.approx(u_j, rel=1e-10) and abs(u_i) > 0
+    np.testing.assert_array_equal(frame.stiffness, frame.stiffness.T)
+    np.testing.assert_array_equal(frame.mass, frame.mass.T)
+
+
+def test_frequencies_converge_from_above_with_mesh_refinement():
+    f = [fr.frame_modes(fr.build_frame(fr.FrameSpec(hub="free", n_elements=n)), 10)[6:10] for n in (2, 4, 8, 16)]
+    f = np.array([[m.freq_hz for m in row] for row in f])
+    assert np.all(np.diff(f, axis=0) <= 1e-9 * f[1:])                    # consistent mass: upper bounds
+    d = np.abs(np.diff(f, axis=0))
+    assert np.all(d[2] < d[1] / 8)                                         # ≈ h⁴ convergence
+
+
+def test_free_hub_has_six_rigid_body_modes_and_symmetric_arm_patterns():
+    modes = fr.frame_modes(fr.build_frame(fr.frame_preset("f450-frame")), 14)
+    f = np.array([m.freq_hz for m in modes])
+    assert sum(m.family == "rigid body" for m in modes) == 6 and np.all(f[:6] < fr.RIGID_BODY_HZ) and f[6] > 10
+    elastic = modes[6:]
+    # the alternating out-of-plane mode leaves the hub still, so it equals the clamped frame's first mode
+    clamped = fr.frame_modes(fr.build_frame(fr.frame_preset("f450-frame").with_hub("clamped")), 1)[0]
+    assert elastic[0].arm_pattern == "alternating" and elastic[0].freq_hz == pytest.approx(clamped.freq_hz, rel=1e-6)
+    # a collective mode moves the hub: higher; antisymmetric modes come in degenerate pairs
+    assert elastic[1].arm_pattern == "collective" and elastic[1].freq_hz > elastic[0].freq_hz
+    anti = [m.freq_hz for m in elastic if m.arm_pattern == "antisymmetric"]
+    assert len(anti) >= 2 and anti[0] == pytest.approx(anti[1], rel=1e-6)
+    for m in elastic:
+        assert sum(m.energy_share.values()) == pytest.approx(1.0) and sum(m.arm_energy_share) == pytest.approx(1.0)
+
+
+def test_motor_mass_lowers_the_frequencies():
+    base = fr.FrameSpec(n_elements=8)
+    f0 = fr.frame_modes(fr.build_frame(base), 1)[0].freq_hz
+    f1 = fr.frame_modes(fr.build_frame(replace(base, motor_mass_kg=0.05)), 1)[0].freq_hz
+    assert f1 < f0
+    # Rayleigh estimate with the cantilever's effective tip mass 33/140·ρAL
+    k = 3 * ARM.flexural_rigidity_n_m2 / ARM.length_m**3
+    rayleigh = math.sqrt(k / (0.05 + 33 / 140 * ARM.mass_per_length_kg_m * ARM.length_m)) / (2 * math.pi)
+    assert f1 == pytest.approx(rayleigh, rel=0.01)
+
+
+def test_rectangle_torsion_constant_limits():
+    assert fr.rectangle_torsion_constant(1.0, 1.0) == pytest.approx(0.1406, rel=2e-3)   # square: 0.1406 a⁴
+    # thin strip: (b t³/3)(1 − 0.630 t/b) (Timoshenko & Goodier, Theory of Elasticity, §109)
+    assert fr.rectangle_torsion_constant(100.0, 1.0) == pytest.approx(100 / 3 * (1 - 0.0063), rel=1e-3)
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("hub", "floating", "frame.hub"), ("hub_mass_kg", -1.0, "frame.hub_mass_kg"), ("n_elements", 0, "frame.n_elements"),
+    ("motor_inertia_kg_m2", (1.0, 2.0), "frame.motor_inertia_kg_m2"), ("poisson_ratio", 0.7, "frame.poisson_ratio"),
+])
+def test_bad_frame_inputs_name_the_field(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        fr.FrameSpec(**{field: value})
