@@ -42,3 +42,26 @@ def test_same_seed_same_episodes_with_noise_and_wind(tmp_path):
         if i == 0:
             ep = record_episode(path, SETTINGS, seed, 0)
             np.testing.assert_array_equal(ep["goal_m"], np.asarray(st.goal))
+
+
+def test_env_step_and_step_env_fly_the_same_noisy_windy_step_for_a_key():
+    """A*+PID and the trajectory recorder call ``step_env(eval_step_key(k, t))``, the agents' evaluation
+    ``step(eval_step_key(k, t))``: the same noise and wind as long as the episode runs."""
+    from piezonav.util import eval_step_key
+
+    env, params = DroneNavEnv(), make_params(**SETTINGS)
+    key = eval_episode_keys(7, 1)[0]
+    obs_a, st_a = env.reset(key, params)
+    st_b = st_a
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(40, env.action_size)).astype(np.float32)
+    step, step_env = jax.jit(env.step), jax.jit(env.step_env)
+    for t, a in enumerate(actions):
+        k = eval_step_key(key, t)
+        obs_a, st_a, r_a, _, _, info = step(k, st_a, a, params)
+        obs_b, st_b, r_b, _, _, _ = step_env(k, st_b, a, params)
+        if bool(info["done"]):
+            break
+        np.testing.assert_array_equal(np.asarray(obs_a), np.asarray(obs_b))
+        np.testing.assert_array_equal(np.asarray(st_a.pos), np.asarray(st_b.pos))
+        assert float(r_a) == float(r_b)
+    assert t > 5                                          # the comparison covered several noisy steps

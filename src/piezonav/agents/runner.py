@@ -199,21 +199,32 @@ class TrainResult:
 
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(algo_mod, cfg, env, sched: Schedule):
-    """The jitted chunk program for static config ``cfg`` (cached: same inputs → same compiled program)."""
+    """The jitted chunk program for static config ``cfg`` (cached: same inputs → same compiled program).
+
+    It always scans ``windows_per_chunk`` windows and runs the first ``n_windows`` of them (a traced
+    count), so a chunk shortened by a snapshot or by the end of training reuses the one compiled program;
+    the logs of the skipped windows are zeros (the caller keeps the first ``n_windows`` columns).
+    """
     step = jax.vmap(functools.partial(algo_mod.iteration, cfg, env), in_axes=(0, 0, None))
 
     def chunk(carry, env_params, t0, n_windows):
-        def window(c, _):
+        def run_window(c):
             def it(cc, __):
                 st, t = cc
                 st, log = step(st, env_params, t)
                 return (st, t + sched.steps_per_iteration), log
             c, logs = jax.lax.scan(it, c, None, sched.iterations_per_window)
             return c, jax.tree.map(lambda x: jnp.sum(x, axis=0), logs)
-        (carry, _), logs = jax.lax.scan(window, (carry, jnp.int32(t0)), None, n_windows)
-        return carry, jax.tree.map(lambda x: x.T, logs)          # (R, n_windows)
 
-    return jax.jit(chunk, static_argnums=3, donate_argnums=0)
+        def window(c, i):
+            shapes = jax.eval_shape(run_window, c)[1]
+            skip = lambda cc: (cc, jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes))  # noqa: E731
+            return jax.lax.cond(i < n_windows, run_window, skip, c)
+
+        (carry, _), logs = jax.lax.scan(window, (carry, jnp.int32(t0)), jnp.arange(sched.windows_per_chunk))
+        return carry, jax.tree.map(lambda x: x.T, logs)          # (R, windows_per_chunk)
+
+    return jax.jit(chunk, donate_argnums=0)
 
 
 @functools.lru_cache(maxsize=32)
@@ -409,10 +420,10 @@ def _train_in_process(result: TrainResult, env, params_b, max_chunks, after_chun
         states, logs = [], []
         for g, pl, pd in zip(groups, places, params_dev, strict=True):
             part = jax.tree.map(lambda x, g=g: x[g.start:g.stop], result.state) if len(groups) > 1 else result.state
-            st, lg = chunk(pl(part), pd, result.steps_done, n)
+            st, lg = chunk(pl(part), pd, result.steps_done, jnp.int32(n))
             size = len(g)
             states.append(jax.tree.map(lambda x, size=size: x[:size], st))      # drop the placement's padding
-            logs.append({k: np.asarray(v)[:size] for k, v in lg.items()})
+            logs.append({k: np.asarray(v)[:size, :n] for k, v in lg.items()})
         result.state = states[0] if len(states) == 1 else jax.tree.map(lambda *xs: jnp.concatenate(xs), *states)
         logs = {k: np.concatenate([lg[k] for lg in logs]) for k in logs[0]}
         _merge_logs(result, logs)
