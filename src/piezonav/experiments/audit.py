@@ -22,10 +22,11 @@ def section45_findings(sums: dict) -> list[dict]:
     values = t11["sac_sr"] + t11["ppo_sr"] + t11["dqn_sr"]
     n_eval = pv["appendix_code"]["eval_episodes_per_seed"]
     off = stats.off_lattice(values, n_eval)
+    verdict = (f"{len(off)} of Table 11's {len(values)} values ({', '.join(f'{v:g}' for v in off[:6])}"
+               f"{', …' if len(off) > 6 else ''}) are not, so they cannot be the stated per-seed evaluations." if off else
+               f"all {len(values)} of Table 11's values are, as the stated per-seed evaluations must be.")
     out.append({"item": f"Table 11 success rates vs {n_eval} evaluation episodes",
-                "text": f"With {n_eval} episodes per seed a success rate is a multiple of {100 / n_eval:g} %; {len(off)} of "
-                        f"Table 11's {len(values)} values ({', '.join(f'{v:g}' for v in off[:6])}"
-                        f"{', …' if len(off) > 6 else ''}) are not, so they cannot be the stated per-seed evaluations."})
+                "text": f"With {n_eval} episodes per seed a success rate is a multiple of {100 / n_eval:g} %; {verdict}"})
     groups = {"SAC": t11["sac_sr"], "PPO": t11["ppo_sr"], "DQN": t11["dqn_sr"]}
     st = stats.pairwise_tests(groups)
     printed = pv["table12"]
@@ -35,14 +36,23 @@ def section45_findings(sums: dict) -> list[dict]:
     sd0 = [float(np.std(v)) for v in groups.values()]
     sd1 = [float(np.std(v, ddof=1)) for v in groups.values()]
     printed_sd = [t11["mean_std"][f"{a}_sr"][1] for a in ("sac", "ppo", "dqn")]
+    if t_err < 0.01:
+        tests = "so the tests follow from Table 11 with Student's test" + (
+            " (with equal group sizes Welch's t is the same statistic)" if w_err < 0.01 else "")
+    elif w_err < 0.01:
+        tests = "so the tests follow from Table 11 with Welch's test, not the stated Student's"
+    else:
+        tests = "so neither test reproduces Table 12 from Table 11"
+    ddof = 1 if sum(abs(p - s) for p, s in zip(printed_sd, sd1, strict=True)) <= sum(abs(p - s) for p, s in zip(printed_sd, sd0, strict=True)) else 0
+    agg = pv["appendix_code"]["aggregate_std_ddof"]
     out.append({"item": "Table 12 from Table 11",
                 "text": "Student's t on Table 11 gives t = " + ", ".join(f"{r['t']:.3f}" for r in st) + " and d = "
                         + ", ".join(f"{r['cohens_d']:.3f}" for r in st) + f", ANOVA F = {stats.anova(groups)['f']:.2f}; "
-                        f"largest |t| gap to Table 12 {t_err:.3f} (Welch's test: {w_err:.3f}), so the tests follow from "
-                        f"Table 11 with Student's test. Table 11's ± ({', '.join(f'{v:g}' for v in printed_sd)}) is the "
-                        f"sample std (ddof 1: {', '.join(f'{v:.2f}' for v in sd1)}; ddof 0: "
-                        f"{', '.join(f'{v:.2f}' for v in sd0)}), whereas the appendix's `agg` uses np.std (ddof "
-                        f"{pv['appendix_code']['aggregate_std_ddof']})."})
+                        f"largest |t| gap to Table 12 {t_err:.3f} (Welch's test: {w_err:.3f}), {tests}. Table 11's ± "
+                        f"({', '.join(f'{v:g}' for v in printed_sd)}) is closest to the std with ddof {ddof} (ddof 1: "
+                        f"{', '.join(f'{v:.2f}' for v in sd1)}; ddof 0: {', '.join(f'{v:.2f}' for v in sd0)})"
+                        + (f", whereas the appendix's `agg` uses np.std (ddof {agg})." if agg != ddof else
+                           f", as the appendix's `agg` computes (ddof {agg}).")})
     a = sums.get("astar", {})
     if "success_pct" in a:
         paper_sr = pv["table13"]["astar_pid"]["sr_pct"][0]
@@ -54,11 +64,14 @@ def section45_findings(sums: dict) -> list[dict]:
     s3 = pv["section3_2"]
     drain = s3["b_hover_pct_per_step"]
     credit_1mw = s3["k_harvest"]
+    resolution = float(np.finfo(np.float32).eps) * 100.0       # % at a full (100 %) battery
     out.append({"item": "Harvest credit in the battery model",
                 "text": f"k_harvest = {credit_1mw:g} %/mW turns 1 mW into {credit_1mw:.1e} % per step against a drain of at "
                         f"least {drain} % per step, a ratio of {credit_1mw / drain:.1e}; float32 resolves "
-                        f"{np.finfo(np.float32).eps * 100:.1e} % at a full battery, so the harvest term cannot change the "
-                        "battery and any battery difference between reward variants comes from flight behaviour."})
+                        f"{resolution:.1e} % at a full battery, so "
+                        + ("the harvest term cannot change the battery and any battery difference between reward "
+                           "variants comes from flight behaviour." if credit_1mw < resolution else
+                           "the credit is representable but negligible beside the drain.")})
     return out
 
 
