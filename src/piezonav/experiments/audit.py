@@ -43,7 +43,10 @@ def section45_findings(sums: dict) -> list[dict]:
         tests = "so the tests follow from Table 11 with Welch's test, not the stated Student's"
     else:
         tests = "so neither test reproduces Table 12 from Table 11"
-    ddof = 1 if sum(abs(p - s) for p, s in zip(printed_sd, sd1, strict=True)) <= sum(abs(p - s) for p, s in zip(printed_sd, sd0, strict=True)) else 0
+    def gap(sds):
+        return sum(abs(p - s) for p, s in zip(printed_sd, sds, strict=True))
+
+    ddof = 1 if gap(sd1) <= gap(sd0) else 0
     agg = pv["appendix_code"]["aggregate_std_ddof"]
     out.append({"item": "Table 12 from Table 11",
                 "text": "Student's t on Table 11 gives t = " + ", ".join(f"{r['t']:.3f}" for r in st) + " and d = "
