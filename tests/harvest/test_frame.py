@@ -41,7 +41,7 @@ def test_free_free_beam_matches_the_closed_form_in_both_planes():
     n, length = 40, 0.3
     nodes = np.c_[np.linspace(0, length, n + 1), np.zeros(n + 1), np.zeros(n + 1)]
     sec = fr.BeamSection.of_arm(replace(ARM, length_m=length), 0.35)
-    members = [(i, i + 1, 0) for i in range(n)]
+    members = [(i, i + 1, 0, 0) for i in range(n)]
     frame = fr.assemble_frame(nodes, members, [sec], {}, np.eye(6 * (n + 1)), [tuple(range(n + 1))], True)
     f = np.sqrt(np.clip(scipy.linalg.eigh(frame.stiffness, frame.mass, eigvals_only=True)[:16], 0, None)) / (2 * math.pi)
     assert np.all(f[:6] < 1e-3 * f[6])                                    # six rigid-body modes

@@ -17,6 +17,7 @@ clamped frame without motor masses has each arm's out-of-plane frequencies equal
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -24,8 +25,9 @@ import numpy as np
 import scipy.linalg
 
 from piezonav.harvest.fe import element_mass, element_stiffness
+from piezonav.harvest.materials import PZT_5A, PiezoMaterial
 from piezonav.harvest.spec import ArmSpec
-from piezonav.util import require_choice, require_int_range, require_range
+from piezonav.util import require_choice, require_int_range, require_positive, require_range
 
 HUB_MODES = ("clamped", "free")
 DOFS_PER_NODE = 6
@@ -44,14 +46,24 @@ def rectangle_torsion_constant(b_m: float, h_m: float) -> float:
 
 @dataclass(frozen=True)
 class BeamSection:
-    """Stiffnesses and inertias of one prismatic member (SI units)."""
+    """Stiffnesses and inertias of one prismatic member about the arm's centroidal axis (SI units).
+
+    With the axial strain ε = u′ − z·w″ − y·v″ (z out of plane, y across the width), a composite section
+    (arm + bonded patch) couples stretching and both bendings through the first moments ∫E·z dA, ∫E·y dA
+    and the product ∫E·y·z dA; a bare arm has them zero.
+    """
 
     ea_n: float                 # axial rigidity EA [N]
     gj_n_m2: float              # torsional rigidity GJ [N·m²]
-    ei_out_n_m2: float          # out-of-plane bending rigidity E·b·h³/12 [N·m²]
-    ei_in_n_m2: float           # in-plane bending rigidity E·h·b³/12 [N·m²]
+    ei_out_n_m2: float          # out-of-plane bending rigidity ∫E·z² dA [N·m²]
+    ei_in_n_m2: float           # in-plane bending rigidity ∫E·y² dA [N·m²]
     rho_a_kg_m: float           # mass per length ρA [kg/m]
-    rho_ip_kg_m: float          # torsional (polar) mass moment per length ρ(I_out + I_in) [kg·m]
+    rho_ip_kg_m: float          # torsional (polar) mass moment per length ∫ρ(y² + z²) dA [kg·m]
+    width_m: float              # the arm's width b and thickness h (surface positions for strain recovery)
+    thickness_m: float
+    es_z_n_m: float = 0.0       # ∫E·z dA [N·m]
+    es_y_n_m: float = 0.0       # ∫E·y dA [N·m]
+    ei_yz_n_m2: float = 0.0     # ∫E·y·z dA [N·m²]
 
     @classmethod
     def of_arm(cls, arm: ArmSpec, poisson_ratio: float) -> BeamSection:
@@ -59,7 +71,33 @@ class BeamSection:
         e, rho = arm.material.youngs_modulus_pa, arm.material.density_kg_m3
         g = e / (2.0 * (1.0 + poisson_ratio))
         i_out, i_in = b * h**3 / 12.0, h * b**3 / 12.0
-        return cls(e * b * h, g * rectangle_torsion_constant(b, h), e * i_out, e * i_in, rho * b * h, rho * (i_out + i_in))
+        return cls(e * b * h, g * rectangle_torsion_constant(b, h), e * i_out, e * i_in, rho * b * h, rho * (i_out + i_in),
+                   b, h)
+
+    def with_layer(self, e_pa: float, rho_kg_m3: float, width_m: float, thickness_m: float, y_m: float,
+                   z_m: float) -> BeamSection:
+        """This section plus a bonded rectangular layer centred at (y, z); its torsional stiffness is
+        neglected (a 0.5 mm patch on a 6 mm arm), its mass adds to ρA and to the polar inertia."""
+        a = width_m * thickness_m
+        i_zz = width_m * thickness_m**3 / 12.0 + a * z_m**2
+        i_yy = thickness_m * width_m**3 / 12.0 + a * y_m**2
+        return replace(self, ea_n=self.ea_n + e_pa * a, ei_out_n_m2=self.ei_out_n_m2 + e_pa * i_zz,
+                       ei_in_n_m2=self.ei_in_n_m2 + e_pa * i_yy, rho_a_kg_m=self.rho_a_kg_m + rho_kg_m3 * a,
+                       rho_ip_kg_m=self.rho_ip_kg_m + rho_kg_m3 * (i_zz + i_yy), es_z_n_m=self.es_z_n_m + e_pa * a * z_m,
+                       es_y_n_m=self.es_y_n_m + e_pa * a * y_m, ei_yz_n_m2=self.ei_yz_n_m2 + e_pa * a * y_m * z_m)
+
+
+_GAUSS2 = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))
+
+
+def generalised_strains(le: float, s: float) -> np.ndarray:
+    """3×12 operator from local element DOFs to (u′, w″, v″) at the fraction ``s`` of the element."""
+    b = np.zeros((3, 12))
+    b[0, [0, 6]] = [-1.0 / le, 1.0 / le]
+    n2 = np.array([(-6 + 12 * s) / le**2, (-4 + 6 * s) / le, (6 - 12 * s) / le**2, (6 * s - 2) / le])
+    b[1, [2, 4, 8, 10]] = n2 * np.array([1.0, -1.0, 1.0, -1.0])      # Hermite DOFs (w, w′ = −θy)
+    b[2, [1, 5, 7, 11]] = n2                                          # Hermite DOFs (v, v′ = θz)
+    return b
 
 
 def element_matrices(sec: BeamSection, le: float) -> tuple[np.ndarray, np.ndarray]:
@@ -81,6 +119,14 @@ def element_matrices(sec: BeamSection, le: float) -> tuple[np.ndarray, np.ndarra
     flip = np.diag([1.0, -1.0, 1.0, -1.0])
     k[np.ix_(idx, idx)] += flip @ element_stiffness(sec.ei_out_n_m2, le) @ flip
     m[np.ix_(idx, idx)] += flip @ element_mass(sec.rho_a_kg_m, le) @ flip
+    if sec.es_z_n_m or sec.es_y_n_m or sec.ei_yz_n_m2:
+        # couplings of the composite section, ½∫(−2·ES_z·u′w″ − 2·ES_y·u′v″ + 2·EI_yz·w″v″) dx: exact with
+        # two Gauss points (the integrands are at most quadratic)
+        d = np.array([[0.0, -sec.es_z_n_m, -sec.es_y_n_m], [-sec.es_z_n_m, 0.0, sec.ei_yz_n_m2],
+                      [-sec.es_y_n_m, sec.ei_yz_n_m2, 0.0]])
+        for s in _GAUSS2:
+            b = generalised_strains(le, s)
+            k += 0.5 * le * b.T @ d @ b
     return k, m
 
 
@@ -107,13 +153,17 @@ class Frame:
     """
 
     nodes_m: np.ndarray                  # (n_nodes, 3)
-    members: tuple[tuple[int, int, int], ...]   # (node i, node j, arm index)
+    members: tuple[tuple[int, int, int, int], ...]   # (node i, node j, arm index, section index)
     arm_nodes: tuple[tuple[int, ...], ...]      # node indices of each arm, root first
     transform: np.ndarray
     stiffness: np.ndarray
     mass: np.ndarray
-    sections: tuple[BeamSection, ...]    # per arm
+    sections: tuple[BeamSection, ...]    # index 0..n_arms−1: each arm's bare section; then composites
     free_hub: bool
+
+    @property
+    def n_arms(self) -> int:
+        return len(self.arm_nodes)
 
     def full(self, q: np.ndarray) -> np.ndarray:
         """Every node's six DOFs, shape (n_nodes, 6), from independent DOFs ``q``."""
@@ -122,13 +172,13 @@ class Frame:
 
 def assemble_frame(nodes_m: np.ndarray, members, sections, lumped: dict[int, np.ndarray], transform: np.ndarray,
                    arm_nodes, free_hub: bool) -> Frame:
-    """Assemble members (i, j, arm) with their arm's section and 6×6 lumped inertias per node, reduce by
-    ``transform`` (full DOFs = transform · independent DOFs)."""
+    """Assemble members (i, j, arm, section) and 6×6 lumped inertias per node, reduce by ``transform``
+    (full DOFs = transform · independent DOFs)."""
     n = DOFS_PER_NODE * len(nodes_m)
     k, m = np.zeros((n, n)), np.zeros((n, n))
-    for i, j, arm in members:
+    for i, j, _, sec in members:
         t = _rotation12(local_axes(nodes_m[i], nodes_m[j]))
-        ke, me = element_matrices(sections[arm], float(np.linalg.norm(nodes_m[j] - nodes_m[i])))
+        ke, me = element_matrices(sections[sec], float(np.linalg.norm(nodes_m[j] - nodes_m[i])))
         dofs = np.r_[DOFS_PER_NODE * i:DOFS_PER_NODE * (i + 1), DOFS_PER_NODE * j:DOFS_PER_NODE * (j + 1)]
         k[np.ix_(dofs, dofs)] += t.T @ ke @ t
         m[np.ix_(dofs, dofs)] += t.T @ me @ t
@@ -154,6 +204,38 @@ def inertia_block(mass_kg: float, inertia_kg_m2=(0.0, 0.0, 0.0)) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class FramePatch:
+    """A piezoelectric patch on one arm: span ``start_m`` … ``start_m + length_m`` from the arm root, centred
+    ``offset_m`` across the width (+ towards ŷ = ẑ × x̂), on the ``upper`` or ``lower`` surface, poled
+    through its thickness (31 mode)."""
+
+    arm: int = 0
+    start_m: float = 0.01175
+    length_m: float = 0.050
+    width_m: float = 0.015
+    thickness_m: float = 0.0005
+    offset_m: float = 0.0
+    surface: str = "upper"
+    material: PiezoMaterial = PZT_5A
+    name: str = "patch"
+
+    def __post_init__(self) -> None:
+        require_range(f"patch {self.name}: start_m", self.start_m, 0.0, math.inf)
+        require_positive(f"patch {self.name}: length_m", self.length_m)
+        require_positive(f"patch {self.name}: width_m", self.width_m)
+        require_positive(f"patch {self.name}: thickness_m", self.thickness_m)
+        require_choice(f"patch {self.name}: surface", self.surface, ("upper", "lower"))
+
+    @property
+    def end_m(self) -> float:
+        return self.start_m + self.length_m
+
+    def z_m(self, arm_thickness_m: float) -> float:
+        """Height of the patch's mid-plane above the arm's centroid [m]."""
+        return (1.0 if self.surface == "upper" else -1.0) * 0.5 * (arm_thickness_m + self.thickness_m)
+
+
+@dataclass(frozen=True)
 class FrameSpec:
     """An X-frame: ``n_arms`` identical arms at ``arm_angles_deg`` around a rigid hub, motors at the tips.
 
@@ -169,7 +251,9 @@ class FrameSpec:
     motor_mass_kg: float = 0.0
     motor_inertia_kg_m2: tuple[float, float, float] = (0.0, 0.0, 0.0)
     hub: str = "clamped"
-    n_elements: int = 10                # per arm
+    n_elements: int = 10                # per arm, uniform ...
+    stations_m: tuple[float, ...] = ()  # ... plus a node at each of these spans (m from the root)
+    patches: tuple[FramePatch, ...] = ()   # bonded patches (their edges get nodes; their span a composite section)
     #: Assumption: glass-fibre reinforced polyamide (the F450 arm's GFRN) datasheets give 0.33–0.40;
     #: it enters the torsion modes only.
     poisson_ratio: float = 0.35
@@ -188,6 +272,21 @@ class FrameSpec:
                 raise ValueError(f"frame.{name} must be three principal inertias (kg·m²), got {vals!r}")
             for v in vals:
                 require_range(f"frame.{name}", v, 0.0, 1e3)
+        for x in self.stations_m:
+            require_range("frame.stations_m", x, 0.0, self.arm.length_m)
+        for p in self.patches:
+            require_int_range(f"patch {p.name}: arm", p.arm, 0, self.n_arms - 1)
+            if p.end_m > self.arm.length_m + 1e-12:
+                raise ValueError(f"patch {p.name}: ends at {p.end_m * 1e3:.2f} mm, past the arm tip; allowed "
+                                 f"start_m + length_m ≤ {self.arm.length_m * 1e3:g} mm")
+            if abs(p.offset_m) + 0.5 * p.width_m > 0.5 * self.arm.width_m + 1e-12:
+                raise ValueError(f"patch {p.name}: offset_m {p.offset_m} with width {p.width_m} overhangs the "
+                                 f"{self.arm.width_m * 1e3:g} mm arm; allowed |offset_m| ≤ "
+                                 f"{0.5 * (self.arm.width_m - p.width_m):.4g}")
+        for p, q in itertools.combinations(self.patches, 2):
+            if (p.arm == q.arm and p.surface == q.surface and p.start_m < q.end_m - 1e-12 and q.start_m < p.end_m - 1e-12
+                    and abs(p.offset_m - q.offset_m) < 0.5 * (p.width_m + q.width_m) - 1e-12):
+                raise ValueError(f"frame.patches: {p.name} and {q.name} overlap on arm {p.arm}'s {p.surface} surface")
 
     @property
     def n_arms(self) -> int:
@@ -199,17 +298,33 @@ class FrameSpec:
 
 def build_frame(spec: FrameSpec) -> Frame:
     """Mesh and assemble ``spec``: node 0 is the hub, then each arm's nodes from root to tip."""
-    sec = BeamSection.of_arm(spec.arm, spec.poisson_ratio)
+    bare = BeamSection.of_arm(spec.arm, spec.poisson_ratio)
+    sections = [bare] * spec.n_arms
     nodes = [np.zeros(3)]
     members, arm_nodes = [], []
     span = np.linspace(0.0, spec.arm.length_m, spec.n_elements + 1)
+    stations = list(spec.stations_m) + [x for p in spec.patches for x in (p.start_m, p.end_m)]
+    for x in stations:                        # a node at each station (snapped when within 1e-9·L of one)
+        if np.min(np.abs(span - x)) > 1e-9 * spec.arm.length_m:
+            span = np.sort(np.append(span, x))
+        else:
+            span[int(np.argmin(np.abs(span - x)))] = x
     for a, angle in enumerate(spec.arm_angles_deg):
         direction = np.array([math.cos(math.radians(angle)), math.sin(math.radians(angle)), 0.0])
         ids = []
         for s in span:
             ids.append(len(nodes))
             nodes.append((spec.hub_radius_m + s) * direction)
-        members += [(ids[e], ids[e + 1], a) for e in range(spec.n_elements)]
+        for e in range(len(span) - 1):
+            mid = 0.5 * (span[e] + span[e + 1])
+            covering = [p for p in spec.patches if p.arm == a and p.start_m < mid < p.end_m]
+            sec = bare
+            for p in covering:
+                sec = sec.with_layer(p.material.youngs_modulus_pa, p.material.density_kg_m3, p.width_m, p.thickness_m,
+                                     p.offset_m, p.z_m(spec.arm.thickness_m))
+            if covering:
+                sections.append(sec)
+            members.append((ids[e], ids[e + 1], a, len(sections) - 1 if covering else a))
         arm_nodes.append(tuple(ids))
     nodes_m = np.array(nodes)
     n_nodes = len(nodes_m)
@@ -228,7 +343,7 @@ def build_frame(spec: FrameSpec) -> Frame:
     lumped = {0: inertia_block(spec.hub_mass_kg, spec.hub_inertia_kg_m2)}
     for ids in arm_nodes:
         lumped[ids[-1]] = inertia_block(spec.motor_mass_kg, spec.motor_inertia_kg_m2)
-    return assemble_frame(nodes_m, members, [sec] * spec.n_arms, lumped, t, arm_nodes, free_hub)
+    return assemble_frame(nodes_m, members, sections, lumped, t, arm_nodes, free_hub)
 
 
 @dataclass(frozen=True)
@@ -243,13 +358,14 @@ class FrameMode:
 
 
 def member_energies(frame: Frame, shape_full: np.ndarray) -> np.ndarray:
-    """Strain energy per arm and family (n_arms × 4, FAMILIES order) of a full-DOF shape (n_nodes, 6)."""
-    out = np.zeros((len(frame.sections), len(FAMILIES)))
+    """Strain energy per arm and family (n_arms × 4, FAMILIES order) of a full-DOF shape (n_nodes, 6), from
+    each family's diagonal block (a composite section's small coupling energy is left out of the split)."""
+    out = np.zeros((frame.n_arms, len(FAMILIES)))
     groups = {"out-of-plane bending": [2, 4, 8, 10], "in-plane bending": [1, 5, 7, 11], "torsion": [3, 9], "axial": [0, 6]}
-    for i, j, arm in frame.members:
+    for i, j, arm, sec in frame.members:
         axes = local_axes(frame.nodes_m[i], frame.nodes_m[j])
         q = _rotation12(axes) @ np.r_[shape_full[i], shape_full[j]]
-        ke, _ = element_matrices(frame.sections[arm], float(np.linalg.norm(frame.nodes_m[j] - frame.nodes_m[i])))
+        ke, _ = element_matrices(frame.sections[sec], float(np.linalg.norm(frame.nodes_m[j] - frame.nodes_m[i])))
         for f, name in enumerate(FAMILIES):
             idx = groups[name]
             out[arm, f] += 0.5 * q[idx] @ ke[np.ix_(idx, idx)] @ q[idx]
@@ -287,9 +403,9 @@ def frame_modes(frame: Frame, n_modes: int = 12) -> list[FrameMode]:
         energy = member_energies(frame, shape)
         total = energy.sum()
         share = energy.sum(axis=0) / total if total > 0 else np.zeros(len(FAMILIES))
-        arm_share = energy.sum(axis=1) / total if total > 0 else np.zeros(len(frame.sections))
+        arm_share = energy.sum(axis=1) / total if total > 0 else np.zeros(frame.n_arms)
         if frame.free_hub and f < RIGID_BODY_HZ:        # no strain energy to share out
-            out.append(FrameMode(f, "rigid body", dict.fromkeys(FAMILIES, 0.0), "rigid", (0.0,) * len(frame.sections)))
+            out.append(FrameMode(f, "rigid body", dict.fromkeys(FAMILIES, 0.0), "rigid", (0.0,) * frame.n_arms))
             continue
         family = FAMILIES[int(np.argmax(share))]
         comp = {"out-of-plane bending": 2, "in-plane bending": None, "torsion": 3, "axial": None}[family]

@@ -1,0 +1,308 @@
+"""Rotor forces on the X-frame and its steady-state response, tone by tone (issue 10, part 2: mechanical).
+
+Each motor has its own speed, phase and spin direction and loads its arm tip with
+
+* the **static imbalance** U = m·r: a force U·Ω² rotating in the rotor plane at the shaft frequency Ω
+  (two components 90° apart: F_x = F cos(Ωt + φ), F_y = s·F sin(Ωt + φ), s = +1 counter-clockwise seen
+  from above);
+* the **dynamic imbalance** U_d (kg·m²): a moment U_d·Ω² rotating about the in-plane axes, same phase;
+* **thrust ripple** at k × blade-pass (k = 1, 2, …): a vertical force c_k·T(RPM), T = T_hover·(RPM/RPM_hover)²,
+  with phase k·n_blades·φ.
+
+A tone is Re{F̂ e^{iωt}}; the steady state of each is q̂ = (K − ω²M + iωC)⁻¹ F̂ with Rayleigh damping
+C = αM + βK. Mean-square responses of tones at distinct frequencies add. Where several motors excite the
+same frequency their phases matter: :func:`combine_tones` gives the mean over independent uniform phases
+(Σ|a_i|², the cross terms average out), the envelope over all phases ((Σ|a_i|)²) and the value at the
+given phases (|Σ a_i|²).
+
+Per-motor defaults are those of :class:`piezonav.harvest.spec.ExcitationSpec` (the one-arm model's):
+0.1 g at 5 mm of static imbalance (assumption there) and its blade-pass coefficients. The dynamic
+imbalance is an assumption: the same imbalance 10 mm out of the rotor plane (U_d = U·0.01 m), about half a
+9450 propeller's hub height.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass
+
+import numpy as np
+
+from piezonav.harvest.frame import DOFS_PER_NODE, Frame, FramePatch, frame_modes, local_axes
+from piezonav.harvest.spec import ExcitationSpec
+from piezonav.util import require_positive, require_range
+
+_DEFAULT = ExcitationSpec(convention="physical")
+
+
+@dataclass(frozen=True)
+class Rotor:
+    """One motor: speed [RPM], phase of its imbalance [rad], spin (+1 counter-clockwise seen from above)."""
+
+    rpm: float
+    phase_rad: float = 0.0
+    spin: int = 1
+
+    def __post_init__(self) -> None:
+        require_positive("rotor.rpm", self.rpm)
+        if self.spin not in (1, -1):
+            raise ValueError(f"rotor.spin must be +1 (counter-clockwise) or -1 (clockwise), got {self.spin!r}")
+
+
+@dataclass(frozen=True)
+class RotorForcing:
+    """Excitation coefficients shared by the motors (see the module docstring for sources)."""
+
+    imbalance_kg_m: float = _DEFAULT.imbalance_mass_kg * _DEFAULT.imbalance_radius_m
+    dynamic_imbalance_kg_m2: float = _DEFAULT.imbalance_mass_kg * _DEFAULT.imbalance_radius_m * 0.01
+    n_blades: int = _DEFAULT.n_blades
+    thrust_ripple: tuple[float, ...] = _DEFAULT.blade_pass_coefficients
+    hover_rpm: float = _DEFAULT.hover_rpm
+    hover_thrust_n: float = _DEFAULT.hover_thrust_n
+
+    def __post_init__(self) -> None:
+        require_range("forcing.imbalance_kg_m", self.imbalance_kg_m, 0.0, 1.0)
+        require_range("forcing.dynamic_imbalance_kg_m2", self.dynamic_imbalance_kg_m2, 0.0, 1.0)
+        for c in self.thrust_ripple:
+            require_range("forcing.thrust_ripple", c, 0.0, 1.0)
+        require_positive("forcing.hover_rpm", self.hover_rpm)
+        require_positive("forcing.hover_thrust_n", self.hover_thrust_n)
+
+
+@dataclass(frozen=True)
+class Tone:
+    """One harmonic load: frequency [Hz], the motor and source it comes from, complex force on every
+    node's six DOFs (n_nodes, 6) [N, N·m]."""
+
+    freq_hz: float
+    motor: int
+    source: str
+    load: np.ndarray
+
+
+def rotor_tones(frame: Frame, rotors: list[Rotor], forcing: RotorForcing = RotorForcing()) -> list[Tone]:
+    """The tones of every motor at its arm's tip (one motor per arm, in arm order)."""
+    if len(rotors) != len(frame.arm_nodes):
+        raise ValueError(f"rotors must give one motor per arm ({len(frame.arm_nodes)}), got {len(rotors)}")
+    n_nodes = len(frame.nodes_m)
+    tones = []
+    for i, (rotor, ids) in enumerate(zip(rotors, frame.arm_nodes, strict=True)):
+        tip = ids[-1]
+        omega = 2 * math.pi * rotor.rpm / 60.0
+        phase = np.exp(1j * rotor.phase_rad)
+        rotating = np.array([1.0, -1j * rotor.spin, 0.0]) * phase          # x + s·y rotating at +Ω
+        load = np.zeros((n_nodes, DOFS_PER_NODE), complex)
+        load[tip, :3] = forcing.imbalance_kg_m * omega**2 * rotating
+        load[tip, 3:] = forcing.dynamic_imbalance_kg_m2 * omega**2 * rotating
+        tones.append(Tone(rotor.rpm / 60.0, i, "imbalance", load))
+        thrust = forcing.hover_thrust_n * (rotor.rpm / forcing.hover_rpm) ** 2
+        f_bp = rotor.rpm * forcing.n_blades / 60.0
+        for k, c in enumerate(forcing.thrust_ripple, start=1):
+            load = np.zeros((n_nodes, DOFS_PER_NODE), complex)
+            load[tip, 2] = c * thrust * np.exp(1j * k * forcing.n_blades * rotor.phase_rad)
+            tones.append(Tone(k * f_bp, i, f"thrust ripple ×{k}", load))
+    return tones
+
+
+def rayleigh_coefficients(zeta: float, f1_hz: float, f2_hz: float) -> tuple[float, float]:
+    """(α [1/s], β [s]) giving damping ratio ``zeta`` at f1 and f2 (equal f: the single-mode fit)."""
+    require_range("damping.zeta", zeta, 0.0, 1.0, closed=False)
+    w1, w2 = 2 * math.pi * f1_hz, 2 * math.pi * f2_hz
+    return 2 * zeta * w1 * w2 / (w1 + w2), 2 * zeta / (w1 + w2)
+
+
+def default_damping(frame: Frame, zeta: float = 0.02) -> tuple[float, float]:
+    """Rayleigh fit at the frame's first two distinct elastic frequencies (rigid-body modes skipped)."""
+    f = sorted({round(m.freq_hz, 6) for m in frame_modes(frame, min(24, frame.stiffness.shape[0]))
+                if m.family != "rigid body"})
+    return rayleigh_coefficients(zeta, f[0], f[1] if len(f) > 1 else f[0])
+
+
+def steady_state(frame: Frame, tone: Tone, alpha: float, beta: float) -> np.ndarray:
+    """Complex steady-state amplitudes of every node's six DOFs (n_nodes, 6) under ``tone``."""
+    w = 2 * math.pi * tone.freq_hz
+    dyn = frame.stiffness * (1 + 1j * w * beta) - frame.mass * (w**2 - 1j * w * alpha)
+    q = np.linalg.solve(dyn, frame.transform.T @ tone.load.reshape(-1))
+    return frame.full(q)
+
+
+def tip_displacement(frame: Frame, shape: np.ndarray, arm: int) -> np.ndarray:
+    """An arm tip's displacement in its own axes: (along the arm, across it in plane, out of plane)."""
+    ids = frame.arm_nodes[arm]
+    return local_axes(frame.nodes_m[ids[0]], frame.nodes_m[ids[-1]]) @ shape[ids[-1], :3]
+
+
+def combine_tones(contributions: list[tuple[float, complex]], rel_tol: float = 1e-9) -> dict:
+    """Mean square of a response made of tones ``(freq_hz, complex amplitude)``: tones at distinct
+    frequencies add; at one frequency ``mean`` averages over independent uniform phases (Σ|a|²),
+    ``envelope`` is the worst phase alignment ((Σ|a|)²) and ``given`` the stated phases (|Σa|²). Each is
+    the time mean of the squared signal, i.e. ½ × the sum of squared amplitudes.
+    """
+    groups: dict[float, list[complex]] = defaultdict(list)
+    keys: list[float] = []
+    for f, a in contributions:
+        key = next((k for k in keys if abs(k - f) <= rel_tol * max(abs(f), 1.0)), None)
+        if key is None:
+            keys.append(f)
+            key = f
+        groups[key].append(complex(a))
+    out = {"mean": 0.0, "envelope": 0.0, "given": 0.0}
+    for amps in groups.values():
+        a = np.asarray(amps)
+        out["mean"] += 0.5 * float(np.sum(np.abs(a) ** 2))
+        out["envelope"] += 0.5 * float(np.sum(np.abs(a)) ** 2)
+        out["given"] += 0.5 * float(np.abs(np.sum(a)) ** 2)
+    return out
+
+
+def footprint_strain_operator(frame: Frame, arm: int, start_m: float, end_m: float, offset_m: float = 0.0,
+                              surface: str = "upper") -> np.ndarray:
+    """Row operator b (n_nodes·6) with b·shape = the axial strain averaged over a footprint on the arm's
+    ``upper``/``lower`` surface spanning ``start_m``…``end_m`` from the root and centred ``offset_m``
+    across the width (+ towards ŷ = ẑ × x̂).
+
+    ε(x, y, z) = u′ − z·w″ − y·v″, so the footprint mean is Δu/ℓ − z_s·Δ(w′)/ℓ − y₀·Δ(v′)/ℓ (the strain is
+    linear across the width, so a centred footprint collects no in-plane bending). Needs nodes at both
+    ends (``FrameSpec.stations_m``).
+    """
+    if surface not in ("upper", "lower"):
+        raise ValueError(f"surface must be upper or lower, got {surface!r}")
+    z = (0.5 if surface == "upper" else -0.5) * frame.sections[arm].thickness_m
+    return strain_operator(frame, arm, start_m, end_m, offset_m, z)
+
+
+def strain_operator(frame: Frame, arm: int, start_m: float, end_m: float, offset_m: float, z_m: float,
+                    stretch: bool = True) -> np.ndarray:
+    """Like :func:`footprint_strain_operator`, at height ``z_m`` above the arm's centroid (a patch's mid-plane);
+    ``stretch=False`` leaves out the axial term Δu/ℓ (bending strain only)."""
+    ids = frame.arm_nodes[arm]
+    root = frame.nodes_m[ids[0]]
+    span = np.linalg.norm(frame.nodes_m[list(ids)] - root, axis=1)
+    half_width = 0.5 * frame.sections[arm].width_m
+    if not (0.0 <= start_m < end_m <= span[-1] + 1e-12):
+        raise ValueError(f"footprint must lie on the arm: 0 ≤ start_m < end_m ≤ {span[-1]:.4f} m, got {start_m}, {end_m}")
+    if abs(offset_m) > half_width:
+        raise ValueError(f"offset_m must be within the arm's half-width ±{half_width:.4f} m, got {offset_m}")
+    nodes = []
+    for x in (start_m, end_m):
+        j = int(np.argmin(np.abs(span - x)))
+        if abs(span[j] - x) > 1e-9:
+            raise ValueError(f"no node at {x} m on arm {arm}: add it to FrameSpec.stations_m")
+        nodes.append(ids[j])
+    axes = local_axes(root, frame.nodes_m[ids[-1]])
+    z_s = z_m
+    length = end_m - start_m
+    b = np.zeros((len(frame.nodes_m), DOFS_PER_NODE))
+    for node, sign in ((nodes[1], 1.0), (nodes[0], -1.0)):
+        # local u = x̂·u_g; w′ = −θ_ŷ (right-handed: rotation about ŷ tilts x̂ down); v′ = θ_ẑ
+        if stretch:
+            b[node, :3] += sign * axes[0] / length
+        b[node, 3:] += sign * (z_s * axes[1] - offset_m * axes[2]) / length
+    return b.reshape(-1)
+
+
+# ── patches: two-way electromechanical coupling and their circuits ────────────────────────────────────
+
+CIRCUITS = ("separate", "parallel", "series")
+
+
+def patch_coupling(frame: Frame, patch: FramePatch, neutral_axis: bool = False) -> tuple[np.ndarray, float]:
+    """(Θ on every node's six DOFs [N/V], C_p [F]) of a bonded patch.
+
+    The enthalpy term ∫ e31·ε·E₃ dV with E₃ = −V/t_p uniform through the patch gives
+    Θ = e31·b_p·ℓ·ε̄_mid, the strain operator at the patch's mid-plane (so in-plane bending enters through
+    the width offset and cancels for a centred patch). Each patch is poled along its outward normal, so a
+    bimorph pair's charges add in parallel (the one-arm model's convention). C_p = ε33ˢ·b_p·ℓ/t_p.
+
+    ``neutral_axis=True`` is the one-arm model's (Erturk & Inman's) assumption instead: the patch strains
+    only by bending about the composite neutral axis, so the stretch its own stress induces is left out.
+    With the axial DOF free that stretch is real; it lowers the open-circuit voltage of the paper's P3
+    patch by ≈ 3 % (tests/harvest/test_frame_response.py).
+    """
+    sec = frame.sections[patch.arm]
+    z, y = patch.z_m(sec.thickness_m), patch.offset_m
+    if neutral_axis:
+        root = frame.nodes_m[frame.arm_nodes[patch.arm][0]]
+        comp = next(frame.sections[s] for i, j, a, s in frame.members if a == patch.arm and s >= frame.n_arms
+                    and patch.start_m < np.linalg.norm(0.5 * (frame.nodes_m[i] + frame.nodes_m[j]) - root) < patch.end_m)
+        z, y = z - comp.es_z_n_m / comp.ea_n, y - comp.es_y_n_m / comp.ea_n
+    op = strain_operator(frame, patch.arm, patch.start_m, patch.end_m, y, z, stretch=not neutral_axis)
+    poling = 1.0 if patch.surface == "upper" else -1.0
+    theta = poling * patch.material.e31_c_m2 * patch.width_m * patch.length_m * op
+    cp = patch.material.permittivity_s_f_m * patch.width_m * patch.length_m / patch.thickness_m
+    return theta, cp
+
+
+@dataclass(frozen=True)
+class CoupledResult:
+    """Steady state of one tone with the patches connected: ``shape`` (n_nodes, 6) complex amplitudes,
+    ``patch_voltages_v`` per patch, ``load_power_w`` per load (one per patch for ``separate``, one
+    otherwise) [W, time mean], and the energy balance ``input_power_w`` = ``damping_power_w`` + Σ loads."""
+
+    freq_hz: float
+    shape: np.ndarray
+    patch_voltages_v: np.ndarray
+    load_power_w: np.ndarray
+    input_power_w: float
+    damping_power_w: float
+
+    @property
+    def energy_balance_error(self) -> float:
+        residual = self.input_power_w - self.damping_power_w - float(np.sum(self.load_power_w))
+        return abs(residual) / max(abs(self.input_power_w), np.finfo(float).tiny)
+
+
+def solve_coupled(frame: Frame, patches: tuple[FramePatch, ...], tone: Tone, alpha: float, beta: float,
+                  loads_ohm, circuit: str = "separate", neutral_axis: bool = False) -> CoupledResult:
+    """Two-way coupled steady state of ``tone`` with ``patches`` connected to resistive loads.
+
+    ``separate``: each patch on its own load (``loads_ohm`` one per patch); ``parallel`` / ``series``: all
+    patches wired together into one load (``loads_ohm`` one value). Per patch p, with I_p its current
+    into the circuit: jωΘ_pᵀq + jωC_p V_p + I_p = 0; the structure: (K − ω²M + jωC)q − Σ Θ_p V_p = F.
+    """
+    if circuit not in CIRCUITS:
+        raise ValueError(f"circuit must be one of {', '.join(CIRCUITS)}, got {circuit!r}")
+    if not patches:
+        raise ValueError("solve_coupled needs at least one patch")
+    loads = np.atleast_1d(np.asarray(loads_ohm, float))
+    if len(loads) != (len(patches) if circuit == "separate" else 1) or np.any(~(loads > 0)):
+        raise ValueError(f"loads_ohm must give one load > 0 {'per patch' if circuit == 'separate' else 'for the circuit'}, "
+                         f"got {loads_ohm!r}")
+    w = 2 * math.pi * tone.freq_hz
+    damping = alpha * frame.mass + beta * frame.stiffness
+    dyn = frame.stiffness - w**2 * frame.mass + 1j * w * damping
+    pairs = [patch_coupling(frame, p, neutral_axis) for p in patches]
+    theta = np.stack([frame.transform.T @ th for th, _ in pairs], axis=1)       # (n_dof, n_p)
+    cp = np.array([c for _, c in pairs])
+    n, n_p = dyn.shape[0], len(patches)
+    extra = 1 if circuit == "series" else 0
+    a = np.zeros((n + n_p + extra, n + n_p + extra), complex)
+    rhs = np.zeros(n + n_p + extra, complex)
+    a[:n, :n], a[:n, n:n + n_p] = dyn, -theta
+    rhs[:n] = frame.transform.T @ tone.load.reshape(-1)
+    a[n:n + n_p, :n] = 1j * w * theta.T
+    a[n:n + n_p, n:n + n_p] = np.diag(1j * w * cp)
+    if circuit == "separate":
+        a[n:n + n_p, n:n + n_p] += np.diag(1.0 / loads)
+    elif circuit == "series":                         # one current I through every patch; Σ V_p = R·I
+        a[n:n + n_p, -1] = 1.0
+        a[-1, n:n + n_p], a[-1, -1] = 1.0, -loads[0]
+    else:                                             # parallel: V_p = V_0 for all, Σ I_p = V_0 / R
+        a[n + 1:n + n_p, :] = 0.0
+        for p in range(1, n_p):
+            a[n + p, n], a[n + p, n + p] = 1.0, -1.0
+        a[n, :n] = 1j * w * theta.sum(axis=1)
+        a[n, n:n + n_p] = 1j * w * cp
+        a[n, n] += 1.0 / loads[0]
+    x = np.linalg.solve(a, rhs)
+    q, v = x[:n], x[n:n + n_p]
+    if circuit == "separate":
+        power = np.abs(v) ** 2 / (2 * loads)
+    elif circuit == "series":
+        power = np.array([0.5 * loads[0] * abs(x[-1]) ** 2])
+    else:
+        power = np.array([abs(v[0]) ** 2 / (2 * loads[0])])
+    p_in = 0.5 * float(np.real(np.conj(rhs[:n]) @ (1j * w * q)))
+    p_damp = 0.5 * w**2 * float(np.real(np.conj(q) @ damping @ q))
+    return CoupledResult(tone.freq_hz, frame.full(q), v, power, p_in, p_damp)

@@ -1,0 +1,190 @@
+"""Rotor tones on the X-frame: directions, the 1-D model's response, footprint strain, tone superposition."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from piezonav.harvest import frame as fr
+from piezonav.harvest import frame_response as rsp
+from piezonav.harvest.fe import assemble, build_mesh
+from piezonav.harvest.spec import ArmSpec
+
+ARM = ArmSpec()
+ROTORS = [rsp.Rotor(6000.0, 0.3 * i, (-1) ** i) for i in range(4)]
+
+
+def test_thrust_ripple_on_a_clamped_arm_gives_the_one_arm_models_response():
+    frame = fr.build_frame(fr.frame_preset("paper-frame"))
+    alpha, beta = rsp.rayleigh_coefficients(0.02, 57.68, 361.47)
+    tone = next(t for t in rsp.rotor_tones(frame, ROTORS) if t.motor == 0 and t.source == "thrust ripple ×1")
+    shape = rsp.steady_state(frame, tone, alpha, beta)
+    # 1-D: the same Hermite arm, same Rayleigh damping, the same vertical tip force
+    k, m = assemble(build_mesh(ARM, None, 10))
+    w = 2 * math.pi * tone.freq_hz
+    f = np.zeros(k.shape[0], complex)
+    f[-2] = tone.load[frame.arm_nodes[0][-1], 2]
+    u = np.linalg.solve(k * (1 + 1j * w * beta) - m * (w**2 - 1j * w * alpha), f)
+    tip = rsp.tip_displacement(frame, shape, 0)
+    assert tip[2] == pytest.approx(u[-2], rel=1e-9)
+    assert abs(tip[0]) + abs(tip[1]) < 1e-12 * abs(tip[2])
+    for arm in (1, 2, 3):                                   # a clamped hub decouples the arms
+        assert np.abs(rsp.tip_displacement(frame, shape, arm)).max() == 0.0
+
+
+def test_static_imbalance_bends_the_arm_in_plane_and_a_centred_patch_sees_none_of_it():
+    spec = replace(fr.frame_preset("paper-frame"), motor_mass_kg=0.069, stations_m=(0.01, 0.06))
+    frame = fr.build_frame(spec)
+    forcing = rsp.RotorForcing(dynamic_imbalance_kg_m2=0.0)
+    tone = next(t for t in rsp.rotor_tones(frame, ROTORS, forcing) if t.motor == 0 and t.source == "imbalance")
+    shape = rsp.steady_state(frame, tone, *rsp.default_damping(frame))
+    tip = rsp.tip_displacement(frame, shape, 0)
+    assert abs(tip[2]) < 1e-9 * abs(tip[1])                 # nothing out of plane
+    centred = rsp.footprint_strain_operator(frame, 0, 0.01, 0.06) @ shape.reshape(-1)
+    offset = rsp.footprint_strain_operator(frame, 0, 0.01, 0.06, offset_m=0.004) @ shape.reshape(-1)
+    in_plane_only = rsp.footprint_strain_operator(frame, 0, 0.01, 0.06, offset_m=0.004) - \
+        rsp.footprint_strain_operator(frame, 0, 0.01, 0.06)
+    assert abs(in_plane_only @ shape.reshape(-1)) > 10 * abs(centred) and abs(offset) > 10 * abs(centred)
+    # what a centred footprint sees is the axial stretch alone: quasi-static F_along/EA (axial mode ≈ 1.6 kHz)
+    ids = frame.arm_nodes[0]
+    along = fr.local_axes(frame.nodes_m[ids[0]], frame.nodes_m[ids[-1]])[0] @ tone.load[ids[-1], :3]
+    assert abs(centred) == pytest.approx(abs(along) / frame.sections[0].ea_n, rel=0.01)
+    # a dynamic imbalance moment does bend it out of plane
+    tone_d = next(t for t in rsp.rotor_tones(frame, ROTORS) if t.motor == 0 and t.source == "imbalance")
+    assert abs(rsp.tip_displacement(frame, rsp.steady_state(frame, tone_d, *rsp.default_damping(frame)), 0)[2]) > 0
+
+
+def test_rotating_force_turns_with_the_spin():
+    frame = fr.build_frame(fr.FrameSpec(n_elements=2))
+    ccw, cw = (rsp.rotor_tones(frame, [rsp.Rotor(6000.0, 0.0, s)] * 4)[0].load for s in (1, -1))
+    tip = frame.arm_nodes[0][-1]
+    t = np.linspace(0, 1 / 100.0, 7)
+    w = 2 * math.pi * 100.0
+    for load, sense in ((ccw, 1), (cw, -1)):
+        fx, fy = (np.real(load[tip, j] * np.exp(1j * w * t)) for j in (0, 1))
+        angle = np.unwrap(np.arctan2(fy, fx))
+        assert np.all(np.sign(np.diff(angle)) == sense)      # counter-clockwise: the angle grows
+
+
+def test_footprint_strain_of_a_static_tip_load_matches_beam_theory():
+    spec = fr.FrameSpec(arm_angles_deg=(45.0,), n_elements=5, stations_m=(0.02, 0.07))
+    frame = fr.build_frame(spec)
+    force = 1.5
+    shape = fr.static_deflection(frame, frame.arm_nodes[0][-1], np.array([0.0, 0.0, force]))
+    eps = rsp.footprint_strain_operator(frame, 0, 0.02, 0.07) @ shape.reshape(-1)
+    ei = ARM.flexural_rigidity_n_m2
+    expected = -(ARM.thickness_m / 2) * force * (ARM.length_m - 0.045) / ei   # upper surface in compression
+    assert eps == pytest.approx(expected, rel=1e-9)
+    lower = rsp.footprint_strain_operator(frame, 0, 0.02, 0.07, surface="lower") @ shape.reshape(-1)
+    assert lower == pytest.approx(-expected, rel=1e-9)
+
+
+def test_tones_at_one_frequency_depend_on_phase_and_distinct_ones_add():
+    a = [(100.0, 1.0), (100.0, -1.0)]                         # two motors in opposition
+    c = rsp.combine_tones(a)
+    assert c["given"] == 0.0 and c["mean"] == pytest.approx(1.0) and c["envelope"] == pytest.approx(2.0)
+    d = rsp.combine_tones([(100.0, 1.0), (130.0, 1.0)])
+    assert d["given"] == d["mean"] == d["envelope"] == pytest.approx(1.0)
+    rng = np.random.default_rng(0)                             # the mean is the average over random phases
+    amps = np.array([1.0, 0.5, 0.25])
+    phases = rng.uniform(0, 2 * np.pi, (20000, 3))
+    mc = np.mean(0.5 * np.abs(np.sum(amps * np.exp(1j * phases), axis=1)) ** 2)
+    assert mc == pytest.approx(rsp.combine_tones([(50.0, v) for v in amps])["mean"], rel=0.02)
+
+
+@pytest.mark.parametrize("build, match", [
+    (lambda: rsp.Rotor(0.0), "rotor.rpm"), (lambda: rsp.Rotor(5000.0, spin=2), "rotor.spin"),
+    (lambda: rsp.RotorForcing(thrust_ripple=(-0.1,)), "forcing.thrust_ripple"),
+    (lambda: rsp.rotor_tones(fr.build_frame(fr.FrameSpec(n_elements=2)), ROTORS[:3]), "one motor per arm"),
+    (lambda: rsp.footprint_strain_operator(fr.build_frame(fr.FrameSpec(n_elements=5)), 0, 0.1, 0.3), "on the arm"),
+    (lambda: rsp.footprint_strain_operator(fr.build_frame(fr.FrameSpec(n_elements=5)), 0, 0.0, 0.049, 0.02), "offset_m"),
+    (lambda: fr.FrameSpec(stations_m=(0.3,)), "frame.stations_m"),
+])
+def test_bad_inputs_name_the_field(build, match):
+    with pytest.raises(ValueError, match=match):
+        build()
+
+
+def _tip_tone(frame, arms, force=1.0, freq=173.33):
+    load = np.zeros((len(frame.nodes_m), 6), complex)
+    for a in arms:
+        load[frame.arm_nodes[a][-1], 2] = force
+    return rsp.Tone(freq, 0, "tip force", load)
+
+
+@pytest.mark.parametrize("load_ohm", [1e3, 1e5, 1e9])
+def test_coupled_patch_reproduces_the_one_arm_model_under_its_assumption(load_ohm):
+    from piezonav.harvest import build_model, preset
+    from piezonav.harvest.solvers import solve_harmonic, tip_force_vector
+
+    model = build_model(replace(preset("paper").spec_for("P3"), load_ohm=load_ohm))
+    patch = fr.FramePatch()                                   # P3: 50 × 15 × 0.5 mm at x/L = 0.15, upper
+    frame = fr.build_frame(fr.FrameSpec(patches=(patch,)))
+    one_arm = solve_harmonic(model, [173.33], tip_force_vector(model, 1.0))
+    na = rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), model.alpha, model.beta, [load_ohm], neutral_axis=True)
+    assert abs(na.patch_voltages_v[0]) == pytest.approx(abs(one_arm.voltage_v[0]), rel=1e-3)
+    assert na.load_power_w[0] == pytest.approx(one_arm.power_w[0], rel=2e-3)
+    # with the stretch the patch's own stress induces (axial DOF free) the voltage is lower, by a few % once
+    # the load is large enough for the voltage to act back on the structure
+    full = rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), model.alpha, model.beta, [load_ohm])
+    ratio = abs(full.patch_voltages_v[0]) / abs(one_arm.voltage_v[0])
+    assert 0.95 < ratio < (0.99 if load_ohm >= 1e5 else 1.0)
+    for r in (na, full):
+        assert r.energy_balance_error < 1e-7
+
+
+def test_wiring_identities_for_two_identical_independent_patches():
+    """Clamped hub: two identical arms are independent sources; in parallel into R each sees 2R, in series
+    each sees R/2."""
+    patches = (fr.FramePatch(arm=0, name="a"), fr.FramePatch(arm=2, name="b"))
+    frame = fr.build_frame(fr.FrameSpec(patches=patches))
+    tone = _tip_tone(frame, [0, 2])
+    ab = rsp.rayleigh_coefficients(0.02, 60.0, 380.0)
+    r = 50e3
+    sep_2r = rsp.solve_coupled(frame, patches, tone, *ab, [2 * r, 2 * r])
+    sep_half = rsp.solve_coupled(frame, patches, tone, *ab, [r / 2, r / 2])
+    par = rsp.solve_coupled(frame, patches, tone, *ab, r, circuit="parallel")
+    ser = rsp.solve_coupled(frame, patches, tone, *ab, r, circuit="series")
+    assert par.load_power_w[0] == pytest.approx(sep_2r.load_power_w.sum(), rel=1e-9)
+    assert ser.load_power_w[0] == pytest.approx(sep_half.load_power_w.sum(), rel=1e-9)
+    for res in (sep_2r, sep_half, par, ser):
+        assert res.energy_balance_error < 1e-7
+
+
+def test_a_centred_patch_misses_in_plane_bending_an_offset_one_collects_it():
+    centred, offset = fr.FramePatch(name="c"), fr.FramePatch(name="o", width_m=0.006, offset_m=0.005)
+    powers = {}
+    for patch in (centred, offset):
+        frame = fr.build_frame(replace(fr.frame_preset("paper-frame"), motor_mass_kg=0.069, patches=(patch,)))
+        tone = next(t for t in rsp.rotor_tones(frame, ROTORS, rsp.RotorForcing(dynamic_imbalance_kg_m2=0.0))
+                    if t.motor == 0 and t.source == "imbalance")
+        res = rsp.solve_coupled(frame, (patch,), tone, *rsp.default_damping(frame), [100e3])
+        assert res.energy_balance_error < 1e-7
+        powers[patch.name] = res.load_power_w[0]
+    assert powers["o"] > 50 * powers["c"]
+
+
+@pytest.mark.parametrize("build, match", [
+    (lambda: fr.FrameSpec(patches=(fr.FramePatch(start_m=0.2),)), "past the arm tip"),
+    (lambda: fr.FrameSpec(patches=(fr.FramePatch(offset_m=0.002),)), "overhangs"),
+    (lambda: fr.FrameSpec(patches=(fr.FramePatch(arm=4),)), "arm"),
+    (lambda: fr.FrameSpec(patches=(fr.FramePatch(name="a"), fr.FramePatch(name="b", start_m=0.03))), "overlap"),
+    (lambda: fr.FramePatch(surface="both"), "surface"),
+])
+def test_bad_patches_are_refused(build, match):
+    with pytest.raises(ValueError, match=match):
+        build()
+
+
+def test_bad_circuits_are_refused():
+    patch = fr.FramePatch()
+    frame = fr.build_frame(fr.FrameSpec(patches=(patch,)))
+    with pytest.raises(ValueError, match="circuit"):
+        rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [1e5], circuit="bridge")
+    with pytest.raises(ValueError, match="loads_ohm"):
+        rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [1e5, 1e5])
+    with pytest.raises(ValueError, match="loads_ohm"):
+        rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [-1.0])
