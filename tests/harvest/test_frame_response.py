@@ -188,3 +188,49 @@ def test_bad_circuits_are_refused():
         rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [1e5, 1e5])
     with pytest.raises(ValueError, match="loads_ohm"):
         rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [-1.0])
+
+
+RPMS = np.array([4600.0, 5200.0, 7100.0, 9000.0])
+
+
+def test_paper_frame_table_and_mission_are_the_one_arm_model_times_four_under_its_assumptions():
+    from piezonav.harvest import build_model, preset, speed_response
+    from piezonav.harvest.lookup import build_lookup
+    from piezonav.harvest.mission import mission_budget
+
+    spec = replace(fr.frame_preset("paper-frame"), patches=rsp.four_root_patches())
+    frame = fr.build_frame(spec)
+    one_arm_model = build_model(preset("paper").spec_for("P3"))       # its Rayleigh fit (modes 1–2 of the arm)
+    table = rsp.power_table(frame, spec.patches, np.linspace(4000, 10000, 61), rsp.RotorForcing(convention="paper"),
+                            neutral_axis=True, damping=(one_arm_model.alpha, one_arm_model.beta))
+    per_motor = table.per_motor()
+    exact = speed_response(one_arm_model, table.rpm).power_w  # paper preset, P3, 100 kΩ, every harmonic
+    # < 0.5 %: the frame keeps the axial inertia through which a composite section bends about its neutral
+    # axis (it shifts the second mode by ~1e-5, which the ζ = 0.02 response near 370 Hz amplifies)
+    np.testing.assert_allclose(per_motor[0, 0], exact, rtol=5e-3)
+    np.testing.assert_allclose(per_motor[0, 0][table.rpm <= 7100], exact[table.rpm <= 7100], rtol=1e-3)
+    off_diagonal = per_motor[~np.eye(4, dtype=bool)]
+    assert np.all(off_diagonal == 0.0)                        # a clamped hub decouples the arms
+    mission = rsp.frame_mission(table)
+    four = mission_budget(build_lookup(), arms=4)["energy_total_j"]           # the single-arm × 4 shortcut
+    assert mission["mean"]["energy_total_j"] == pytest.approx(four, rel=5e-3)   # both tables interpolated
+    assert mission["envelope"]["energy_total_j"] == pytest.approx(mission["mean"]["energy_total_j"], rel=1e-12)
+
+
+def test_a_free_hub_couples_the_arms_and_phases_then_matter():
+    spec = replace(fr.frame_preset("paper-frame"), hub="free", patches=rsp.four_root_patches())
+    frame = fr.build_frame(spec)
+    table = rsp.power_table(frame, spec.patches, RPMS, rsp.RotorForcing(convention="paper"))
+    per_motor = table.per_motor()
+    assert np.all(per_motor[0, 1:] > 0)                       # every motor now feeds patch 1
+    cs = table.common_speed()
+    assert np.all(cs["envelope"] >= cs["mean"] * (1 - 1e-12)) and np.any(cs["envelope"] > 1.5 * cs["mean"])
+    # linearity: two motors together at given phases = combine_tones' "given" of their separate voltages
+    alpha, beta = rsp.default_damping(frame)
+    rotors = [rsp.Rotor(6000.0, ph, s) for ph, s in zip((0.0, 1.0, 2.0, 3.0), rsp.F450_SPINS, strict=True)]
+    tones = [t for t in rsp.rotor_tones(frame, rotors, rsp.RotorForcing(convention="paper")) if t.motor in (0, 1)]
+    alone = [rsp.solve_coupled(frame, spec.patches, t, alpha, beta, [100e3] * 4).patch_voltages_v[0] for t in tones]
+    both = rsp.solve_coupled(frame, spec.patches, rsp.Tone(tones[0].freq_hz, -1, "both", tones[0].load + tones[1].load),
+                             alpha, beta, [100e3] * 4)
+    given = rsp.combine_tones([(tones[0].freq_hz, v) for v in alone])["given"]
+    assert 0.5 * abs(both.patch_voltages_v[0]) ** 2 == pytest.approx(given, rel=1e-9)

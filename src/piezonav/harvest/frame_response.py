@@ -31,7 +31,7 @@ import numpy as np
 
 from piezonav.harvest.frame import DOFS_PER_NODE, Frame, FramePatch, frame_modes, local_axes
 from piezonav.harvest.spec import ExcitationSpec
-from piezonav.util import require_positive, require_range
+from piezonav.util import require_choice, require_positive, require_range
 
 _DEFAULT = ExcitationSpec(convention="physical")
 
@@ -52,8 +52,14 @@ class Rotor:
 
 @dataclass(frozen=True)
 class RotorForcing:
-    """Excitation coefficients shared by the motors (see the module docstring for sources)."""
+    """Excitation coefficients shared by the motors (see the module docstring for sources).
 
+    ``convention``: ``physical`` (the module docstring's forces), or ``paper`` — the paper's Table 2 as the
+    one-arm ``paper`` preset applies it: the imbalance force m·r·(2π f_bp)² as one *vertical* tip force at
+    the blade-pass frequency (direction and frequency both as stated there, kept to reproduce it).
+    """
+
+    convention: str = "physical"
     imbalance_kg_m: float = _DEFAULT.imbalance_mass_kg * _DEFAULT.imbalance_radius_m
     dynamic_imbalance_kg_m2: float = _DEFAULT.imbalance_mass_kg * _DEFAULT.imbalance_radius_m * 0.01
     n_blades: int = _DEFAULT.n_blades
@@ -62,6 +68,7 @@ class RotorForcing:
     hover_thrust_n: float = _DEFAULT.hover_thrust_n
 
     def __post_init__(self) -> None:
+        require_choice("forcing.convention", self.convention, ("physical", "paper"))
         require_range("forcing.imbalance_kg_m", self.imbalance_kg_m, 0.0, 1.0)
         require_range("forcing.dynamic_imbalance_kg_m2", self.dynamic_imbalance_kg_m2, 0.0, 1.0)
         for c in self.thrust_ripple:
@@ -89,6 +96,12 @@ def rotor_tones(frame: Frame, rotors: list[Rotor], forcing: RotorForcing = Rotor
     tones = []
     for i, (rotor, ids) in enumerate(zip(rotors, frame.arm_nodes, strict=True)):
         tip = ids[-1]
+        f_bp = rotor.rpm * forcing.n_blades / 60.0
+        if forcing.convention == "paper":
+            load = np.zeros((n_nodes, DOFS_PER_NODE), complex)
+            load[tip, 2] = forcing.imbalance_kg_m * (2 * math.pi * f_bp) ** 2 * np.exp(1j * rotor.phase_rad)
+            tones.append(Tone(f_bp, i, "paper imbalance (vertical, blade pass)", load))
+            continue
         omega = 2 * math.pi * rotor.rpm / 60.0
         phase = np.exp(1j * rotor.phase_rad)
         rotating = np.array([1.0, -1j * rotor.spin, 0.0]) * phase          # x + s·y rotating at +Ω
@@ -97,7 +110,6 @@ def rotor_tones(frame: Frame, rotors: list[Rotor], forcing: RotorForcing = Rotor
         load[tip, 3:] = forcing.dynamic_imbalance_kg_m2 * omega**2 * rotating
         tones.append(Tone(rotor.rpm / 60.0, i, "imbalance", load))
         thrust = forcing.hover_thrust_n * (rotor.rpm / forcing.hover_rpm) ** 2
-        f_bp = rotor.rpm * forcing.n_blades / 60.0
         for k, c in enumerate(forcing.thrust_ripple, start=1):
             load = np.zeros((n_nodes, DOFS_PER_NODE), complex)
             load[tip, 2] = c * thrust * np.exp(1j * k * forcing.n_blades * rotor.phase_rad)
@@ -306,3 +318,81 @@ def solve_coupled(frame: Frame, patches: tuple[FramePatch, ...], tone: Tone, alp
     p_in = 0.5 * float(np.real(np.conj(rhs[:n]) @ (1j * w * q)))
     p_damp = 0.5 * w**2 * float(np.real(np.conj(q) @ damping @ q))
     return CoupledResult(tone.freq_hz, frame.full(q), v, power, p_in, p_damp)
+
+
+# ── the per-patch × per-motor power table and the four-arm mission ───────────────────────────────────
+
+#: F450 spin pattern: diagonal motors turn the same way, neighbours opposite (arms in angle order).
+F450_SPINS = (1, -1, 1, -1)
+
+
+@dataclass(frozen=True)
+class PowerTable:
+    """``power_w[i, j, k, r]``: time-mean power [W] into patch i's own load from motor j's tone k alone at
+    ``rpm[r]`` (each motor's tones are at distinct frequencies, so a motor's powers add over k).
+
+    With the four motors at four different speeds every tone has its own frequency and patch i harvests
+    Σ_j Σ_k P_ijk(rpm_j) exactly. At one common speed the motors share frequencies: :meth:`common_speed`
+    gives the mean over independent random phases (the same sum) and the envelope (all in phase).
+    """
+
+    rpm: np.ndarray
+    power_w: np.ndarray
+    patches: tuple[str, ...]
+    tones: tuple[str, ...]
+
+    def per_motor(self) -> np.ndarray:
+        """P_ij(rpm) [W], shape (n_patches, n_motors, n_rpm): the env's table."""
+        return self.power_w.sum(axis=2)
+
+    def common_speed(self) -> dict[str, np.ndarray]:
+        """Per patch (n_patches, n_rpm) with every motor at the same speed: ``mean`` and ``envelope``."""
+        amp = np.sqrt(self.power_w)
+        return {"mean": self.power_w.sum(axis=(1, 2)), "envelope": (amp.sum(axis=1) ** 2).sum(axis=1)}
+
+
+def power_table(frame: Frame, patches: tuple[FramePatch, ...], rpm, forcing: RotorForcing = RotorForcing(),
+                zeta: float = 0.02, loads_ohm=100e3, neutral_axis: bool = False,
+                damping: tuple[float, float] | None = None) -> PowerTable:
+    """Tabulate :class:`PowerTable` on ``rpm`` (each patch on its own ``loads_ohm`` load); Rayleigh
+    ``damping`` (α, β), by default :func:`default_damping` with ``zeta``."""
+    rpm = np.atleast_1d(np.asarray(rpm, float))
+    loads = np.broadcast_to(np.asarray(loads_ohm, float), (len(patches),))
+    alpha, beta = default_damping(frame, zeta) if damping is None else damping
+    n_arms = frame.n_arms
+    first = rotor_tones(frame, [Rotor(float(rpm[0]), 0.0, F450_SPINS[a % 4]) for a in range(n_arms)], forcing)
+    names = tuple(dict.fromkeys(t.source for t in first))
+    out = np.zeros((len(patches), n_arms, len(names), len(rpm)))
+    for r, speed in enumerate(rpm):
+        rotors = [Rotor(float(speed), 0.0, F450_SPINS[a % 4]) for a in range(n_arms)]
+        for tone in rotor_tones(frame, rotors, forcing):
+            res = solve_coupled(frame, patches, tone, alpha, beta, loads, "separate", neutral_axis)
+            if res.energy_balance_error > 1e-6:
+                raise RuntimeError(f"energy balance violated ({res.energy_balance_error:.1e}) at {tone.freq_hz:.1f} Hz")
+            out[:, tone.motor, names.index(tone.source), r] = res.load_power_w
+    return PowerTable(rpm, out, tuple(p.name for p in patches), names)
+
+
+def four_root_patches(n_arms: int = 4, **kwargs) -> tuple[FramePatch, ...]:
+    """The deployment of the paper's §6.5: one P3 patch (50 × 15 × 0.5 mm at x/L = 0.15, upper) per arm root."""
+    return tuple(FramePatch(arm=a, name=f"root{a + 1}", **kwargs) for a in range(n_arms))
+
+
+def frame_mission(table: PowerTable, phases=None) -> dict:
+    """§2.12's mission budget on the frame: every motor on the profile's speed, each patch on its own load.
+
+    ``mean``: motors at independent random phases (the expected harvest); ``envelope``: all in phase (the
+    upper bound). Each is :func:`piezonav.harvest.mission.mission_budget` of the patches' summed power
+    (``energy_total_j`` = all patches); ``per_patch_j`` splits the mean by patch.
+    """
+    from piezonav.harvest.lookup import HarvestLookup
+    from piezonav.harvest.mission import mission_budget
+
+    cs = table.common_speed()
+
+    def budget(power_w, name):
+        return mission_budget(HarvestLookup(table.rpm, power_w, name, "frame"), phases, arms=1)
+
+    return {"mean": budget(cs["mean"].sum(axis=0), "all patches"),
+            "envelope": budget(cs["envelope"].sum(axis=0), "all patches"),
+            "per_patch_j": {p: budget(cs["mean"][i], p)["energy_total_j"] for i, p in enumerate(table.patches)}}
