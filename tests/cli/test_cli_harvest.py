@@ -125,3 +125,26 @@ def test_frame_modal_json_matches_the_one_arm_model(capsys):
     assert sum(m["freq_hz"] < 1.0 for m in modes) == 6
     code, _, err = run(capsys, "harvest", "frame", "modal", "--elements", "0")
     assert code == 2 and "frame.n_elements" in err and len(err.strip().splitlines()) == 1
+
+
+def test_frame_response_and_mission(capsys):
+    code, out, _ = run(capsys, "harvest", "frame", "response", "--hub", "free", "--rpm", "5200", "--json")
+    rows = json.loads(out)["rows"]
+    assert code == 0 and len(rows) == 4
+    for r in rows:                               # mean over random phases ≤ all-in-phase envelope; Σ per motor = mean
+        assert r["mean_w"] <= r["envelope_w"] and abs(sum(r["per_motor_w"]) / r["mean_w"] - 1) < 1e-9
+    code, out, _ = run(capsys, "harvest", "frame", "mission", "--json")
+    m = json.loads(out)
+    assert code == 0 and m["hub"] == "clamped" and m["forcing"] == "paper"
+    # clamped paper frame = four one-arm models, less the few % the patches' own stretch costs
+    assert 0.9 < m["mean_energy_j"] / m["single_arm_times_four_j"] < 1.0
+    assert abs(sum(m["per_patch_j"].values()) / m["mean_energy_j"] - 1) < 1e-9
+
+
+@pytest.mark.parametrize("argv, field", [
+    (("response", "--rpm", "-5"), "rotor.rpm"), (("response", "--load", "0"), "loads_ohm"),
+    (("mission", "--elements", "0"), "frame.n_elements"),
+])
+def test_frame_bad_input_one_line_exit_2(capsys, argv, field):
+    code, _, err = run(capsys, "harvest", "frame", *argv)
+    assert code == 2 and field in err and len(err.strip().splitlines()) == 1

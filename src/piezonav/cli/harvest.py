@@ -266,13 +266,70 @@ def cmd_report(args) -> int:
     return 0
 
 
-def cmd_frame_modal(args) -> int:
+#: The excitation each frame preset uses unless ``--forcing`` says otherwise.
+FRAME_FORCING = {"paper-frame": "paper", "f450-frame": "physical"}
+
+
+def _frame_spec(args, with_patches: bool = False):
     from dataclasses import replace
 
-    from piezonav.harvest.frame import frame_preset, modal_summary
+    from piezonav.harvest.frame import frame_preset
+    from piezonav.harvest.frame_response import four_root_patches
 
     spec = frame_preset(args.preset)
     spec = replace(spec, **{k: v for k, v in (("hub", args.hub), ("n_elements", args.elements)) if v is not None})
+    return replace(spec, patches=four_root_patches(spec.n_arms)) if with_patches else spec
+
+
+def _frame_table(args, rpm):
+    from piezonav.harvest.frame import build_frame
+    from piezonav.harvest.frame_response import RotorForcing, power_table
+
+    spec = _frame_spec(args, with_patches=True)
+    forcing = RotorForcing(convention=args.forcing or FRAME_FORCING[args.preset])
+    return spec, forcing, power_table(build_frame(spec), spec.patches, rpm, forcing, loads_ohm=args.load)
+
+
+def cmd_frame_response(args) -> int:
+    spec, forcing, table = _frame_table(args, args.rpm)
+    cs, per_motor = table.common_speed(), table.per_motor()
+    rows = [{"rpm": float(r), "patch": p, "mean_w": float(cs["mean"][i, k]), "envelope_w": float(cs["envelope"][i, k]),
+             "per_motor_w": per_motor[i, :, k].tolist()}
+            for k, r in enumerate(table.rpm) for i, p in enumerate(table.patches)]
+    payload = {"preset": args.preset, "hub": spec.hub, "forcing": forcing.convention, "load_ohm": args.load,
+               "tones": list(table.tones), "rows": rows}
+    return _emit(args, payload, ["RPM", "patch", "mean (mW)", "envelope (mW)", "per motor 1..4 (mW)"],
+                 [[f"{r['rpm']:.0f}", r["patch"], f"{r['mean_w'] * 1e3:.4f}", f"{r['envelope_w'] * 1e3:.4f}",
+                   " / ".join(f"{v * 1e3:.4f}" for v in r["per_motor_w"])] for r in rows],
+                 f"Patch power on the {args.preset} frame (hub {spec.hub}, {forcing.convention} forcing, "
+                 f"{args.load / 1e3:g} kΩ each; mean: motors at random phases, envelope: all in phase)")
+
+
+def cmd_frame_mission(args) -> int:
+    from piezonav.data import paper_values
+    from piezonav.harvest.frame_response import frame_mission
+
+    table_rpm = np.linspace(4000.0, 10000.0, 61)
+    spec, forcing, table = _frame_table(args, table_rpm)
+    mission = frame_mission(table)
+    shortcut = mission_budget(build_lookup(), arms=4)["energy_total_j"]
+    paper = paper_values()["section2_12"]
+    payload = {"preset": args.preset, "hub": spec.hub, "forcing": forcing.convention, "load_ohm": args.load,
+               "mean_energy_j": mission["mean"]["energy_total_j"], "envelope_energy_j": mission["envelope"]["energy_total_j"],
+               "per_patch_j": mission["per_patch_j"], "single_arm_times_four_j": shortcut,
+               "paper_four_arm_j": paper["energy_four_arm_mj"] * 1e-3, "duration_s": mission["mean"]["duration_s"]}
+    rows = [["frame, motors at random phases (mean)", f"{payload['mean_energy_j'] * 1e3:.2f}"],
+            ["frame, motors in phase (envelope)", f"{payload['envelope_energy_j'] * 1e3:.2f}"],
+            ["one arm × 4 (paper preset, P3)", f"{shortcut * 1e3:.2f}"],
+            ["paper §2.12", f"{paper['energy_four_arm_mj']:g}"]]
+    return _emit(args, payload, ["four root patches, 10-min mission", "energy (mJ)"], rows,
+                 f"Four-arm budget on the {args.preset} frame (hub {spec.hub}, {forcing.convention} forcing)")
+
+
+def cmd_frame_modal(args) -> int:
+    from piezonav.harvest.frame import modal_summary
+
+    spec = _frame_spec(args)
     payload = {"preset": args.preset, **modal_summary(spec, args.modes)}
     return _emit(args, payload, ["mode", "f (Hz)", "family", "arms", "energy share (out / in / torsion / axial)"],
                  [[m["mode"], f"{m['freq_hz']:.2f}", m["family"], m["arm_pattern"],
@@ -293,14 +350,30 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     frame = hs.add_parser("frame", help="the four-arm X-frame (3-D beam FE, hub clamped or free)")
     fs = frame.add_subparsers(dest="frame_command", required=True, metavar="STUDY")
+
+    def frame_common(p, patches: bool):
+        p.add_argument("--preset", default="paper-frame", choices=("paper-frame", "f450-frame"),
+                       help="paper-frame: four of the paper's arms, no masses (default); f450-frame: a flying F450")
+        p.add_argument("--hub", choices=("clamped", "free"), help="hub boundary condition (default: the preset's)")
+        p.add_argument("--elements", type=int, help="elements per arm (default: the preset's)")
+        p.add_argument("--json", action="store_true", help="print machine-readable JSON")
+        if patches:
+            p.add_argument("--forcing", choices=("physical", "paper"),
+                           help="rotor forces: physical (rotating imbalance, thrust ripple) or the paper's vertical "
+                                "blade-pass force (default: paper for paper-frame, physical for f450-frame)")
+            p.add_argument("--load", type=float, default=100e3, help="load per patch, ohm (default 100k)")
+
     p = fs.add_parser("modal", help="modes of the frame, each classified (family, how the arms move together)")
-    p.add_argument("--preset", default="paper-frame", choices=("paper-frame", "f450-frame"),
-                   help="paper-frame: four of the paper's arms, no masses (default); f450-frame: a flying F450")
-    p.add_argument("--hub", choices=("clamped", "free"), help="hub boundary condition (default: the preset's)")
-    p.add_argument("--elements", type=int, help="elements per arm (default: the preset's)")
+    frame_common(p, patches=False)
     p.add_argument("--modes", type=int, default=16)
-    p.add_argument("--json", action="store_true", help="print machine-readable JSON")
     p.set_defaults(handler=cmd_frame_modal)
+    p = fs.add_parser("response", help="power of a P3 patch at each arm root, per motor, mean and envelope")
+    frame_common(p, patches=True)
+    p.add_argument("--rpm", type=float, nargs="+", default=[5200.0, 7100.0, 9000.0], help="motor speeds (all motors)")
+    p.set_defaults(handler=cmd_frame_response)
+    p = fs.add_parser("mission", help="§2.12's four-arm budget recomputed on the frame")
+    frame_common(p, patches=True)
+    p.set_defaults(handler=cmd_frame_mission)
 
     p = hs.add_parser("response", help="harmonic response to motor excitation (Table 5) and FRFs")
     _common(p)

@@ -280,7 +280,7 @@ def solve_coupled(frame: Frame, patches: tuple[FramePatch, ...], tone: Tone, alp
     loads = np.atleast_1d(np.asarray(loads_ohm, float))
     if len(loads) != (len(patches) if circuit == "separate" else 1) or np.any(~(loads > 0)):
         raise ValueError(f"loads_ohm must give one load > 0 {'per patch' if circuit == 'separate' else 'for the circuit'}, "
-                         f"got {loads_ohm!r}")
+                         f"got {loads.tolist()}")
     w = 2 * math.pi * tone.freq_hz
     damping = alpha * frame.mass + beta * frame.stiffness
     dyn = frame.stiffness - w**2 * frame.mass + 1j * w * damping
@@ -358,6 +358,8 @@ def power_table(frame: Frame, patches: tuple[FramePatch, ...], rpm, forcing: Rot
     ``damping`` (α, β), by default :func:`default_damping` with ``zeta``."""
     rpm = np.atleast_1d(np.asarray(rpm, float))
     loads = np.broadcast_to(np.asarray(loads_ohm, float), (len(patches),))
+    for v in loads:
+        require_positive("loads_ohm", float(v))
     alpha, beta = default_damping(frame, zeta) if damping is None else damping
     n_arms = frame.n_arms
     first = rotor_tones(frame, [Rotor(float(rpm[0]), 0.0, F450_SPINS[a % 4]) for a in range(n_arms)], forcing)
