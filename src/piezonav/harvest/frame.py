@@ -392,6 +392,13 @@ def arm_pattern(amplitudes: np.ndarray, energy_share: np.ndarray) -> str:
     return best if scores[best] ** 2 >= 0.8 else "mixed"
 
 
+def natural_frequencies_hz(frame: Frame, n_modes: int = 12) -> np.ndarray:
+    """The lowest ``n_modes`` natural frequencies [Hz], unclassified (cheap)."""
+    require_int_range("n_modes", n_modes, 1, frame.stiffness.shape[0])
+    w2 = scipy.linalg.eigh(frame.stiffness, frame.mass, eigvals_only=True, subset_by_index=(0, n_modes - 1))
+    return np.sqrt(np.clip(w2, 0.0, None)) / (2 * math.pi)
+
+
 def frame_modes(frame: Frame, n_modes: int = 12) -> list[FrameMode]:
     """The lowest ``n_modes`` modes (rigid-body modes first when the hub is free), each classified."""
     require_int_range("n_modes", n_modes, 1, frame.stiffness.shape[0])

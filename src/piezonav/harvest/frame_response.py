@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piezonav.harvest.frame import DOFS_PER_NODE, Frame, FramePatch, frame_modes, local_axes
+from piezonav.harvest.frame import DOFS_PER_NODE, RIGID_BODY_HZ, Frame, FramePatch, local_axes, natural_frequencies_hz
 from piezonav.harvest.spec import ExcitationSpec
 from piezonav.util import require_choice, require_positive, require_range
 
@@ -126,8 +126,8 @@ def rayleigh_coefficients(zeta: float, f1_hz: float, f2_hz: float) -> tuple[floa
 
 def default_damping(frame: Frame, zeta: float = 0.02) -> tuple[float, float]:
     """Rayleigh fit at the frame's first two distinct elastic frequencies (rigid-body modes skipped)."""
-    f = sorted({round(m.freq_hz, 6) for m in frame_modes(frame, min(24, frame.stiffness.shape[0]))
-                if m.family != "rigid body"})
+    f = sorted({round(x, 6) for x in natural_frequencies_hz(frame, min(24, frame.stiffness.shape[0]))
+                if not (frame.free_hub and x < RIGID_BODY_HZ)})
     return rayleigh_coefficients(zeta, f[0], f[1] if len(f) > 1 else f[0])
 
 
@@ -273,15 +273,23 @@ def solve_coupled(frame: Frame, patches: tuple[FramePatch, ...], tone: Tone, alp
     patches wired together into one load (``loads_ohm`` one value). Per patch p, with I_p its current
     into the circuit: jωΘ_pᵀq + jωC_p V_p + I_p = 0; the structure: (K − ω²M + jωC)q − Σ Θ_p V_p = F.
     """
+    return solve_coupled_tones(frame, patches, [tone], alpha, beta, loads_ohm, circuit, neutral_axis)[0]
+
+
+def solve_coupled_tones(frame: Frame, patches: tuple[FramePatch, ...], tones: list[Tone], alpha: float, beta: float,
+                        loads_ohm, circuit: str = "separate", neutral_axis: bool = False) -> list[CoupledResult]:
+    """:func:`solve_coupled` for several tones of one frequency (one factorisation, one solve per load)."""
     if circuit not in CIRCUITS:
         raise ValueError(f"circuit must be one of {', '.join(CIRCUITS)}, got {circuit!r}")
     if not patches:
         raise ValueError("solve_coupled needs at least one patch")
+    if any(abs(t.freq_hz - tones[0].freq_hz) > 1e-9 * tones[0].freq_hz for t in tones):
+        raise ValueError("solve_coupled_tones needs tones of one frequency")
     loads = np.atleast_1d(np.asarray(loads_ohm, float))
     if len(loads) != (len(patches) if circuit == "separate" else 1) or np.any(~(loads > 0)):
         raise ValueError(f"loads_ohm must give one load > 0 {'per patch' if circuit == 'separate' else 'for the circuit'}, "
                          f"got {loads.tolist()}")
-    w = 2 * math.pi * tone.freq_hz
+    w = 2 * math.pi * tones[0].freq_hz
     damping = alpha * frame.mass + beta * frame.stiffness
     dyn = frame.stiffness - w**2 * frame.mass + 1j * w * damping
     pairs = [patch_coupling(frame, p, neutral_axis) for p in patches]
@@ -290,9 +298,9 @@ def solve_coupled(frame: Frame, patches: tuple[FramePatch, ...], tone: Tone, alp
     n, n_p = dyn.shape[0], len(patches)
     extra = 1 if circuit == "series" else 0
     a = np.zeros((n + n_p + extra, n + n_p + extra), complex)
-    rhs = np.zeros(n + n_p + extra, complex)
+    rhs = np.zeros((n + n_p + extra, len(tones)), complex)
     a[:n, :n], a[:n, n:n + n_p] = dyn, -theta
-    rhs[:n] = frame.transform.T @ tone.load.reshape(-1)
+    rhs[:n] = frame.transform.T @ np.stack([t.load.reshape(-1) for t in tones], axis=1)
     a[n:n + n_p, :n] = 1j * w * theta.T
     a[n:n + n_p, n:n + n_p] = np.diag(1j * w * cp)
     if circuit == "separate":
@@ -307,17 +315,21 @@ def solve_coupled(frame: Frame, patches: tuple[FramePatch, ...], tone: Tone, alp
         a[n, :n] = 1j * w * theta.sum(axis=1)
         a[n, n:n + n_p] = 1j * w * cp
         a[n, n] += 1.0 / loads[0]
-    x = np.linalg.solve(a, rhs)
-    q, v = x[:n], x[n:n + n_p]
-    if circuit == "separate":
-        power = np.abs(v) ** 2 / (2 * loads)
-    elif circuit == "series":
-        power = np.array([0.5 * loads[0] * abs(x[-1]) ** 2])
-    else:
-        power = np.array([abs(v[0]) ** 2 / (2 * loads[0])])
-    p_in = 0.5 * float(np.real(np.conj(rhs[:n]) @ (1j * w * q)))
-    p_damp = 0.5 * w**2 * float(np.real(np.conj(q) @ damping @ q))
-    return CoupledResult(tone.freq_hz, frame.full(q), v, power, p_in, p_damp)
+    xs = np.linalg.solve(a, rhs)
+    out = []
+    for k, tone in enumerate(tones):
+        x = xs[:, k]
+        q, v = x[:n], x[n:n + n_p]
+        if circuit == "separate":
+            power = np.abs(v) ** 2 / (2 * loads)
+        elif circuit == "series":
+            power = np.array([0.5 * loads[0] * abs(x[-1]) ** 2])
+        else:
+            power = np.array([abs(v[0]) ** 2 / (2 * loads[0])])
+        p_in = 0.5 * float(np.real(np.conj(rhs[:n, k]) @ (1j * w * q)))
+        p_damp = 0.5 * w**2 * float(np.real(np.conj(q) @ damping @ q))
+        out.append(CoupledResult(tone.freq_hz, frame.full(q), v, power, p_in, p_damp))
+    return out
 
 
 # ── the per-patch × per-motor power table and the four-arm mission ───────────────────────────────────
@@ -367,11 +379,15 @@ def power_table(frame: Frame, patches: tuple[FramePatch, ...], rpm, forcing: Rot
     out = np.zeros((len(patches), n_arms, len(names), len(rpm)))
     for r, speed in enumerate(rpm):
         rotors = [Rotor(float(speed), 0.0, F450_SPINS[a % 4]) for a in range(n_arms)]
+        by_freq: dict[float, list[Tone]] = defaultdict(list)
         for tone in rotor_tones(frame, rotors, forcing):
-            res = solve_coupled(frame, patches, tone, alpha, beta, loads, "separate", neutral_axis)
-            if res.energy_balance_error > 1e-6:
-                raise RuntimeError(f"energy balance violated ({res.energy_balance_error:.1e}) at {tone.freq_hz:.1f} Hz")
-            out[:, tone.motor, names.index(tone.source), r] = res.load_power_w
+            by_freq[round(tone.freq_hz, 9)].append(tone)
+        for tones in by_freq.values():
+            for tone, res in zip(tones, solve_coupled_tones(frame, patches, tones, alpha, beta, loads, "separate",
+                                                            neutral_axis), strict=True):
+                if res.energy_balance_error > 1e-6:
+                    raise RuntimeError(f"energy balance violated ({res.energy_balance_error:.1e}) at {tone.freq_hz:.1f} Hz")
+                out[:, tone.motor, names.index(tone.source), r] = res.load_power_w
     return PowerTable(rpm, out, tuple(p.name for p in patches), names)
 
 
