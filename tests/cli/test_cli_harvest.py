@@ -47,13 +47,13 @@ def test_rpm_sweep_lookup_values_match_sweep(capsys):
 
 
 def test_report_writes_markdown_and_figures(capsys, tmp_path):
-    code, out, _ = run(capsys, "harvest", "report", "--out", str(tmp_path / "rep"), "--sobol-n", "16")
+    code, out, _ = run(capsys, "harvest", "report", "--out", str(tmp_path / "rep"), "--sobol-n", "16", "--frame")
     assert code == 0
     md = (tmp_path / "rep" / "harvest_report.md").read_text()
-    for heading in ("Table 4", "Table 5", "Table 6", "Table 7", "§2.10", "§2.11", "§2.12", "Audit"):
+    for heading in ("Table 4", "Table 5", "Table 6", "Table 7", "§2.10", "§2.11", "§2.12", "Four-arm frame", "Audit"):
         assert heading in md
     figures = sorted(p.name for p in (tmp_path / "rep" / "figures").glob("*.png"))
-    assert len(figures) == 8
+    assert len(figures) == 9 and "frame_modes.png" in figures
     assert not list((tmp_path / "rep").rglob(".*.tmp")), "no temporary files left behind"
 
 

@@ -399,14 +399,18 @@ def natural_frequencies_hz(frame: Frame, n_modes: int = 12) -> np.ndarray:
     return np.sqrt(np.clip(w2, 0.0, None)) / (2 * math.pi)
 
 
-def frame_modes(frame: Frame, n_modes: int = 12) -> list[FrameMode]:
-    """The lowest ``n_modes`` modes (rigid-body modes first when the hub is free), each classified."""
+def frame_mode_shapes(frame: Frame, n_modes: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """(frequencies [Hz] (n,), mass-normalised shapes on every node's six DOFs (n, n_nodes, 6))."""
     require_int_range("n_modes", n_modes, 1, frame.stiffness.shape[0])
     w2, vecs = scipy.linalg.eigh(frame.stiffness, frame.mass, subset_by_index=(0, n_modes - 1))
+    return np.sqrt(np.clip(w2, 0.0, None)) / (2 * math.pi), np.stack([frame.full(v) for v in vecs.T])
+
+
+def frame_modes(frame: Frame, n_modes: int = 12) -> list[FrameMode]:
+    """The lowest ``n_modes`` modes (rigid-body modes first when the hub is free), each classified."""
+    freqs, shapes = frame_mode_shapes(frame, n_modes)
     out = []
-    for lam, v in zip(w2, vecs.T, strict=True):
-        f = math.sqrt(max(lam, 0.0)) / (2 * math.pi)
-        shape = frame.full(v)
+    for f, shape in zip(freqs.tolist(), shapes, strict=True):
         energy = member_energies(frame, shape)
         total = energy.sum()
         share = energy.sum(axis=0) / total if total > 0 else np.zeros(len(FAMILIES))
