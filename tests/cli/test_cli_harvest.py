@@ -148,3 +148,10 @@ def test_frame_response_and_mission(capsys):
 def test_frame_bad_input_one_line_exit_2(capsys, argv, field):
     code, _, err = run(capsys, "harvest", "frame", *argv)
     assert code == 2 and field in err and len(err.strip().splitlines()) == 1
+
+
+def test_usage_errors_are_one_line_with_exit_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["harvest", "frame", "modal", "--hub", "floating"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "--hub" in err and "clamped" in err and err.count("\n") == 1

@@ -21,8 +21,15 @@ from piezonav.cli import reproduce as _reproduce
 _COMMAND_MODULES = [_harvest, _nav, _agents, _reproduce]
 
 
+class OneLineErrors(argparse.ArgumentParser):
+    """argparse with its usage errors (unknown choice, missing or malformed argument) on one line, exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineErrors(
         prog="piezonav",
         description="Energy-autonomous multirotor UAV research: harvesting FE model, navigation env, DRL.",
     )
