@@ -112,6 +112,12 @@ class CurveWriter:
         atomic_write_text(os.path.join(self.run_dir, PROGRESS), self._csv(result.seeds, c))
         self._tensorboard(result.seeds, c)
 
+    def close(self) -> None:
+        """Close the TensorBoard writers (their event files are complete once this returns)."""
+        for w in (self._tb or {}).values():
+            w.close()
+        self._tb = None
+
     def _csv(self, seeds, c) -> str:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
@@ -159,10 +165,14 @@ def train_run(run_dir: str, algo: str, env, env_params, seeds: Sequence[int], to
     metrics_path = os.path.join(run_dir, METRICS)
     if os.path.exists(metrics_path):
         return {"status": "done", "metrics": read_json(metrics_path, "metrics file")}
-    result = runner.train(algo, env, env_params, seeds, total_steps, cfg, curve_every=curve_every,
-                          checkpoint_every=checkpoint_every,
-                          checkpoint_path=os.path.join(run_dir, CHECKPOINT), progress=progress,
-                          max_chunks=max_chunks, on_chunk=CurveWriter(run_dir), workers=workers)
+    writer = CurveWriter(run_dir)
+    try:
+        result = runner.train(algo, env, env_params, seeds, total_steps, cfg, curve_every=curve_every,
+                              checkpoint_every=checkpoint_every,
+                              checkpoint_path=os.path.join(run_dir, CHECKPOINT), progress=progress,
+                              max_chunks=max_chunks, on_chunk=writer, workers=workers)
+    finally:
+        writer.close()
     if not result.finished:
         return {"status": "partial", "steps_done": result.steps_done}
     save_policies(run_dir, result, env)

@@ -25,9 +25,8 @@ import numpy as np
 import scipy.linalg
 
 from piezonav.harvest.fe import element_mass, element_stiffness
-from piezonav.harvest.materials import PZT_5A, PiezoMaterial
-from piezonav.harvest.spec import ArmSpec
-from piezonav.util import require_choice, require_int_range, require_positive, require_range
+from piezonav.harvest.spec import ArmSpec, PatchSpec
+from piezonav.util import require_choice, require_int_range, require_range
 
 HUB_MODES = ("clamped", "free")
 DOFS_PER_NODE = 6
@@ -204,31 +203,17 @@ def inertia_block(mass_kg: float, inertia_kg_m2=(0.0, 0.0, 0.0)) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class FramePatch:
-    """A piezoelectric patch on one arm: span ``start_m`` … ``start_m + length_m`` from the arm root, centred
-    ``offset_m`` across the width (+ towards ŷ = ẑ × x̂), on the ``upper`` or ``lower`` surface, poled
-    through its thickness (31 mode)."""
+class FramePatch(PatchSpec):
+    """A :class:`~piezonav.harvest.spec.PatchSpec` (span from the arm root, size, material; ``upper`` or
+    ``lower`` surface, poled through its thickness) on arm ``arm``, centred ``offset_m`` across the width
+    (+ towards ŷ = ẑ × x̂). A bimorph is two patches, one per surface."""
 
     arm: int = 0
-    start_m: float = 0.01175
-    length_m: float = 0.050
-    width_m: float = 0.015
-    thickness_m: float = 0.0005
     offset_m: float = 0.0
-    surface: str = "upper"
-    material: PiezoMaterial = PZT_5A
-    name: str = "patch"
 
     def __post_init__(self) -> None:
-        require_range(f"patch {self.name}: start_m", self.start_m, 0.0, math.inf)
-        require_positive(f"patch {self.name}: length_m", self.length_m)
-        require_positive(f"patch {self.name}: width_m", self.width_m)
-        require_positive(f"patch {self.name}: thickness_m", self.thickness_m)
+        super().__post_init__()
         require_choice(f"patch {self.name}: surface", self.surface, ("upper", "lower"))
-
-    @property
-    def end_m(self) -> float:
-        return self.start_m + self.length_m
 
     def z_m(self, arm_thickness_m: float) -> float:
         """Height of the patch's mid-plane above the arm's centroid [m]."""
