@@ -203,14 +203,13 @@ def strain_operator(frame: Frame, arm: int, start_m: float, end_m: float, offset
             raise ValueError(f"no node at {x} m on arm {arm}: add it to FrameSpec.stations_m")
         nodes.append(ids[j])
     axes = local_axes(root, frame.nodes_m[ids[-1]])
-    z_s = z_m
     length = end_m - start_m
     b = np.zeros((len(frame.nodes_m), DOFS_PER_NODE))
     for node, sign in ((nodes[1], 1.0), (nodes[0], -1.0)):
         # local u = x̂·u_g; w′ = −θ_ŷ (right-handed: rotation about ŷ tilts x̂ down); v′ = θ_ẑ
         if stretch:
             b[node, :3] += sign * axes[0] / length
-        b[node, 3:] += sign * (z_s * axes[1] - offset_m * axes[2]) / length
+        b[node, 3:] += sign * (z_m * axes[1] - offset_m * axes[2]) / length
     return b.reshape(-1)
 
 
