@@ -215,10 +215,12 @@ def eval_step_key(episode_key, t):
 
 
 def episode_means(per_episode: dict, seed: int) -> dict:
-    """One seed's summary: ``seed``, ``episodes`` and the mean of every per-episode statistic."""
+    """One seed's summary: ``seed``, ``episodes`` and the mean over episodes of every per-episode statistic
+    (a list for one with an axis of its own, e.g. per arm)."""
     arrays = {k: np.asarray(v, float) for k, v in per_episode.items()}
     n = len(next(iter(arrays.values())))
-    return {"seed": int(seed), "episodes": int(n), **{k: float(np.mean(v)) for k, v in arrays.items()}}
+    means = {k: np.mean(v, axis=0) for k, v in arrays.items()}
+    return {"seed": int(seed), "episodes": int(n), **{k: float(m) if m.ndim == 0 else m.tolist() for k, m in means.items()}}
 
 
 def across_seeds(per_seed: Sequence[dict]) -> dict:
@@ -227,6 +229,10 @@ def across_seeds(per_seed: Sequence[dict]) -> dict:
     mean, std = {}, {}
     for k in keys:
         v = np.asarray([r[k] for r in per_seed], float)
+        if v.ndim > 1:      # a statistic with an axis of its own (per arm): per component
+            mean[k] = np.mean(v, axis=0).tolist()
+            std[k] = (np.std(v, axis=0, ddof=1) if len(v) > 1 else np.full(v.shape[1:], np.nan)).tolist()
+            continue
         v = v[np.isfinite(v)]
         mean[k] = float(np.mean(v)) if v.size else float("nan")
         std[k] = float(np.std(v, ddof=1)) if v.size > 1 else float("nan")

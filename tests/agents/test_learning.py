@@ -83,3 +83,15 @@ def test_quadrotor_env_trains_and_evaluates_through_cli(tmp_path, capsys):
     assert 0.0 <= m["mean"]["battery_used_pct"] < 5.0          # joules of a 111.9 kJ pack, not 0.1 %/step
     assert main(["evaluate", out, "--episodes", "4", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["per_seed"] == m["per_seed"]
+    arms = m["mean"]["arm_harvested_energy_j"]                  # per arm: four instrumented arms
+    assert len(arms) == 4 and all(a > 0 for a in arms)
+    assert sum(arms) == pytest.approx(m["mean"]["harvested_energy_j"], rel=1e-4) and m["mean"]["energy_used_j"] > 0
+    csv = str(tmp_path / "quad.csv")                            # the flown episode's four motors
+    assert main(["evaluate", out, "--episodes", "4", "--rpm-csv", csv, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["rpm_csv"]["steps"] > 1
+    lines = open(csv).read().splitlines()
+    assert lines[1] == "time_s,rpm_1,rpm_2,rpm_3,rpm_4"
+    rpm = np.array([[float(x) for x in ln.split(",")[1:]] for ln in lines[2:]])
+    assert np.all((rpm > 1000) & (rpm < 12000)) and np.ptp(rpm, axis=1).max() > 1.0   # motors differ
+    assert main(["harvest", "mission", "--profile", csv, "--circuit", "ac", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["delivered_j"] > 0

@@ -1,4 +1,5 @@
-"""End to end on a tiny matrix: train everything, rerun (all skipped), lose a run (only its batch reruns)."""
+"""End to end on a tiny matrix with the quadrotor cells: train everything, rerun (all skipped), lose a run (only its
+batch reruns), report both dynamics side by side."""
 
 from __future__ import annotations
 
@@ -20,17 +21,21 @@ def test_tiny_reproduce_resumes_and_skips(tmp_path, monkeypatch):
                                paper_budget_steps=2_048, curve_every=1_024)
     monkeypatch.setitem(matrix.SCALE, "quick", tiny)
     out = tmp_path / "res"
-    first = reproduce(out, scale="quick", log=lambda m: None)
-    assert all(v["status"] == "done" for k, v in first.items() if k != "astar")
-    again = reproduce(out, scale="quick", log=lambda m: None)
-    assert all(v["status"] == "skipped" for k, v in again.items() if k != "astar")
+    first = reproduce(out, scale="quick", log=lambda m: None, dynamics="quadrotor")
+    assert all(v["status"] == "done" for k, v in first.items() if not k.startswith("astar"))
+    assert sum(k.endswith("-quadrotor") and not k.startswith("astar") for k in first) == 3 and len(list((out / "astar-quadrotor").glob("*.json"))) == 1
+    again = reproduce(out, scale="quick", log=lambda m: None, dynamics="quadrotor")
+    assert all(v["status"] == "skipped" for k, v in again.items() if not k.startswith("astar"))
     victim = next(p for p in (out / "runs").iterdir())
     (victim / "eval.json").unlink()
-    third = reproduce(out, scale="quick", log=lambda m: None)
-    assert sorted(v["status"] for k, v in third.items() if k != "astar").count("done") == 1
+    third = reproduce(out, scale="quick", log=lambda m: None, dynamics="quadrotor")
+    assert sorted(v["status"] for k, v in third.items() if not k.startswith("astar")).count("done") == 1
     snap = list((out / "runs").glob("*/eval_at_2048.json"))
     assert len(snap) == len(list((out / "runs").iterdir()))       # every run also evaluated at the paper's budget
     report = write_report(out, third, sobol_n=16)
     text = report.read_text()
     assert "Table 13" in text and (out / "report.html").stat().st_size > 10_000
+    assert "## Point mass vs quadrotor" in text and "| main/sac |" in text.split("## Point mass vs quadrotor")[1]
+    quad = next(p for p in (out / "runs").iterdir() if "quadrotor" in (p / "run.json").read_text())
+    assert "arm_harvested_energy_j" in (quad / "eval.json").read_text()
     assert "## Four-arm frame" in text and "## Deployment circuit" in text and "2/π" in text

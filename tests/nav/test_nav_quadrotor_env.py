@@ -9,10 +9,9 @@ import numpy as np
 import pytest
 
 from piezonav.nav import quadrotor as qd
-from piezonav.nav.env import PACK_J, QUAD_TABLE_RPM, DroneNavEnv, make_params
+from piezonav.nav.env import PACK_J, DroneNavEnv, default_params, make_env, make_params
 
-QUAD = DroneNavEnv(dynamics="quadrotor")
-PARAMS = make_params(harvest_arms=4, **QUAD_TABLE_RPM)
+QUAD, PARAMS = make_env("quadrotor")
 
 
 def _fly(env, action, steps, params=PARAMS, start=(0.0, 0.0, 0.0)):
@@ -71,7 +70,7 @@ def test_a_lateral_manoeuvre_speeds_two_motors_and_slows_two():
 
 
 def test_only_the_instrumented_arms_harvest():
-    env_params = make_params(harvest_arms=1, **QUAD_TABLE_RPM)
+    env_params = QUAD.default_params(harvest_arms=1)
     _, infos = _fly(QUAD, [0.0, 0.0, 0.0], 3, params=env_params)
     arm = np.asarray(infos[-1]["arm_harvested_energy_j"])
     assert arm[0] > 0 and np.all(arm[1:] == 0)
@@ -113,7 +112,7 @@ def test_domain_randomisation_is_off_by_default_and_perturbs_the_flown_airframe_
     keys = jax.random.split(jax.random.PRNGKey(5), 64)
     _, off = jax.vmap(QUAD.reset, in_axes=(0, None))(keys, PARAMS)
     assert np.all(np.asarray(off.quad_scale) == 1.0)
-    dr = make_params(dr_mass=0.2, dr_thrust=0.1, **QUAD_TABLE_RPM)
+    dr = QUAD.default_params(dr_mass=0.2, dr_thrust=0.1)
     _, on = jax.vmap(QUAD.reset, in_axes=(0, None))(keys, dr)
     scale = np.asarray(on.quad_scale)
     assert np.all(np.abs(scale[:, 0] - 1) <= 0.2) and np.all(np.abs(scale[:, 2] - 1) <= 0.1)
@@ -129,3 +128,96 @@ def test_domain_randomisation_is_off_by_default_and_perturbs_the_flown_airframe_
     assert np.all(dz[heavy] < 0) and np.all(dz[light] > 0)
     with pytest.raises(ValueError, match="dr_mass"):
         make_params(dr_mass=0.9)
+
+
+def test_climb_share_means_the_same_command_on_both_dynamics():
+    # climb speed = the mean motor speed that accelerates the airframe upward at the point mass's climb
+    # threshold: a vertical 1.73 m/s² command at rest (no drag yet) settles the mean RPM just at it
+    pm = default_params()
+    a = (float(pm.climb_rpm) - float(pm.rpm_hover)) / (float(pm.rpm_max) - float(pm.rpm_hover)) * float(pm.full_throttle_accel_mps2)
+    assert a == pytest.approx(1.73, abs=0.01)
+    assert PARAMS.harvest_arms == 4
+    hover = float(qd.hover_omega(QUAD.quad_params)) * qd.RPM_PER_RAD_S
+    assert float(PARAMS.climb_rpm) == pytest.approx(hover * np.sqrt(1 + a / qd.G), rel=1e-6)
+    for cmd, climbing in ((1.0 * a, True), (0.8 * a, False)):
+        _, infos = _fly(QUAD, [0.0, 0.0, cmd / float(PARAMS.max_accel_mps2)], 6)
+        assert (np.mean(np.asarray(infos[-1]["motor_rpm"])) >= float(PARAMS.climb_rpm) - 5) == climbing
+
+
+def _linear_table(n_patches=4, n_motors=4):
+    """A frame power table linear in rpm (resampling it is exact): P_ij(rpm) = c_ij·(rpm − 3,000)."""
+    from piezonav.harvest.frame_response import PowerTable
+    rpm = np.linspace(4000.0, 10_000.0, 31)
+    c = 1e-10 * (1.0 + np.arange(n_patches * n_motors).reshape(n_patches, n_motors))
+    power = (c[:, :, None] * (rpm - 3000.0))[:, :, None, :]           # one tone
+    return PowerTable(rpm, power, tuple(f"root{i + 1}" for i in range(n_patches)), ("shaft",))
+
+
+def test_a_frame_table_gives_each_patch_the_sum_over_motors():
+    from piezonav.nav.env import arm_power_w, frame_table_overrides
+    table = _linear_table()
+    params = QUAD.default_params(**frame_table_overrides(table))
+    rpm = jnp.array([4500.0, 6100.0, 7300.0, 9900.0])
+    got = np.asarray(arm_power_w(rpm, params))
+    np.testing.assert_allclose(got, table.harvest_w(np.asarray(rpm)), rtol=1e-5)     # Σ_j P_ij(rpm_j)
+    assert got[0] < got[3]                                           # patch 4 couples most strongly here
+    # the default is the one-arm table at each arm's own motor: the diagonal
+    own = np.asarray(arm_power_w(rpm, PARAMS))
+    np.testing.assert_allclose(own, [np.interp(r, PARAMS.harvest_rpm, PARAMS.harvest_power_w) for r in rpm], rtol=1e-5)
+    two = QUAD.default_params(**frame_table_overrides(_linear_table(n_patches=2)))
+    assert int(two.harvest_arms) == 2 and np.all(np.asarray(arm_power_w(rpm, two))[2:] == 0)
+
+
+def test_bad_frame_tables_are_refused_naming_the_field():
+    from piezonav.nav.env import frame_table_overrides
+    with pytest.raises(ValueError, match="1–4 patches"):
+        frame_table_overrides(_linear_table(n_motors=3))
+    good = frame_table_overrides(_linear_table())
+    with pytest.raises(ValueError, match="harvest_frame_w"):
+        make_params(**{**good, "harvest_frame_w": good["harvest_frame_w"][:, :, :5]})
+    with pytest.raises(ValueError, match="harvest_frame_w"):
+        make_params(**{**good, "harvest_frame_w": -good["harvest_frame_w"]})
+    with pytest.raises(ValueError, match="harvest_frame_w"):
+        make_params(harvest_frame_w=good["harvest_frame_w"])             # without its speeds
+
+
+def test_train_takes_a_frame_table_from_the_cli(tmp_path, capsys):
+    import json
+
+    from piezonav.cli import build_parser, main
+    from piezonav.cli.agents import _env_spec, build_env
+    path = tmp_path / "pij.json"
+    path.write_text(json.dumps(_linear_table().to_json()))
+    args = build_parser().parse_args(["train", "--algo", "sac", "--out", "x", "--dynamics", "quadrotor",
+                                      "--frame-table", str(path)])
+    env, params = build_env(json.loads(json.dumps(_env_spec(args))), "sac")          # as config.json holds it
+    assert env.dynamics == "quadrotor"
+    np.testing.assert_allclose(np.asarray(params.harvest_frame_w)[3, 3, -1], 1.6e-9 * 7000.0, rtol=1e-5)
+    assert main(["train", "--algo", "sac", "--frame-table", str(path), "--out", str(tmp_path / "r")]) == 2
+    assert "--frame-table needs --dynamics quadrotor" in capsys.readouterr().err
+    (tmp_path / "bad.json").write_text('{"format": "other"}')
+    assert main(["train", "--algo", "sac", "--dynamics", "quadrotor", "--frame-table", str(tmp_path / "bad.json"),
+                 "--out", str(tmp_path / "r")]) == 2
+    assert "not a piezonav frame power table" in capsys.readouterr().err and not (tmp_path / "r").exists()
+
+
+def test_a_gust_is_one_horizontal_one_minus_cosine_push_per_episode():
+    from piezonav.nav.env import GUST_S
+    keys = jax.random.split(jax.random.PRNGKey(8), 32)
+    _, off = jax.vmap(QUAD.reset, in_axes=(0, None))(keys, PARAMS)
+    assert np.all(np.asarray(off.quad_gust)[:, :3] == 0)                # off by default
+    gusty = QUAD.default_params(dr_gust_mps2=3.0)
+    _, on = jax.vmap(QUAD.reset, in_axes=(0, None))(keys, gusty)
+    g = np.asarray(on.quad_gust)
+    peak = np.linalg.norm(g[:, :3], axis=1)
+    assert np.all(g[:, 2] == 0) and np.all(peak <= 3.0) and peak.std() > 0.3      # horizontal, U(0, 3)
+    assert np.all((g[:, 3] >= 0) & (g[:, 3] <= float(gusty.max_steps) * 0.05 - GUST_S))
+    # hovering through it: the drift is along the gust, and the gust has ended by start + GUST_S
+    state = jax.tree.map(lambda x: x[0], on).replace(quad_gust=jnp.array([3.0, 0.0, 0.0, 0.5]))
+    step = jax.jit(QUAD.step_env)
+    for t in range(int((0.5 + GUST_S) / 0.05) + 1):
+        _, state, *_ = step(jax.random.PRNGKey(t), state, jnp.zeros(3), gusty)
+    v = np.asarray(state.quad.vel)
+    assert v[0] > 0.3 and abs(v[1]) < 0.1 * v[0]
+    with pytest.raises(ValueError, match="dr_gust_mps2"):
+        make_params(dr_gust_mps2=-1.0)

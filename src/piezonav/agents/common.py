@@ -16,8 +16,10 @@ from piezonav.util import check
 # whichever of these the env provides; the reference envs provide the first three.
 EPISODE_STAT_KEYS = (
     "episode_return", "success", "steps", "battery_used_pct", "crash", "out_of_bounds", "depleted",
-    "harvested_energy_j", "climb_fraction", "path_length_m",
+    "harvested_energy_j", "climb_fraction", "path_length_m", "energy_used_j",
 )
+#: Per-episode statistics with an axis of their own (per arm), kept by evaluation only.
+EPISODE_VECTOR_KEYS = ("arm_harvested_energy_j",)
 
 
 def episode_log(info: dict) -> dict:

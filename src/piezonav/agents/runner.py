@@ -51,7 +51,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from piezonav.agents import dqn, ppo, sac
-from piezonav.agents.common import EPISODE_STAT_KEYS, config_from_dict, read_npz_record
+from piezonav.agents.common import EPISODE_STAT_KEYS, EPISODE_VECTOR_KEYS, config_from_dict, read_npz_record
 from piezonav.util import (
     EVAL_SEED_OFFSET,
     across_seeds,
@@ -612,7 +612,8 @@ def _eval_fn(algo_mod, cfg, env, episodes: int, seed_offset: int, max_steps: int
         obs, st = env.reset(key, ep)
         act = functools.partial(algo_mod.deterministic_action, cfg, env, pp)
         _, _, _, _, _, info0 = env.step(key, st, act(obs), ep)        # only for the info structure
-        stats0 = {k: jnp.zeros((), jnp.float32) for k in EPISODE_STAT_KEYS if k in info0}
+        stats0 = {k: jnp.zeros(jnp.shape(info0[k]), jnp.float32) for k in EPISODE_STAT_KEYS + EPISODE_VECTOR_KEYS
+                  if k in info0}
 
         def cond(c):
             return (~c[0]) & (c[1] < max_steps)
@@ -637,7 +638,8 @@ def evaluate(algo: str, cfg, env, policy_params, env_params, seeds: Sequence[int
     """Deterministic-policy evaluation: ``episodes`` episodes per run (:func:`piezonav.util.eval_episode_keys`).
 
     ``policy_params`` and ``env_params`` carry a leading run axis (``env_params`` may be shared).
-    Returns per-episode statistics, each ``(R, episodes)`` NumPy arrays.
+    Returns per-episode statistics, each ``(R, episodes)`` NumPy arrays (``(R, episodes, 4)`` for the
+    quadrotor's per-arm harvest).
     """
     seeds = [int(s) for s in seeds]
     algo_mod = get_algorithm(algo)

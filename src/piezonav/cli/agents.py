@@ -60,6 +60,10 @@ def register(subparsers) -> None:
     t.add_argument("--obstacles", type=int, default=8, help="obstacles per episode (default 8, ≤ 16)")
     t.add_argument("--dynamics", choices=("point-mass", "quadrotor"), default="point-mass",
                    help="the paper's point mass (default) or the F450 rigid body behind the same action")
+    t.add_argument("--frame-table", metavar="PIJ.json",
+                   help="with --dynamics quadrotor: a four-arm frame's patch × motor power table "
+                        "(`piezonav harvest frame table --out PIJ.json`) for the per-arm harvest (default: each "
+                        "arm's one-arm table at its own motor's speed)")
     t.add_argument("--env", default="nav", choices=ENV_NAMES,
                    help="nav (default) or a reference task for checks; nav options apply to nav only")
     t.add_argument("--set", dest="overrides", type=_override, action="append", default=[],
@@ -97,12 +101,8 @@ def build_env(env_spec: dict, algo: str):
     """(env, params) from a recorded env spec ``{"name": ..., "params": {...}}``."""
     name, params = env_spec.get("name"), dict(env_spec.get("params", {}))
     if name == "nav":
-        from piezonav.nav.env import QUAD_TABLE_RPM, DroneNavEnv, make_params
-        dynamics = env_spec.get("dynamics", "point-mass")
-        env = DroneNavEnv(discrete=(algo == "dqn"), dynamics=dynamics)
-        p = make_params(**({**QUAD_TABLE_RPM, **params} if dynamics == "quadrotor" else params))
-        env.check_params(p)
-        return env, p
+        from piezonav.nav.env import make_env
+        return make_env(env_spec.get("dynamics", "point-mass"), discrete=(algo == "dqn"), **params)
     from piezonav.agents.reference_envs import CartPole, Pendulum
     if name == "pendulum":
         return Pendulum(), Pendulum().default_params()
@@ -118,6 +118,15 @@ def _env_spec(args) -> dict:
                                       "harvest_bonus": 1.0 if args.harvest_bonus else 0.0,
                                       "noise_std": args.noise, "wind_std": args.wind,
                                       "num_obstacles": args.obstacles}}
+    if args.frame_table:
+        if args.dynamics != "quadrotor":
+            raise ValueError("--frame-table needs --dynamics quadrotor (the point mass has one speed for all motors)")
+        from piezonav.harvest.frame_response import PowerTable
+        from piezonav.nav.env import frame_table_overrides
+        from piezonav.util import read_json
+        table = PowerTable.from_json(read_json(args.frame_table, "frame table"), args.frame_table)
+        spec["params"] |= {k: (v.tolist() if hasattr(v, "tolist") else v)
+                           for k, v in frame_table_overrides(table).items()}
     return spec | ({"dynamics": args.dynamics} if args.dynamics != "point-mass" else {})
 
 
@@ -202,7 +211,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _write_episode_rpm(args, conf: dict) -> dict:
-    """Fly one evaluation episode again and write its per-step motor RPM (the env's thrust → RPM map)."""
+    """Fly one evaluation episode again and write its per-step motor RPM (the point mass's thrust → RPM map;
+    the quadrotor's four motors as ``rpm_1`` … ``rpm_4``)."""
+    import numpy as np
+
     from piezonav.agents import rundir
     from piezonav.experiments.trajectories import record_episode
     from piezonav.util import atomic_write_text
@@ -215,10 +227,13 @@ def _write_episode_rpm(args, conf: dict) -> dict:
         raise ValueError(f"--seed must be one of the run's seeds {seeds}, got {seed}")
     if not 0 <= args.episode < args.episodes:
         raise ValueError(f"--episode must be in 0 … {args.episodes - 1}, got {args.episode}")
-    ep = record_episode(rundir.policy_path(args.run_dir, seed), conf["env"].get("params", {}), seed, args.episode)
+    settings = {**conf["env"].get("params", {}), "dynamics": conf["env"].get("dynamics", "point-mass")}
+    ep = record_episode(rundir.policy_path(args.run_dir, seed), settings, seed, args.episode)
+    rpm = np.asarray(ep["rpm"]).reshape(len(ep["rpm"]), -1)        # one column, or one per motor (quadrotor)
+    head = "rpm" if rpm.shape[1] == 1 else ",".join(f"rpm_{i + 1}" for i in range(rpm.shape[1]))
     lines = [f"# piezonav nav episode: run {args.run_dir}, seed {seed}, episode {args.episode}, "
-             f"{'success' if ep['success'] else 'no success'}", "time_s,rpm"]
-    lines += [f"{i * ep['dt_s']:.4f},{float(r):.2f}" for i, r in enumerate(ep["rpm"])]
+             f"{'success' if ep['success'] else 'no success'}", f"time_s,{head}"]
+    lines += [f"{i * ep['dt_s']:.4f}," + ",".join(f"{float(x):.2f}" for x in r) for i, r in enumerate(rpm)]
     atomic_write_text(args.rpm_csv, "\n".join(lines) + "\n")
     return {"path": args.rpm_csv, "seed": seed, "episode": args.episode, "steps": len(ep["rpm"]),
             "success": ep["success"]}

@@ -51,7 +51,7 @@ def register(subparsers) -> None:
 
 def cmd_astar(args: argparse.Namespace) -> int:
     from piezonav.nav import astar_pid
-    from piezonav.nav.env import PAPER_P3_POWER_W, PAPER_P3_RPM, QUAD_TABLE_RPM, DroneNavEnv, make_params
+    from piezonav.nav.env import PAPER_P3_POWER_W, PAPER_P3_RPM, make_env
 
     if args.episodes < 1:
         raise ValueError(f"--episodes = {args.episodes} is invalid; allowed: ≥ 1")
@@ -68,10 +68,7 @@ def cmd_astar(args: argparse.Namespace) -> int:
     }
     if args.harvest_table == "paper-p3":
         overrides.update(harvest_rpm=PAPER_P3_RPM, harvest_power_w=PAPER_P3_POWER_W)
-    elif args.dynamics == "quadrotor":
-        overrides.update(QUAD_TABLE_RPM)
-    params = make_params(**overrides)
-    env = DroneNavEnv(dynamics=args.dynamics)
+    env, params = make_env(args.dynamics, **overrides)
     t0 = time.perf_counter()
     n = len(args.seeds)
 

@@ -23,11 +23,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     timings = reproduce(args.out, scale=scale, executor=args.executor, address=args.address,
                         log=lambda m: print(m, file=sys.stderr), progress_factory=_progress_printer,
-                        agent_preset=args.agent_preset, workers=args.workers)
+                        agent_preset=args.agent_preset, workers=args.workers, dynamics=args.dynamics)
     t1 = time.perf_counter()
     path = write_report(args.out, timings)
     summary = {"report": str(path), "html": str(path.with_suffix(".html")), "scale": scale,
-               "agent_preset": args.agent_preset, "train_s": t1 - t0, "report_s": time.perf_counter() - t1,
+               "agent_preset": args.agent_preset, "dynamics": args.dynamics, "train_s": t1 - t0, "report_s": time.perf_counter() - t1,
                "batches": timings, "cells": cell_table(load_results(args.out))}
     if args.json:
         print_json(summary)
@@ -48,15 +48,19 @@ def register(sub) -> None:
     p = sub.add_parser(
         "reproduce", help="run the paper's experiment matrix and write the report",
         description="Train and evaluate every cell of the paper's Sections 4–5 (resumable: rerun to continue), then "
-                    "write report.md and report.html. --json prints: report, html, scale, agent_preset, train_s, "
+                    "write report.md and report.html. --json prints: report, html, scale, agent_preset, dynamics, train_s, "
                     "report_s, batches (per batch: status, seconds, …) and cells (per cell: algo, steps, per_seed "
                     "[{seed, episodes, success, battery_used_pct, episode_return}], mean {…}, std {…} (sample std "
-                    "across seeds), mean_at_paper_budget {…}; success is a rate 0–1, battery in %).")
+                    "across seeds), mean_at_paper_budget {…}; success is a rate 0–1, battery in %; with --dynamics quadrotor also "
+                    "the quadrotor-… cells and astar_quadrotor).")
     p.add_argument("--out", default="results", help="results directory (default results/); rerun to resume")
     p.add_argument("--quick", action="store_true",
                    help="reduced matrix (fewer seeds, steps and conditions; same code paths, every table and figure)")
     p.add_argument("--agent-preset", default="default", choices=("default", "paper"),
                    help="agents' settings: default (measured best on this env) or paper (Table 9)")
+    p.add_argument("--dynamics", default="point-mass", choices=("point-mass", "quadrotor"),
+                   help="point-mass (default, the paper's matrix) or quadrotor: the same matrix plus its main comparison, "
+                        "ablation and Table 10 on the quadrotor, side by side in the report")
     p.add_argument("--executor", default="local", help="local (default, in-process) | ray")
     p.add_argument("--address", default=None, help="Ray cluster address (with --executor ray; default: start locally)")
     p.add_argument("--workers", type=int, default=None, help="training processes per batch (default: one per core)")

@@ -17,6 +17,14 @@ harvest bonus" switches it on; the ablation modes run without the bonus.
 Agent settings: every cell starts from the agents' ``default`` preset (the configuration measured best on
 this env, ``benchmarks/study_agents.py``) or, with ``agent_preset="paper"``, from the paper's Table 9.
 
+Dynamics: every cell flies the paper's point mass unless the matrix is asked for the quadrotor too
+(``experiment_matrix(..., dynamics="quadrotor")``, ``piezonav reproduce --dynamics quadrotor``): then the
+main comparison, the reward ablation and Table 10 are repeated on :mod:`piezonav.nav.quadrotor` as cells
+``quadrotor-main/…``, ``quadrotor-ablation/…``, ``quadrotor-harvest/…`` (same seeds; the budgets of
+:attr:`Scale.quadrotor_steps`, where the quadrotor has learned), so the
+report sets both side by side. The dynamics is static (it changes the compiled program), so it is part of
+a batch's identity as well as a run's.
+
 Budgets: the paper runs Figures 4–5 (hyperparameters, obstacle density) at 50k steps, where no algorithm
 has learned this env yet; the full matrix runs them at 200k steps (3 seeds, as the paper) and also
 evaluates every run's policy at the paper's 50k steps (:attr:`Scale.paper_budget_steps`, a snapshot of the
@@ -36,6 +44,12 @@ PAPER_SEEDS = (42, 123, 456, 789, 1011)
 ALGOS = ("sac", "ppo", "dqn")
 SCALES = ("full", "quick")
 AGENT_PRESETS = ("default", "paper")
+#: ``point-mass``: the paper's matrix; ``quadrotor``: that matrix plus its main, ablation and Table 10 cells
+#: on the quadrotor.
+MATRIX_DYNAMICS = ("point-mass", "quadrotor")
+#: The experiments repeated on the quadrotor (cell ``quadrotor-EXPERIMENT/label``).
+QUADROTOR_EXPERIMENTS = ("main", "ablation", "harvest")
+QUADROTOR_PREFIX = "quadrotor-"
 
 
 def agent_config(algo: str, agent: dict, preset: str):
@@ -76,19 +90,19 @@ def _digest(obj) -> str:
     return hashlib.sha1(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:12]
 
 
-def batch_key(algo: str, config: dict, steps: int) -> str:
-    """Identity of the compiled program: algorithm, static agent config, steps."""
+def batch_key(algo: str, config: dict, steps: int, dynamics: str = "point-mass") -> str:
+    """Identity of the compiled program: algorithm, static agent config, steps, and the env's dynamics."""
     from piezonav.agents.runner import config_from_dict, config_to_dict, get_algorithm, static_config
 
     mod = get_algorithm(algo)
     static = config_to_dict(static_config(mod, config_from_dict(mod.Config, config)))
-    return f"{algo}-{steps}-{_digest(static)}"
+    return f"{algo}-{steps}-{_digest(static)}" + ("" if dynamics == "point-mass" else f"-{dynamics}")
 
 
 ENERGY = {"reward_mode": "full", "harvest_bonus": 0.0}
 # The env settings the matrix varies, at their defaults; a run's identity uses all of them, so
 # "8 obstacles" and "no override" are the same run.
-ENV_DEFAULTS = {**ENERGY, "noise_std": 0.0, "wind_std": 0.0, "num_obstacles": 8}
+ENV_DEFAULTS = {**ENERGY, "noise_std": 0.0, "wind_std": 0.0, "num_obstacles": 8, "dynamics": "point-mass"}
 
 
 def canonical_env(env: dict) -> dict:
@@ -127,6 +141,7 @@ class Scale:
     side_algos: tuple[str, ...] = ALGOS  # algorithms swept in Figures 4–5 (the others: default values only)
     ablation_modes: tuple[str, ...] = ("full", "no_energy", "no_bat_scale", "standard")   # Figure 2
     reduced: tuple[str, ...] = ()        # what this scale cuts compared to the paper (for the report)
+    quadrotor_steps: dict[str, int] | None = None   # per algorithm, the quadrotor cells (None: main_steps)
 
 
 #: Robustness conditions (Figure 3b): label → (sensor noise std, wind std m/s²).
@@ -139,7 +154,9 @@ ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.
 #: at 200k), and runs every cell of an algorithm at that budget, so each algorithm trains one compiled
 #: program (a batch- or buffer-size variant would compile its own).
 #: Its cells are cut to 10 SAC runs (5 per core) so that training fits in 6 minutes on 2 cores
-#: (``benchmarks/bench_reproduce.py --scale quick``).
+#: (``benchmarks/bench_reproduce.py --scale quick``). Its quadrotor cells (``--dynamics quadrotor``) train
+#: 200k steps: SAC on the quadrotor reaches 5.0 % mean success at 110k (seeds 42/123, quick run of
+#: 2026-12-15) and 96.5 % at 200k (5 seeds, README).
 SCALE = {
     "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
                   PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,
@@ -156,7 +173,8 @@ SCALE = {
                             "conditions (clean, noise 5 % + wind 0.3)",
                             "Figures 4–5 sweep SAC only, over the learning rate (3e-4, 1e-3; batch and buffer size "
                             "at their defaults) and 8 / 16 obstacles; PPO and DQN appear at their default values",
-                            "20 evaluation episodes per seed (paper: 40)")),
+                            "20 evaluation episodes per seed (paper: 40)"),
+                   quadrotor_steps=same_steps(200_000)),
 }
 
 
@@ -171,10 +189,12 @@ def _agent_override(algo: str, name: str, value) -> dict | None:
     raise ValueError(f"unknown hyperparameter {name!r}")
 
 
-def experiment_matrix(scale: str = "full", agent_preset: str = "default") -> list[Cell]:
-    """Every cell of the paper's Sections 4–5 at ``scale`` (``full``: the paper's; ``quick``: reduced)."""
+def experiment_matrix(scale: str = "full", agent_preset: str = "default", dynamics: str = "point-mass") -> list[Cell]:
+    """Every cell of the paper's Sections 4–5 at ``scale`` (``full``: the paper's; ``quick``: reduced);
+    ``dynamics="quadrotor"`` adds the main, ablation and Table 10 cells on the quadrotor."""
     require_choice("scale", scale, SCALES)
     require_choice("agent_preset", agent_preset, AGENT_PRESETS)
+    require_choice("dynamics", dynamics, MATRIX_DYNAMICS)
     s = SCALE[scale]
 
     def cell(experiment, label, algo, seeds, steps, env, agent=None):
@@ -221,7 +241,19 @@ def experiment_matrix(scale: str = "full", agent_preset: str = "default") -> lis
             if n != ENV_DEFAULTS["num_obstacles"] and algo not in s.side_algos:
                 continue
             cells.append(cell("density", f"{algo}/{n}", algo, s.side_seeds, s.side_steps[algo], {**ENERGY, "num_obstacles": n}))
+    if dynamics == "quadrotor":
+        steps = s.quadrotor_steps or s.main_steps
+        cells += [Cell(QUADROTOR_PREFIX + c.experiment, c.label, c.algo, c.seeds, steps[c.algo],
+                       {**c.env, "dynamics": "quadrotor"}, c.agent, c.preset)
+                  for c in cells if c.experiment in QUADROTOR_EXPERIMENTS]
     return cells
+
+
+def point_mass_twin(cell_name: str) -> str:
+    """The point-mass cell a quadrotor cell repeats (``quadrotor-main/sac`` → ``main/sac``)."""
+    if not cell_name.startswith(QUADROTOR_PREFIX):
+        raise ValueError(f"cell = {cell_name!r} is not a quadrotor cell (no {QUADROTOR_PREFIX!r} prefix)")
+    return cell_name[len(QUADROTOR_PREFIX):]
 
 
 @dataclass(frozen=True)
@@ -243,9 +275,15 @@ class Batch:
     steps: int
     runs: tuple[Run, ...]
 
+    @property
+    def dynamics(self) -> str:
+        return self.runs[0].env["dynamics"]
+
     def describe(self) -> str:
         labels = sorted({json.dumps(_traced_part(r), sort_keys=True) for r in self.runs})
-        return f"{self.algo} × {len(self.runs)} runs × {self.steps:,} steps ({len(labels)} agent configs)"
+        on = "" if self.dynamics == "point-mass" else f" on the {self.dynamics}"
+        configs = f"{len(labels)} agent config" + ("s" if len(labels) > 1 else "")
+        return f"{self.algo} × {len(self.runs)} runs × {self.steps:,} steps{on} ({configs})"
 
 
 def _traced_part(run: Run) -> dict:
@@ -264,7 +302,7 @@ def plan_batches(cells: list[Cell]) -> list[Batch]:
             runs.setdefault(key, Run(key, c.algo, conf, canonical_env(c.env), c.steps, seed))
     groups: dict[str, list[Run]] = {}
     for r in runs.values():
-        groups.setdefault(batch_key(r.algo, r.agent, r.steps), []).append(r)
+        groups.setdefault(batch_key(r.algo, r.agent, r.steps, r.env["dynamics"]), []).append(r)
     batches = [Batch(k, rs[0].algo, rs[0].steps, tuple(sorted(rs, key=lambda r: r.key))) for k, rs in groups.items()]
     return sorted(batches, key=lambda b: (-b.steps * len(b.runs), b.key))
 

@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 
 from piezonav.agents.plots import seed_band  # noqa: E402
 from piezonav.data import paper_values  # noqa: E402
-from piezonav.experiments import stats  # noqa: E402
+from piezonav.experiments import dynamics_report, stats  # noqa: E402
 from piezonav.experiments.audit import appendix_findings, section45_findings  # noqa: E402
 from piezonav.experiments.runner import load_results  # noqa: E402
 from piezonav.experiments.summary import astar_summary, cell_summary, curves, pm, sample_efficiency  # noqa: E402
@@ -207,6 +207,8 @@ def summaries(results: dict, which: str = "eval") -> dict:
     """Cell name → :func:`cell_summary` of evaluation ``which`` (``eval`` or ``eval_paper_budget``), plus ``astar``."""
     sums = {c: cell_summary(results, c, which) for c in results["manifest"]["cells"]}
     sums["astar"] = astar_summary(results)
+    if results.get("astar_quadrotor"):
+        sums["astar_quadrotor"] = astar_summary(results, "astar_quadrotor")
     return sums
 
 
@@ -261,20 +263,24 @@ def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
     lines.append(f"- Audit: {n_audit} findings where the paper's numbers, formulas and code are checked against its own "
                  "model, text and stated method, each with computed evidence ([§2](#section-2-harvesting-model), "
                  "[§4–5](#audit-sections-4-5), [code appendix](#audit-the-code-appendix)).")
+    quad = dynamics_report.headline(sums)
+    if quad:
+        lines.append(quad)
     main = {a: m["cells"][f"main/{a}"] for a in ("sac", "ppo", "dqn") if f"main/{a}" in m["cells"]}
     budgets = " / ".join(f"{ALGO_NAMES[a]} {c['steps']:,}" for a, c in main.items())
     seeds = len(next(iter(main.values()))["seeds"]) if main else 0
     lines.append(f"- Scale: **{m['scale']}** — main cells {budgets} steps × {seeds} seeds, "
                  f"{len(m['cells'])} cells, {len(results['runs'])} finished runs"
                  + (f", {len(results['missing'])} missing" if results["missing"] else "")
-                 + f"; agents: `{m['agent_preset']}` preset.")
+                 + f"; agents: `{m['agent_preset']}` preset"
+                 + ("; dynamics: point mass and quadrotor." if m.get("dynamics") == "quadrotor" else "; dynamics: point mass."))
     return lines
 
 
 SECTIONS = ("Summary", "Setting", "Table 11 — per-seed evaluation", "Table 12 — pairwise tests on per-seed success",
             "Table 13 — all methods vs A*+PID", "Table 10 — harvest-aware comparison (SAC)", "Sample efficiency (main runs)",
             "Reward ablation (Figure 2)", "Robustness (Figure 3b)", "Hyperparameter sensitivity (Figure 4)",
-            "Obstacle density (Figure 5)", "Compute", "Audit — Sections 4–5", "Audit — the code appendix",
+            "Obstacle density (Figure 5)", dynamics_report.TITLE, "Compute", "Audit — Sections 4–5", "Audit — the code appendix",
             "Section 2 — harvesting model")
 
 
@@ -284,7 +290,9 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
     m = results["manifest"]
     md = ["# piezonav — reproduction report", "", "## Summary", ""]
     md += _headline(results, sums, harvest["res"])
-    md += ["", "Contents: " + " · ".join(f"[{s}](#{slug(s)})" for s in SECTIONS if s != "Compute" or timings), ""]
+    quad_md = dynamics_report.section(sums, m["cells"])
+    shown = [s for s in SECTIONS if (s != "Compute" or timings) and (s != dynamics_report.TITLE or quad_md)]
+    md += ["", "Contents: " + " · ".join(f"[{s}](#{slug(s)})" for s in shown), ""]
 
     md += ["## Setting", ""]
     md += ["Evaluation: deterministic policy on the evaluation episodes of each seed (env keys from seed + 9999, the same "
@@ -430,6 +438,7 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
                    f"at {budget // 1000}k: SAC {pm(budget_sums['density/sac/16'].get('success_pct'))} %, DQN "
                    f"{pm(budget_sums['density/dqn/16'].get('success_pct'))} %.", ""]
 
+    md += quad_md
     if timings:
         md += ["## Compute", ""]
         rows = [[k, v["status"], f"{v['seconds']:.0f}"] for k, v in timings.items()]
@@ -570,7 +579,8 @@ def cell_table(results: dict) -> dict:
         early = table([(r["run"]["seed"], r["eval_paper_budget"]) for r in runs if r.get("eval_paper_budget")])
         out[name] = {"algo": cell["algo"], "steps": cell["steps"], **final,
                      "mean_at_paper_budget": early["mean"] if early else None}
-    astar = table(sorted(results["astar"].items()))
-    if astar:
-        out["astar"] = {"algo": "astar_pid", "steps": None, **astar, "mean_at_paper_budget": None}
+    for name in ("astar", "astar_quadrotor"):
+        astar = table(sorted(results.get(name, {}).items()))
+        if astar:
+            out[name] = {"algo": "astar_pid", "steps": None, **astar, "mean_at_paper_budget": None}
     return out

@@ -11,6 +11,7 @@ Layout (every file written atomically: temp file + rename)::
       runs/KEY/eval_at_50000.json   the same for the policy after the paper's 50k steps (a snapshot of the run)
       runs/KEY/policy.npz           the trained actor
       astar/SEED.json               A*+PID on the same evaluation episodes
+      astar-quadrotor/SEED.json     the same through the quadrotor (``--dynamics quadrotor`` only)
 
 Running again skips finished runs (their ``eval.json`` exists) and resumes a batch from its
 checkpoint. A results directory whose manifest is missing, unreadable, of another format or of another
@@ -35,12 +36,14 @@ MANIFEST_FORMAT = "piezonav-reproduce/2"
 EXECUTORS = ("local", "ray")
 
 
-def manifest_for(scale: str, cells: list[Cell], batches: list[Batch], agent_preset: str = "default") -> dict:
+def manifest_for(scale: str, cells: list[Cell], batches: list[Batch], agent_preset: str = "default",
+                 dynamics: str = "point-mass") -> dict:
     s = SCALE[scale]
     return {
         "format": MANIFEST_FORMAT,
         "scale": scale,
         "agent_preset": agent_preset,
+        "dynamics": dynamics,
         "paper_budget_steps": s.paper_budget_steps,
         "reduced": list(s.reduced),
         "cells": {c.name: {"algo": c.algo, "runs": c.run_keys(), "seeds": list(c.seeds), "steps": c.steps,
@@ -65,7 +68,7 @@ def prepare_results_dir(out: Path, manifest: dict) -> None:
         if not isinstance(old, dict) or old.get("format") != MANIFEST_FORMAT:
             raise ValueError(f"{path}: foreign manifest (format {old.get('format') if isinstance(old, dict) else None!r}, "
                              f"expected {MANIFEST_FORMAT!r})")
-        for k in ("scale", "agent_preset"):
+        for k in ("scale", "agent_preset", "dynamics"):
             if old.get(k) != manifest[k]:
                 raise ValueError(f"{out}: holds a reproduction with {k} {old.get(k)!r}; requested {manifest[k]!r} "
                                  "(use another --out)")
@@ -80,9 +83,10 @@ def run_is_done(out: Path, key: str) -> bool:
 
 
 def _env_and_params(algo: str, run_env: dict):
-    from piezonav.nav.env import DroneNavEnv, make_params
+    from piezonav.nav.env import make_env
 
-    return DroneNavEnv(discrete=(algo == "dqn")), make_params(**run_env)
+    overrides = {k: v for k, v in run_env.items() if k != "dynamics"}
+    return make_env(run_env.get("dynamics", "point-mass"), discrete=(algo == "dqn"), **overrides)
 
 
 def snapshot_eval_name(steps: int) -> str:
@@ -105,7 +109,7 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
     if all(run_is_done(out, r.key) for r in batch.runs):
         return "skipped"
     mod = runner.get_algorithm(batch.algo)
-    env, _ = _env_and_params(batch.algo, {})
+    env, _ = _env_and_params(batch.algo, {"dynamics": batch.dynamics})
     params = [_env_and_params(batch.algo, r.env)[1] for r in batch.runs]
     seeds = [r.seed for r in batch.runs]
     cfgs = [runner.config_from_dict(mod.Config, r.agent) for r in batch.runs]
@@ -142,34 +146,39 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
     return "done"
 
 
-def run_astar(out: str | Path, seeds: tuple[int, ...], episodes: int) -> None:
+def astar_dir(dynamics: str = "point-mass") -> str:
+    return "astar" if dynamics == "point-mass" else f"astar-{dynamics}"
+
+
+def run_astar(out: str | Path, seeds: tuple[int, ...], episodes: int, dynamics: str = "point-mass") -> None:
     """A*+PID on the evaluation episodes of each seed (the agents' env keys, seed + 9999)."""
     from piezonav.experiments.matrix import ENV_DEFAULTS
     from piezonav.nav.astar_pid import evaluate_seed
-    from piezonav.nav.env import make_params
 
     out = Path(out)
+    env, params = _env_and_params("sac", {**ENV_DEFAULTS, "dynamics": dynamics})
     for seed in seeds:
-        path = out / "astar" / f"{seed}.json"
+        path = out / astar_dir(dynamics) / f"{seed}.json"
         if path.exists():
             continue
-        res = evaluate_seed(int(seed), episodes, make_params(**ENV_DEFAULTS))
+        res = evaluate_seed(int(seed), episodes, params, env=env)
         keep = {k: v for k, v in res.items() if k not in ("trajectories",)}
         _write_json(path, keep)
 
 
 def reproduce(out: str | Path, scale: str = "full", executor: str = "local", address: str | None = None,
               log: Callable[[str], None] = print, progress_factory=None, agent_preset: str = "default",
-              workers: int | None = None) -> dict:
+              workers: int | None = None, dynamics: str = "point-mass") -> dict:
     """Run every unfinished batch of the matrix at ``scale``; returns timing per batch.
 
     ``workers``: training processes per batch with the local executor (default one per core).
+    ``dynamics="quadrotor"``: also the main, ablation and Table 10 cells on the quadrotor (and A*+PID on it).
     """
     require_choice("executor", executor, EXECUTORS)
     out = Path(out)
-    cells = experiment_matrix(scale, agent_preset)
+    cells = experiment_matrix(scale, agent_preset, dynamics)
     batches = plan_batches(cells)
-    prepare_results_dir(out, manifest_for(scale, cells, batches, agent_preset))
+    prepare_results_dir(out, manifest_for(scale, cells, batches, agent_preset, dynamics))
     s = SCALE[scale]
     snaps = (s.paper_budget_steps,)
     timings = {}
@@ -184,9 +193,10 @@ def reproduce(out: str | Path, scale: str = "full", executor: str = "local", add
             timings[b.key] = {"status": status, "seconds": time.perf_counter() - t0, "algo": b.algo,
                               "runs": len(b.runs), "steps": b.steps}
             log(f"{name}: {status} in {timings[b.key]['seconds']:.0f} s")
-    t0 = time.perf_counter()
-    run_astar(out, s.seeds, s.eval_episodes)
-    timings["astar"] = {"status": "done", "seconds": time.perf_counter() - t0}
+    for dyn in ("point-mass", dynamics) if dynamics != "point-mass" else ("point-mass",):
+        t0 = time.perf_counter()
+        run_astar(out, s.seeds, s.eval_episodes, dyn)
+        timings[astar_dir(dyn)] = {"status": "done", "seconds": time.perf_counter() - t0}
     return timings
 
 
@@ -239,11 +249,12 @@ def load_results(out: str | Path) -> dict:
                          "eval": read_json(d / "eval.json"),
                          "eval_paper_budget": read_json(d / budget) if (d / budget).exists() else None}
     astar = {}
-    if (out / "astar").is_dir():
-        for p in sorted((out / "astar").glob("*.json")):
-            astar[int(p.stem)] = read_json(p)
+    for dyn in ("point-mass", manifest.get("dynamics", "point-mass")):
+        d = out / astar_dir(dyn)
+        astar[dyn] = {int(p.stem): read_json(p) for p in sorted(d.glob("*.json"))} if d.is_dir() else {}
     missing = sorted({k for c in manifest["cells"].values() for k in c["runs"]} - set(runs))
-    return {"manifest": manifest, "runs": runs, "astar": astar, "missing": missing}
+    return {"manifest": manifest, "runs": runs, "astar": astar["point-mass"], "astar_quadrotor": astar.get("quadrotor", {}),
+            "missing": missing}
 
 
 def cell_runs(results: dict, cell: str) -> list[dict]:

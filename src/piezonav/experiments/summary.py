@@ -12,8 +12,14 @@ from piezonav.experiments.runner import cell_runs
 
 
 def seed_metrics(ev: dict, seed: int) -> dict:
-    """Evaluation means of one seed's episodes ``ev`` (env info names), in report units (%, mJ)."""
-    return {
+    """Evaluation means of one seed's episodes ``ev`` (env info names), in report units (%, mJ, J).
+
+    ``harvest_per_arm_mj``: the mean arm's harvest per episode — the quadrotor's per-arm accounts, or for the
+    point mass (one instrumented arm, all motors at one speed) its harvest. The quadrotor adds ``energy_j``
+    (drawn from the pack per episode) and ``arm_spread_pct`` (spread of the four arms' harvest, max − min,
+    in % of their mean).
+    """
+    out = {
         "seed": int(seed),
         "success_pct": 100 * float(np.mean(ev["success"])),
         "battery_pct": float(np.mean(ev["battery_used_pct"])),
@@ -22,7 +28,13 @@ def seed_metrics(ev: dict, seed: int) -> dict:
         "climb_pct": 100 * float(np.mean(ev["climb_fraction"])),
         "crash_pct": 100 * float(np.mean(ev["crash"])),
         "steps": float(np.mean(ev["steps"])),
+        "harvest_per_arm_mj": 1e3 * float(np.mean(ev["harvested_energy_j"])),
     }
+    if "arm_harvested_energy_j" in ev:
+        arms = 1e3 * np.mean(np.asarray(ev["arm_harvested_energy_j"], float), axis=0)
+        out |= {"harvest_per_arm_mj": float(arms.mean()), "energy_j": float(np.mean(ev["energy_used_j"])),
+                "arm_spread_pct": float(100 * np.ptp(arms) / arms.mean()) if arms.mean() > 0 else float("nan")}
+    return out
 
 
 def _summary(name: str, per_seed: list[dict]) -> dict:
@@ -43,8 +55,9 @@ def cell_summary(results: dict, cell: str, which: str = "eval") -> dict:
                            if r.get(which) is not None])
 
 
-def astar_summary(results: dict) -> dict:
-    return _summary("astar", [seed_metrics(r, seed) for seed, r in sorted(results["astar"].items())])
+def astar_summary(results: dict, key: str = "astar") -> dict:
+    """A*+PID's summary: ``key`` ``astar`` (point mass) or ``astar_quadrotor``."""
+    return _summary(key, [seed_metrics(r, seed) for seed, r in sorted(results.get(key, {}).items())])
 
 
 def curves(results: dict, cell: str, key: str = "success") -> tuple[np.ndarray, np.ndarray]:

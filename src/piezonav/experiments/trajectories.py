@@ -8,7 +8,7 @@ import numpy as np
 
 from piezonav.agents.policy import load_policy
 from piezonav.agents.runner import get_algorithm
-from piezonav.nav.env import DroneNavEnv, accel_to_rpm, make_params
+from piezonav.nav.env import accel_to_rpm, make_env
 from piezonav.util import eval_episode_keys, eval_step_key
 
 
@@ -16,12 +16,14 @@ def record_episode(policy_path: str, env_settings: dict, seed: int, episode: int
     """Positions [m] (until the episode ends), the motor RPM of each step, obstacles, goal and outcome of
     evaluation ``episode`` of ``seed``.
 
-    The episode is the one the agents' evaluation flies (same reset and step keys, noise and wind included).
+    ``env_settings``: the run's env params, with ``dynamics`` (default ``point-mass``) among them. The
+    episode is the one the agents' evaluation flies (same reset and step keys, noise and wind included).
+    ``rpm``: the point mass's thrust → RPM map, (steps,); the quadrotor's four motors, (steps, 4).
     """
     policy = load_policy(policy_path)
     mod = get_algorithm(policy.algo)
-    env = DroneNavEnv(discrete=policy.spec.discrete)
-    params = make_params(**env_settings)
+    settings = dict(env_settings)
+    env, params = make_env(settings.pop("dynamics", "point-mass"), discrete=policy.spec.discrete, **settings)
     key = eval_episode_keys(seed, episode + 1)[episode]
     obs, state = env.reset(key, params)
     n = int(params.max_steps)
@@ -32,7 +34,8 @@ def record_episode(policy_path: str, env_settings: dict, seed: int, episode: int
         nobs, nst, _, _, _, info = env.step_env(eval_step_key(key, t), st, a, params)   # env.step without its reset
         keep = lambda new, old: jax.tree.map(lambda x, y: jnp.where(done, y, x), new, old)  # noqa: E731
         now_done = done | info["done"]
-        rpm = accel_to_rpm(jnp.linalg.norm(env.accel_from_action(a, params)), params)
+        rpm = (info["motor_rpm"] if env.dynamics == "quadrotor"
+               else accel_to_rpm(jnp.linalg.norm(env.accel_from_action(a, params)), params))
         return (keep(nobs, obs), keep(nst, st), now_done), (nst.pos, now_done, info["success"] & ~done, rpm)
 
     (_, _, _), (pos, done, success, rpm) = jax.lax.scan(body, (obs, state, jnp.bool_(False)), jnp.arange(n))

@@ -55,6 +55,8 @@ METRIC_KEYS = (
     "steps",
     "episode_return",
 )
+#: What the quadrotor adds (J drawn from the pack; J harvested on each arm).
+QUAD_METRIC_KEYS = ("energy_used_j", "arm_harvested_energy_j")
 
 
 @dataclass(frozen=True)
@@ -297,6 +299,8 @@ def rollout_episode(
         "steps": 0,
         "episode_return": 0.0,
     }
+    if env.dynamics == "quadrotor":
+        zero_metrics |= {"energy_used_j": 0.0, "arm_harvested_energy_j": np.zeros(4)}
     m0 = {k: jnp.asarray(v) for k, v in zero_metrics.items()}
     m0["steps"] = jnp.int32(0)
     m0 = {k: (v.astype(jnp.float32) if v.dtype == jnp.float64 else v) for k, v in m0.items()}
@@ -307,7 +311,7 @@ def rollout_episode(
         # the evaluation step keys: the same noise and wind as an agent's evaluation (env.step's step is step_env)
         _, st_new, _, _, trunc, info = env.step_env(eval_step_key(key, t), st, action, params)
         step_done = info["done"]
-        new_metrics = {key_: info[key_] for key_ in METRIC_KEYS if key_ != "truncated"}
+        new_metrics = {key_: info[key_] for key_ in zero_metrics if key_ != "truncated"}
         new_metrics["truncated"] = trunc
         metrics = jax.tree.map(lambda n, o: jnp.where(done, o, n.astype(o.dtype)), new_metrics, metrics)
         st = jax.tree.map(lambda n, o: jnp.where(done, o, n), st_new, st)
@@ -382,8 +386,8 @@ def _batched_rollout(env: DroneNavEnv, config: AStarPIDConfig, num_steps: int):
 def summarize(per_episode: dict[str, np.ndarray], seed: int = 0) -> dict[str, float]:
     """One seed's summary in the metric scheme of :mod:`piezonav.util` (means of the env's episode statistics),
     plus ``path_found`` (share of episodes with a plan) and ``battery_used_pct_on_success``."""
-    keys = (*METRIC_KEYS, "path_found")
-    out = episode_means({k: per_episode[k] for k in keys}, seed)
+    keys = (*METRIC_KEYS, *QUAD_METRIC_KEYS, "path_found")
+    out = episode_means({k: per_episode[k] for k in keys if k in per_episode}, seed)
     s = np.asarray(per_episode["success"], bool)
     out["battery_used_pct_on_success"] = float(np.mean(per_episode["battery_used_pct"][s])) if s.any() else math.nan
     return out

@@ -126,9 +126,11 @@ REWARD_MODES = ("full", "no_energy", "no_bat_scale", "standard")
 DYNAMICS = ("point-mass", "quadrotor")
 #: The quadrotor's pack: 11.1 V × 2.8 Ah [J] (the paper's §2.12 pack).
 PACK_J = 11.1 * 2.8 * 3600.0
-#: Harvest-table range of the quadrotor's default params (``rpm_hover``/``rpm_max`` set only the table
-#: there: the point mass's RPM map is not used).
-QUAD_TABLE_RPM = {"rpm_hover": 4000.0, "rpm_max": 10_000.0}
+#: The quadrotor's default env params that differ from the paper's (:meth:`DroneNavEnv.default_params`):
+#: the harvest table spans its motors' 4,000–10,000 RPM (``rpm_hover``/``rpm_max`` set only the table there:
+#: the point mass's RPM map is not used; its hover is 4,920 RPM, below the paper's 5,200 where the default
+#: table starts), and all four arms carry a patch (the paper's §6.5 deployment: patches at the four arm roots).
+QUAD_DEFAULTS = {"rpm_hover": 4000.0, "rpm_max": 10_000.0, "harvest_arms": 4}
 MAX_OBSTACLES = 16
 HARVEST_TABLE_SIZE = 64
 OBSERVATION_SIZE = 17
@@ -184,6 +186,7 @@ class EnvParams:
     climb_rpm: jax.Array
     harvest_rpm: jax.Array
     harvest_power_w: jax.Array
+    harvest_frame_w: jax.Array   # (4 patches, 4 motors, table) W: the quadrotor's P_ij(rpm_j), see make_params
     harvest_arms: jax.Array
     # reward
     reward_mode: jax.Array
@@ -201,6 +204,7 @@ class EnvParams:
     dr_thrust: jax.Array
     dr_motor_lag: jax.Array
     dr_drag: jax.Array
+    dr_gust_mps2: jax.Array
 
 
 @pytree_dataclass
@@ -222,6 +226,7 @@ class EnvState:
     arm_harvested_j: jax.Array | None = None  # (4,) J harvested on each arm this episode
     energy_used_j: jax.Array | None = None    # J drawn from the pack this episode
     quad_scale: jax.Array | None = None       # (5,) this episode's airframe multipliers (DR_FIELDS)
+    quad_gust: jax.Array | None = None        # (4,) this episode's gust: peak acceleration (3,) m/s², start s
 
 
 # ── parameters: defaults, validation ─────────────────────────────────────────────────────────────────
@@ -269,10 +274,16 @@ _SCALAR_SPEC: dict[str, tuple[float, float, float, str]] = {
     "dr_thrust": (0.0, 0.0, 0.5, "float"),
     "dr_motor_lag": (0.0, 0.0, 0.9, "float"),
     "dr_drag": (0.0, 0.0, 0.9, "float"),
+    # quadrotor gust: peak of one per-episode (1 − cos) horizontal gust, m/s² (0 = off, the default)
+    "dr_gust_mps2": (0.0, 0.0, 20.0, "float"),
 }
+#: Length of the (1 − cos) discrete gust [s] — the shape of the discrete gust of MIL-F-8785C / CS-25;
+#: the length is an assumption (a gust crossing the drone in a few of its body lengths at flight speed,
+#: slow enough for the 20 Hz policy to react).
+GUST_S = 2.0
 #: The randomised quantities, in the order of ``EnvState.quad_scale`` and :func:`quadrotor.randomised`.
 DR_FIELDS = ("dr_mass", "dr_inertia", "dr_thrust", "dr_motor_lag", "dr_drag")
-_ARRAY_FIELDS = ("harvest_rpm", "harvest_power_w")
+_ARRAY_FIELDS = ("harvest_rpm", "harvest_power_w", "harvest_frame_w")
 FIELDS = (*_SCALAR_SPEC, "reward_mode", *_ARRAY_FIELDS)
 
 
@@ -362,6 +373,36 @@ def _check_harvest_table(rpm: Any, power: Any) -> tuple[np.ndarray, np.ndarray]:
     return r, p
 
 
+def _check_frame_table(frame: Any, given_rpm: Any, grid: np.ndarray) -> np.ndarray:
+    """``harvest_frame_w`` on the given ``harvest_rpm``, resampled onto the params' uniform ``grid``."""
+    if given_rpm is None:
+        raise _fail("harvest_frame_w", "…", "given with harvest_rpm/harvest_power_w (the table's speeds)")
+    r = np.asarray(given_rpm, dtype=float).reshape(-1)
+    try:
+        f = np.asarray(frame, dtype=float)
+    except (TypeError, ValueError):
+        raise _fail("harvest_frame_w", "…", "a numeric (4, 4, len(harvest_rpm)) array") from None
+    if f.shape != (4, 4, r.size) or not np.all(np.isfinite(f)) or np.any(f < 0):
+        raise _fail("harvest_frame_w", f"shape {f.shape}", f"(4, 4, {r.size}) finite values ≥ 0 W (patch × motor × harvest_rpm)")
+    return np.stack([[np.interp(grid, r, f[i, j]) for j in range(4)] for i in range(4)])
+
+
+def frame_table_overrides(table) -> dict[str, Any]:
+    """``make_params`` overrides that put a four-arm frame's :class:`~piezonav.harvest.frame_response.PowerTable`
+    (``piezonav harvest frame table --out pij.json``; one to four patches, one per arm, four motors) into the
+    quadrotor env: ``harvest_frame_w`` = its P_ij, ``harvest_power_w`` = the mean patch's own-motor table
+    (what the observation's power scale and the point mass read), ``harvest_arms`` = its patch count."""
+    pij = np.asarray(table.per_motor(), float)
+    n_p, n_m = pij.shape[:2]
+    if n_m != 4 or not 1 <= n_p <= 4:
+        raise ValueError(f"frame table: the env takes 1–4 patches (one per arm) × 4 motors; this one is {n_p} × {n_m}")
+    frame = np.zeros((4, 4, pij.shape[2]))
+    frame[:n_p] = pij
+    own = np.mean([pij[i, i] for i in range(n_p)], axis=0)
+    return {"harvest_rpm": np.asarray(table.rpm, float), "harvest_power_w": own, "harvest_frame_w": frame,
+            "harvest_arms": n_p}
+
+
 def make_params(**overrides: Any) -> EnvParams:
     """Validated :class:`EnvParams`; unknown names or out-of-range values raise ``ValueError``.
 
@@ -370,6 +411,11 @@ def make_params(**overrides: Any) -> EnvParams:
     spaced RPM points over its own range (the env clamps outside it). When
     omitted, the table is ``piezonav.harvest.get_harvested_power`` on 64 RPM points spanning
     [rpm_hover, rpm_max].
+
+    ``harvest_frame_w`` (quadrotor only): P_ij(rpm) [W], patch i's power from motor j at that motor's speed,
+    shape (4, 4, len(harvest_rpm)) on the given ``harvest_rpm`` (resampled with it); patch i harvests
+    Σ_j P_ij(rpm_j) (a four-arm frame's table, :func:`frame_table_overrides`). Omitted: each patch from its
+    own motor through ``harvest_power_w`` (P_ij = δ_ij·table).
     """
     unknown = sorted(set(overrides) - set(FIELDS))
     if unknown:
@@ -386,12 +432,17 @@ def make_params(**overrides: Any) -> EnvParams:
         rpm, power = _check_harvest_table(overrides.get("harvest_rpm"), overrides.get("harvest_power_w"))
     else:
         rpm, power = _default_harvest_table(vals["rpm_hover"], vals["rpm_max"])
+    if "harvest_frame_w" in overrides:
+        frame = _check_frame_table(overrides["harvest_frame_w"], overrides.get("harvest_rpm"), rpm)
+    else:   # each patch from its own motor only, through the one-arm table
+        frame = np.eye(4)[:, :, None] * power[None, None, :]
     out: dict[str, jax.Array] = {}
     for name, v in vals.items():
         is_int = name == "reward_mode" or _SCALAR_SPEC[name][3] == "int"
         out[name] = jnp.asarray(v, dtype=jnp.int32 if is_int else jnp.float32)
     out["harvest_rpm"] = jnp.asarray(rpm, dtype=jnp.float32)
     out["harvest_power_w"] = jnp.asarray(power, dtype=jnp.float32)
+    out["harvest_frame_w"] = jnp.asarray(frame, dtype=jnp.float32)
     return EnvParams(**out)
 
 
@@ -472,13 +523,13 @@ def harvested_power_w(rpm: jax.Array, params: EnvParams) -> jax.Array:
 
 
 def arm_power_w(motor_rpm: jax.Array, params: EnvParams) -> jax.Array:
-    """Harvested power (W) of each arm, (4,): the one-arm table at that arm's motor speed, on the first
-    ``harvest_arms`` arms (a four-arm frame's per-patch × per-motor table is the next step, issue 12)."""
+    """Harvested power (W) of each arm's patch, (4,): Σ_j P_ij(rpm_j) through ``params.harvest_frame_w`` (by
+    default the one-arm table at that arm's own motor speed), on the first ``harvest_arms`` arms."""
     r = params.harvest_rpm
     h = (r[-1] - r[0]) / (r.shape[-1] - 1)
     x = jnp.clip(motor_rpm, r[0], r[-1])
-    w = jnp.maximum(0.0, 1.0 - jnp.abs(x[:, None] - r[None, :]) / h)
-    return jnp.sum(w * params.harvest_power_w[None, :], axis=1) * (jnp.arange(4) < params.harvest_arms)
+    w = jnp.maximum(0.0, 1.0 - jnp.abs(x[:, None] - r[None, :]) / h)            # (motor j, table)
+    return jnp.einsum("ijr,jr->i", params.harvest_frame_w, w) * (jnp.arange(4) < params.harvest_arms)
 
 
 def reward_flags(params: EnvParams) -> tuple[jax.Array, jax.Array, jax.Array]:
@@ -599,10 +650,22 @@ class DroneNavEnv:
     def __eq__(self, other: object) -> bool:
         return isinstance(other, DroneNavEnv) and self._key() == other._key()
 
-    def default_params(self) -> EnvParams:
-        """The paper's params; for the quadrotor the harvest table spans its motors' 4,000–10,000 RPM (its
-        hover is 4,920 RPM, below the paper's 5,200 where the default table starts)."""
-        return make_params(**QUAD_TABLE_RPM) if self.dynamics == "quadrotor" else default_params()
+    def default_params(self, **overrides) -> EnvParams:
+        """The paper's params with ``overrides``; for the quadrotor first :data:`QUAD_DEFAULTS` and the
+        climb speed of :meth:`quad_climb_rpm`."""
+        if self.dynamics == "point-mass":
+            return make_params(**overrides) if overrides else default_params()
+        return make_params(**{**QUAD_DEFAULTS, "climb_rpm": self.quad_climb_rpm(), **overrides})
+
+    def quad_climb_rpm(self) -> float:
+        """The quadrotor's climb speed [RPM]: the mean motor speed whose thrust accelerates the airframe
+        upward at the point mass's climb threshold (its 7,100 RPM, ‖a‖ = 1.73 m/s²), so that "climb share"
+        means the same command on both: ω_hover·√(1 + a/g), 5,337 RPM on the F450 (hover 4,920)."""
+        p = default_params()
+        a = (float(p.climb_rpm) - float(p.rpm_hover)) / (float(p.rpm_max) - float(p.rpm_hover)) * float(
+            p.full_throttle_accel_mps2)
+        hover = float(quad.hover_omega(self.quad_params)) * quad.RPM_PER_RAD_S
+        return hover * math.sqrt(1.0 + a / quad.G)
 
     def check_params(self, params: EnvParams) -> None:
         """Concrete (non-traced) checks that depend on this env's static configuration."""
@@ -642,7 +705,11 @@ class DroneNavEnv:
         if noise is not None:
             sens = sens + params.noise_std * noise
         sens = jnp.clip(sens, 0.0, 1.0)
-        p_max = params.harvest_arms * jnp.max(params.harvest_power_w)
+        if self.dynamics == "quadrotor":     # every motor at one speed: the frame table's largest total
+            on = (jnp.arange(4) < params.harvest_arms)[:, None, None]
+            p_max = jnp.max(jnp.sum(params.harvest_frame_w * on, axis=(0, 1)))
+        else:
+            p_max = params.harvest_arms * jnp.max(params.harvest_power_w)
         pw = jnp.clip(state.power_w / jnp.maximum(p_max, 1e-30), 0.0, 1.0)
         return jnp.concatenate([disp, vel, bat[None], dist[None], sens, pw[None]]).astype(jnp.float32)
 
@@ -732,14 +799,19 @@ class DroneNavEnv:
 
     def _quad_fields(self, pos: jax.Array, params: EnvParams, key: jax.Array | None) -> dict:
         """The quadrotor's episode start: at rest at ``pos``, and (with a ``key``) this episode's airframe
-        multipliers U(1 − f, 1 + f) for the ``dr_*`` fractions f (exactly 1 where f = 0)."""
+        multipliers U(1 − f, 1 + f) for the ``dr_*`` fractions f (exactly 1 where f = 0) and its gust: peak
+        U(0, dr_gust_mps2) in a uniformly random horizontal direction, starting at U(0, episode − GUST_S)."""
         if self.dynamics != "quadrotor":
             return {}
         frac = jnp.stack([getattr(params, f) for f in DR_FIELDS])
         u = jnp.zeros(len(DR_FIELDS)) if key is None else jax.random.uniform(key, (len(DR_FIELDS),), minval=-1.0)
         scale = (1.0 + frac * u).astype(jnp.float32)
+        g = jnp.zeros(3) if key is None else jax.random.uniform(jax.random.fold_in(key, 1), (3,))
+        heading, start = 2.0 * math.pi * g[0], g[2] * jnp.maximum(params.max_steps * params.dt_s - GUST_S, 0.0)
+        peak = params.dr_gust_mps2 * g[1] * jnp.stack([jnp.cos(heading), jnp.sin(heading), 0.0])
         return {"quad": quad.rest_state(pos, quad.randomised(self.quad_params, scale)),
-                "arm_harvested_j": jnp.zeros(4, jnp.float32), "energy_used_j": jnp.float32(0.0), "quad_scale": scale}
+                "arm_harvested_j": jnp.zeros(4, jnp.float32), "energy_used_j": jnp.float32(0.0), "quad_scale": scale,
+                "quad_gust": jnp.concatenate([peak, start[None]]).astype(jnp.float32)}
 
     # ── step ──
     def accel_from_action(self, action: jax.Array, params: EnvParams) -> jax.Array:
@@ -761,7 +833,10 @@ class DroneNavEnv:
         extra = {}
         if self.dynamics == "quadrotor":
             qp = quad.randomised(self.quad_params, state.quad_scale)         # what flies; the controller
-            q, energy_j, omega = quad.agent_step(state.quad, acc, qp.mass_kg * params.wind_std * z[:3], params.dt_s, qp,
+            phase = (state.time * params.dt_s - state.quad_gust[3]) / GUST_S
+            gust = jnp.where((phase >= 0) & (phase <= 1), 0.5 * (1.0 - jnp.cos(2.0 * math.pi * phase)), 0.0)
+            wind = params.wind_std * z[:3] + gust * state.quad_gust[:3]
+            q, energy_j, omega = quad.agent_step(state.quad, acc, qp.mass_kg * wind, params.dt_s, qp,
                                                  p_ctrl=self.quad_params)      # keeps the nominal airframe
             motor_rpm = omega * quad.RPM_PER_RAD_S
             rpm = jnp.mean(motor_rpm)
@@ -770,7 +845,8 @@ class DroneNavEnv:
             db = 100.0 * (energy_j - p_w * params.dt_s) / PACK_J      # the harvest credit, in joules
             pos, v = q.pos, q.vel
             extra = {"quad": q, "arm_harvested_j": state.arm_harvested_j + arm_w * params.dt_s,
-                     "energy_used_j": state.energy_used_j + energy_j, "quad_scale": state.quad_scale}
+                     "energy_used_j": state.energy_used_j + energy_j, "quad_scale": state.quad_scale,
+                     "quad_gust": state.quad_gust}
         else:
             rpm = accel_to_rpm(a_norm, params)
             p_w = harvested_power_w(rpm, params)
@@ -862,3 +938,12 @@ class DroneNavEnv:
 def as_numpy_info(info: Mapping[str, Any]) -> dict[str, Any]:
     """Info dict with NumPy values (helper for host-side code)."""
     return {k: np.asarray(v) for k, v in info.items()}
+
+
+def make_env(dynamics: str = "point-mass", discrete: bool = False, **overrides) -> tuple[DroneNavEnv, EnvParams]:
+    """``(env, params)`` for ``dynamics``: the env's :meth:`~DroneNavEnv.default_params` with ``overrides``,
+    checked against the env (the one constructor the CLI, the experiment runner and the gym wrapper share)."""
+    env = DroneNavEnv(discrete=discrete, dynamics=dynamics)
+    params = env.default_params(**overrides)
+    env.check_params(params)
+    return env, params

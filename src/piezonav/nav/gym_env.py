@@ -31,11 +31,9 @@ from piezonav.nav.env import (
     MAX_OBSTACLES,
     NUM_SENSORS,
     OBSERVATION_SIZE,
-    QUAD_TABLE_RPM,
     DroneNavEnv,
     EnvParams,
     EnvState,
-    make_params,
 )
 
 ENV_ID = "piezonav/DroneNav-v0"
@@ -70,8 +68,7 @@ class DroneNavGymEnv(gym.Env):
         if params is not None and param_overrides:
             raise ValueError("pass either params= or parameter keywords, not both")
         self.core = DroneNavEnv(discrete=discrete, max_obstacles=max_obstacles, dynamics=dynamics)
-        table = QUAD_TABLE_RPM if dynamics == "quadrotor" else {}
-        self.params = params if params is not None else make_params(**{**table, **param_overrides})
+        self.params = params if params is not None else self.core.default_params(**param_overrides)
         if np.ndim(self.params.num_obstacles) != 0:
             raise ValueError("params must be a single (unbatched) EnvParams")
         self.core.check_params(self.params)
