@@ -1,12 +1,14 @@
 """How fast the default agents learn the nav env: evaluation success against training steps.
 
     python benchmarks/learning_speed.py [--algos sac,dqn,ppo] [--seeds 42,123] [--steps 150000] [--every 10000]
+                                        [--dynamics point-mass|quadrotor]
 
 Trains each algorithm's ``default`` preset (``--preset paper`` for Table 9's) on the reproduction's main
 env (energy-aware reward, no harvest bonus, 8 obstacles) and evaluates the policy every ``--every`` steps
 (snapshots of the same run) on ``--episodes`` deterministic episodes per seed. This is the measurement
 behind the quick reproduction's budget (``piezonav.experiments.matrix.SCALE["quick"]``): the smallest step
-count where SAC and DQN are reliably past 80 % success. Prints one row per snapshot; ``--json`` writes them.
+count where SAC and DQN are reliably past 80 % success (``--dynamics quadrotor``: the budget of the quadrotor
+cells, ``Scale.quadrotor_steps``). Prints one row per snapshot; ``--json`` writes them.
 """
 
 from __future__ import annotations
@@ -23,12 +25,13 @@ import numpy as np  # noqa: E402
 
 from piezonav.agents import runner  # noqa: E402
 from piezonav.experiments.matrix import ENERGY  # noqa: E402
-from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
+from piezonav.nav.env import make_env  # noqa: E402
 from piezonav.util import atomic_write_json  # noqa: E402
 
 
-def learning_curve(algo: str, seeds: list[int], steps: int, every: int, episodes: int, preset: str) -> dict:
-    env, params = DroneNavEnv(discrete=algo == "dqn"), make_params(**ENERGY)
+def learning_curve(algo: str, seeds: list[int], steps: int, every: int, episodes: int, preset: str,
+                   dynamics: str = "point-mass") -> dict:
+    env, params = make_env(dynamics, discrete=algo == "dqn", **ENERGY)
     cfg = runner.make_config(algo, preset=preset)
     curve_every = every if algo != "ppo" else 2_048 * max(1, round(every / 2_048))
     snaps = tuple(range(curve_every, steps, curve_every))
@@ -42,7 +45,7 @@ def learning_curve(algo: str, seeds: list[int], steps: int, every: int, episodes
         ev = runner.evaluate(algo, res.config, env, points[s], params, seeds, episodes=episodes)
         rows.append({"steps": int(s), "success_per_seed": np.mean(ev["success"], axis=1).tolist(),
                      "battery_used_pct": float(np.mean(ev["battery_used_pct"]))})
-    return {"algo": algo, "preset": preset, "seeds": seeds, "train_s": train_s, "points": rows}
+    return {"algo": algo, "preset": preset, "dynamics": dynamics, "seeds": seeds, "train_s": train_s, "points": rows}
 
 
 def main(argv=None) -> int:
@@ -53,14 +56,15 @@ def main(argv=None) -> int:
     ap.add_argument("--every", type=int, default=10_000)
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--preset", default="default", choices=runner.PRESET_NAMES)
+    ap.add_argument("--dynamics", default="point-mass", choices=("point-mass", "quadrotor"))
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     seeds = [int(s) for s in args.seeds.split(",")]
     out = []
     for algo in args.algos.split(","):
-        r = learning_curve(algo, seeds, args.steps, args.every, args.episodes, args.preset)
+        r = learning_curve(algo, seeds, args.steps, args.every, args.episodes, args.preset, args.dynamics)
         out.append(r)
-        print(f"\n{algo.upper()} ({args.preset} preset), seeds {seeds}, trained {r['train_s']:.0f} s "
+        print(f"\n{algo.upper()} ({args.preset} preset, {args.dynamics}), seeds {seeds}, trained {r['train_s']:.0f} s "
               f"(incl. compile and snapshot copies)")
         print(f"{'steps':>8} {'success per seed (%)':>24} {'mean':>6}")
         for p in r["points"]:

@@ -1,6 +1,6 @@
 """Where SAC's training time goes: per-step cost of each piece of one iteration, on one pinned core.
 
-    python benchmarks/profile_sac.py [--runs 3] [--steps 1000] [--json out.json]
+    python benchmarks/profile_sac.py [--runs 3] [--steps 1000] [--batch-sizes 16,32,64,128] [--json out.json]
 
 Times, on this process pinned to one core with one XLA host device (what a training worker has), the
 per-env-step cost for ``--runs`` vmapped runs (5 seeds on 2 cores = 3 runs on the busier core) of:
@@ -14,7 +14,10 @@ per-env-step cost for ``--runs`` vmapped runs (5 seeds on 2 cores = 3 runs on th
 * ``update, no actor`` / ``update, SGD`` — the update without the actor step / with SGD instead of Adam,
 
 each for float32 and bfloat16 matrix products, compile excluded, best of 3. Also the FLOPs of one update
-(XLA's cost analysis) and the achieved rate of its matrix products. Prints a table.
+(XLA's cost analysis) and the achieved rate of its matrix products, and the full iteration (bfloat16) at
+each of ``--batch-sizes``: a straight-line fit t = t₀ + b·t₁ separates the part of an update that does not
+scale with the batch (optimiser and Polyak steps over the weights, weight casts, op dispatch) from the
+part that does. Prints tables.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ configure_xla_cpu(1)
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
 import optax  # noqa: E402
 
 from piezonav.agents import runner, sac  # noqa: E402
@@ -143,6 +147,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--steps", type=int, default=1_000)
+    ap.add_argument("--batch-sizes", default="16,32,64,128")
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     env, params = DroneNavEnv(), make_params()
@@ -166,6 +171,20 @@ def main(argv=None) -> int:
         total = it[dtype] * 200_000 / 1e6
         print(f"{dtype}: iteration × 200k = {total:.0f} s for these {args.runs} runs; with 5 seeds split 3 + 2 over "
               f"2 cores the busier core has 3 runs, so ≈ {total * 3 / args.runs / 5:.1f} s per seed (compile excluded)")
+    sizes = [int(b) for b in args.batch_sizes.split(",") if b]
+    if sizes:
+        per = {}
+        for bs in sizes:
+            cfg = runner.make_config("sac", {"n_step": 5, "matmul_dtype": "bfloat16", "batch_size": bs}, preset="paper")
+            st, pb = _state(cfg, env, params, args.runs)
+            per[bs] = 1e6 * _time(pieces(cfg, env)["iteration"], st, pb, args.steps)
+        slope, t0 = np.polyfit(sizes, [per[b] for b in sizes], 1)
+        out["iteration_us_by_batch"] = per
+        out["batch_fit_us"] = {"fixed": float(t0), "per_sample": float(slope)}
+        print(f"\nbfloat16 iteration vs batch size ({args.runs} runs): "
+              + ", ".join(f"{b}: {per[b]:.0f} µs" for b in sizes)
+              + f"; fit {t0:.0f} µs + {slope:.1f} µs per sample (at 64: {100 * t0 / (t0 + 64 * slope):.0f} % does not "
+                "scale with the batch)")
     if args.json:
         atomic_write_json(args.json, out)
     return 0
