@@ -10,8 +10,7 @@ import pytest
 
 from piezonav.experiments import dynamics_report
 from piezonav.experiments.matrix import SCALE, experiment_matrix, plan_batches, point_mass_twin
-from piezonav.experiments.report import render, summaries
-from piezonav.experiments.runner import load_results, manifest_for, prepare_results_dir
+from piezonav.experiments.runner import manifest_for, prepare_results_dir
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +92,7 @@ def _quad_results(tmp_path):
     manifest = manifest_for("quick", cells, plan_batches(cells), dynamics="quadrotor")
     prepare_results_dir(out, manifest)
     rng = np.random.default_rng(1)
-    for name, cell in manifest["cells"].items():
+    for cell in manifest["cells"].values():
         quad = cell["env"].get("dynamics") == "quadrotor"
         bonus = cell["env"]["harvest_bonus"] > 0
         for key, seed in zip(cell["runs"], cell["seeds"], strict=True):
@@ -118,20 +117,11 @@ def _quad_results(tmp_path):
     return out
 
 
-def test_the_report_sets_both_dynamics_side_by_side(tmp_path):
-    out = _quad_results(tmp_path)
-    results = load_results(out)
-    assert results["missing"] == []
-    results["dir"] = out
-    from piezonav.harvest.presets import preset
-    from piezonav.harvest.report import compute
-    hres = dict(compute(preset("paper"), sobol_n=16), audit_count=3)
-    sums = summaries(results)
+def test_the_report_sets_both_dynamics_side_by_side(tmp_path, render_results):
+    md, sums, _ = render_results(_quad_results(tmp_path))
     q = sums["quadrotor-harvest/energy_bonus"]
     assert q["harvest_per_arm_mj"][0] == pytest.approx(0.2, rel=1e-3) and q["energy_j"][0] == pytest.approx(600.0)
     assert q["arm_spread_pct"][0] == pytest.approx(0.2)
-    md = render(results, sums, summaries(results, "eval_paper_budget"), None,
-                {"md": "# stub\n## Table 4 — stub", "res": hres}, {f"fig{i}": "x.png" for i in range(1, 6)})
     assert "## Point mass vs quadrotor" in md and "[Point mass vs quadrotor](#point-mass-vs-quadrotor)" in md
     section = md.split("## Point mass vs quadrotor")[1].split("\n## ")[0]
     for cell, seeds, steps in (("main/sac", 2, "110k"), ("main/dqn", 2, "200k"), ("ablation/standard", 1, "110k"),

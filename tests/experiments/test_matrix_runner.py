@@ -15,7 +15,7 @@ from piezonav.experiments.matrix import (
     experiment_matrix,
     plan_batches,
 )
-from piezonav.experiments.report import markdown_to_html, render, summaries
+from piezonav.experiments.report import markdown_to_html
 from piezonav.experiments.runner import load_results, manifest_for, prepare_results_dir, reproduce
 
 
@@ -167,16 +167,9 @@ def _fake_results(tmp_path):
     return out
 
 
-def test_report_renders_every_table_from_results(tmp_path):
+def test_report_renders_every_table_from_results(tmp_path, render_results):
     out = _fake_results(tmp_path)
-    results = load_results(out)
-    assert results["missing"] == []
-    results["dir"] = out
-    from piezonav.harvest.presets import preset
-    from piezonav.harvest.report import compute
-    hres = dict(compute(preset("paper"), sobol_n=16), audit_count=3)
-    md = render(results, summaries(results), summaries(results, "eval_paper_budget"), None,
-                {"md": "# stub\n## Table 4 — stub", "res": hres}, {f"fig{i}": "x.png" for i in range(1, 6)})
+    md, _, _ = render_results(out)
     for heading in ("Summary", "Contents", "Table 11", "Table 12", "Table 13", "Table 10", "Sample efficiency", "ablation",
                     "Robustness", "Hyperparameter", "Obstacle density", "Audit — Sections 4–5", "code appendix",
                     "Section 2", "reduced matrix"):

@@ -23,7 +23,8 @@ def test_tiny_reproduce_resumes_and_skips(tmp_path, monkeypatch):
     out = tmp_path / "res"
     first = reproduce(out, scale="quick", log=lambda m: None, dynamics="quadrotor")
     assert all(v["status"] == "done" for k, v in first.items() if not k.startswith("astar"))
-    assert sum(k.endswith("-quadrotor") and not k.startswith("astar") for k in first) == 3 and len(list((out / "astar-quadrotor").glob("*.json"))) == 1
+    assert sum(k.endswith("-quadrotor") and not k.startswith("astar") for k in first) == 3
+    assert len(list((out / "astar-quadrotor").glob("*.json"))) == 1
     again = reproduce(out, scale="quick", log=lambda m: None, dynamics="quadrotor")
     assert all(v["status"] == "skipped" for k, v in again.items() if not k.startswith("astar"))
     victim = next(p for p in (out / "runs").iterdir())

@@ -134,7 +134,8 @@ def test_climb_share_means_the_same_command_on_both_dynamics():
     # climb speed = the mean motor speed that accelerates the airframe upward at the point mass's climb
     # threshold: a vertical 1.73 m/s² command at rest (no drag yet) settles the mean RPM just at it
     pm = default_params()
-    a = (float(pm.climb_rpm) - float(pm.rpm_hover)) / (float(pm.rpm_max) - float(pm.rpm_hover)) * float(pm.full_throttle_accel_mps2)
+    a = ((float(pm.climb_rpm) - float(pm.rpm_hover)) / (float(pm.rpm_max) - float(pm.rpm_hover))
+         * float(pm.full_throttle_accel_mps2))
     assert a == pytest.approx(1.73, abs=0.01)
     assert PARAMS.harvest_arms == 4
     hover = float(qd.hover_omega(QUAD.quad_params)) * qd.RPM_PER_RAD_S

@@ -27,7 +27,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     t1 = time.perf_counter()
     path = write_report(args.out, timings)
     summary = {"report": str(path), "html": str(path.with_suffix(".html")), "scale": scale,
-               "agent_preset": args.agent_preset, "dynamics": args.dynamics, "train_s": t1 - t0, "report_s": time.perf_counter() - t1,
+               "agent_preset": args.agent_preset, "dynamics": args.dynamics, "train_s": t1 - t0,
+               "report_s": time.perf_counter() - t1,
                "batches": timings, "cells": cell_table(load_results(args.out))}
     if args.json:
         print_json(summary)
@@ -51,7 +52,8 @@ def register(sub) -> None:
                     "write report.md and report.html. --json prints: report, html, scale, agent_preset, dynamics, train_s, "
                     "report_s, batches (per batch: status, seconds, …) and cells (per cell: algo, steps, per_seed "
                     "[{seed, episodes, success, battery_used_pct, episode_return}], mean {…}, std {…} (sample std "
-                    "across seeds), mean_at_paper_budget {…}; success is a rate 0–1, battery in %; with --dynamics quadrotor also "
+                    "across seeds), mean_at_paper_budget {…}; success is a rate 0–1, battery in %; with --dynamics "
+                    "quadrotor also "
                     "the quadrotor-… cells and astar_quadrotor).")
     p.add_argument("--out", default="results", help="results directory (default results/); rerun to resume")
     p.add_argument("--quick", action="store_true",

@@ -94,7 +94,8 @@ def section(sums: dict, cells_meta: dict) -> list[str]:
           "The main comparison, the reward ablation and Table 10 again on the quadrotor (6-DOF rigid body, cascaded "
           "controller behind the same acceleration action, per-motor RPM into per-arm harvest on four instrumented arms, "
           "battery = Σ shaft power / drive efficiency + avionics from an 11.1 V × 2.8 Ah pack), same seeds and evaluation "
-          "episodes; steps = training budget point mass / quadrotor. Point mass | quadrotor in each pair of columns; harvest per arm = mean arm's harvest "
+          "episodes; steps = training budget point mass / quadrotor. Point mass | quadrotor in each pair of columns; "
+          "harvest per arm = mean arm's harvest "
           "per episode (the point mass has one instrumented arm, all motors at one speed); arm spread = (max − min) "
           "of the four arms' harvest in % of their mean; climb share = steps at or above the climb speed (point mass "
           "7,100 RPM; quadrotor the mean motor speed whose thrust gives the same 1.73 m/s² upward command). The point "
@@ -113,7 +114,8 @@ def section(sums: dict, cells_meta: dict) -> list[str]:
                      pm(a_p.get("battery_pct"), 2), pm(a_q.get("battery_pct"), 3), pm(a_q.get("energy_j"), 0),
                      pm(a_p.get("harvest_per_arm_mj"), 4), pm(a_q.get("harvest_per_arm_mj"), 4),
                      pm(a_q.get("arm_spread_pct")), pm(a_p.get("climb_pct")), pm(a_q.get("climb_pct"))])
-    md.append(md_table(["cell", "seeds", "steps", "SR % point mass", "SR % quadrotor", "battery % point mass", "battery % quadrotor",
+    md.append(md_table(["cell", "seeds", "steps", "SR % point mass", "SR % quadrotor", "battery % point mass",
+                        "battery % quadrotor",
                         "energy J quadrotor", "harvest/arm mJ point mass", "harvest/arm mJ quadrotor",
                         "arm spread % quadrotor", "climb % point mass", "climb % quadrotor"], rows))
     point, quad = harvest_effect(sums), harvest_effect(sums, QUADROTOR_PREFIX)
