@@ -661,9 +661,8 @@ class DroneNavEnv:
         """The quadrotor's climb speed [RPM]: the mean motor speed whose thrust accelerates the airframe
         upward at the point mass's climb threshold (its 7,100 RPM, ‖a‖ = 1.73 m/s²), so that "climb share"
         means the same command on both: ω_hover·√(1 + a/g), 5,337 RPM on the F450 (hover 4,920)."""
-        p = default_params()
-        a = (float(p.climb_rpm) - float(p.rpm_hover)) / (float(p.rpm_max) - float(p.rpm_hover)) * float(
-            p.full_throttle_accel_mps2)
+        pm = {k: _SCALAR_SPEC[k][0] for k in ("climb_rpm", "rpm_hover", "rpm_max", "full_throttle_accel_mps2")}
+        a = (pm["climb_rpm"] - pm["rpm_hover"]) / (pm["rpm_max"] - pm["rpm_hover"]) * pm["full_throttle_accel_mps2"]
         hover = float(quad.hover_omega(self.quad_params)) * quad.RPM_PER_RAD_S
         return hover * math.sqrt(1.0 + a / quad.G)
 
@@ -942,7 +941,7 @@ def as_numpy_info(info: Mapping[str, Any]) -> dict[str, Any]:
 
 def make_env(dynamics: str = "point-mass", discrete: bool = False, **overrides) -> tuple[DroneNavEnv, EnvParams]:
     """``(env, params)`` for ``dynamics``: the env's :meth:`~DroneNavEnv.default_params` with ``overrides``,
-    checked against the env (the one constructor the CLI, the experiment runner and the gym wrapper share)."""
+    checked against the env (what the CLI, the experiment runner and the trajectory recorder build)."""
     env = DroneNavEnv(discrete=discrete, dynamics=dynamics)
     params = env.default_params(**overrides)
     env.check_params(params)
