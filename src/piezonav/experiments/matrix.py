@@ -155,8 +155,8 @@ ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.
 #: program (a batch- or buffer-size variant would compile its own).
 #: Its cells are cut to 10 SAC runs (5 per core) so that training fits in 6 minutes on 2 cores
 #: (``benchmarks/bench_reproduce.py --scale quick``). Its quadrotor cells (``--dynamics quadrotor``) train
-#: 200k steps: SAC on the quadrotor reaches 5.0 % mean success at 110k (seeds 42/123, quick run of
-#: 2026-12-15) and 96.5 % at 200k (5 seeds, README).
+#: 200k steps: SAC on the quadrotor takes off between 160k and 200k (``benchmarks/learning_speed.py
+#: --dynamics quadrotor``: 40 % mean success at 160k, 90 % at 200k; a quick run at 110k had 5 %).
 SCALE = {
     "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
                   PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,

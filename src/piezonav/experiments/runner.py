@@ -193,7 +193,7 @@ def reproduce(out: str | Path, scale: str = "full", executor: str = "local", add
             timings[b.key] = {"status": status, "seconds": time.perf_counter() - t0, "algo": b.algo,
                               "runs": len(b.runs), "steps": b.steps}
             log(f"{name}: {status} in {timings[b.key]['seconds']:.0f} s")
-    for dyn in ("point-mass", dynamics) if dynamics != "point-mass" else ("point-mass",):
+    for dyn in dict.fromkeys(("point-mass", dynamics)):
         t0 = time.perf_counter()
         run_astar(out, s.seeds, s.eval_episodes, dyn)
         timings[astar_dir(dyn)] = {"status": "done", "seconds": time.perf_counter() - t0}
@@ -249,7 +249,7 @@ def load_results(out: str | Path) -> dict:
                          "eval": read_json(d / "eval.json"),
                          "eval_paper_budget": read_json(d / budget) if (d / budget).exists() else None}
     astar = {}
-    for dyn in ("point-mass", manifest.get("dynamics", "point-mass")):
+    for dyn in dict.fromkeys(("point-mass", manifest.get("dynamics", "point-mass"))):
         d = out / astar_dir(dyn)
         astar[dyn] = {int(p.stem): read_json(p) for p in sorted(d.glob("*.json"))} if d.is_dir() else {}
     missing = sorted({k for c in manifest["cells"].values() for k in c["runs"]} - set(runs))
