@@ -162,6 +162,9 @@ def test_a_frame_table_gives_each_patch_the_sum_over_motors():
     got = np.asarray(arm_power_w(rpm, params))
     np.testing.assert_allclose(got, table.harvest_w(np.asarray(rpm)), rtol=1e-5)     # Σ_j P_ij(rpm_j)
     assert got[0] < got[3]                                           # patch 4 couples most strongly here
+    ends = jnp.array([3000.0, 4000.0, 10_000.0, 12_000.0])         # clamped to the table's range at both ends
+    np.testing.assert_allclose(np.asarray(arm_power_w(ends, params)),
+                               table.harvest_w(np.clip(np.asarray(ends), 4000.0, 10_000.0)), rtol=1e-5)
     # the default is the one-arm table at each arm's own motor: the diagonal
     own = np.asarray(arm_power_w(rpm, PARAMS))
     np.testing.assert_allclose(own, [np.interp(r, PARAMS.harvest_rpm, PARAMS.harvest_power_w) for r in rpm], rtol=1e-5)

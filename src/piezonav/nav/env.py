@@ -528,8 +528,12 @@ def arm_power_w(motor_rpm: jax.Array, params: EnvParams) -> jax.Array:
     r = params.harvest_rpm
     h = (r[-1] - r[0]) / (r.shape[-1] - 1)
     x = jnp.clip(motor_rpm, r[0], r[-1])
-    w = jnp.maximum(0.0, 1.0 - jnp.abs(x[:, None] - r[None, :]) / h)            # (motor j, table)
-    return jnp.einsum("ijr,jr->i", params.harvest_frame_w, w) * (jnp.arange(4) < params.harvest_arms)
+    u = (x - r[0]) / h
+    k = jnp.clip(jnp.floor(u).astype(jnp.int32), 0, r.shape[-1] - 2)
+    f = u - k
+    j = jnp.arange(4)
+    pij = params.harvest_frame_w[:, j, k] * (1.0 - f) + params.harvest_frame_w[:, j, k + 1] * f   # (patch, motor)
+    return jnp.sum(pij, axis=1) * (jnp.arange(4) < params.harvest_arms)
 
 
 def reward_flags(params: EnvParams) -> tuple[jax.Array, jax.Array, jax.Array]:
