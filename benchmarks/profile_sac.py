@@ -40,8 +40,8 @@ import numpy as np  # noqa: E402
 import optax  # noqa: E402
 
 from piezonav.agents import runner, sac  # noqa: E402
-from piezonav.agents.networks import squashed_gaussian, squashed_gaussian_sample  # noqa: E402
-from piezonav.agents.replay import Transition, replay_add, replay_sample_nstep  # noqa: E402
+from piezonav.agents.networks import open_uniform, squashed_gaussian, standard_normal  # noqa: E402
+from piezonav.agents.replay import Transition, replay_add, replay_sample_nstep, replay_sample_nstep_at  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
 from piezonav.util import atomic_write_json  # noqa: E402
 
@@ -83,7 +83,7 @@ def pieces(cfg, env):
     def actor_env(s, p, t):
         key, k_pi, k_env = jax.random.split(s.key, 3)
         mean, log_std = sac.actor_dist(s.hp, actor, s.actor_params, s.obs)
-        a, _ = squashed_gaussian_sample(k_pi, mean, log_std)
+        a, _ = squashed_gaussian(mean, log_std, standard_normal(open_uniform(k_pi, mean.shape)))
         obs, es, *_ = env.step(k_env, s.env_state, a, p)
         return s.replace(env_state=es, obs=obs, key=key)
 
@@ -103,10 +103,12 @@ def pieces(cfg, env):
 
     def update_variant(no_actor: bool, sgd: bool):
         def body(s, p, t):
-            key, k_batch, k_noise = jax.random.split(s.key, 3)
-            b = replay_sample_nstep(s.buffer, k_batch, static.batch_size, static.max_n_step, s.hp["gamma"], s.hp["n_step"])
+            key, k = jax.random.split(s.key)
+            n = static.batch_size
+            u = open_uniform(k, (n + 2 * n * env.action_size,))                 # as sac.update draws
+            b = replay_sample_nstep_at(s.buffer, 0.5 * (u[:n] + 1.0), static.max_n_step, s.hp["gamma"], s.hp["n_step"])
             alpha = jnp.exp(s.log_alpha)
-            n_next, n_pi = jax.random.normal(k_noise, (2, static.batch_size, env.action_size))
+            n_next, n_pi = standard_normal(u[n:]).reshape(2, n, env.action_size)
             a2, lp2 = squashed_gaussian(*sac.actor_dist(s.hp, actor, s.actor_params, b.next_obs), n_next)
             y = b.reward + b.discount * (1 - b.terminated) * (jnp.min(sac._twin_q(critic, s.target_params, b.next_obs, a2), 0)
                                                               - alpha * lp2)

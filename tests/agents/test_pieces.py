@@ -10,9 +10,14 @@ from scipy.stats import norm
 
 from piezonav.agents import dqn, ppo, sac
 from piezonav.agents.networks import (
+    BF16_WEIGHT_GRAD_MIN_WIDTH,
+    MLP,
+    dense,
     gaussian_log_prob,
+    open_uniform,
+    squashed_gaussian,
     squashed_gaussian_log_prob,
-    squashed_gaussian_sample,
+    standard_normal,
     tanh_log_det_jacobian,
 )
 from piezonav.agents.reference_envs import CartPole, CartPoleParams, Pendulum, PendulumParams
@@ -51,12 +56,72 @@ def test_squashed_density_integrates_to_interval_probability():
 def test_sample_log_prob_is_sum_over_dims_and_consistent():
     key = jax.random.PRNGKey(0)
     mean, log_std = jnp.array([[0.1, -0.5, 1.0]] * 256), jnp.array([[-0.5, 0.0, -1.0]] * 256)
-    a, logp = squashed_gaussian_sample(key, mean, log_std)
+    a, logp = squashed_gaussian(mean, log_std, standard_normal(open_uniform(key, mean.shape)))
     assert a.shape == (256, 3) and logp.shape == (256,)
     assert float(jnp.max(jnp.abs(a))) < 1.0
     ok = jnp.all(jnp.abs(a) < 0.999, axis=-1)
     ref = squashed_gaussian_log_prob(a, mean, log_std)
     np.testing.assert_allclose(np.asarray(logp)[ok], np.asarray(ref)[ok], rtol=1e-3, atol=1e-3)
+
+
+def test_open_uniform_is_open_and_standard_normal_matches_jax():
+    """The draws avoid ±1 (erfinv(±1) = ±∞) and √2·erfinv(u) is jax.random.normal's own transform."""
+    u = open_uniform(jax.random.PRNGKey(0), (200_000,))
+    assert float(jnp.min(u)) > -1.0 and float(jnp.max(u)) < 1.0
+    z = np.asarray(standard_normal(u), np.float64)
+    assert np.all(np.isfinite(z))
+    assert abs(z.mean()) < 0.01 and abs(z.std() - 1.0) < 0.01
+    edge = standard_normal(jnp.asarray([np.nextafter(np.float32(-1), np.float32(0)), 0.0]))
+    assert np.all(np.isfinite(np.asarray(edge))) and float(edge[1]) == 0.0
+    grid = jnp.linspace(-0.99, 0.99, 101)
+    np.testing.assert_allclose(np.asarray(standard_normal(grid)), norm.ppf((np.asarray(grid) + 1) / 2), rtol=1e-4,
+                               atol=1e-5)
+
+
+@pytest.mark.parametrize("n_in,n_out", [(17, 128), (128, 128), (128, 6), (4, 8)])
+def test_mlp_init_kernels_are_orthogonal_times_gain(n_in, n_out):
+    """Orthogonal init: KᵀK = g²I for tall kernels, KKᵀ = g²I for wide ones; zero biases."""
+    net = MLP(out=n_out, hidden=(), out_scale=0.7)
+    k = np.asarray(net.init(jax.random.PRNGKey(1), jnp.zeros(n_in))["params"]["Dense_0"]["kernel"], np.float64)
+    gram = k.T @ k if n_in >= n_out else k @ k.T
+    np.testing.assert_allclose(gram, 0.49 * np.eye(min(n_in, n_out)), atol=1e-5)
+    assert not np.any(np.asarray(net.init(jax.random.PRNGKey(1), jnp.zeros(n_in))["params"]["Dense_0"]["bias"]))
+
+
+def test_mlp_init_layers_have_their_shapes_gains_and_own_draws():
+    deep = MLP(out=3, hidden=(16, 16)).init(jax.random.PRNGKey(2), jnp.zeros(16))["params"]
+    assert [deep[f"Dense_{i}"]["kernel"].shape for i in range(3)] == [(16, 16), (16, 16), (16, 3)]
+    k0, k1 = (np.asarray(deep[f"Dense_{i}"]["kernel"], np.float64) for i in range(2))
+    np.testing.assert_allclose(k1.T @ k1, 2.0 * np.eye(16), atol=1e-5)                  # hidden gain √2
+    assert np.abs(k0 - k1).max() > 0.1                  # same shape, different parts of the one draw
+
+
+@pytest.mark.parametrize("n_in,n_out", [(20, 128), (128, 128), (128, 6), (128, 1)])
+def test_bf16_dense_gradients(n_in, n_out):
+    """The bf16 layer's backward pass: close to float32 autodiff, and its weight gradient is exactly the
+    product of the bf16-rounded inputs (float32 ones in layers narrower than the threshold) — the identity
+    transpose loses nothing —, summed over leading axes, or per run under vmap."""
+    kx, kw, kc = jax.random.split(jax.random.PRNGKey(3), 3)
+    x = jax.random.normal(kx, (2, 64, n_in))           # a leading axis, as the twin critics have
+    w = jax.random.normal(kw, (n_in, n_out)) / np.sqrt(n_in)
+    b = jnp.linspace(-0.5, 0.5, n_out)
+    ct = jax.random.normal(kc, (2, 64, n_out))
+
+    def grads(dtype, x, ct):
+        return jax.grad(lambda x, w, b: jnp.sum(dense(x, w, b, dtype) * ct), argnums=(0, 1, 2))(x, w, b)
+
+    for a, r in zip(grads("bfloat16", x, ct), grads("float32", x, ct), strict=True):
+        a, r = np.asarray(a, np.float64), np.asarray(r, np.float64)
+        assert np.linalg.norm(a - r) <= 1e-2 * np.linalg.norm(r)
+    wide = min(n_in, n_out) >= BF16_WEIGHT_GRAD_MIN_WIDTH
+    q = (lambda v: np.asarray(v.astype(jnp.bfloat16), np.float64)) if wide else (lambda v: np.asarray(v, np.float64))
+    exact = np.einsum("tni,tnj->ij", q(x), q(ct))
+    dw = np.asarray(grads("bfloat16", x, ct)[1], np.float64)
+    np.testing.assert_allclose(dw, exact, rtol=1e-5, atol=1e-5 * np.abs(exact).max())
+    per_run = np.asarray(jax.vmap(lambda x, ct: grads("bfloat16", x, ct)[1])(x, ct), np.float64)
+    for t in range(2):
+        ref = np.einsum("ni,nj->ij", q(x[t]), q(ct[t]))
+        np.testing.assert_allclose(per_run[t], ref, rtol=1e-5, atol=1e-5 * np.abs(ref).max())
 
 
 def test_tanh_jacobian_stable_for_large_inputs():

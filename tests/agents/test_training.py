@@ -119,6 +119,35 @@ def test_workers_train_resume_and_match_an_uninterrupted_worker_run(tmp_path):
     assert _leaves_equal(resumed.snapshots[64], full.snapshots[64])
 
 
+@pytest.mark.parametrize("algo", ["sac", "dqn"])
+def test_uneven_worker_split_moves_a_run_halfway_and_matches_one_process(algo, monkeypatch):
+    """3 runs on 2 workers: the first worker's third run moves to the second worker after half the
+    chunks (McNaughton); states, curves and snapshots equal an in-process run's to float rounding (the
+    batched kernels round differently for other run counts)."""
+    env, cfg = _env(algo), runner.make_config(algo, TINY[algo])
+    seeds, kw = [3, 7, 9], dict(KW, snapshot_steps=(256,))
+    jobs = runner._plan_jobs(3, 2, 0, None, 6, None)
+    assert [(list(j.runs), j.max_chunks, j.move_to) for j in jobs] == [([0, 1], 3, 1), ([2], None, None)]
+    assert [j.max_chunks for j in runner._plan_jobs(3, 2, 0, None, 5, None)] == [None, None]   # too few chunks
+    assert [j.max_chunks for j in runner._plan_jobs(4, 2, 0, None, 6, None)] == [None, None]   # even split
+    started = []
+    real_start = runner._start_worker
+    monkeypatch.setattr(runner, "_start_worker", lambda spec, *a: started.append(
+        (spec["seeds"], spec["windows_done"])) or real_start(spec, *a))
+    moved = runner.train(algo, env, env.default_params(), seeds, 384, cfg, workers=2, **kw)
+    assert sorted(started) == [([3], 6), ([3, 7], 0), ([7], 6), ([9], 0)]
+    alone = runner.train(algo, env, env.default_params(), seeds, 384, cfg, workers=1, **kw)
+    assert moved.finished and moved.steps_done == alone.steps_done == 384
+    assert _leaves_close(moved.state, alone.state)
+    assert _leaves_close(moved.snapshots[256], alone.snapshots[256])
+    assert _leaves_close(moved.curve_sums, alone.curve_sums)
+
+
+def _leaves_close(a, b) -> bool:
+    return all(np.allclose(np.asarray(x, np.float64), np.asarray(y, np.float64), rtol=1e-4, atol=1e-5)
+               for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True))
+
+
 def test_vmap_over_env_params_and_curves():
     env, cfg = _env("sac"), runner.make_config("sac", TINY["sac"])
     params = [PendulumParams(g=10.0), PendulumParams(g=0.0)]

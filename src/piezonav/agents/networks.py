@@ -7,10 +7,16 @@ PureJaxRL/CleanRL. The parameter tree of an :class:`MLP` is
 and the ONNX exporter read.
 
 ``matmul_dtype`` selects the precision of the matrix products: ``"float32"``, or ``"bfloat16"`` inputs
-with float32 accumulation (weights, biases, activations between layers, gradients' accumulation and
-the optimiser stay float32 — mixed precision as on TPUs, whose default matmul precision this is). On the
-2-core development machine SAC's update runs ≈ 1.4× faster with them (``benchmarks/profile_sac.py``), and
-``benchmarks/study_agents.py`` measures that it learns as well (``benchmarks/README.md``).
+with float32 accumulation in all three products of a layer (forward, input gradient, weight gradient;
+weights, biases, activations between layers and the optimiser stay float32 — mixed precision as on
+TPUs, whose default matmul precision this is). On the 2-core development machine SAC's update runs
+≈ 1.6× faster with them (``benchmarks/profile_sac.py``), and ``benchmarks/study_agents.py`` measures
+that it learns as well (``benchmarks/README.md``).
+
+Random draws: each call of a ``jax.random`` sampler is a loop of its own in the compiled program,
+which XLA:CPU compiles in ≈ 0.35 s and runs at a fixed cost, so the agents draw what one step needs in
+one call (:func:`open_uniform`, turned into normals by :func:`standard_normal`) and :meth:`MLP.init`
+draws all its layers' weights at once.
 """
 
 from __future__ import annotations
@@ -52,15 +58,37 @@ def _dense_bf16_fwd(x, kernel, bias):
 
 def _dense_bf16_bwd(res, ct):
     # The input gradient takes bf16 inputs too (XLA would otherwise promote the mixed f32·bf16 product
-    # to f32 and lose the speed-up); the weight gradient, a reduction over the batch that XLA:CPU runs
-    # no faster in bf16, and the bias gradient stay float32.
+    # to f32 and lose the speed-up); the bias gradient is a float32 sum.
     x, kb = res
     dx = _mm(ct.astype(jnp.bfloat16), kb, "...j,ij->...i")
-    dw = _mm(x.reshape(-1, x.shape[-1]), ct.reshape(-1, ct.shape[-1]), "ni,nj->ij")
+    dw = _weight_grad_bf16(x.reshape(-1, x.shape[-1]), ct.reshape(-1, ct.shape[-1]))
     return dx, dw, jnp.sum(ct.reshape(-1, ct.shape[-1]), axis=0)
 
 
 _dense_bf16.defvjp(_dense_bf16_fwd, _dense_bf16_bwd)
+
+#: Layers narrower than this (on either side) take their weight gradient in float32 (see below).
+BF16_WEIGHT_GRAD_MIN_WIDTH = 16
+
+
+def _weight_grad_bf16(x, ct):
+    """``xᵀ·ct`` for ``x`` (n, in) and ``ct`` (n, out): the weight gradient, contracted over the batch.
+
+    XLA:CPU runs a bf16 product on its fast (XNNPACK) kernels only when the contraction is the left
+    operand's last axis; here it is the batch, the first axis of both, and the product would fall back
+    to a generic float32 dot, ≈ 5× slower than the forward's (``benchmarks/README.md``, "Where SAC's time
+    goes"). So ``xᵀ`` is made first, as a product with the identity — exact in bf16, one nonzero term per
+    output, and itself in the fast form (a plain transpose is folded back into the product's dimension
+    numbers by XLA) — and the weight gradient becomes a fast product. The identity is broadcast to a
+    batched array so that under ``vmap`` each run gets its own product. Layers narrower than
+    :data:`BF16_WEIGHT_GRAD_MIN_WIDTH` (the output layers) keep the float32 product, which is faster there.
+    """
+    n_in, n_out = x.shape[-1], ct.shape[-1]
+    if min(n_in, n_out) < BF16_WEIGHT_GRAD_MIN_WIDTH:
+        return _mm(x, ct, "ni,nj->ij")
+    eye = jnp.eye(n_in, dtype=jnp.bfloat16) + jnp.zeros_like(x[0, 0], jnp.bfloat16)
+    xt = _mm(eye, x.astype(jnp.bfloat16), "ik,nk->in").astype(jnp.bfloat16)
+    return _mm(xt, ct.astype(jnp.bfloat16), "in,nj->ij")
 
 
 @dataclass(frozen=True)
@@ -73,13 +101,21 @@ class MLP:
     matmul_dtype: str = "float32"
 
     def init(self, key, x) -> dict:
-        """Parameters for inputs shaped like ``x`` (last axis = input size)."""
+        """Parameters for inputs shaped like ``x`` (last axis = input size).
+
+        Each kernel is ``jax.nn.initializers.orthogonal``'s construction (Q of the QR of a standard
+        normal matrix, column signs fixed by R's diagonal, transposed for wide layers, times the gain);
+        the normal matrices of all layers come from one draw.
+        """
         sizes = [int(jnp.shape(x)[-1]), *[int(h) for h in self.hidden], int(self.out)]
-        keys = jax.random.split(key, len(sizes) - 1)
-        layers = {}
-        for i, (k, n_in, n_out) in enumerate(zip(keys, sizes[:-1], sizes[1:], strict=True)):
+        shapes = [(max(n_in, n_out), min(n_in, n_out)) for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True)]
+        z = jax.random.normal(key, (sum(a * b for a, b in shapes),), jnp.float32)
+        layers, start = {}, 0
+        for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+            a = z[start:start + n_in * n_out].reshape(shapes[i])
+            start += n_in * n_out
             gain = self.out_scale if i == len(sizes) - 2 else float(np.sqrt(2.0))
-            layers[f"Dense_{i}"] = {"kernel": jax.nn.initializers.orthogonal(gain)(k, (n_in, n_out), jnp.float32),
+            layers[f"Dense_{i}"] = {"kernel": gain * _orthogonal(a, n_in < n_out),
                                     "bias": jnp.zeros((n_out,), jnp.float32)}
         return {"params": layers}
 
@@ -91,6 +127,14 @@ class MLP:
             if i < n - 1:
                 x = jax.nn.relu(x)
         return x
+
+
+def _orthogonal(a, wide: bool):
+    """The orthogonal factor of the tall normal matrix ``a`` (signs fixed so that it is Haar-distributed),
+    transposed when the layer is ``wide`` (fewer inputs than outputs)."""
+    q, r = jnp.linalg.qr(a)
+    q = q * jnp.sign(jnp.diag(r))[None, :]
+    return q.T if wide else q
 
 
 def mlp_layers(params) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -126,9 +170,19 @@ def squashed_gaussian(mean, log_std, noise):
     return jnp.tanh(u), gaussian_log_prob(u, mean, log_std) - tanh_log_det_jacobian(u)
 
 
-def squashed_gaussian_sample(key, mean, log_std):
-    """:func:`squashed_gaussian` with fresh noise drawn from ``key``."""
-    return squashed_gaussian(mean, log_std, jax.random.normal(key, mean.shape))
+_ABOVE_MINUS_ONE = float(np.nextafter(np.float32(-1.0), np.float32(0.0)))
+
+
+def open_uniform(key, shape):
+    """Uniform draws in the open interval (−1, 1): what :func:`standard_normal` needs, and also a
+    uniform action, or a position in [0, 1) as ``(u + 1) / 2``."""
+    return jax.random.uniform(key, shape, jnp.float32, minval=_ABOVE_MINUS_ONE, maxval=1.0)
+
+
+def standard_normal(u):
+    """Standard normal values from :func:`open_uniform` draws: √2·erfinv(u), as ``jax.random.normal``
+    makes them from its own uniform draw."""
+    return jnp.sqrt(2.0) * jax.lax.erf_inv(u)
 
 
 def squashed_gaussian_log_prob(a, mean, log_std, clip: float = 1.0 - 1e-6):

@@ -61,21 +61,26 @@ def replay_add(buf: ReplayBuffer, item: Any) -> ReplayBuffer:
     return ReplayBuffer(data=data, pos=(buf.pos + 1) % cap, size=jnp.minimum(buf.size + 1, cap))
 
 
-def _uniform_index(key, batch_size: int, n):
-    """``batch_size`` indices uniform in [0, n) (n ≥ 1): one draw of random bits, half the cost of randint."""
-    u = jax.random.uniform(key, (batch_size,))
-    return jnp.minimum((u * n).astype(jnp.int32), n - 1)
+def _index(positions, n):
+    """Indices in [0, n) (n ≥ 1) at ``positions`` in [0, 1): uniform ones give uniform indices."""
+    return jnp.minimum((positions * n).astype(jnp.int32), n - 1)
 
 
 def replay_sample(buf: ReplayBuffer, key, batch_size: int) -> Any:
-    idx = _uniform_index(key, batch_size, jnp.maximum(buf.size, 1))
+    idx = _index(jax.random.uniform(key, (batch_size,)), jnp.maximum(buf.size, 1))
     return jax.tree.map(lambda d: d[idx], buf.data)
 
 
 def replay_sample_nstep(buf: ReplayBuffer, key, batch_size: int, window: int, gamma, n_step=None) -> NStepBatch:
-    """``batch_size`` n-step transitions from a buffer holding one env's transitions in time order.
+    """``batch_size`` n-step transitions drawn uniformly (:func:`replay_sample_nstep_at` at uniform positions)."""
+    return replay_sample_nstep_at(buf, jax.random.uniform(key, (batch_size,)), window, gamma, n_step)
 
-    From a uniformly drawn transition i, the fold runs over i … i+m−1 with m ≤ ``n_step`` ≤ ``window``: it
+
+def replay_sample_nstep_at(buf: ReplayBuffer, positions, window: int, gamma, n_step=None) -> NStepBatch:
+    """The n-step transitions at ``positions`` in [0, 1) along a buffer holding one env's transitions in time
+    order (0 = the oldest stored), one per position; uniform positions sample the buffer uniformly.
+
+    From the transition i at a position, the fold runs over i … i+m−1 with m ≤ ``n_step`` ≤ ``window``: it
     stops after the first transition that ends an episode (``done``) and at the newest transition stored.
     The bootstrap state is the last folded transition's ``next_obs`` with weight γ^m; a terminated last
     transition does not bootstrap (the caller multiplies by 1 − terminated). ``window`` (static) is how
@@ -87,7 +92,8 @@ def replay_sample_nstep(buf: ReplayBuffer, key, batch_size: int, window: int, ga
     n_step = window if n_step is None else n_step
     cap = buf.capacity
     oldest = (buf.pos - buf.size) % cap
-    j = _uniform_index(key, batch_size, jnp.maximum(buf.size, 1))                   # logical, 0 = oldest
+    batch_size = positions.shape[0]
+    j = _index(positions, jnp.maximum(buf.size, 1))                                    # logical, 0 = oldest
     ks = jnp.arange(window)
     idx = (oldest + j[:, None] + ks[None, :]) % cap                                    # (batch, window)
     available = ((j[:, None] + ks[None, :]) < jnp.maximum(buf.size, 1)) & (ks[None, :] < n_step)

@@ -415,8 +415,7 @@ def _train_in_process(result: TrainResult, env, params_b, max_chunks, after_chun
     params_dev = [pl(jax.tree.map(lambda x, g=g: x[g.start:g.stop], params_b)) for pl, g in zip(places, groups, strict=True)]
     t0, steps0, chunks = time.perf_counter(), result.steps_done, 0
     while not result.finished and (max_chunks is None or chunks < max_chunks):
-        n = min(sched.windows_per_chunk, sched.num_windows - result.windows_done,
-                *[s // sched.window_steps - result.windows_done for s in result.snapshot_steps if s > result.steps_done])
+        n = _next_chunk_windows(sched, result.windows_done, result.snapshot_steps)
         states, logs = [], []
         for g, pl, pd in zip(groups, places, params_dev, strict=True):
             part = jax.tree.map(lambda x, g=g: x[g.start:g.stop], result.state) if len(groups) > 1 else result.state
@@ -432,6 +431,20 @@ def _train_in_process(result: TrainResult, env, params_b, max_chunks, after_chun
             result.snapshots[result.steps_done] = jax.device_get(result.policy_params())
         chunks += 1
         after_chunk(result, t0, steps0, logs)
+
+
+def _next_chunk_windows(sched: Schedule, windows_done: int, snapshot_steps: Sequence[int]) -> int:
+    """Windows in the next chunk: a full chunk, cut at the end of training and at the next snapshot."""
+    return min(sched.windows_per_chunk, sched.num_windows - windows_done,
+               *[s // sched.window_steps - windows_done for s in snapshot_steps if s > windows_done * sched.window_steps])
+
+
+def _chunks_left(sched: Schedule, windows_done: int, snapshot_steps: Sequence[int]) -> int:
+    n = 0
+    while windows_done < sched.num_windows:
+        windows_done += _next_chunk_windows(sched, windows_done, snapshot_steps)
+        n += 1
+    return n
 
 
 def _run_placement(num_runs: int) -> Callable:
@@ -473,67 +486,138 @@ def _split(n: int, parts: int) -> list[range]:
     return out
 
 
+#: Fewest chunks left at which an uneven split of the runs over the workers moves a run halfway (see
+#: :func:`_train_in_workers`): each move starts two more worker processes (≈ 9 s of start-up and compile
+#: each on the 2-core machine), which the better balance repays only over several chunks.
+MIGRATE_MIN_CHUNKS = 6
+
+
+@dataclass
+class _Job:
+    """One worker process's share: ``runs`` from ``windows_done``, for ``max_chunks`` chunks (None: to the end)."""
+
+    runs: range
+    slot: int                     # which worker slot (core) trains it
+    windows_done: int
+    state: list | None            # host leaves of these runs' state, None = fresh
+    max_chunks: int | None
+    move_to: int | None = None    # after its last chunk its last run moves to this slot, the others stay
+
+
+def _plan_jobs(n_runs: int, n_slots: int, windows_done: int, state_leaves, chunks_left: int,
+               max_chunks: int | None) -> list[_Job]:
+    """The first job of each worker slot.
+
+    With ``n_runs`` not a multiple of the slots, contiguous shares differ by one run and the slots with
+    the extra run finish last (5 seeds on 2 cores: 3 runs against 2, 1.5× the time). McNaughton's
+    wrap-around rule balances this: a slot with an extra run trains it for the first half of the chunks
+    only; then a slot without one trains it for the second half, after its own runs (which take longer
+    than that first half, so the moved run's state is ready by then). Each slot then trains
+    ≈ n_runs / slots runs' worth. A run's numbers do not depend on where it trains, up to float rounding
+    of the batched kernels (as for any grouping of runs).
+    """
+    parts = _split(n_runs, n_slots)
+    sizes = [len(r) for r in parts]
+    heavy = [k for k, n in enumerate(sizes) if n > min(sizes)]
+    light = [k for k, n in enumerate(sizes) if n == min(sizes)]
+    moves = dict(zip(heavy, light, strict=False)) if max_chunks is None and chunks_left >= MIGRATE_MIN_CHUNKS else {}
+    return [_Job(runs, k, windows_done, None if state_leaves is None else [x[runs.start:runs.stop] for x in state_leaves],
+                 (chunks_left + 1) // 2 if k in moves else max_chunks, moves.get(k))
+            for k, runs in enumerate(parts)]
+
+
 def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: int, max_chunks, after_chunk,
                       want_state: bool) -> None:
     """Train ``result`` in ``n_workers`` processes (:mod:`piezonav.agents.worker`), one pinned core each.
 
     Workers are started with ``python -m piezonav.agents.worker`` (not ``multiprocessing``, so a user's
-    script needs no ``__main__`` guard); each reads its share of the runs from stdin and writes pickled
-    messages to a pipe: ``("chunk", part, windows_done, state leaves | None, logs, snapshot leaves | None)``,
-    ``("done", part)`` or ``("error", part, kind, text)``. A chunk is merged here once every worker has
-    finished it.
+    script needs no ``__main__`` guard); each reads its job (runs, state, chunks) from stdin and writes
+    pickled messages to a pipe: ``("chunk", job, windows_done, state leaves | None, logs, snapshot leaves |
+    None)``, ``("done", job)`` or ``("error", job, kind, text)``. A chunk is merged here once the jobs'
+    messages for it cover every run. An uneven split moves a run from a busier slot halfway
+    (:func:`_plan_jobs`): that job stops there and two jobs go on from its state, the other runs in the
+    same slot and the moved run in a slot that has finished its own.
     """
     try:
         cores = sorted(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover
         cores = list(range(os.cpu_count() or 1))
     host_params, host_state = jax.device_get(params_b), jax.device_get(result.state)
-    messages: queue_mod.Queue = queue_mod.Queue()
-    procs = []
-    for k, idx in enumerate(_split(len(result.seeds), n_workers)):
-        sl = slice(idx.start, idx.stop)
-        spec = {"algo": result.algo, "configs": result.configs[sl], "seeds": result.seeds[sl], "env": env,
-                "env_params": jax.tree.map(lambda x, sl=sl: np.asarray(x)[sl], host_params),
-                "state": None if host_state is None else jax.tree.map(lambda x, sl=sl: np.asarray(x)[sl], host_state),
-                "windows_done": result.windows_done, "schedule": result.schedule, "max_chunks": max_chunks,
-                "snapshot_steps": result.snapshot_steps, "want_state": want_state, "part": k}
-        procs.append(_start_worker(spec, cores[k % len(cores)], k, messages))
+    n_runs, sched = len(result.seeds), result.schedule
     treedef = jax.tree.structure(template)
     pp_def = jax.tree.structure(get_algorithm(result.algo).policy_params(template))
+    first = _plan_jobs(n_runs, n_workers, result.windows_done,
+                       None if host_state is None else [np.asarray(x) for x in jax.tree.leaves(host_state)],
+                       _chunks_left(sched, result.windows_done, result.snapshot_steps), max_chunks)
+    jobs: list[_Job] = []                                                  # index = job id
+    messages: queue_mod.Queue = queue_mod.Queue()
+    procs: dict[int, subprocess.Popen] = {}
+    queued: dict[int, list[_Job]] = {k: [] for k in range(n_workers)}     # jobs waiting for their slot
+    running: dict[int, int] = {}                                           # slot → job id
+    last_leaves: dict[int, tuple[int, list]] = {}                          # job id → (windows_done, leaves)
+
+    def start(job: _Job) -> None:
+        job_id = len(jobs)
+        jobs.append(job)
+        sl = slice(job.runs.start, job.runs.stop)
+        spec = {"algo": result.algo, "configs": result.configs[sl], "seeds": result.seeds[sl], "env": env,
+                "env_params": jax.tree.map(lambda x: np.asarray(x)[sl], host_params),
+                "state": None if job.state is None else jax.tree.unflatten(treedef, job.state),
+                "windows_done": job.windows_done, "schedule": sched, "max_chunks": job.max_chunks,
+                "snapshot_steps": result.snapshot_steps, "want_state": want_state, "part": job_id}
+        procs[job_id] = _start_worker(spec, cores[job.slot % len(cores)], job_id, messages)
+        running[job.slot] = job_id
+
+    def next_job(slot: int) -> None:
+        running.pop(slot, None)
+        if queued[slot]:
+            start(queued[slot].pop(0))
+
+    for job in first:
+        start(job)
     t0, steps0 = time.perf_counter(), result.steps_done
-    pending: dict[int, dict] = {}          # windows_done → part → (leaves, logs)
-    finished = 0
+    pending: dict[int, dict] = {}          # windows_done → runs.start → (runs, leaves, logs, snapshot)
     try:
-        while finished < n_workers:
+        while running:
             msg = messages.get()
             if msg[0] == "error":
-                _, part, kind, text = msg
-                raise ValueError(text) if kind == "ValueError" else RuntimeError(f"training worker {part} failed:\n{text}")
+                _, job_id, kind, text = msg
+                raise ValueError(text) if kind == "ValueError" else RuntimeError(f"training worker {job_id} failed:\n{text}")
             if msg[0] == "eof":
                 raise RuntimeError(f"training worker {msg[1]} exited without finishing "
                                    f"(exit code {procs[msg[1]].wait()}); see its output above")
             if msg[0] == "done":
-                finished += 1
+                job = jobs[msg[1]]
+                if job.move_to is not None:             # the others go on here, the last run there
+                    w, leaves = last_leaves[msg[1]]
+                    n_stay = len(job.runs) - 1
+                    queued[job.slot].insert(0, _Job(job.runs[:n_stay], job.slot, w, [x[:n_stay] for x in leaves], None))
+                    queued[job.move_to].append(_Job(job.runs[n_stay:], job.move_to, w, [x[n_stay:] for x in leaves], None))
+                    if job.move_to not in running:
+                        next_job(job.move_to)
+                next_job(job.slot)
                 continue
-            _, part, windows_done, leaves, logs, snap = msg
-            pending.setdefault(windows_done, {})[part] = (leaves, logs, snap)
-            if len(pending[windows_done]) < n_workers:
+            _, job_id, windows_done, leaves, logs, snap = msg
+            if leaves is not None:
+                last_leaves[job_id] = (windows_done, leaves)
+            runs = jobs[job_id].runs
+            pending.setdefault(windows_done, {})[runs.start] = (runs, leaves, logs, snap)
+            if sum(len(g[0]) for g in pending[windows_done].values()) < n_runs:
                 continue
-            by_part = pending.pop(windows_done)
-            got = [by_part[p] for p in range(n_workers)]
-            logs = {k: np.concatenate([g[1][k] for g in got]) for k in got[0][1]}
-            if got[0][0] is not None:
-                leaves = [np.concatenate(xs) for xs in zip(*[g[0] for g in got], strict=True)]
-                result.state = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in leaves])
-            if got[0][2] is not None:
-                snap = [np.concatenate(xs) for xs in zip(*[g[2] for g in got], strict=True)]
-                result.snapshots[windows_done * result.schedule.window_steps] = jax.tree.unflatten(pp_def, snap)
+            got = [g for _, g in sorted(pending.pop(windows_done).items())]
+            logs = {k: np.concatenate([g[2][k] for g in got]) for k in got[0][2]}
+            if all(g[1] is not None for g in got):
+                merged = [np.concatenate(xs) for xs in zip(*[g[1] for g in got], strict=True)]
+                result.state = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in merged])
+            if got[0][3] is not None:
+                snap = [np.concatenate(xs) for xs in zip(*[g[3] for g in got], strict=True)]
+                result.snapshots[windows_done * sched.window_steps] = jax.tree.unflatten(pp_def, snap)
             _merge_logs(result, logs)
             result.windows_done = windows_done
             after_chunk(result, t0, steps0, logs)
     finally:
-        for p in procs:
-            if p.poll() is None and finished < n_workers:
+        for p in procs.values():
+            if p.poll() is None and running:
                 p.kill()
             p.wait()
 

@@ -32,8 +32,8 @@ import jax.numpy as jnp
 import optax
 
 from piezonav.agents.common import check_common, episode_log, make_optimizer, traced_values, tree_select
-from piezonav.agents.networks import MATMUL_DTYPES, MLP, squashed_gaussian, squashed_gaussian_sample
-from piezonav.agents.replay import ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep
+from piezonav.agents.networks import MATMUL_DTYPES, MLP, open_uniform, squashed_gaussian, standard_normal
+from piezonav.agents.replay import ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep_at
 from piezonav.util import check, pytree_dataclass
 
 
@@ -153,13 +153,11 @@ def init(cfg: SACConfig, env, key, env_params, hp: dict, lrs: dict) -> SACState:
     if env.discrete:
         raise ValueError("SAC needs a continuous-action env (discrete=False)")
     actor, critic = _nets(cfg, env)
-    k_a, k_c1, k_c2, k_env, key = jax.random.split(key, 5)
+    k_a, k_c, k_env, key = jax.random.split(key, 4)
     obs, env_state = env.reset(k_env, env_params)
     act0 = jnp.zeros((env.action_size,), jnp.float32)
     actor_params = actor.init(k_a, obs)
-    critic_params = jax.tree.map(lambda a, b: jnp.stack([a, b]),
-                                 critic.init(k_c1, jnp.concatenate([obs, act0])),
-                                 critic.init(k_c2, jnp.concatenate([obs, act0])))
+    critic_params = jax.vmap(critic.init, in_axes=(0, None))(jax.random.split(k_c, 2), jnp.concatenate([obs, act0]))
     log_alpha = jnp.log(hp["alpha"])
     example = Transition(obs=obs, action=act0, reward=jnp.float32(0), next_obs=obs,
                          terminated=jnp.float32(0), done=jnp.float32(0))
@@ -185,10 +183,11 @@ def update(cfg, env, s: SACState, key) -> SACState:
     actor, critic = _nets(cfg, env)
     hp = s.hp
     opt = make_optimizer(0.0, cfg.max_grad_norm)       # the learning rates come from the states
-    k_batch, k_noise = jax.random.split(key)
-    b = replay_sample_nstep(s.buffer, k_batch, cfg.batch_size, cfg.max_n_step, hp["gamma"], hp["n_step"])
+    n, n_act = cfg.batch_size, env.action_size
+    u = open_uniform(key, (n + 2 * n * n_act,))               # batch positions and noise in one draw
+    b = replay_sample_nstep_at(s.buffer, 0.5 * (u[:n] + 1.0), cfg.max_n_step, hp["gamma"], hp["n_step"])
     alpha = jnp.exp(s.log_alpha)
-    noise_next, noise_pi = jax.random.normal(k_noise, (2, cfg.batch_size, env.action_size))   # one draw: cheaper
+    noise_next, noise_pi = standard_normal(u[n:]).reshape(2, n, n_act)
 
     mean2, log_std2 = actor_dist(hp, actor, s.actor_params, b.next_obs)
     a2, logp2 = squashed_gaussian(mean2, log_std2, noise_next)
@@ -233,11 +232,11 @@ def iteration(cfg, env, s: SACState, env_params, t):
     ``lax.cond``: no update is computed (and no learner state copied) before it.
     """
     actor = actor_network(cfg, env)
-    key, k_rand, k_pi, k_env, k_upd = jax.random.split(s.key, 5)
+    key, k_act, k_env, k_upd = jax.random.split(s.key, 4)
+    u = open_uniform(k_act, (2, env.action_size))             # policy noise and the warm-up action, one draw
     mean, log_std = actor_dist(s.hp, actor, s.actor_params, s.obs)
-    a_pi, _ = squashed_gaussian_sample(k_pi, mean, log_std)
-    a_rand = jax.random.uniform(k_rand, (env.action_size,), minval=-1.0, maxval=1.0)
-    action = jnp.where(t < cfg.warmup_steps, a_rand, a_pi)
+    a_pi, _ = squashed_gaussian(mean, log_std, standard_normal(u[0]))
+    action = jnp.where(t < cfg.warmup_steps, u[1], a_pi)
 
     obs2, env_state, reward, terminated, truncated, info = env.step(k_env, s.env_state, action, env_params)
     real_next = jnp.where(info["done"], info["final_obs"], obs2)
