@@ -150,7 +150,8 @@ ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.
 
 #: ``quick`` gives SAC and DQN the budget where their default presets have learned the main env
 #: (``benchmarks/learning_speed.py``, seeds 42/123: SAC 87.5 % mean evaluation success at 100k, 92.5 % at
-#: 120k; DQN 65 % at 150k, 90 % at 200k in the quick run itself), PPO SAC's (it is far from learned even
+#: 120k; DQN, seeds 42/123/456/789: 53.7 % at 150k, 87.5 % at 200k with 55–95 % per seed between runs,
+#: 97.5 % at 225k, 98.7 % at 250k), PPO SAC's (it is far from learned even
 #: at 200k), and runs every cell of an algorithm at that budget, so each algorithm trains one compiled
 #: program (a batch- or buffer-size variant would compile its own).
 #: Its cells are cut to 10 SAC runs (5 per core) so that training fits in 6 minutes on 2 cores
@@ -161,11 +162,11 @@ SCALE = {
     "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
                   PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,
                   50_000, 5_000),
-    "quick": Scale({"sac": 110_000, "ppo": 110_000, "dqn": 200_000}, {"sac": 110_000, "ppo": 110_000, "dqn": 200_000},
+    "quick": Scale({"sac": 110_000, "ppo": 110_000, "dqn": 250_000}, {"sac": 110_000, "ppo": 110_000, "dqn": 250_000},
                    PAPER_SEEDS[:2], PAPER_SEEDS[:1], ("clean", "noise_5_wind_0.3"), PAPER_SEEDS[:1],
                    (3e-4, 1e-3), (64,), (40_000,), (8, 16), 20, 50_000, 5_000, side_algos=("sac",),
                    ablation_modes=("full", "no_energy", "standard"),
-                   reduced=("110k training steps per run for SAC and PPO, 200k for DQN (paper: 200k; its "
+                   reduced=("110k training steps per run for SAC and PPO, 250k for DQN (paper: 200k; its "
                             "Figures 4–5: 50k, evaluated here from the 50k snapshot)",
                             "2 seeds in the main comparison and Table 10 (paper: 5), 1 seed in the ablation, "
                             "robustness, hyperparameter and density cells (paper: 5 / 3)",
