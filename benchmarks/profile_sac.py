@@ -13,8 +13,9 @@ per-env-step cost for ``--runs`` vmapped runs (5 seeds on 2 cores = 3 runs on th
 * ``update``      — one SAC update (critic, actor, α, Polyak) alone;
 * ``update, no actor`` / ``update, SGD`` — the update without the actor step / with SGD instead of Adam,
 
-each for float32 and bfloat16 matrix products, compile excluded, best of 3. Also the FLOPs of one update
-(XLA's cost analysis) and the achieved rate of its matrix products, and the full iteration (bfloat16) at
+each for float32, bfloat16 and bfloat16_all matrix products (``piezonav.agents.networks``), compile
+excluded, best of 3. Also the FLOPs of one update
+(XLA's cost analysis) and the achieved rate of its matrix products, and the full iteration (default preset) at
 each of ``--batch-sizes``: a straight-line fit t = t₀ + b·t₁ separates the part of an update that does not
 scale with the batch (optimiser and Polyak steps over the weights, weight casts, op dispatch) from the
 part that does. Prints tables.
@@ -154,7 +155,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     env, params = DroneNavEnv(), make_params()
     out = {"runs": args.runs, "steps": args.steps, "us_per_step": {}}
-    for dtype in ("float32", "bfloat16"):
+    dtypes = ("float32", "bfloat16", "bfloat16_all")
+    for dtype in dtypes:
         cfg = runner.make_config("sac", {"n_step": 5, "matmul_dtype": dtype}, preset="paper")
         st, pb = _state(cfg, env, params, args.runs)
         for name, body in pieces(cfg, env).items():
@@ -165,25 +167,25 @@ def main(argv=None) -> int:
     out["update_mflop"] = flops / 1e6
     print(f"\nSAC on one pinned core, {args.runs} runs vmapped, µs per env step (all runs); one update = "
           f"{flops / 1e6:.1f} MFLOP per run")
-    print(f"{'piece':<18} {'float32':>9} {'bfloat16':>9}")
+    print(f"{'piece':<18}" + "".join(f" {d:>12}" for d in dtypes))
     for name, v in out["us_per_step"].items():
-        print(f"{name:<18} {v['float32']:>9.0f} {v['bfloat16']:>9.0f}")
+        print(f"{name:<18}" + "".join(f" {v[d]:>12.0f}" for d in dtypes))
     it = out["us_per_step"]["iteration"]
-    for dtype in ("float32", "bfloat16"):
+    for dtype in dtypes:
         total = it[dtype] * 200_000 / 1e6
-        print(f"{dtype}: iteration × 200k = {total:.0f} s for these {args.runs} runs; with 5 seeds split 3 + 2 over "
-              f"2 cores the busier core has 3 runs, so ≈ {total * 3 / args.runs / 5:.1f} s per seed (compile excluded)")
+        print(f"{dtype}: iteration × 200k = {total:.0f} s for these {args.runs} runs; 5 seeds on 2 cores are 2.5 runs "
+              f"per core (a run moves halfway), so ≈ {total * 2.5 / args.runs / 5:.1f} s per seed (compile excluded)")
     sizes = [int(b) for b in args.batch_sizes.split(",") if b]
     if sizes:
         per = {}
         for bs in sizes:
-            cfg = runner.make_config("sac", {"n_step": 5, "matmul_dtype": "bfloat16", "batch_size": bs}, preset="paper")
+            cfg = runner.make_config("sac", {"batch_size": bs})          # the default preset
             st, pb = _state(cfg, env, params, args.runs)
             per[bs] = 1e6 * _time(pieces(cfg, env)["iteration"], st, pb, args.steps)
         slope, t0 = np.polyfit(sizes, [per[b] for b in sizes], 1)
         out["iteration_us_by_batch"] = per
         out["batch_fit_us"] = {"fixed": float(t0), "per_sample": float(slope)}
-        print(f"\nbfloat16 iteration vs batch size ({args.runs} runs): "
+        print(f"\ndefault-preset iteration vs batch size ({args.runs} runs): "
               + ", ".join(f"{b}: {per[b]:.0f} µs" for b in sizes)
               + f"; fit {t0:.0f} µs + {slope:.1f} µs per sample (at 64: {100 * t0 / (t0 + 64 * slope):.0f} % does not "
                 "scale with the batch)")

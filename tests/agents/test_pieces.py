@@ -96,11 +96,13 @@ def test_mlp_init_layers_have_their_shapes_gains_and_own_draws():
     assert np.abs(k0 - k1).max() > 0.1                  # same shape, different parts of the one draw
 
 
+@pytest.mark.parametrize("dtype", ["bfloat16", "bfloat16_all"])
 @pytest.mark.parametrize("n_in,n_out", [(20, 128), (128, 128), (128, 6), (128, 1)])
-def test_bf16_dense_gradients(n_in, n_out):
-    """The bf16 layer's backward pass: close to float32 autodiff, and its weight gradient is exactly the
-    product of the bf16-rounded inputs (float32 ones in layers narrower than the threshold) — the identity
-    transpose loses nothing —, summed over leading axes, or per run under vmap."""
+def test_bf16_dense_gradients(n_in, n_out, dtype):
+    """The bf16 layers' backward pass: close to float32 autodiff, and the weight gradient is exactly the
+    product of the float32 inputs (``bfloat16``, and ``bfloat16_all`` in layers narrower than the
+    threshold) or of the bf16-rounded inputs (``bfloat16_all``: the identity transpose loses nothing),
+    summed over leading axes, or per run under vmap."""
     kx, kw, kc = jax.random.split(jax.random.PRNGKey(3), 3)
     x = jax.random.normal(kx, (2, 64, n_in))           # a leading axis, as the twin critics have
     w = jax.random.normal(kw, (n_in, n_out)) / np.sqrt(n_in)
@@ -110,15 +112,15 @@ def test_bf16_dense_gradients(n_in, n_out):
     def grads(dtype, x, ct):
         return jax.grad(lambda x, w, b: jnp.sum(dense(x, w, b, dtype) * ct), argnums=(0, 1, 2))(x, w, b)
 
-    for a, r in zip(grads("bfloat16", x, ct), grads("float32", x, ct), strict=True):
+    for a, r in zip(grads(dtype, x, ct), grads("float32", x, ct), strict=True):
         a, r = np.asarray(a, np.float64), np.asarray(r, np.float64)
         assert np.linalg.norm(a - r) <= 1e-2 * np.linalg.norm(r)
-    wide = min(n_in, n_out) >= BF16_WEIGHT_GRAD_MIN_WIDTH
-    q = (lambda v: np.asarray(v.astype(jnp.bfloat16), np.float64)) if wide else (lambda v: np.asarray(v, np.float64))
+    rounded = dtype == "bfloat16_all" and min(n_in, n_out) >= BF16_WEIGHT_GRAD_MIN_WIDTH
+    q = (lambda v: np.asarray(v.astype(jnp.bfloat16), np.float64)) if rounded else (lambda v: np.asarray(v, np.float64))
     exact = np.einsum("tni,tnj->ij", q(x), q(ct))
-    dw = np.asarray(grads("bfloat16", x, ct)[1], np.float64)
+    dw = np.asarray(grads(dtype, x, ct)[1], np.float64)
     np.testing.assert_allclose(dw, exact, rtol=1e-5, atol=1e-5 * np.abs(exact).max())
-    per_run = np.asarray(jax.vmap(lambda x, ct: grads("bfloat16", x, ct)[1])(x, ct), np.float64)
+    per_run = np.asarray(jax.vmap(lambda x, ct: grads(dtype, x, ct)[1])(x, ct), np.float64)
     for t in range(2):
         ref = np.einsum("ni,nj->ij", q(x[t]), q(ct[t]))
         np.testing.assert_allclose(per_run[t], ref, rtol=1e-5, atol=1e-5 * np.abs(ref).max())

@@ -130,6 +130,8 @@ def test_uneven_worker_split_moves_a_run_halfway_and_matches_one_process(algo, m
     assert [(list(j.runs), j.max_chunks, j.move_to) for j in jobs] == [([0, 1], 3, 1), ([2], None, None)]
     assert [j.max_chunks for j in runner._plan_jobs(3, 2, 0, None, 5, None)] == [None, None]   # too few chunks
     assert [j.max_chunks for j in runner._plan_jobs(4, 2, 0, None, 6, None)] == [None, None]   # even split
+    assert [j.max_chunks for j in runner._plan_jobs(3, 2, 0, None, 6, 1)] == [1, 1]           # user's max_chunks
+    assert [j.max_chunks for j in runner._plan_jobs(3, 2, 0, None, 6, None, 2048)] == [None, None]  # PPO
     started = []
     real_start = runner._start_worker
     monkeypatch.setattr(runner, "_start_worker", lambda spec, *a: started.append(

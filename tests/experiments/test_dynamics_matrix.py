@@ -124,8 +124,10 @@ def test_the_report_sets_both_dynamics_side_by_side(tmp_path, render_results):
     assert q["arm_spread_pct"][0] == pytest.approx(0.2)
     assert "## Point mass vs quadrotor" in md and "[Point mass vs quadrotor](#point-mass-vs-quadrotor)" in md
     section = md.split("## Point mass vs quadrotor")[1].split("\n## ")[0]
-    for cell, seeds, steps in (("main/sac", 2, "110k"), ("main/dqn", 2, "200k"), ("ablation/standard", 1, "110k"),
-                               ("harvest/energy_bonus", 2, "110k")):
+    quick = SCALE["quick"].main_steps
+    for cell, seeds, algo in (("main/sac", 2, "sac"), ("main/dqn", 2, "dqn"), ("ablation/standard", 1, "sac"),
+                              ("harvest/energy_bonus", 2, "sac")):
+        steps = f"{quick[algo] // 1000}k"
         assert f"| {cell} | {seeds} | {steps} / 200k |" in section          # point mass / quadrotor budgets
     # +100 J of pack energy for 4 arms × 0.1 mJ more harvest: 100 / 4e-4 = 250,000 J per joule harvested
     assert "250,000 J of pack energy" in section and "+0.4000 mJ" in section

@@ -6,12 +6,15 @@ PureJaxRL/CleanRL. The parameter tree of an :class:`MLP` is
 ``{"params": {"Dense_0": {"kernel", "bias"}, ...}}`` (kernel ``(in, out)``), which is what saved policies
 and the ONNX exporter read.
 
-``matmul_dtype`` selects the precision of the matrix products: ``"float32"``, or ``"bfloat16"`` inputs
-with float32 accumulation in all three products of a layer (forward, input gradient, weight gradient;
-weights, biases, activations between layers and the optimiser stay float32 — mixed precision as on
-TPUs, whose default matmul precision this is). On the 2-core development machine SAC's update runs
-≈ 1.6× faster with them (``benchmarks/profile_sac.py``), and ``benchmarks/study_agents.py`` measures
-that it learns as well (``benchmarks/README.md``).
+``matmul_dtype`` selects the precision of the matrix products: ``"float32"``; ``"bfloat16"``, bf16
+inputs with float32 accumulation in the forward and input-gradient products and a float32 weight
+gradient; or ``"bfloat16_all"``, the weight gradient in bf16 too. Weights, biases, activations between
+layers and the optimiser stay float32 (mixed precision as on TPUs, whose default matmul precision this
+is). ``benchmarks/study_agents.py`` measures that ``"bfloat16"`` learns as well as float32; on the 2-core
+development machine it makes SAC's update ≈ 1.4× faster and ``"bfloat16_all"`` another ≈ 1.1×
+(``benchmarks/README.md``). SAC learns as well with ``"bfloat16_all"`` (5 seeds: 98.5 % evaluation
+success, as with ``"bfloat16"``), DQN did not (76.5 % against 94.5 %, one seed at 20 %), so only SAC's
+default preset uses it.
 
 Random draws: each call of a ``jax.random`` sampler is a loop of its own in the compiled program,
 which XLA:CPU compiles in ≈ 0.35 s and runs at a fixed cost, so the agents draw what one step needs in
@@ -21,6 +24,7 @@ draws all its layers' weights at once.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -28,7 +32,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-MATMUL_DTYPES = {"float32": jnp.float32, "bfloat16": jnp.bfloat16}
+MATMUL_DTYPES = ("float32", "bfloat16", "bfloat16_all")
 
 
 def dense(x, kernel, bias, matmul_dtype: str = "float32"):
@@ -39,30 +43,31 @@ def dense(x, kernel, bias, matmul_dtype: str = "float32"):
     """
     if matmul_dtype == "float32" or x.ndim < 2:
         return x @ kernel + bias
-    return _dense_bf16(x, kernel, bias)
+    return _dense_bf16(x, kernel, bias, matmul_dtype == "bfloat16_all")
 
 
 def _mm(a, b, spec):
     return jnp.einsum(spec, a, b, preferred_element_type=jnp.float32)
 
 
-@jax.custom_vjp
-def _dense_bf16(x, kernel, bias):
+@functools.partial(jax.custom_vjp, nondiff_argnums=(3,))
+def _dense_bf16(x, kernel, bias, bf16_weight_grad: bool):
     return _mm(x.astype(jnp.bfloat16), kernel.astype(jnp.bfloat16), "...i,ij->...j") + bias
 
 
-def _dense_bf16_fwd(x, kernel, bias):
+def _dense_bf16_fwd(x, kernel, bias, bf16_weight_grad: bool):
     kb = kernel.astype(jnp.bfloat16)
     return _mm(x.astype(jnp.bfloat16), kb, "...i,ij->...j") + bias, (x, kb)
 
 
-def _dense_bf16_bwd(res, ct):
+def _dense_bf16_bwd(bf16_weight_grad: bool, res, ct):
     # The input gradient takes bf16 inputs too (XLA would otherwise promote the mixed f32·bf16 product
     # to f32 and lose the speed-up); the bias gradient is a float32 sum.
     x, kb = res
     dx = _mm(ct.astype(jnp.bfloat16), kb, "...j,ij->...i")
-    dw = _weight_grad_bf16(x.reshape(-1, x.shape[-1]), ct.reshape(-1, ct.shape[-1]))
-    return dx, dw, jnp.sum(ct.reshape(-1, ct.shape[-1]), axis=0)
+    xr, cr = x.reshape(-1, x.shape[-1]), ct.reshape(-1, ct.shape[-1])
+    dw = _weight_grad_bf16(xr, cr) if bf16_weight_grad else _mm(xr, cr, "ni,nj->ij")
+    return dx, dw, jnp.sum(cr, axis=0)
 
 
 _dense_bf16.defvjp(_dense_bf16_fwd, _dense_bf16_bwd)

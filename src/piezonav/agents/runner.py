@@ -22,6 +22,8 @@ then migrates between cores (and their L2 caches); measured on the 2-core machin
 train ≈ 30 % faster than two host devices in one process (``benchmarks/README.md``). So with
 ``workers > 1`` the runs are split into contiguous groups, each trained by its own spawned process
 pinned to one core; the parent merges their chunks, writes the single checkpoint and reports progress.
+When the runs do not split evenly (5 seeds on 2 cores) a run of a busier core moves to another core
+halfway, so every core trains the same share (:func:`_plan_jobs`).
 The checkpoint does not depend on the number of workers. A run's numbers do not depend on which runs it
 is batched with, up to float rounding of the batched kernels.
 
@@ -487,8 +489,10 @@ def _split(n: int, parts: int) -> list[range]:
 
 
 #: Fewest chunks left at which an uneven split of the runs over the workers moves a run halfway (see
-#: :func:`_train_in_workers`): each move starts two more worker processes (≈ 9 s of start-up and compile
-#: each on the 2-core machine), which the better balance repays only over several chunks.
+#: :func:`_plan_jobs`); only agents with one update per env step move runs. Each move starts two more
+#: worker processes (≈ 9 s of start-up and compile each on the 2-core machine), which the better balance
+#: repays for SAC (5 seeds × 200k, 10 chunks: 50.4 → 45.4 s per seed) but not for PPO, whose update comes
+#: once per 2,048-step rollout (8.5 → 8.9 s per seed; the moved half-run is ≈ 4 s of work).
 MIGRATE_MIN_CHUNKS = 6
 
 
@@ -505,7 +509,7 @@ class _Job:
 
 
 def _plan_jobs(n_runs: int, n_slots: int, windows_done: int, state_leaves, chunks_left: int,
-               max_chunks: int | None) -> list[_Job]:
+               max_chunks: int | None, steps_per_iteration: int = 1) -> list[_Job]:
     """The first job of each worker slot.
 
     With ``n_runs`` not a multiple of the slots, contiguous shares differ by one run and the slots with
@@ -520,7 +524,8 @@ def _plan_jobs(n_runs: int, n_slots: int, windows_done: int, state_leaves, chunk
     sizes = [len(r) for r in parts]
     heavy = [k for k, n in enumerate(sizes) if n > min(sizes)]
     light = [k for k, n in enumerate(sizes) if n == min(sizes)]
-    moves = dict(zip(heavy, light, strict=False)) if max_chunks is None and chunks_left >= MIGRATE_MIN_CHUNKS else {}
+    worth_it = max_chunks is None and chunks_left >= MIGRATE_MIN_CHUNKS and steps_per_iteration == 1
+    moves = dict(zip(heavy, light, strict=False)) if worth_it else {}
     return [_Job(runs, k, windows_done, None if state_leaves is None else [x[runs.start:runs.stop] for x in state_leaves],
                  (chunks_left + 1) // 2 if k in moves else max_chunks, moves.get(k))
             for k, runs in enumerate(parts)]
@@ -548,7 +553,8 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
     pp_def = jax.tree.structure(get_algorithm(result.algo).policy_params(template))
     first = _plan_jobs(n_runs, n_workers, result.windows_done,
                        None if host_state is None else [np.asarray(x) for x in jax.tree.leaves(host_state)],
-                       _chunks_left(sched, result.windows_done, result.snapshot_steps), max_chunks)
+                       _chunks_left(sched, result.windows_done, result.snapshot_steps), max_chunks,
+                       sched.steps_per_iteration)
     jobs: list[_Job] = []                                                  # index = job id
     messages: queue_mod.Queue = queue_mod.Queue()
     procs: dict[int, subprocess.Popen] = {}

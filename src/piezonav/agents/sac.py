@@ -48,7 +48,7 @@ class SACConfig:
     warmup_steps: int = 1_500         # uniformly random actions, no updates, until this many transitions
     max_grad_norm: float = 0.0        # 0 = no clipping
     max_n_step: int = 10              # transitions the n-step sampler reads (n_step ≤ max_n_step)
-    matmul_dtype: str = "float32"     # or "bfloat16" (mixed precision, see piezonav.agents.networks)
+    matmul_dtype: str = "float32"     # or "bfloat16", "bfloat16_all" (mixed precision, piezonav.agents.networks)
     # traced
     lr: float = 3e-4                  # actor and critic Adam
     gamma: float = 0.99
@@ -88,10 +88,11 @@ STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_gra
 #: navigation env by ``benchmarks/study_agents.py`` (5 seeds × 200k, table in ``benchmarks/README.md``):
 #: 5-step targets with α tuned towards the target entropy −|A| reach an IQM success of 100 % [95, 100]
 #: where the paper's one-step, fixed-α targets reach 0.8 % [0, 2.5]; bfloat16 products learn as well
-#: (99.2 % [95.8, 100]) and make a training step ≈ 1.3× faster (the update ≈ 1.4×).
+#: (99.2 % [95.8, 100]) and make a training step ≈ 1.3× faster (the update ≈ 1.4×); bf16 weight gradients
+#: too (``bfloat16_all``) another ≈ 1.1× at the same success (``benchmarks/bench_agents.py``, 5 seeds: 98.5 %).
 PRESETS = {
     "paper": {},
-    "default": {"n_step": 5, "autotune_alpha": True, "matmul_dtype": "bfloat16"},
+    "default": {"n_step": 5, "autotune_alpha": True, "matmul_dtype": "bfloat16_all"},
 }
 
 
