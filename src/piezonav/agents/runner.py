@@ -492,7 +492,7 @@ def _split(n: int, parts: int) -> list[range]:
 #: :func:`_plan_jobs`); only agents with one update per env step move runs. Each move starts two more
 #: worker processes (≈ 9 s of start-up and compile each on the 2-core machine), which the better balance
 #: repays for SAC (5 seeds × 200k, 10 chunks: 50.4 → 45.4 s per seed) but not for PPO, whose update comes
-#: once per 2,048-step rollout (8.5 → 8.9 s per seed; the moved half-run is ≈ 4 s of work).
+#: once per 2,048-step rollout (7.7 → 8.9 s per seed; the moved half-run is ≈ 4 s of work).
 MIGRATE_MIN_CHUNKS = 6
 
 
