@@ -150,8 +150,9 @@ ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.
 
 #: ``quick`` gives SAC and DQN the budget where their default presets have learned the main env
 #: (``benchmarks/learning_speed.py``, seeds 42/123: SAC 87.5 % mean evaluation success at 100k, 92.5 % at
-#: 120k; DQN, seeds 42/123/456/789: 53.7 % at 150k, 87.5 % at 200k with 55–95 % per seed between runs,
-#: 97.5 % at 225k, 98.7 % at 250k), PPO SAC's (it is far from learned even
+#: 120k; DQN, seeds 42/123/456/789, measured with bf16 weight gradients: 53.7 % at 150k, 87.5 % at 200k
+#: with 55–95 % per seed between runs, 97.5 % at 225k, 98.7 % at 250k; the final code's quick run: 90 % at
+#: 250k), PPO SAC's (it is far from learned even
 #: at 200k), and runs every cell of an algorithm at that budget, so each algorithm trains one compiled
 #: program (a batch- or buffer-size variant would compile its own).
 #: Its cells are cut to 10 SAC runs (5 per core) so that training fits in 6 minutes on 2 cores
