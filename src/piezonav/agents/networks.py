@@ -81,12 +81,13 @@ def _weight_grad_bf16(x, ct):
 
     XLA:CPU runs a bf16 product on its fast (XNNPACK) kernels only when the contraction is the left
     operand's last axis; here it is the batch, the first axis of both, and the product would fall back
-    to a generic float32 dot, ≈ 5× slower than the forward's (``benchmarks/README.md``, "Where SAC's time
-    goes"). So ``xᵀ`` is made first, as a product with the identity — exact in bf16, one nonzero term per
-    output, and itself in the fast form (a plain transpose is folded back into the product's dimension
-    numbers by XLA) — and the weight gradient becomes a fast product. The identity is broadcast to a
-    batched array so that under ``vmap`` each run gets its own product. Layers narrower than
-    :data:`BF16_WEIGHT_GRAD_MIN_WIDTH` (the output layers) keep the float32 product, which is faster there.
+    to a generic float32 dot, ≈ 6× slower than the forward's (``benchmarks/bench_matmul_forms.py``). So
+    ``xᵀ`` is made first, as a product with the identity — exact in bf16, one nonzero term per output, and
+    itself in the fast form (a plain transpose is folded back into the product's dimension numbers by
+    XLA) — and the weight gradient becomes a fast product. The identity is given the batch axes of ``x``
+    under ``vmap`` (measured faster than an unbatched one: 1,184 against 1,230 µs per 3-run SAC iteration).
+    Layers narrower than :data:`BF16_WEIGHT_GRAD_MIN_WIDTH` (the output layers) keep the float32 product,
+    which is faster there (1,184 against 1,233 µs).
     """
     n_in, n_out = x.shape[-1], ct.shape[-1]
     if min(n_in, n_out) < BF16_WEIGHT_GRAD_MIN_WIDTH:
