@@ -560,7 +560,7 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
     procs: dict[int, subprocess.Popen] = {}
     queued: dict[int, list[_Job]] = {k: [] for k in range(n_workers)}     # jobs waiting for their slot
     running: dict[int, int] = {}                                           # slot → job id
-    last_leaves: dict[int, tuple[int, list]] = {}                          # job id → (windows_done, leaves)
+    last_leaves: dict[int, tuple[int, list]] = {}      # job id → (windows_done, leaves), jobs that hand a run on
 
     def start(job: _Job) -> None:
         job_id = len(jobs)
@@ -604,7 +604,7 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
                 next_job(job.slot)
                 continue
             _, job_id, windows_done, leaves, logs, snap = msg
-            if leaves is not None:
+            if leaves is not None and jobs[job_id].move_to is not None:
                 last_leaves[job_id] = (windows_done, leaves)
             runs = jobs[job_id].runs
             pending.setdefault(windows_done, {})[runs.start] = (runs, leaves, logs, snap)
