@@ -85,6 +85,15 @@ def main(argv=None) -> int:
         "C  xᵀ·ct      (64,128)ᵀ·(64,128)": (_mm("...km,...kn->...mn"), (n, h), (n, h), (h, h), BF16, BF16),
         "weight gradient, float32 C (before)": (_mm("...km,...kn->...mn"), (n, h), (n, h), (h, h),
                                                 jnp.float32, jnp.float32),
+        "f32 A  x·W": (_mm("...mk,...kn->...mn"), (n, h), (h, h), (n, h), jnp.float32, jnp.float32),
+        "f32 B  ct·Wᵀ": (_mm("...mk,...nk->...mn"), (n, h), (h, h), (n, h), jnp.float32, jnp.float32),
+        "f32 barrier transpose then A": (
+            lambda x, ct: _mm("...in,...nj->...ij")(jax.lax.optimization_barrier(jnp.swapaxes(x, -1, -2)), ct),
+            (n, h), (n, h), (h, h), jnp.float32, jnp.float32),
+        "f32 identity transpose then A": (
+            lambda x, ct: _mm("...in,...nj->...ij")(_mm("...ik,...nk->...in")(
+                jnp.broadcast_to(jnp.eye(h, dtype=jnp.float32), x.shape[:-2] + (h, h)), x), ct),
+            (n, h), (n, h), (h, h), jnp.float32, jnp.float32),
         "weight gradient, bf16 identity transpose (now)": (
             lambda x, ct: jax.vmap(jax.vmap(_weight_grad_bf16))(x, ct), (n, h), (n, h), (h, h),
             jnp.float32, jnp.float32),

@@ -14,6 +14,7 @@ cells, ``Scale.quadrotor_steps``). Prints one row per snapshot; ``--json`` write
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 
@@ -29,10 +30,19 @@ from piezonav.nav.env import make_env  # noqa: E402
 from piezonav.util import atomic_write_json  # noqa: E402
 
 
+def parse_override(text: str) -> tuple[str, object]:
+    """``NAME=VALUE`` → (name, value), the value read as JSON where it is JSON (``1e-3``, ``true``)."""
+    name, _, value = text.partition("=")
+    try:
+        return name.strip(), json.loads(value)
+    except json.JSONDecodeError:
+        return name.strip(), value
+
+
 def learning_curve(algo: str, seeds: list[int], steps: int, every: int, episodes: int, preset: str,
-                   dynamics: str = "point-mass") -> dict:
+                   dynamics: str = "point-mass", overrides: dict | None = None) -> dict:
     env, params = make_env(dynamics, discrete=algo == "dqn", **ENERGY)
-    cfg = runner.make_config(algo, preset=preset)
+    cfg = runner.make_config(algo, overrides, preset=preset)
     curve_every = every if algo != "ppo" else 2_048 * max(1, round(every / 2_048))
     snaps = tuple(range(curve_every, steps, curve_every))
     t0 = time.perf_counter()
@@ -45,7 +55,8 @@ def learning_curve(algo: str, seeds: list[int], steps: int, every: int, episodes
         ev = runner.evaluate(algo, res.config, env, points[s], params, seeds, episodes=episodes)
         rows.append({"steps": int(s), "success_per_seed": np.mean(ev["success"], axis=1).tolist(),
                      "battery_used_pct": float(np.mean(ev["battery_used_pct"]))})
-    return {"algo": algo, "preset": preset, "dynamics": dynamics, "seeds": seeds, "train_s": train_s, "points": rows}
+    return {"algo": algo, "preset": preset, "overrides": dict(overrides or {}), "config": runner.config_to_dict(res.config),
+            "dynamics": dynamics, "seeds": seeds, "train_s": train_s, "points": rows}
 
 
 def main(argv=None) -> int:
@@ -57,14 +68,18 @@ def main(argv=None) -> int:
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--preset", default="default", choices=runner.PRESET_NAMES)
     ap.add_argument("--dynamics", default="point-mass", choices=("point-mass", "quadrotor"))
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
+                    help="override a preset field for every algorithm, e.g. --set lr=1e-3 (repeatable)")
     ap.add_argument("--json")
     args = ap.parse_args(argv)
+    overrides = dict(parse_override(o) for o in args.overrides)
     seeds = [int(s) for s in args.seeds.split(",")]
     out = []
     for algo in args.algos.split(","):
-        r = learning_curve(algo, seeds, args.steps, args.every, args.episodes, args.preset, args.dynamics)
+        r = learning_curve(algo, seeds, args.steps, args.every, args.episodes, args.preset, args.dynamics, overrides)
         out.append(r)
-        print(f"\n{algo.upper()} ({args.preset} preset, {args.dynamics}), seeds {seeds}, trained {r['train_s']:.0f} s "
+        print(f"\n{algo.upper()} ({args.preset} preset {overrides or ''}, {args.dynamics}), seeds {seeds}, "
+              f"trained {r['train_s']:.0f} s "
               f"(incl. compile and snapshot copies)")
         print(f"{'steps':>8} {'success per seed (%)':>24} {'mean':>6}")
         for p in r["points"]:

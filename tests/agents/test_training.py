@@ -33,6 +33,11 @@ def _leaves_equal(a, b) -> bool:
                for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True))
 
 
+def _max_abs_diff(a, b) -> float:
+    return max(float(np.max(np.abs(np.asarray(x) - np.asarray(y))))
+               for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True))
+
+
 @pytest.mark.parametrize("algo", ["sac", "ppo", "dqn"])
 def test_resume_gives_same_result_as_uninterrupted(tmp_path, algo):
     env = _env(algo)
@@ -80,8 +85,12 @@ def test_traced_settings_are_per_run_in_one_program():
     ab, aa, ba = actor([a, b]), actor([a, a]), actor([b, a])
     first = lambda tree, i: jax.tree.map(lambda x: x[i], tree)  # noqa: E731
     assert _leaves_equal(first(ab, 0), first(aa, 0))      # run 0 does not see run 1's settings
-    assert _leaves_equal(first(ab, 1), first(ba, 0))      # nor its own position in the batch
-    assert not _leaves_equal(first(ab, 0), first(ab, 1))  # and the settings do act
+    # Nor its own position in the batch, up to rounding: XLA:CPU may vectorise a lane differently from
+    # another (AVX2: 1e-7 after these 152 updates, AVX-512: bit-identical), while the settings move the
+    # weights by ~0.1; both bounds leave a factor of 100.
+    position = _max_abs_diff(first(ab, 1), first(ba, 0))
+    settings = _max_abs_diff(first(ab, 0), first(ab, 1))
+    assert position < 1e-4 < 1e-2 < settings
     with pytest.raises(ValueError, match="static field"):
         runner.train("sac", env, env.default_params(), [1, 2], 64, [a, runner.make_config("sac", {**TINY["sac"],
                                                                                       "batch_size": 4})], **KW)
@@ -143,6 +152,42 @@ def test_uneven_worker_split_moves_a_run_halfway_and_matches_one_process(algo, m
     assert _leaves_close(moved.state, alone.state)
     assert _leaves_close(moved.snapshots[256], alone.snapshots[256])
     assert _leaves_close(moved.curve_sums, alone.curve_sums)
+
+
+def test_an_idle_worker_takes_half_the_runs_of_a_slowed_one_and_results_do_not_change(monkeypatch):
+    """Work stealing: the worker on the first core is slowed after every chunk (as by another process);
+    the second finishes its one run, asks the first to stop at a chunk boundary and trains one of its two
+    runs from there. Every run ends where an in-process run ends, to float rounding."""
+    env, cfg = _env("ppo"), runner.make_config("ppo", TINY["ppo"])
+    seeds, kw = [3, 7, 9], dict(curve_every=32, checkpoint_every=32)
+    core0 = sorted(os.sched_getaffinity(0))[0]
+    monkeypatch.setenv("PIEZONAV_WORKER_CHUNK_DELAY", f"{core0}:0.4")
+    monkeypatch.setattr(runner, "STEAL_MIN_S", 0.5)
+    started = []
+    real_start = runner._start_worker
+    monkeypatch.setattr(runner, "_start_worker", lambda spec, *a: started.append(
+        (spec["seeds"], spec["windows_done"])) or real_start(spec, *a))
+    stolen = runner.train("ppo", env, env.default_params(), seeds, 384, cfg, workers=2, **kw)
+    first, later = started[:2], started[2:]
+    assert sorted(first) == [([3, 7], 0), ([9], 0)]
+    assert sorted(s for s, _ in later) == [[3], [7]] and len({w for _, w in later}) == 1   # split at one boundary
+    assert 0 < later[0][1] < 12
+    monkeypatch.delenv("PIEZONAV_WORKER_CHUNK_DELAY")
+    alone = runner.train("ppo", env, env.default_params(), seeds, 384, cfg, workers=1, **kw)
+    assert stolen.finished and stolen.steps_done == alone.steps_done == 384
+    assert _leaves_close(stolen.state, alone.state) and _leaves_close(stolen.curve_sums, alone.curve_sums)
+
+
+def test_the_victim_is_the_busiest_job_that_can_give_runs_away():
+    jobs = [runner._Job(range(0, 3), 0, 0, None, None), runner._Job(range(3, 5), 1, 0, None, None),
+            runner._Job(range(5, 6), 2, 0, None, None), runner._Job(range(6, 8), 3, 0, None, None, move_to=2)]
+    running = {0: 0, 1: 1, 2: 2, 3: 3}
+    pick = lambda left, idle=4, min_s=30.0: runner._pick_victim(jobs, running, idle, left, min_s)  # noqa: E731
+    assert pick({0: 100.0, 1: 200.0, 2: 900.0, 3: 900.0}) == 1        # 2: one run; 3: a move is planned already
+    assert pick({0: 100.0, 1: 20.0}) == 0 and pick({0: 29.0, 1: 20.0}) is None     # not worth a restart
+    assert pick({0: 100.0}, idle=0) is None and pick({}) is None          # not from itself; no estimate yet
+    running.pop(0)
+    assert pick({0: 100.0, 1: 50.0}) == 1                                 # only running jobs
 
 
 def _leaves_close(a, b) -> bool:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from piezonav.agents.runner import make_config
+from piezonav.experiments import stats
 from piezonav.experiments.matrix import (
     PAPER_SEEDS,
     SCALE,
@@ -187,3 +188,27 @@ def test_markdown_to_html_embeds_images(tmp_path):
     Image.new("RGB", (2, 2)).save(tmp_path / "a.png")
     html = markdown_to_html("# T\n\n![fig](a.png)\n\n| a | b |\n|---|---|\n| 1 | **2** |\n\n- x\n- y", tmp_path)
     assert "data:image/png;base64," in html and "<b>2</b>" in html and html.count("<li>") == 2
+
+
+def test_the_summary_ranks_agents_only_on_a_significant_test_and_marks_one_seed_cells(tmp_path, render_results):
+    from piezonav.experiments.report import best_agent_sentence
+    from piezonav.experiments.summary import ONE_SEED
+
+    md, sums, _ = render_results(_fake_results(tmp_path))
+    line = next(x for x in md.splitlines() if x.startswith("- Best agent"))
+    assert line == "- " + best_agent_sentence(sums)
+    # 2 seeds × 10 episodes at 0.8 / 0.6 / 0.4 success: never significant after Bonferroni with df = 2 here
+    groups = {a: [p["success_pct"] for p in sums[f"main/{a}"]["per_seed"]] for a in ("sac", "ppo", "dqn")}
+    verdict = stats.best_of({k.upper(): v for k, v in groups.items()})
+    assert ("no significant difference" in line) == (verdict["best"] is None)
+    # the quick matrix's side cells have one seed: their rows carry the mark, and their values no ± std
+    rob = md[md.index("## Robustness"):md.index("## Hyperparameter")]
+    assert rob.count(ONE_SEED) == len([c for c in sums if c.startswith("robustness/")])
+    sums["main/ppo"]["per_seed"] = sums["main/ppo"]["per_seed"][:1]
+    assert "fewer than two seeds" in best_agent_sentence(sums)
+    for a in ("sac", "dqn"):
+        sums[f"main/{a}"]["per_seed"] = [{"success_pct": 97.5}, {"success_pct": 100.0}, {"success_pct": 95.0}]
+    sums["main/ppo"]["per_seed"] = [{"success_pct": 10.0}, {"success_pct": 15.0}, {"success_pct": 5.0}]
+    assert "no significant difference" in best_agent_sentence(sums)        # SAC vs DQN: p ≫ α
+    sums["main/dqn"]["per_seed"] = [{"success_pct": 40.0}, {"success_pct": 45.0}, {"success_pct": 42.5}]
+    assert best_agent_sentence(sums).startswith("Best agent: SAC (97.5 % success; significantly above")

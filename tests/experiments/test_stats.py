@@ -100,3 +100,27 @@ def test_identical_constant_groups_have_no_t_statistic():
     # constant but different groups are not 'identical': the difference is certain (t = ±inf, p = 0)
     diff = stats.pairwise_tests({"A": [1.0, 1.0], "B": [0.0, 0.0]})[0]
     assert not diff["identical"] and diff["p"] == 0.0
+
+
+def test_bootstrap_mean_ci_brackets_the_mean_stays_in_range_and_needs_two_seeds():
+    v = [90.0, 100.0, 100.0, 95.0, 100.0]
+    mean, lo, hi = stats.bootstrap_mean_ci(v, clip=(0.0, 100.0))
+    assert mean == pytest.approx(np.mean(v)) and 90.0 <= lo <= mean <= hi <= 100.0
+    assert stats.bootstrap_mean_ci([10.0, 100.0], clip=(0.0, 100.0))[2] <= 100.0
+    # a symmetric ± std would leave the range; the resampled means never do
+    assert np.mean([10.0, 100.0]) + np.std([10.0, 100.0], ddof=1) > 100.0
+    assert stats.bootstrap_mean_ci([55.0]) is None
+
+
+def test_best_of_names_a_best_group_only_when_it_is_significantly_above_every_other():
+    clear = {"SAC": [95.0, 100.0, 97.5], "PPO": [15.0, 20.0, 17.5], "DQN": [40.0, 45.0, 42.5]}
+    b = stats.best_of(clear)
+    assert b["best"] == "SAC" and b["runner_up"] == "DQN" and b["test"]["significant"]
+    # issue 18's quick run: SAC 10 / 100 against DQN 97.5 / 97.5 — DQN has the higher mean, not significantly
+    noisy = {"SAC": [10.0, 100.0], "PPO": [15.0, 20.0], "DQN": [97.5, 97.5]}
+    b = stats.best_of(noisy)
+    assert b["top"] == "DQN" and b["best"] is None and b["runner_up"] == "SAC" and not b["test"]["significant"]
+    # significantly above one group but not the other: no best
+    assert stats.best_of({"SAC": [95.0, 100.0, 97.5], "PPO": [15.0, 20.0, 17.5], "DQN": [90.0, 99.0, 93.0]})["best"] is None
+    one = stats.best_of({"SAC": [100.0], "DQN": [50.0, 60.0]})
+    assert one["best"] is None and one["test"] is None and one["top"] == "SAC"

@@ -69,7 +69,8 @@ class DQNConfig:
               "integer in [1, 64]")
         check(isinstance(self.n_step, int) and 1 <= self.n_step <= self.max_n_step, "n_step", self.n_step,
               f"integer in [1, max_n_step = {self.max_n_step}]")
-        check(self.matmul_dtype in MATMUL_DTYPES, "matmul_dtype", self.matmul_dtype, ", ".join(MATMUL_DTYPES))
+        check(self.matmul_dtype in (*MATMUL_DTYPES, "auto"), "matmul_dtype", self.matmul_dtype,
+              ", ".join((*MATMUL_DTYPES, "auto")))
 
 
 Config = DQNConfig
@@ -82,8 +83,11 @@ STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_gra
 #: DQN does not help: 3.3 % one-step, 80.8 % five-step); bfloat16 products learn as well (94.2 % [86.7, 100]).
 PRESETS = {
     "paper": {},
-    "default": {"n_step": 10, "matmul_dtype": "bfloat16"},
+    "default": {"n_step": 10, "matmul_dtype": "auto"},
 }
+#: Precisions ``matmul_dtype = "auto"`` chooses from (:mod:`piezonav.agents.precision`): ``bfloat16``
+#: learns as well as float32 (study: 94.2 % IQM both); bf16 weight gradients did not (76.5 % against 94.5 %).
+AUTO_MATMUL_DTYPES = ("float32", "bfloat16")
 
 
 @pytree_dataclass

@@ -66,7 +66,8 @@ class PPOConfig:
         check((self.num_envs * self.num_steps) % self.num_minibatches == 0, "num_minibatches",
               self.num_minibatches, "a divisor of num_envs*num_steps")
         check(self.max_grad_norm >= 0, "max_grad_norm", self.max_grad_norm, ">= 0")
-        check(self.matmul_dtype in MATMUL_DTYPES, "matmul_dtype", self.matmul_dtype, ", ".join(MATMUL_DTYPES))
+        check(self.matmul_dtype in (*MATMUL_DTYPES, "auto"), "matmul_dtype", self.matmul_dtype,
+              ", ".join((*MATMUL_DTYPES, "auto")))
 
 
 Config = PPOConfig
@@ -80,6 +81,8 @@ PRESETS = {
     "paper": {},
     "default": {},
 }
+#: PPO was only ever measured in float32, so ``matmul_dtype = "auto"`` means float32.
+AUTO_MATMUL_DTYPES = ("float32",)
 
 
 @pytree_dataclass

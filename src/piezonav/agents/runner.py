@@ -54,6 +54,7 @@ import numpy as np
 
 from piezonav.agents import dqn, ppo, sac
 from piezonav.agents.common import EPISODE_STAT_KEYS, EPISODE_VECTOR_KEYS, config_from_dict, read_npz_record
+from piezonav.agents.precision import resolve_config
 from piezonav.util import (
     EVAL_SEED_OFFSET,
     across_seeds,
@@ -80,7 +81,8 @@ def make_config(algo: str, overrides: dict | None = None, preset: str = "default
     if preset not in PRESET_NAMES:
         raise ValueError(f"preset = {preset!r} is invalid; allowed: {', '.join(PRESET_NAMES)}")
     mod = get_algorithm(algo)
-    return config_from_dict(mod.Config, {**mod.PRESETS[preset], **dict(overrides or {})})
+    return resolve_config(config_from_dict(mod.Config, {**mod.PRESETS[preset], **dict(overrides or {})}),
+                          mod.AUTO_MATMUL_DTYPES)
 
 
 def config_to_dict(cfg) -> dict:
@@ -99,6 +101,7 @@ def per_run_configs(algo_mod, config, num_runs: int) -> list:
     must share one program."""
     default = config_from_dict(algo_mod.Config, algo_mod.PRESETS["default"]) if config is None else config
     cfgs = list(config) if isinstance(config, list | tuple) else [default] * num_runs
+    cfgs = [resolve_config(c, algo_mod.AUTO_MATMUL_DTYPES) for c in cfgs]
     if len(cfgs) != num_runs:
         raise ValueError(f"got {len(cfgs)} agent configs for {num_runs} seeds")
     first = static_config(algo_mod, cfgs[0])
@@ -401,8 +404,10 @@ def _merge_logs(result: TrainResult, logs: dict) -> None:
         k: np.concatenate([result.curve_sums[k], logs[k]], axis=1) for k in logs}
 
 
-def _train_in_process(result: TrainResult, env, params_b, max_chunks, after_chunk, group_size: int | None = None) -> None:
-    """Train ``result`` in this process, its runs sharded over the local devices.
+def _train_in_process(result: TrainResult, env, params_b, max_chunks, after_chunk, group_size: int | None = None,
+                      stop: Callable[[], bool] = lambda: False) -> None:
+    """Train ``result`` in this process, its runs sharded over the local devices, until it is finished,
+    ``max_chunks`` chunks are done or ``stop()`` says so after a chunk.
 
     ``group_size``: run the chunk program on groups of at most this many runs one after the other instead
     of on all runs at once (each group's networks, optimiser states and replay buffers then stay in the
@@ -416,7 +421,7 @@ def _train_in_process(result: TrainResult, env, params_b, max_chunks, after_chun
     places = [_run_placement(len(g)) for g in groups]
     params_dev = [pl(jax.tree.map(lambda x, g=g: x[g.start:g.stop], params_b)) for pl, g in zip(places, groups, strict=True)]
     t0, steps0, chunks = time.perf_counter(), result.steps_done, 0
-    while not result.finished and (max_chunks is None or chunks < max_chunks):
+    while not result.finished and (max_chunks is None or chunks < max_chunks) and not stop():
         n = _next_chunk_windows(sched, result.windows_done, result.snapshot_steps)
         states, logs = [], []
         for g, pl, pd in zip(groups, places, params_dev, strict=True):
@@ -496,6 +501,12 @@ def _split(n: int, parts: int) -> list[range]:
 MIGRATE_MIN_CHUNKS = 6
 
 
+#: An idle worker takes runs from a busy one only if the busy one's estimated remaining time (its seconds
+#: per chunk so far × chunks left) is at least this: a hand-over restarts two worker processes (≈ 9 s of
+#: start-up and compile each on the 2-core machine, see :data:`MIGRATE_MIN_CHUNKS`), so it must save more.
+STEAL_MIN_S = 30.0
+
+
 @dataclass
 class _Job:
     """One worker process's share: ``runs`` from ``windows_done``, for ``max_chunks`` chunks (None: to the end)."""
@@ -505,7 +516,24 @@ class _Job:
     windows_done: int
     state: list | None            # host leaves of these runs' state, None = fresh
     max_chunks: int | None
-    move_to: int | None = None    # after its last chunk its last run moves to this slot, the others stay
+    move_to: int | None = None    # after its last chunk its last ``n_move`` runs move to this slot, the others stay
+    n_move: int = 1
+
+
+def _pick_victim(jobs: list[_Job], running: dict[int, int], idle_slot: int, remaining_s: dict[int, float],
+                 min_s: float) -> int | None:
+    """The running job an idle slot should take runs from (:data:`STEAL_MIN_S`): the one with the most
+    estimated seconds left, among jobs that have at least two runs, run to the end, have no hand-over
+    planned already, and have at least ``min_s`` left; None if there is none."""
+    best, best_s = None, min_s
+    for slot, job_id in running.items():
+        job = jobs[job_id]
+        if slot == idle_slot or len(job.runs) < 2 or job.max_chunks is not None or job.move_to is not None:
+            continue
+        left = remaining_s.get(job_id)
+        if left is not None and left >= best_s:
+            best, best_s = job_id, left
+    return best
 
 
 def _plan_jobs(n_runs: int, n_slots: int, windows_done: int, state_leaves, chunks_left: int,
@@ -541,7 +569,11 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
     None)``, ``("done", job)`` or ``("error", job, kind, text)``. A chunk is merged here once the jobs'
     messages for it cover every run. An uneven split moves a run from a busier slot halfway
     (:func:`_plan_jobs`): that job stops there and two jobs go on from its state, the other runs in the
-    same slot and the moved run in a slot that has finished its own.
+    same slot and the moved run in a slot that has finished its own. And whenever a slot has nothing left
+    to do while another still trains two or more runs with at least :data:`STEAL_MIN_S` seconds to go (its
+    seconds per chunk so far × chunks left), the busy job is asked to stop at its next chunk boundary (a
+    ``stop`` line on its stdin) and half its runs go on in the idle slot (work stealing: a core slowed by
+    another process no longer holds up runs the other core could train).
     """
     try:
         cores = sorted(os.sched_getaffinity(0))
@@ -561,6 +593,8 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
     queued: dict[int, list[_Job]] = {k: [] for k in range(n_workers)}     # jobs waiting for their slot
     running: dict[int, int] = {}                                           # slot → job id
     last_leaves: dict[int, tuple[int, list]] = {}      # job id → (windows_done, leaves), jobs that hand a run on
+    first_chunk: dict[int, tuple[float, int]] = {}     # job id → (time of its first chunk, windows done then)
+    remaining_s: dict[int, float] = {}                 # job id → estimated seconds left
 
     def start(job: _Job) -> None:
         job_id = len(jobs)
@@ -579,6 +613,32 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
         if queued[slot]:
             start(queued[slot].pop(0))
 
+    def steal_for_idle_slots() -> None:
+        """Each idle slot asks the busiest stealable job to stop and hand it half its runs."""
+        for slot in range(n_workers):
+            if slot in running or queued[slot] or any(jobs[j].move_to == slot for j in running.values()):
+                continue
+            victim = _pick_victim(jobs, running, slot, remaining_s, STEAL_MIN_S)
+            if victim is None:
+                continue
+            jobs[victim].move_to, jobs[victim].n_move = slot, len(jobs[victim].runs) // 2
+            try:
+                procs[victim].stdin.write(b"stop\n")
+                procs[victim].stdin.flush()
+            except OSError:          # it has finished already: its "done" comes with nothing left to move
+                pass
+
+    def track(job_id: int, windows_done: int) -> None:
+        """A job's estimated seconds left: its time per chunk since its first chunk (compile excluded)."""
+        now = time.perf_counter()
+        if job_id not in first_chunk:
+            first_chunk[job_id] = (now, windows_done)
+            return
+        t_first, w_first = first_chunk[job_id]
+        done = _chunks_left(sched, w_first, result.snapshot_steps) - _chunks_left(sched, windows_done, result.snapshot_steps)
+        left = _chunks_left(sched, windows_done, result.snapshot_steps)
+        remaining_s[job_id] = (now - t_first) / max(done, 1) * left
+
     for job in first:
         start(job)
     t0, steps0 = time.perf_counter(), result.steps_done
@@ -594,16 +654,19 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
                                    f"(exit code {procs[msg[1]].wait()}); see its output above")
             if msg[0] == "done":
                 job = jobs[msg[1]]
-                if job.move_to is not None:             # the others go on here, the last run there
-                    w, leaves = last_leaves[msg[1]]
-                    n_stay = len(job.runs) - 1
+                remaining_s.pop(msg[1], None)
+                w, leaves = last_leaves.pop(msg[1], (sched.num_windows, None))
+                if job.move_to is not None and w < sched.num_windows:   # the others go on here, the last runs there
+                    n_stay = len(job.runs) - job.n_move
                     queued[job.slot].insert(0, _Job(job.runs[:n_stay], job.slot, w, [x[:n_stay] for x in leaves], None))
                     queued[job.move_to].append(_Job(job.runs[n_stay:], job.move_to, w, [x[n_stay:] for x in leaves], None))
                     if job.move_to not in running:
                         next_job(job.move_to)
                 next_job(job.slot)
+                steal_for_idle_slots()
                 continue
             _, job_id, windows_done, leaves, logs, snap = msg
+            track(job_id, windows_done)
             if leaves is not None and jobs[job_id].move_to is not None:
                 last_leaves[job_id] = (windows_done, leaves)
             runs = jobs[job_id].runs
@@ -621,11 +684,16 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
             _merge_logs(result, logs)
             result.windows_done = windows_done
             after_chunk(result, t0, steps0, logs)
+            steal_for_idle_slots()
     finally:
         for p in procs.values():
             if p.poll() is None and running:
                 p.kill()
             p.wait()
+            try:
+                p.stdin.close()
+            except OSError:
+                pass
 
 
 def _start_worker(spec: dict, core: int, part: int, messages: queue_mod.Queue) -> subprocess.Popen:
@@ -639,7 +707,7 @@ def _start_worker(spec: dict, core: int, part: int, messages: queue_mod.Queue) -
                             pass_fds=(w,), env=env_vars, stdout=2)   # fd 2: keep the parent's stdout clean (--json)
     os.close(w)
     proc.stdin.write(pickle.dumps(spec))
-    proc.stdin.close()
+    proc.stdin.flush()                        # stdin stays open: a "stop" line may follow (work stealing)
 
     def forward() -> None:
         with os.fdopen(r, "rb") as f:

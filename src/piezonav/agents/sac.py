@@ -77,7 +77,8 @@ class SACConfig:
               "integer in [1, 64]")
         check(isinstance(self.n_step, int) and 1 <= self.n_step <= self.max_n_step, "n_step", self.n_step,
               f"integer in [1, max_n_step = {self.max_n_step}]")
-        check(self.matmul_dtype in MATMUL_DTYPES, "matmul_dtype", self.matmul_dtype, ", ".join(MATMUL_DTYPES))
+        check(self.matmul_dtype in (*MATMUL_DTYPES, "auto"), "matmul_dtype", self.matmul_dtype,
+              ", ".join((*MATMUL_DTYPES, "auto")))
 
 
 Config = SACConfig
@@ -92,8 +93,11 @@ STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_gra
 #: too (``bfloat16_all``) another ≈ 1.1× at the same success (``benchmarks/bench_agents.py``, 5 seeds: 98.5 %).
 PRESETS = {
     "paper": {},
-    "default": {"n_step": 5, "autotune_alpha": True, "matmul_dtype": "bfloat16_all"},
+    "default": {"n_step": 5, "autotune_alpha": True, "matmul_dtype": "auto"},
 }
+#: Precisions ``matmul_dtype = "auto"`` chooses from (:mod:`piezonav.agents.precision`): all three learn as
+#: well as float32 (study: 5-step auto-α bfloat16 99.2 % IQM; ``bfloat16_all`` 98.5 % on 5 seeds).
+AUTO_MATMUL_DTYPES = ("float32", "bfloat16", "bfloat16_all")
 
 
 @pytree_dataclass

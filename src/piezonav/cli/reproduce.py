@@ -14,7 +14,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     enable_cpu_devices()  # before JAX starts: evaluation uses one host device per core
     from piezonav.cli.agents import _progress_printer
-    from piezonav.experiments.report import cell_table, write_report
+    from piezonav.experiments.report import best_agent, cell_table, summaries, write_report
     from piezonav.experiments.runner import load_results, reproduce
 
     if args.workers is not None and args.workers < 1:
@@ -29,7 +29,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     summary = {"report": str(path), "html": str(path.with_suffix(".html")), "scale": scale,
                "agent_preset": args.agent_preset, "dynamics": args.dynamics, "train_s": t1 - t0,
                "report_s": time.perf_counter() - t1,
-               "batches": timings, "cells": cell_table(load_results(args.out))}
+               "batches": timings}
+    results = load_results(args.out)
+    summary |= {"cells": cell_table(results), "best_agent": best_agent(summaries(results))}
     if args.json:
         print_json(summary)
     else:
@@ -52,7 +54,9 @@ def register(sub) -> None:
                     "write report.md and report.html. --json prints: report, html, scale, agent_preset, dynamics, train_s, "
                     "report_s, batches (per batch: status, seconds, …) and cells (per cell: algo, steps, per_seed "
                     "[{seed, episodes, success, battery_used_pct, episode_return}], mean {…}, std {…} (sample std "
-                    "across seeds), mean_at_paper_budget {…}; success is a rate 0–1, battery in %; with --dynamics "
+                    "across seeds), mean_at_paper_budget {…}; success is a rate 0–1, battery in %; best_agent (best: the "
+                    "main agent significantly above the others by Student's t with Bonferroni, or null; top, runner_up, "
+                    "means in %, test: the closest pair's t-test); with --dynamics "
                     "quadrotor also "
                     "the quadrotor-… cells and astar_quadrotor).")
     p.add_argument("--out", default="results", help="results directory (default results/); rerun to resume")

@@ -25,7 +25,15 @@ from piezonav.data import paper_values  # noqa: E402
 from piezonav.experiments import dynamics_report, stats  # noqa: E402
 from piezonav.experiments.audit import appendix_findings, section45_findings  # noqa: E402
 from piezonav.experiments.runner import load_results  # noqa: E402
-from piezonav.experiments.summary import astar_summary, cell_summary, curves, pm, sample_efficiency  # noqa: E402
+from piezonav.experiments.summary import (  # noqa: E402
+    ONE_SEED,
+    astar_summary,
+    cell_summary,
+    curves,
+    pm,
+    sample_efficiency,
+    seed_values,
+)
 from piezonav.harvest.audit import formula_findings, section2_findings  # noqa: E402
 from piezonav.harvest.report import compute as harvest_compute  # noqa: E402
 from piezonav.harvest.report import draw_figures as harvest_figures  # noqa: E402
@@ -57,6 +65,62 @@ def _band(ax, results, cell, key, label, scale=1.0):
     seed_band(ax, steps, v, label, scale=scale)
 
 
+def _ci(values: list[float], clip=(0.0, 100.0)) -> tuple[float, float, float]:
+    """(mean, low, high) of per-seed values: the bootstrap 95 % CI of the mean, clipped to ``clip``; for one
+    seed the value itself and no interval (NaN bounds; all NaN for no seed)."""
+    nan = float("nan")
+    if not values:
+        return nan, nan, nan
+    ci = stats.bootstrap_mean_ci(values, n_boot=1000, clip=clip)
+    return ci if ci is not None else (values[0], nan, nan)
+
+
+def _ci_bars(ax, labels: list[str], per_seed: list[list[float]], clip=(0.0, 100.0)) -> None:
+    """Bars of the seed means with bootstrap 95 % CIs (clipped to ``clip``); one-seed bars are hatched,
+    have no interval and carry the :data:`ONE_SEED` mark."""
+    cis = [_ci(v, clip) for v in per_seed]
+    means = np.array([c[0] for c in cis])
+    err = np.array([[c[0] - c[1] for c in cis], [c[2] - c[0] for c in cis]])
+    bars = ax.bar(labels, means, yerr=err, capsize=4)
+    for bar, v in zip(bars, per_seed, strict=True):
+        if len(v) == 1:
+            bar.set_hatch("//")
+            bar.set_alpha(0.5)
+            ax.text(bar.get_x() + bar.get_width() / 2, 2, ONE_SEED, rotation=90, ha="center", va="bottom", fontsize=7,
+                    bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1})
+    ax.set_ylim(0, 105)
+
+
+def _seeds_note(sums: dict, cells: list[str]) -> str:
+    """"N seeds per point", or the :data:`ONE_SEED` mark where a cell has a single seed."""
+    n = min((len(seed_values(sums.get(c, {}))) for c in cells), default=0)
+    return ONE_SEED if n == 1 else f"{n} seeds per point"
+
+
+def _place_labels(ax, points: list[tuple[float, float]], labels: list[str], fontsize: int = 8) -> None:
+    """Annotate ``points`` with ``labels`` so that no two labels overlap: each label takes the first of a
+    ring of offsets around its point whose box is clear of the labels already placed and of the markers."""
+    fig = ax.figure
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    offsets = [(6, 4), (6, -12), (-6, 4), (-6, -12), (6, 14), (-6, 14), (6, -22), (-6, -22), (16, -4), (-16, -4),
+               (6, 26), (-6, 26), (6, -34), (-6, -34)]
+    marks = [ax.transData.transform(p) for p in points]
+    placed = []
+    for (x, y), text in sorted(zip(points, labels, strict=True), key=lambda t: -t[0][1]):
+        for dx, dy in offsets:
+            ann = ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points", fontsize=fontsize,
+                              ha="left" if dx > 0 else "right", va="bottom")
+            box = ann.get_window_extent(renderer).expanded(1.05, 1.1)
+            if not any(box.overlaps(b) for b in placed) and not any(box.contains(*m) for m in marks):
+                placed.append(box)
+                break
+            ann.remove()
+        else:                                                        # nowhere clear: the first offset
+            ann = ax.annotate(text, (x, y), xytext=offsets[0], textcoords="offset points", fontsize=fontsize)
+            placed.append(ann.get_window_extent(renderer))
+
+
 def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dict[str, str]:
     fig_dir.mkdir(parents=True, exist_ok=True)
     out = {}
@@ -72,10 +136,8 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
     axes[0, 1].set(title="(b) success rate (%)", xlabel="steps")
     axes[1, 0].set(title="(c) battery used per episode (%)", xlabel="steps")
     names = [c.split("/")[1] for c in main] + ["astar"]
-    srs = [sums[c]["success_pct"] if "success_pct" in sums.get(c, {}) else (np.nan, 0) for c in main]
-    srs.append(sums["astar"].get("success_pct", (np.nan, 0)))
-    axes[1, 1].bar(names, [m for m, _ in srs], yerr=[s for _, s in srs], capsize=4)
-    axes[1, 1].set(title="(d) final evaluation success (%)")
+    _ci_bars(axes[1, 1], names, [seed_values(sums.get(c, {})) for c in main + ["astar"]])
+    axes[1, 1].set(title="(d) final evaluation success (%), bootstrap 95 % CI over seeds")
     for ax in axes.flat[:3]:
         ax.legend(fontsize=7)
     fig.tight_layout()
@@ -87,11 +149,10 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
         _band(axes[0], results, c, "success", c.split("/")[1], 100)
         _band(axes[1], results, c, "battery_used_pct", c.split("/")[1])
     abl = _cells(results, "ablation")
-    vals = [sums[c].get("success_pct", (np.nan, 0)) for c in abl]
-    axes[2].bar([c.split("/")[1] for c in abl], [m for m, _ in vals], yerr=[s for _, s in vals], capsize=4)
-    axes[0].set(title="(a) success (%)", xlabel="steps")
+    _ci_bars(axes[2], [c.split("/")[1] for c in abl], [seed_values(sums[c]) for c in abl])
+    axes[0].set(title=f"(a) success (%), {_seeds_note(sums, abl)}", xlabel="steps")
     axes[1].set(title="(b) battery used (%)", xlabel="steps")
-    axes[2].set(title="(c) final success (%)")
+    axes[2].set(title="(c) final success (%), 95 % CI")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig2_ablation.png")
@@ -100,18 +161,21 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
     _trajectories(axes[0], results)
     rob = _cells(results, "robustness")
-    vals = [sums[c].get("success_pct", (np.nan, 0)) for c in rob]
-    axes[1].bar([c.split("/")[1] for c in rob], [m for m, _ in vals], yerr=[s for _, s in vals], capsize=4)
-    axes[1].set(title="(b) robustness: SAC success (%)")
+    _ci_bars(axes[1], [c.split("/")[1] for c in rob], [seed_values(sums[c]) for c in rob])
+    axes[1].set(title="(b) robustness: SAC success (%), 95 % CI")
     axes[1].tick_params(axis="x", rotation=30)
-    comp = main + ["astar"]
-    sr = [sums[c].get("success_pct", (np.nan, 0)) for c in comp]
-    bat = [sums[c].get("battery_pct", (np.nan, 0)) for c in comp]
-    axes[2].errorbar([b[0] for b in bat], [s[0] for s in sr], xerr=[b[1] for b in bat], yerr=[s[1] for s in sr], fmt="o")
+    comp = [c for c in main + ["astar"] if seed_values(sums.get(c, {}))]
+    sr = [_ci(seed_values(sums[c])) for c in comp]
+    bat = [_ci(seed_values(sums[c], "battery_pct")) for c in comp]
     for c, b, s in zip(comp, bat, sr, strict=True):
-        axes[2].annotate(c.split("/")[-1], (b[0], s[0]), fontsize=8)
-    axes[2].set(title="(c) success vs battery, incl. A*+PID", xlabel="battery used (%)", ylabel="success (%)")
+        one = len(seed_values(sums[c])) == 1
+        axes[2].errorbar([b[0]], [s[0]], xerr=[[b[0] - b[1]], [b[2] - b[0]]], yerr=[[s[0] - s[1]], [s[2] - s[0]]],
+                         fmt="o", mfc="none" if one else None, color="C0", capsize=3)
+    axes[2].set(title="(c) success vs battery (95 % CI), incl. A*+PID", xlabel="battery used (%)", ylabel="success (%)",
+                ylim=(-5, 112))
     fig.tight_layout()
+    _place_labels(axes[2], [(b[0], s[0]) for b, s in zip(bat, sr, strict=True)],
+                  [c.split("/")[-1] + (f" ({ONE_SEED})" if len(seed_values(sums[c])) == 1 else "") for c in comp])
     save_figure(fig, fig_dir / "fig3_trajectories_robustness.png")
     out["fig3"] = "figures/fig3_trajectories_robustness.png"
 
@@ -138,7 +202,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
         ax.set(title=name, ylabel="success (%)", ylim=(-5, 105))
         ax.legend(fontsize=6)
     fig.suptitle(f"Hyperparameter sensitivity: trained budget (solid) and the paper's "
-                 f"{budget // 1000}k (dashed), side seeds", fontsize=9)
+                 f"{budget // 1000}k (dashed), {_seeds_note(sums, hyp)}", fontsize=9)
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig4_hyperparameters.png")
     out["fig4"] = "figures/fig4_hyperparameters.png"
@@ -158,8 +222,8 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
             axes[1].plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=f"C{k}", label=f"{ALGO_NAMES[algo]}")
             axes[1].plot([p[0] for p in pts], [p[2] for p in pts], "s--", color=f"C{k}", alpha=0.6,
                          label=f"{ALGO_NAMES[algo]} at {budget // 1000}k")
-    axes[1].set(title="obstacle density (dashed: paper budget)", xlabel="obstacles", ylabel="success (%)",
-                ylim=(-5, 105))
+    axes[1].set(title=f"obstacle density (dashed: paper budget), {_seeds_note(sums, _cells(results, 'density'))}",
+                xlabel="obstacles", ylabel="success (%)", ylim=(-5, 105))
     axes[1].legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig5_efficiency_density.png")
@@ -237,13 +301,7 @@ def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
         an = stats.anova(groups)
         f_txt = "undefined (all groups constant)" if not np.isfinite(an["f"]) else f"{an['f']:.2f} (p = {an['p']:.2g})"
         lines.append(f"- One-way ANOVA on per-seed success: F = {f_txt}; paper F = {pv['table12']['anova_f']}.")
-    best = max(("sac", "ppo", "dqn"), key=lambda a: sums[f"main/{a}"].get("success_pct", (-1, 0))[0])
-    astar = sums.get("astar", {}).get("success_pct")
-    if astar:
-        lead = sums[f"main/{best}"]["success_pct"][0] - astar[0]
-        lines.append(f"- Best agent: {ALGO_NAMES[best]} ({sums[f'main/{best}']['success_pct'][0]:.1f} % success), "
-                     f"{lead:+.1f} pp against A*+PID ({astar[0]:.1f} %); the paper ranks SAC first with "
-                     f"{pv['table13']['sac']['sr_pct'][0] - pv['table13']['astar_pid']['sr_pct'][0]:+.1f} pp over A*+PID.")
+    lines.append("- " + best_agent_sentence(sums))
     t10 = pv["table10"]
     eb, en = sums.get("harvest/energy_bonus", {}), sums.get("harvest/energy_no_bonus", {})
     if "climb_pct" in eb and "climb_pct" in en:
@@ -275,6 +333,34 @@ def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
                  + f"; agents: `{m['agent_preset']}` preset"
                  + ("; dynamics: point mass and quadrotor." if m.get("dynamics") == "quadrotor" else "; dynamics: point mass."))
     return lines
+
+
+def best_agent(sums: dict) -> dict:
+    """:func:`stats.best_of` on the main cells' per-seed success (keys ``SAC``/``PPO``/``DQN``), or an
+    empty dict while a main cell has no finished run."""
+    groups = {ALGO_NAMES[a]: seed_values(sums.get(f"main/{a}", {})) for a in ("sac", "ppo", "dqn")}
+    return stats.best_of(groups) if all(groups.values()) else {}
+
+
+def best_agent_sentence(sums: dict) -> str:
+    """The summary's ranking: a best agent only where the test on per-seed success says so."""
+    pv = paper_values()
+    b = best_agent(sums)
+    paper_lead = pv["table13"]["sac"]["sr_pct"][0] - pv["table13"]["astar_pid"]["sr_pct"][0]
+    paper = f"the paper ranks SAC first with {paper_lead:+.1f} pp over A*+PID."
+    if not b:
+        return "Best agent: — (a main cell has no finished run); " + paper
+    r = b["test"]
+    if r is None:
+        return (f"Best agent: none named — a main cell has fewer than two seeds, so no test is possible "
+                f"({ONE_SEED}); " + paper)
+    pair = f"{r['a']} vs {r['b']}: Student's t p = {r['p']:.2g}, Bonferroni α = {r['alpha_corrected']:.3g}"
+    if b["best"] is None:
+        return f"Best agent: no significant difference at this scale ({pair}); " + paper
+    astar = sums.get("astar", {}).get("success_pct")
+    lead = f", {b['means'][b['best']] - astar[0]:+.1f} pp against A*+PID ({astar[0]:.1f} %)" if astar else ""
+    return (f"Best agent: {b['best']} ({b['means'][b['best']]:.1f} % success; significantly above the others, "
+            f"closest {pair}){lead}; " + paper)
 
 
 SECTIONS = ("Summary", "Setting", "Table 11 — per-seed evaluation", "Table 12 — pairwise tests on per-seed success",
@@ -415,10 +501,11 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
             head.insert(3, f"SR % at {budget // 1000}k (paper's budget)")
         rows = []
         for c in _cells(results, exp):
-            row = [c.split("/", 1)[1], len(sums[c]["per_seed"]), f"{m['cells'][c]['steps']:,}", pm(sums[c].get("success_pct")),
-                   pm(sums[c].get("battery_pct")), pm(sums[c].get("reward"))]
+            n = len(sums[c]["per_seed"])
+            row = [c.split("/", 1)[1], ONE_SEED if n == 1 else n, f"{m['cells'][c]['steps']:,}",
+                   *(pm(sums[c].get(k), mark=False) for k in ("success_pct", "battery_pct", "reward"))]
             if side:
-                row.insert(3, pm(budget_sums[c].get("success_pct")))
+                row.insert(3, pm(budget_sums[c].get("success_pct"), mark=False))
             rows.append(row)
         md.append(md_table(head, rows))
         md.append("")
@@ -473,7 +560,9 @@ def _budget_gap(budget_sums: dict, sums: dict, cells: list[str]) -> str:
     if not pairs:
         return ""
     early, late = np.array(pairs).T
-    return (f" Across these cells, success is {np.mean(early):.1f} % on average at the paper's budget and "
+    one = any(len(sums[c].get("per_seed", [])) == 1 for c in cells)
+    return ((f" ({ONE_SEED} per cell: the averages below describe these runs, not the methods.)" if one else "")
+            + f" Across these cells, success is {np.mean(early):.1f} % on average at the paper's budget and "
             f"{np.mean(late):.1f} % at the end (range {np.min(early):.1f}–{np.max(early):.1f} % vs "
             f"{np.min(late):.1f}–{np.max(late):.1f} %).")
 

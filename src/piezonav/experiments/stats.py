@@ -93,6 +93,36 @@ def stratified_bootstrap_ci(scores, statistic=iqm, n_boot: int = 2000, confidenc
     return float(statistic(a)), float(lo), float(hi)
 
 
+def bootstrap_mean_ci(values, n_boot: int = 2000, confidence: float = 0.95, seed: int = 0,
+                      clip: tuple[float, float] | None = None) -> tuple[float, float, float] | None:
+    """(mean, low, high): percentile-bootstrap CI of the mean over seeds, clipped to ``clip`` (e.g. 0–100 %
+    for a success rate, which the resampled means cannot leave anyway but a symmetric ± std can); None for
+    fewer than two values (one seed has no spread to resample)."""
+    v = np.asarray(values, float)
+    if v.size < 2:
+        return None
+    mean, lo, hi = stratified_bootstrap_ci(v, statistic=np.mean, n_boot=n_boot, confidence=confidence, seed=seed)
+    if clip is not None:
+        mean, lo, hi = (float(np.clip(x, *clip)) for x in (mean, lo, hi))
+    return mean, lo, hi
+
+
+def best_of(groups: dict[str, np.ndarray], alpha: float = 0.05) -> dict:
+    """Which group is best, if the data say so: the group with the highest mean is named ``best`` only when
+    Student's t-test (Bonferroni over all pairs, as Table 12) finds it significantly above every other
+    group; else ``best`` is None. ``runner_up`` is the group closest to it, ``test`` that pair's row of
+    :func:`pairwise_tests`; with fewer than two runs in some group no test is possible (``test`` None)."""
+    means = {k: float(np.mean(v)) for k, v in groups.items()}
+    top = max(means, key=means.get)
+    if any(len(np.asarray(v)) < 2 for v in groups.values()):
+        return {"best": None, "top": top, "runner_up": None, "test": None, "means": means}
+    rows = [r for r in pairwise_tests(groups, alpha) if top in (r["a"], r["b"])]
+    above = [r for r in rows if r["significant"] and (r["delta"] > 0) == (r["a"] == top)]
+    closest = max(rows, key=lambda r: means[r["b"] if r["a"] == top else r["a"]])
+    return {"best": top if len(above) == len(rows) else None, "top": top,
+            "runner_up": closest["b"] if closest["a"] == top else closest["a"], "test": closest, "means": means}
+
+
 def probability_of_improvement(x, y) -> float:
     """P(X > Y) + ½P(X = Y) over all run pairs, averaged over tasks (the Mann-Whitney U statistic / nm)."""
     a, b = _as_runs(x), _as_runs(y)

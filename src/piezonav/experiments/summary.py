@@ -87,9 +87,22 @@ def sample_efficiency(results: dict, cell: str, threshold: float = 0.5) -> dict:
             "auc": float(np.nanmean(mean)), "final_success": float(mean[-1])}
 
 
-def pm(ms, digits: int = 1) -> str:
-    """``mean ± std`` of a (mean, std) pair; ``—`` for None, the mean alone when std is NaN (one seed)."""
+#: How a one-seed number is marked wherever it is shown: one seed at a reduced budget says nothing about
+#: the method (a different CPU's rounding moves such a run by tens of points, issue 18).
+ONE_SEED = "1 seed — not a result"
+
+
+def pm(ms, digits: int = 1, mark: bool = True) -> str:
+    """``mean ± std`` of a (mean, std) pair; ``—`` for None; one seed (std NaN): the value, marked
+    :data:`ONE_SEED` unless ``mark`` is False (a table whose seeds column carries the mark)."""
     if ms is None:
         return "—"
     m, s = ms
-    return f"{m:.{digits}f} ± {s:.{digits}f}" if np.isfinite(s) else f"{m:.{digits}f}"
+    if np.isfinite(s):
+        return f"{m:.{digits}f} ± {s:.{digits}f}"
+    return f"{m:.{digits}f} ({ONE_SEED})" if mark else f"{m:.{digits}f}"
+
+
+def seed_values(summary: dict, key: str = "success_pct") -> list[float]:
+    """The per-seed values of ``key`` in a cell summary (empty if the cell has none)."""
+    return [p[key] for p in summary.get("per_seed", []) if key in p]
