@@ -144,6 +144,18 @@ def bench_sb3(algo: str, n_steps: int) -> dict:
             "extrapolated_200k_s": est, "torch_threads": torch.get_num_threads()}
 
 
+def bench_sb3_per_core(algo: str, n_steps: int, procs: int) -> dict:
+    """SB3 as a user with ``procs`` cores would run seeds: one process per core, one torch thread each, all
+    at once; per-seed time = the slowest process's extrapolated 200k-step time ÷ ``procs``."""
+    import subprocess
+
+    cmd = [sys.executable, os.path.abspath(__file__), "--sb3-child", algo, str(n_steps)]
+    children = [subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True) for _ in range(procs)]
+    runs = [json.loads(c.communicate()[0].strip().splitlines()[-1]) for c in children]
+    slowest = max(r["extrapolated_200k_s"] for r in runs)
+    return {"procs": procs, "runs": runs, "per_seed_200k_s": slowest / procs}
+
+
 # ── the paper's NumPy agents (peer being measured: per-sample loops) ────────────────────────────
 
 class _NpMLP:
@@ -303,7 +315,16 @@ def main(argv=None) -> int:
     ap.add_argument("--preset", default="default", choices=runner.PRESET_NAMES, help="our agents' preset")
     ap.add_argument("--workers", type=int, default=None, help="our training processes (default: one per core)")
     ap.add_argument("--json", help="write all figures to this JSON file")
+    ap.add_argument("--sb3-per-core", action="store_true",
+                    help="also time SB3 as one single-threaded process per core, all at once")
+    ap.add_argument("--sb3-child", nargs=2, metavar=("ALGO", "STEPS"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.sb3_child:                      # one process of --sb3-per-core
+        import torch
+
+        torch.set_num_threads(1)
+        print(json.dumps(bench_sb3(args.sb3_child[0], int(args.sb3_child[1]))))
+        return 0
     algos = args.algos.split(",")
     seeds = [int(s) for s in args.seeds.split(",")]
     report = {"load_avg_start": os.getloadavg(), "cpu_count": os.cpu_count(), "ours": {}, "sb3": {},
@@ -321,6 +342,10 @@ def main(argv=None) -> int:
                       f"(extrapolated from {r['measured_steps']:,} steps)", file=sys.stderr, flush=True)
             except ImportError as exc:
                 report["sb3"][algo] = f"skipped: {exc}"
+            if args.sb3_per_core and isinstance(report["sb3"][algo], dict):
+                report["sb3"][algo]["per_core"] = r = bench_sb3_per_core(algo, args.sb3_steps, os.cpu_count() or 1)
+                print(f"sb3 {algo}, one process per core: {r['per_seed_200k_s']:.0f} s per seed per 200k",
+                      file=sys.stderr, flush=True)
         if args.numpy_updates:
             report["numpy_paper"][algo] = r = bench_numpy_paper(algo, args.numpy_updates)
             print(f"paper-numpy {algo}: {r['per_update_ms']:.1f} ms/update -> ~{r['extrapolated_200k_s']:.0f} s "

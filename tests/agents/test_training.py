@@ -188,6 +188,11 @@ def test_the_victim_is_the_busiest_job_that_can_give_runs_away():
     assert pick({0: 100.0}, idle=0) is None and pick({}) is None          # not from itself; no estimate yet
     running.pop(0)
     assert pick({0: 100.0, 1: 50.0}) == 1                                 # only running jobs
+    # the idle slot takes as many runs as makes both finish together
+    assert runner._runs_to_move(4, None, None) == 2 and runner._runs_to_move(3, None, 1.0) == 1
+    assert runner._runs_to_move(3, 2.0, 1.0) == 2          # busy slot half as fast: it keeps one run
+    assert runner._runs_to_move(4, 1.0, 1.0) == 2 and runner._runs_to_move(2, 1.0, 9.0) == 1
+    assert runner._runs_to_move(6, 1.0, 5.0) == 1          # the idle slot is 5× slower: it takes one
 
 
 def _leaves_close(a, b) -> bool:

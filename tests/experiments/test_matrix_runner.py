@@ -45,7 +45,8 @@ def test_shared_configurations_share_runs(full):
     assert set(cells["harvest/energy_no_bonus"].run_keys()) == main
     assert set(cells["robustness/clean"].run_keys()) < main
     # an override equal to the default is the same run as no override
-    assert set(cells["density/sac/8"].run_keys()) == set(cells["hyperparameters/sac/lr=0.0003"].run_keys())
+    default_lr = make_config("sac").lr
+    assert set(cells["density/sac/8"].run_keys()) == set(cells[f"hyperparameters/sac/lr={default_lr:g}"].run_keys())
     assert set(cells["density/sac/8"].run_keys()) < main
     assert set(cells["harvest/energy_bonus"].run_keys()) == set(cells["main/sac_harvest"].run_keys())
 
@@ -73,7 +74,8 @@ def test_cells_use_the_default_preset_unless_asked(full):
         assert cells[f"main/{algo}"].config_dict() == config_to_dict(make_config(algo))
     paper = {c.name: c for c in experiment_matrix("full", agent_preset="paper")}
     assert paper["main/sac"].config_dict()["n_step"] == 1 and paper["main/dqn"].config_dict()["n_step"] == 1
-    assert cells["hyperparameters/sac/lr=0.001"].config_dict()["lr"] == 1e-3
+    for lr in (1e-4, 3e-4, 1e-3):       # each point of the sweep trains its own rate, the preset's one included
+        assert cells[f"hyperparameters/sac/lr={lr:g}"].config_dict()["lr"] == lr
 
 
 def test_quick_matrix_is_smaller_with_the_same_experiments_and_says_what_it_cuts(full):

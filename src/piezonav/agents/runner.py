@@ -520,6 +520,17 @@ class _Job:
     n_move: int = 1
 
 
+def _runs_to_move(n_runs: int, victim_run_s: float | None, thief_run_s: float | None) -> int:
+    """How many of a busy job's ``n_runs`` runs an idle slot takes so that both finish together: with
+    seconds per chunk and run ``a_v`` on the busy slot and ``a_t`` on the idle one, the busy slot keeps
+    k = n·a_t / (a_v + a_t) (half without both rates), at least one run on each side."""
+    if not victim_run_s or not thief_run_s:
+        keep = n_runs - n_runs // 2
+    else:
+        keep = round(n_runs * thief_run_s / (victim_run_s + thief_run_s))
+    return n_runs - min(max(keep, 1), n_runs - 1)
+
+
 def _pick_victim(jobs: list[_Job], running: dict[int, int], idle_slot: int, remaining_s: dict[int, float],
                  min_s: float) -> int | None:
     """The running job an idle slot should take runs from (:data:`STEAL_MIN_S`): the one with the most
@@ -595,6 +606,7 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
     last_leaves: dict[int, tuple[int, list]] = {}      # job id → (windows_done, leaves), jobs that hand a run on
     first_chunk: dict[int, tuple[float, int]] = {}     # job id → (time of its first chunk, windows done then)
     remaining_s: dict[int, float] = {}                 # job id → estimated seconds left
+    run_chunk_s: dict[int, float] = {}                 # slot → seconds per chunk and run, its latest job
 
     def start(job: _Job) -> None:
         job_id = len(jobs)
@@ -621,7 +633,8 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
             victim = _pick_victim(jobs, running, slot, remaining_s, STEAL_MIN_S)
             if victim is None:
                 continue
-            jobs[victim].move_to, jobs[victim].n_move = slot, len(jobs[victim].runs) // 2
+            jobs[victim].move_to, jobs[victim].n_move = slot, _runs_to_move(
+                len(jobs[victim].runs), run_chunk_s.get(jobs[victim].slot), run_chunk_s.get(slot))
             try:
                 procs[victim].stdin.write(b"stop\n")
                 procs[victim].stdin.flush()
@@ -637,7 +650,9 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
         t_first, w_first = first_chunk[job_id]
         done = _chunks_left(sched, w_first, result.snapshot_steps) - _chunks_left(sched, windows_done, result.snapshot_steps)
         left = _chunks_left(sched, windows_done, result.snapshot_steps)
-        remaining_s[job_id] = (now - t_first) / max(done, 1) * left
+        per_chunk = (now - t_first) / max(done, 1)
+        remaining_s[job_id] = per_chunk * left
+        run_chunk_s[jobs[job_id].slot] = per_chunk / len(jobs[job_id].runs)
 
     for job in first:
         start(job)

@@ -86,14 +86,16 @@ STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_gra
                  "matmul_dtype")
 
 #: Named configurations. ``paper``: Table 9 exactly. ``default``: the best configuration measured on the
-#: navigation env by ``benchmarks/study_agents.py`` (5 seeds × 200k, table in ``benchmarks/README.md``):
-#: 5-step targets with α tuned towards the target entropy −|A| reach an IQM success of 100 % [95, 100]
-#: where the paper's one-step, fixed-α targets reach 0.8 % [0, 2.5]; bfloat16 products learn as well
-#: (99.2 % [95.8, 100]) and make a training step ≈ 1.3× faster (the update ≈ 1.4×); bf16 weight gradients
-#: too (``bfloat16_all``) another ≈ 1.1× at the same success (``benchmarks/bench_agents.py``, 5 seeds: 98.5 %).
+#: navigation env. ``benchmarks/study_agents.py`` (5 seeds × 200k, table in ``benchmarks/README.md``): n-step
+#: targets with α tuned towards the target entropy −|A| learn (5-step: IQM success 100 % [95, 100]) where the
+#: paper's one-step, fixed-α targets do not (0.8 % [0, 2.5]). ``benchmarks/learning_speed.py`` (5 seeds,
+#: every 10k steps, issue 18): with lr 1e-3 and 10-step targets every seed stays above 80 % success from
+#: 60k steps on (from 40–60k), against 130k for the former 5-step / lr 3e-4 default and 90k for 5-step /
+#: lr 1e-3 — the quick reproduction's budget falls from 180k to 80k; at 200k it holds (``benchmarks/README.md``,
+#: "Agents"). ``matmul_dtype = "auto"``: the fastest precision on this CPU (:mod:`piezonav.agents.precision`).
 PRESETS = {
     "paper": {},
-    "default": {"n_step": 5, "autotune_alpha": True, "matmul_dtype": "auto"},
+    "default": {"n_step": 10, "lr": 1e-3, "autotune_alpha": True, "matmul_dtype": "auto"},
 }
 #: Precisions ``matmul_dtype = "auto"`` chooses from (:mod:`piezonav.agents.precision`): all three learn as
 #: well as float32 (study: 5-step auto-α bfloat16 99.2 % IQM; ``bfloat16_all`` 98.5 % on 5 seeds).

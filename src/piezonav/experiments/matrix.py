@@ -142,20 +142,21 @@ class Scale:
     ablation_modes: tuple[str, ...] = ("full", "no_energy", "no_bat_scale", "standard")   # Figure 2
     reduced: tuple[str, ...] = ()        # what this scale cuts compared to the paper (for the report)
     quadrotor_steps: dict[str, int] | None = None   # per algorithm, the quadrotor cells (None: main_steps)
+    standard_seeds: tuple[int, ...] | None = None   # Table 10's standard-reward row (None: seeds)
 
 
 #: Robustness conditions (Figure 3b): label → (sensor noise std, wind std m/s²).
 ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.0), "wind_0.5": (0.0, 0.5),
               "noise_5_wind_0.3": (0.05, 0.3)}
 
-#: ``quick`` gives SAC and DQN the budget where their default presets have learned the main env
-#: (``benchmarks/learning_speed.py``, seeds 42/123: SAC 87.5 % mean evaluation success at 100k, 92.5 % at
-#: 120k; DQN, seeds 42/123/456/789, measured with bf16 weight gradients: 53.7 % at 150k, 87.5 % at 200k
-#: with 55–95 % per seed between runs, 97.5 % at 225k, 98.7 % at 250k; the final code's quick run: 90 % at
-#: 250k), PPO SAC's (it is far from learned even
-#: at 200k), and runs every cell of an algorithm at that budget, so each algorithm trains one compiled
-#: program (a batch- or buffer-size variant would compile its own).
-#: Its cells are cut to 10 SAC runs (5 per core) so that training fits in 6 minutes on 2 cores
+#: ``quick`` gives SAC and DQN the budget where every seed of a 5-seed learning-speed study has settled
+#: above 80 % success by 75 % of it (issue 18's rule, ``benchmarks/learning_speed.py --seeds
+#: 42,123,456,789,1011``, AVX2 EPYC, float32 products, 2026-12-17): SAC (lr 1e-3, 10-step) settles at
+#: 40–60k → 80k; DQN (10-step) at 150–225k → 300k; PPO gets SAC's budget (it has not learned by 200k).
+#: Every cell of an algorithm trains at that budget, so each algorithm is one compiled program. SAC's cells
+#: are cut to the main comparison and the harvest bonus (2 seeds each) and one standard-reward seed (the
+#: ablation and Table 10's standard row); the other side cells share those runs. That keeps training within
+#: 6 minutes on an AVX2 2-core machine, where a SAC step costs ≈ 1 ms per run and core
 #: (``benchmarks/bench_reproduce.py --scale quick``). Its quadrotor cells (``--dynamics quadrotor``) train
 #: 200k steps: SAC on the quadrotor takes off between 160k and 200k (``benchmarks/learning_speed.py
 #: --dynamics quadrotor``: 40 % mean success at 160k, 90 % at 200k; a quick run at 110k had 5 %).
@@ -163,18 +164,18 @@ SCALE = {
     "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
                   PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,
                   50_000, 5_000),
-    "quick": Scale({"sac": 110_000, "ppo": 110_000, "dqn": 250_000}, {"sac": 110_000, "ppo": 110_000, "dqn": 250_000},
-                   PAPER_SEEDS[:2], PAPER_SEEDS[:1], ("clean", "noise_5_wind_0.3"), PAPER_SEEDS[:1],
-                   (3e-4, 1e-3), (64,), (40_000,), (8, 16), 20, 50_000, 5_000, side_algos=("sac",),
-                   ablation_modes=("full", "no_energy", "standard"),
-                   reduced=("110k training steps per run for SAC and PPO, 250k for DQN (paper: 200k; its "
+    "quick": Scale({"sac": 80_000, "ppo": 80_000, "dqn": 300_000}, {"sac": 80_000, "ppo": 80_000, "dqn": 300_000},
+                   PAPER_SEEDS[:2], PAPER_SEEDS[:1], ("clean",), PAPER_SEEDS[:1],
+                   (1e-3,), (64,), (40_000,), (8,), 20, 50_000, 5_000, side_algos=("sac",),
+                   ablation_modes=("full", "standard"), standard_seeds=PAPER_SEEDS[:1],
+                   reduced=("80k training steps per run for SAC and PPO, 300k for DQN (paper: 200k; its "
                             "Figures 4–5: 50k, evaluated here from the 50k snapshot)",
-                            "2 seeds in the main comparison and Table 10 (paper: 5), 1 seed in the ablation, "
-                            "robustness, hyperparameter and density cells (paper: 5 / 3)",
-                            "3 of the 4 reward modes in the ablation (no `no_bat_scale`), 2 of the 5 robustness "
-                            "conditions (clean, noise 5 % + wind 0.3)",
-                            "Figures 4–5 sweep SAC only, over the learning rate (3e-4, 1e-3; batch and buffer size "
-                            "at their defaults) and 8 / 16 obstacles; PPO and DQN appear at their default values",
+                            "2 seeds in the main comparison and the harvest-bonus rows (paper: 5), 1 seed in the "
+                            "ablation and Table 10's standard row (paper: 5)",
+                            "2 of the 4 reward modes in the ablation (full, standard), the clean condition only in "
+                            "the robustness experiment (paper: 5 conditions)",
+                            "Figures 4–5 at the default values only (learning rate, batch and buffer size, 8 "
+                            "obstacles): no sweep",
                             "20 evaluation episodes per seed (paper: 40)"),
                    quadrotor_steps=same_steps(200_000)),
 }
@@ -212,7 +213,8 @@ def experiment_matrix(scale: str = "full", agent_preset: str = "default", dynami
     for mode in s.ablation_modes:
         cells.append(cell("ablation", mode, "sac", s.ablation_seeds, sac_steps, {"reward_mode": mode, "harvest_bonus": 0.0}))
     # Harvest-aware comparison (Table 10).
-    cells.append(cell("harvest", "standard", "sac", s.seeds, sac_steps, {"reward_mode": "standard", "harvest_bonus": 0.0}))
+    cells.append(cell("harvest", "standard", "sac", s.standard_seeds or s.seeds, sac_steps,
+                      {"reward_mode": "standard", "harvest_bonus": 0.0}))
     cells.append(cell("harvest", "energy_no_bonus", "sac", s.seeds, sac_steps, ENERGY))
     cells.append(cell("harvest", "energy_bonus", "sac", s.seeds, sac_steps, {"reward_mode": "full", "harvest_bonus": 1.0}))
     # Robustness (Figure 3b), SAC, side seeds.
@@ -226,14 +228,14 @@ def experiment_matrix(scale: str = "full", agent_preset: str = "default", dynami
         cells.append(cell("robustness", label, "sac", s.side_seeds, sac_steps, env))
     # Hyperparameter sensitivity (Figure 4): side seeds and steps; the algorithms outside ``side_algos``
     # only at their default values.
-    defaults = {"lr": 3e-4, "batch_size": 64, "buffer_size": 40_000}
     for algo in ALGOS:
+        preset_config = agent_config(algo, {}, agent_preset)
         for name, values in (("lr", s.learning_rates), ("batch_size", s.batch_sizes), ("buffer_size", s.buffer_sizes)):
             for v in values:
-                if v != defaults[name] and algo not in s.side_algos:
-                    continue
-                agent = {} if v == defaults[name] else _agent_override(algo, name, v)
+                agent = _agent_override(algo, name, v)
                 if agent is None:
+                    continue
+                if agent_config(algo, agent, agent_preset) != preset_config and algo not in s.side_algos:
                     continue
                 cells.append(cell("hyperparameters", f"{algo}/{name}={v:g}", algo, s.side_seeds, s.side_steps[algo],
                                   ENERGY, agent))
