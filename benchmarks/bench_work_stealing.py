@@ -57,6 +57,7 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=4)
     ap.add_argument("--steps", type=int, default=20_000)
     ap.add_argument("--chunk", type=int, default=2_000)
+    ap.add_argument("--no-stealing-first", action="store_true", help="time the run without stealing first")
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     cores = sorted(os.sched_getaffinity(0))
@@ -67,7 +68,8 @@ def main(argv=None) -> int:
     busy = subprocess.Popen([sys.executable, "-c", SPIN, str(cores[0])])
     try:
         out = {"cpu": os.uname().machine, "runs": args.runs, "steps": args.steps, "chunk": args.chunk}
-        for name, min_s in (("stealing", runner.STEAL_MIN_S), ("no stealing", float("inf"))):
+        modes = [("stealing", runner.STEAL_MIN_S), ("no stealing", float("inf"))]
+        for name, min_s in modes[::-1] if args.no_stealing_first else modes:
             out[name] = train_once(seeds, args.steps, args.chunk, min_s)
             print(f"{name:12s} {out[name]['wall_s']:7.1f} s   jobs: "
                   + "; ".join(f"{j['seeds']} from {j['from_step']:,} at {j['t_s']} s" for j in out[name]["jobs"]))

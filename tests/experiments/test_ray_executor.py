@@ -16,7 +16,7 @@ ray = pytest.importorskip("ray")
 def test_ray_executor_fills_the_results_directory(tmp_path, monkeypatch):
     steps = matrix.same_steps(2_048)
     tiny = dataclasses.replace(matrix.SCALE["quick"], main_steps=steps, side_steps=steps, seeds=(42,),
-                               side_seeds=(42,), ablation_seeds=(42,), robustness=("clean",), learning_rates=(3e-4,),
+                               side_seeds=(42,), ablation_seeds=(42,), robustness=("clean",), learning_rates=(1e-3,),
                                batch_sizes=(64,), buffer_sizes=(40_000,), obstacle_counts=(8,), eval_episodes=2,
                                paper_budget_steps=1_024, curve_every=1_024)
     monkeypatch.setitem(matrix.SCALE, "quick", tiny)

@@ -16,7 +16,7 @@ from piezonav.experiments.runner import reproduce
 def test_tiny_reproduce_resumes_and_skips(tmp_path, monkeypatch):
     steps = matrix.same_steps(4_096)
     tiny = dataclasses.replace(matrix.SCALE["quick"], main_steps=steps, side_steps=steps, quadrotor_steps=steps, seeds=(42,),
-                               side_seeds=(42,), ablation_seeds=(42,), robustness=("clean",), learning_rates=(3e-4,),
+                               side_seeds=(42,), ablation_seeds=(42,), robustness=("clean",), learning_rates=(1e-3,),
                                batch_sizes=(64,), buffer_sizes=(40_000,), obstacle_counts=(8,), eval_episodes=2,
                                paper_budget_steps=2_048, curve_every=1_024)
     monkeypatch.setitem(matrix.SCALE, "quick", tiny)

@@ -10,11 +10,12 @@ and the ONNX exporter read.
 inputs with float32 accumulation in the forward and input-gradient products and a float32 weight
 gradient; or ``"bfloat16_all"``, the weight gradient in bf16 too. Weights, biases, activations between
 layers and the optimiser stay float32 (mixed precision as on TPUs, whose default matmul precision this
-is). ``benchmarks/study_agents.py`` measures that ``"bfloat16"`` learns as well as float32; on the 2-core
-development machine it makes SAC's update ≈ 1.4× faster and ``"bfloat16_all"`` another ≈ 1.1×
-(``benchmarks/README.md``). SAC learns as well with ``"bfloat16_all"`` (5 seeds: 98.5 % evaluation
-success, as with ``"bfloat16"``), DQN did not (76.5 % against 94.5 %, one seed at 20 %), so only SAC's
-default preset uses it.
+is). ``benchmarks/study_agents.py`` measures that ``"bfloat16"`` learns as well as float32; on the AVX-512
+development machine it made SAC's update ≈ 1.4× faster and ``"bfloat16_all"`` another ≈ 1.1×, on an AVX2
+CPU (no native bf16 products) they are 1.5× and 1.9× *slower* (``benchmarks/README.md``), so the presets ask
+for ``"auto"`` (:mod:`piezonav.agents.precision`). SAC learns as well with ``"bfloat16_all"`` (5 seeds:
+98.5 % evaluation success, as with ``"bfloat16"``), DQN did not (76.5 % against 94.5 %, one seed at 20 %), so
+``"auto"`` never gives it to DQN.
 
 Random draws: each call of a ``jax.random`` sampler is a loop of its own in the compiled program,
 which XLA:CPU compiles in ≈ 0.35 s and runs at a fixed cost, so the agents draw what one step needs in

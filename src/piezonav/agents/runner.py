@@ -503,8 +503,10 @@ MIGRATE_MIN_CHUNKS = 6
 
 #: An idle worker takes runs from a busy one only if the busy one's estimated remaining time (its seconds
 #: per chunk so far × chunks left) is at least this: a hand-over restarts two worker processes (≈ 9 s of
-#: start-up and compile each on the 2-core machine, see :data:`MIGRATE_MIN_CHUNKS`), so it must save more.
-STEAL_MIN_S = 30.0
+#: start-up and compile each on an idle core, twice that on the slowed one). ``benchmarks/bench_work_stealing.py``
+#: (4 SAC runs × 20k, one core shared with a spin loop, AVX2 EPYC) found no gain when ≈ 2 minutes were left
+#: (0.79× and 0.98× in the two orders), so only longer remainders are split.
+STEAL_MIN_S = 120.0
 
 
 @dataclass

@@ -143,6 +143,7 @@ class Scale:
     reduced: tuple[str, ...] = ()        # what this scale cuts compared to the paper (for the report)
     quadrotor_steps: dict[str, int] | None = None   # per algorithm, the quadrotor cells (None: main_steps)
     standard_seeds: tuple[int, ...] | None = None   # Table 10's standard-reward row (None: seeds)
+    checkpoint_every: int = 20_000       # env steps per chunk: a checkpoint, and where runs may move between cores
 
 
 #: Robustness conditions (Figure 3b): label → (sensor noise std, wind std m/s²).
@@ -155,11 +156,13 @@ ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.
 #: 40–60k → 80k; DQN (10-step) at 150–225k → 300k; PPO gets SAC's budget (it has not learned by 200k).
 #: Every cell of an algorithm trains at that budget, so each algorithm is one compiled program. SAC's cells
 #: are cut to the main comparison and the harvest bonus (2 seeds each) and one standard-reward seed (the
-#: ablation and Table 10's standard row); the other side cells share those runs. That keeps training within
-#: 6 minutes on an AVX2 2-core machine, where a SAC step costs ≈ 1 ms per run and core
-#: (``benchmarks/bench_reproduce.py --scale quick``). Its quadrotor cells (``--dynamics quadrotor``) train
-#: 200k steps: SAC on the quadrotor takes off between 160k and 200k (``benchmarks/learning_speed.py
-#: --dynamics quadrotor``: 40 % mean success at 160k, 90 % at 200k; a quick run at 110k had 5 %).
+#: ablation and Table 10's standard row); the other side cells share those runs. Chunks of 10k steps let
+#: the runs of an uneven split move between the cores. Training took 569 s on an AVX2 2-core machine
+#: (SAC 331 s, DQN 176 s; 20k-step chunks then), where a SAC step costs ≈ 1 ms per run and core: issue 18's
+#: 6 minutes are not met there (``benchmarks/bench_reproduce.py --scale quick``). Its quadrotor cells
+#: (``--dynamics quadrotor``) train 200k steps: SAC on the quadrotor takes off between 160k and 200k
+#: (``benchmarks/learning_speed.py --dynamics quadrotor``: 40 % mean success at 160k, 90 % at 200k; a quick
+#: run at 110k had 5 %).
 SCALE = {
     "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
                   PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,
@@ -167,7 +170,7 @@ SCALE = {
     "quick": Scale({"sac": 80_000, "ppo": 80_000, "dqn": 300_000}, {"sac": 80_000, "ppo": 80_000, "dqn": 300_000},
                    PAPER_SEEDS[:2], PAPER_SEEDS[:1], ("clean",), PAPER_SEEDS[:1],
                    (1e-3,), (64,), (40_000,), (8,), 20, 50_000, 5_000, side_algos=("sac",),
-                   ablation_modes=("full", "standard"), standard_seeds=PAPER_SEEDS[:1],
+                   ablation_modes=("full", "standard"), standard_seeds=PAPER_SEEDS[:1], checkpoint_every=10_000,
                    reduced=("80k training steps per run for SAC and PPO, 300k for DQN (paper: 200k; its "
                             "Figures 4–5: 50k, evaluated here from the 50k snapshot)",
                             "2 seeds in the main comparison and the harvest-bonus rows (paper: 5), 1 seed in the "

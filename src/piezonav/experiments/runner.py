@@ -183,13 +183,14 @@ def reproduce(out: str | Path, scale: str = "full", executor: str = "local", add
     snaps = (s.paper_budget_steps,)
     timings = {}
     if executor == "ray":
-        timings = _run_ray(out, batches, s.eval_episodes, s.curve_every, snaps, address, log)
+        timings = _run_ray(out, batches, s.eval_episodes, s.curve_every, snaps, address, log, s.checkpoint_every)
     else:
         for i, b in enumerate(batches):
             t0 = time.perf_counter()
             name = f"[{i + 1}/{len(batches)}] {b.describe()}"
             prog = progress_factory(name) if progress_factory else None
-            status = run_batch(out, b, s.eval_episodes, s.curve_every, prog, snapshot_steps=snaps, workers=workers)
+            status = run_batch(out, b, s.eval_episodes, s.curve_every, prog, checkpoint_every=s.checkpoint_every,
+                               snapshot_steps=snaps, workers=workers)
             timings[b.key] = {"status": status, "seconds": time.perf_counter() - t0, "algo": b.algo,
                               "runs": len(b.runs), "steps": b.steps}
             log(f"{name}: {status} in {timings[b.key]['seconds']:.0f} s")
@@ -201,7 +202,7 @@ def reproduce(out: str | Path, scale: str = "full", executor: str = "local", add
 
 
 def _run_ray(out: Path, batches: list[Batch], eval_episodes: int, curve_every: int, snaps: tuple[int, ...],
-             address: str | None, log: Callable[[str], None]) -> dict:
+             address: str | None, log: Callable[[str], None], checkpoint_every: int = 20_000) -> dict:
     """One Ray Core task per batch (runs sharing a compiled program); results land in the same directory."""
     try:
         import ray
@@ -212,7 +213,8 @@ def _run_ray(out: Path, batches: list[Batch], eval_episodes: int, curve_every: i
     task = ray.remote(run_batch)
     t0 = time.perf_counter()
     # Ray runs batches in parallel; each task trains in its own process (workers=1), not in pinned sub-workers
-    refs = {b.key: task.remote(str(out), b, eval_episodes, curve_every, snapshot_steps=snaps, workers=1) for b in batches}
+    refs = {b.key: task.remote(str(out), b, eval_episodes, curve_every, checkpoint_every=checkpoint_every,
+                               snapshot_steps=snaps, workers=1) for b in batches}
     timings = {}
     for key, ref in refs.items():
         timings[key] = {"status": ray.get(ref), "seconds": time.perf_counter() - t0}
