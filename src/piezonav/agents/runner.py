@@ -585,8 +585,9 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
     same slot and the moved run in a slot that has finished its own. And whenever a slot has nothing left
     to do while another still trains two or more runs with at least :data:`STEAL_MIN_S` seconds to go (its
     seconds per chunk so far × chunks left), the busy job is asked to stop at its next chunk boundary (a
-    ``stop`` line on its stdin) and half its runs go on in the idle slot (work stealing: a core slowed by
-    another process no longer holds up runs the other core could train).
+    ``stop`` line on its stdin) and the idle slot goes on with as many of its runs as makes both finish
+    together (:func:`_runs_to_move`; work stealing: a core slowed by another process no longer holds up runs
+    the other core could train).
     """
     try:
         cores = sorted(os.sched_getaffinity(0))
@@ -628,7 +629,7 @@ def _train_in_workers(result: TrainResult, env, params_b, template, n_workers: i
             start(queued[slot].pop(0))
 
     def steal_for_idle_slots() -> None:
-        """Each idle slot asks the busiest stealable job to stop and hand it half its runs."""
+        """Each idle slot asks the busiest stealable job to stop and hand it some of its runs."""
         for slot in range(n_workers):
             if slot in running or queued[slot] or any(jobs[j].move_to == slot for j in running.values()):
                 continue
