@@ -12,8 +12,10 @@ of one bfloat16 product (float32 accumulation) in each operand layout:
 
 then the weight gradient as it is computed: ``float32 C`` (before), and ``bf16 identity transpose``
 (``xᵀ`` made by a product with the identity, then an ``A`` product; what
-``piezonav.agents.networks`` does now). Each product runs inside a ``lax.scan`` whose carry feeds it (so
-nothing is hoisted out of the loop); the time of the same loop without the product is subtracted.
+``piezonav.agents.networks`` does now); and the float32 forms ``A`` and ``B``, and float32 ``xᵀ`` made
+behind an optimisation barrier or by the identity before an ``A`` product (on CPUs without native bf16).
+Each product runs inside a ``lax.scan`` whose carry feeds it (so nothing is hoisted out of the loop); the
+time of the same loop without the product is subtracted.
 Whether XLA put the product on its XNNPACK kernels (``ynn_fusion``) is printed beside it.
 """
 
