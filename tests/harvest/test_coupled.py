@@ -58,7 +58,8 @@ def test_composite_section_matches_hand_calculation():
     assert section_properties(arm).flexural_rigidity_n_m2 == pytest.approx(arm.flexural_rigidity_n_m2, rel=1e-12)
 
 
-def _erturk_case(load_ohm: float, n_cf_modes: int = 8):
+def _erturk_case(load_ohm: float, n_cf_modes: int = 8, base_accel_m_s2: float = 9.80665):
+    """FE and closed-form voltage FRFs of a clamp-to-tip patch at 1 g base acceleration (both are linear in it)."""
     arm = ArmSpec()
     patch = _full_coverage(arm)
     model = build_model(HarvesterSpec(arm=arm, patch=patch, load_ohm=load_ohm, n_elements=80))
@@ -71,7 +72,7 @@ def _erturk_case(load_ohm: float, n_cf_modes: int = 8):
     assert np.count_nonzero(theta) == 1
     f1 = model.freqs_hz[0]
     freqs = np.linspace(0.8 * f1, 1.2 * f1, 161)
-    fe_v = solve_harmonic(model, freqs, base_force_vector(model, 1.0)).voltage_v
+    fe_v = solve_harmonic(model, freqs, base_force_vector(model, base_accel_m_s2)).voltage_v
     cf_v = erturk_inman_voltage_frf(
         freqs,
         flexural_rigidity_n_m2=sec.flexural_rigidity_n_m2,
@@ -81,7 +82,7 @@ def _erturk_case(load_ohm: float, n_cf_modes: int = 8):
         capacitance_f=capacitance_f(patch),
         load_ohm=load_ohm,
         zetas=model.zetas[:n_cf_modes],
-        base_accel_m_s2=1.0,
+        base_accel_m_s2=base_accel_m_s2,
     )
     return fe_v, cf_v
 

@@ -9,6 +9,7 @@ import pytest
 
 from piezonav.harvest import closed_form, fe, studies
 from piezonav.harvest.model import build_model
+from piezonav.harvest.section import section_properties
 from piezonav.harvest.solvers import along_arm, solve_harmonic, tip_force_vector
 from piezonav.harvest.spec import ArmSpec, DampingSpec, HarvesterSpec, PatchSpec
 
@@ -70,16 +71,38 @@ def test_mode_shapes_mass_normalised_and_k_orthogonal():
     np.testing.assert_allclose(phi.T @ k @ phi, np.diag(model.omegas_rad_s**2), atol=1e-9 * model.omegas_rad_s[-1] ** 2)
 
 
+def test_closed_form_mode_shapes_are_normalised_and_meet_the_cantilever_boundary_conditions():
+    """∫ρAφ² dx = 1; φ(0) = φ′(0) = 0 (clamp), φ″(L) = φ‴(L) = 0 (free end); each derivative is the
+    x-derivative of the one below (central differences)."""
+    arm = ArmSpec()
+    length, rho_a = arm.length_m, arm.mass_per_length_kg_m
+    x = np.linspace(0.0, length, 4001)
+    shapes = [closed_form.cantilever_mode_shapes(x, rho_a, length, 4, derivative=d) for d in range(4)]
+    np.testing.assert_allclose(rho_a * np.trapezoid(shapes[0] ** 2, x, axis=0), 1.0, rtol=1e-6)
+    scale = [np.abs(s).max(axis=0) for s in shapes]
+    for d, end in ((0, 0), (1, 0), (2, -1), (3, -1)):
+        np.testing.assert_allclose(shapes[d][end], 0.0, atol=1e-9 * scale[d].max())
+    for d in range(3):
+        np.testing.assert_allclose(np.gradient(shapes[d], x, axis=0)[1:-1], shapes[d + 1][1:-1],
+                                   atol=2e-3 * scale[d + 1].max())
+    with pytest.raises(ValueError, match="derivative"):
+        closed_form.cantilever_mode_shapes(x, rho_a, length, 2, derivative=4)
+
+
 def test_fe_mode_shapes_match_closed_form():
+    """FE displacement, slope and curvature of the first three modes against the closed form (each FE mode's
+    sign fixed by the closed form's tip value, which must itself be |φ_r(L)| = 2/√(ρAL), never zero)."""
     arm = ArmSpec()
     model = build_model(HarvesterSpec(arm=arm, n_elements=60))
     x = np.linspace(0, arm.length_m, 101)
-    exact = closed_form.cantilever_mode_shapes(x, arm.mass_per_length_kg_m, arm.length_m, 3)
-    b = fe.field_operator(model.mesh, x, 0)
-    for r in range(3):
-        shape = b @ model.modes[:, r]
-        shape *= np.sign(shape[-1]) * np.sign(exact[-1, r])
-        np.testing.assert_allclose(shape, exact[:, r], atol=1e-6 * np.abs(exact[:, r]).max())
+    tip = closed_form.cantilever_mode_shapes(np.array([arm.length_m]), arm.mass_per_length_kg_m, arm.length_m, 3)[0]
+    np.testing.assert_allclose(np.abs(tip), 2 / np.sqrt(arm.mass_per_length_kg_m * arm.length_m), rtol=1e-6)
+    for d, rtol in ((0, 1e-6), (1, 5e-5), (2, 5e-3)):
+        exact = closed_form.cantilever_mode_shapes(x, arm.mass_per_length_kg_m, arm.length_m, 3, derivative=d)
+        b = fe.field_operator(model.mesh, x, d)
+        for r in range(3):
+            shape = b @ model.modes[:, r] * np.sign(model.modes[model.tip_dof, r]) * np.sign(tip[r])
+            np.testing.assert_allclose(shape, exact[:, r], atol=rtol * np.abs(exact[:, r]).max())
 
 
 def test_element_matrices_rigid_body_and_mass():
@@ -120,6 +143,28 @@ def test_static_curvature_tip_force_bare_and_patched():
         np.testing.assert_allclose(fields.curvature_1_m[0].real, expected, rtol=1e-6, atol=1e-9 * expected.max())
         # Upper-surface bending strain = −(h/2 − ȳ)·κ: compressive on top for an upward tip force.
         assert np.all(fields.surface_strain[0].real[:-1] < 0)
+
+
+@pytest.mark.parametrize("start_m, length_m", [(0.0, None), (0.04, 0.03)])
+def test_static_strain_at_the_clamp_and_at_patch_edges_comes_from_the_element_on_the_right(start_m, length_m):
+    """Under a tip force κ(x) = F(L − x)/EI(x) and the top-surface strain −(h/2 − ȳ)·κ, with EI and ȳ of the
+    element that starts at x: at the clamp (a patch covering exactly the first element), inside that element,
+    and at both edges of a patch (where EI jumps)."""
+    arm, force, n = ArmSpec(), 0.5, 12
+    le = arm.length_m / n
+    patch = PatchSpec(start_m=start_m, length_m=length_m or le)
+    model = build_model(HarvesterSpec(arm=arm, patch=patch, load_ohm=1e-3, n_elements=n))
+    res = solve_harmonic(model, [STATIC_HZ], tip_force_vector(model, force))
+    x = np.array([patch.start_m, patch.start_m + 0.3 * le, patch.end_m, patch.end_m + 0.5 * le])
+    covered = np.array([True, True, False, False])
+    bare, composite = section_properties(arm), section_properties(arm, patch)
+    ei = np.where(covered, composite.flexural_rigidity_n_m2, bare.flexural_rigidity_n_m2)
+    neutral = np.where(covered, composite.neutral_axis_m, bare.neutral_axis_m)
+    assert composite.flexural_rigidity_n_m2 > 1.2 * bare.flexural_rigidity_n_m2 and composite.neutral_axis_m > 0
+    curvature = force * (arm.length_m - x) / ei
+    fields = along_arm(model, res, x)
+    np.testing.assert_allclose(fields.curvature_1_m[0].real, curvature, rtol=1e-6)
+    np.testing.assert_allclose(fields.surface_strain[0].real, -(0.5 * arm.thickness_m - neutral) * curvature, rtol=1e-6)
 
 
 def test_along_arm_derivatives_match_finite_differences():

@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import scipy.optimize
 
 from piezonav.harvest import build_model, preset, solve_harmonic, speed_response
 from piezonav.harvest.circuits import CircuitSpec, ac_optimum, rectified_optimum, rectified_power_w
@@ -63,6 +64,33 @@ def test_rectified_power_matches_the_analytic_curve_in_the_weak_coupling_limit(d
         p, res = steady_power(red, circuit, 5200.0, spp=80 if kind == "sshi" else 40)    # SSHI: switch timing
         assert p == pytest.approx(rectified_power_w(v, i0, w, cp, drop_v, gamma), rel=1.5e-2)
         assert res.balance_error < 5e-3
+
+
+@pytest.mark.parametrize("drop_v", [0.0, 0.4, 1.5])
+@pytest.mark.parametrize("gamma", [-1.0, 0.0, 0.6])
+def test_rectified_optimum_maximises_the_power_and_equals_its_closed_form(drop_v, gamma):
+    """P(V) = (ω/π)·V·[2I₀/ω − (1 − γ)C_p(V + V_D)] is a parabola in V: a bounded 1-D search finds the same
+    V* = A/(2B) and P* = ωA²/(4πB), A = 2I₀/ω − (1 − γ)C_p·V_D, B = (1 − γ)C_p (Guyomar et al. 2005, with the
+    diode drop of Lefeuvre et al. 2006); at V_D = 0 parallel SSHI gains 2/(1 − γ) over the bridge."""
+    i0, w, cp = 40e-6, 2 * math.pi * 87.0, 20e-9              # a patch's short-circuit current, 87 Hz, 20 nF
+    opt = rectified_optimum(i0, w, cp, drop_v, gamma)
+    v_open = 2 * i0 / (w * (1 - gamma) * cp)                   # no charge flows from here on
+    search = scipy.optimize.minimize_scalar(lambda v: -rectified_power_w(v, i0, w, cp, drop_v, gamma),
+                                            bounds=(0.0, v_open), method="bounded", options={"xatol": 1e-10})
+    assert opt["storage_v"] == pytest.approx(search.x, rel=1e-6)
+    a, b = 2 * i0 / w - (1 - gamma) * cp * drop_v, (1 - gamma) * cp
+    assert opt["storage_v"] == pytest.approx(a / (2 * b), rel=1e-12)
+    assert opt["power_w"] == pytest.approx(w * a**2 / (4 * math.pi * b), rel=1e-12)
+    if drop_v == 0.0:
+        bridge = rectified_optimum(i0, w, cp)
+        assert opt["power_w"] / bridge["power_w"] == pytest.approx(2 / (1 - gamma), rel=1e-12)
+
+
+def test_rectified_power_is_zero_where_the_patch_cannot_conduct():
+    i0, w, cp = 40e-6, 2 * math.pi * 87.0, 20e-9
+    v_oc = i0 / (w * cp)                                       # open-circuit amplitude
+    assert rectified_power_w(v_oc, i0, w, cp) == 0.0 and rectified_power_w(0.5 * v_oc, i0, w, cp) > 0
+    assert rectified_optimum(i0, w, cp, bridge_drop_v=1.01 * v_oc) == {"storage_v": 0.0, "power_w": 0.0}
 
 
 def test_bridge_optimum_is_two_over_pi_of_the_resistive_one_and_sshi_beats_both():
