@@ -12,7 +12,7 @@ import scipy.optimize
 
 from piezonav.harvest import frame as fr
 from piezonav.harvest.closed_form import cantilever_frequencies_hz
-from piezonav.harvest.fe import assemble, build_mesh
+from piezonav.harvest.fe import assemble, build_mesh, timoshenko_element
 from piezonav.harvest.spec import ArmSpec
 
 ARM = ArmSpec()
@@ -150,6 +150,54 @@ def test_timoshenko_frame_converges_to_the_exact_timoshenko_cantilever_in_both_p
         np.testing.assert_allclose(fe, exact, rtol=1e-3)
         euler = cantilever_frequencies_hz(ei, sec.rho_a_kg_m, STUBBY.length_m, 2)
         assert np.all(exact < euler) and exact[1] / euler[1] < 0.9     # shear and rotary inertia soften
+
+
+def _timoshenko_beam_hz(sec: fr.BeamSection, length: float, ei: float, rho_i: float, n: int, modes: int) -> np.ndarray:
+    """Clamped-free beam of ``n`` equal Timoshenko elements, assembled here (no frame, no symmetrising)."""
+    k, m = np.zeros((2 * n + 2, 2 * n + 2)), np.zeros((2 * n + 2, 2 * n + 2))
+    k_e, m_e = timoshenko_element(ei, sec.kga_n, sec.rho_a_kg_m, rho_i, length / n)
+    for e in range(n):
+        k[2 * e:2 * e + 4, 2 * e:2 * e + 4] += k_e
+        m[2 * e:2 * e + 4, 2 * e:2 * e + 4] += m_e
+    return np.sqrt(scipy.linalg.eigh(k[2:, 2:], m[2:, 2:], eigvals_only=True)[:modes]) / (2 * math.pi)
+
+
+@pytest.mark.parametrize("kga_n", [1e9, 300.0, 30.0, 3.0])
+def test_timoshenko_element_carries_rigid_motions_exactly(kga_n):
+    """From slender (Φ ≈ 0) to shear-dominated (Φ ≫ 1): a rigid translation and a rigid rotation about node 1
+    (v = x, θ = 1, no shear strain) store no strain energy, and their kinetic energies are exact:
+    uᵀMu = ρA·ℓ and ρA·ℓ³/3 + ρI·ℓ (the element's shape functions reproduce both motions)."""
+    ei, rho_a, rho_i, le = 3.3, 2.0, 1e-4, 0.07
+    k, m = timoshenko_element(ei, kga_n, rho_a, rho_i, le)
+    translation, rotation = np.array([1.0, 0.0, 1.0, 0.0]), np.array([0.0, 1.0, le, 1.0])
+    for u in (translation, rotation):
+        np.testing.assert_allclose(k @ u, 0.0, atol=1e-12 * np.abs(k).max())
+    assert translation @ m @ translation == pytest.approx(rho_a * le, rel=1e-12)
+    assert rotation @ m @ rotation == pytest.approx(rho_a * le**3 / 3 + rho_i * le, rel=1e-12)
+    assert translation @ m @ rotation == pytest.approx(rho_a * le**2 / 2, rel=1e-12)   # ∫ρA·x dx
+
+
+@pytest.mark.parametrize("slenderness", [5.0, 10.0, 20.0])
+def test_timoshenko_element_is_symmetric_and_converges_to_the_exact_cantilever(slenderness):
+    """Przemieniecki's element alone: K and M symmetric, M positive definite; with rotary inertia on, a
+    clamped-free beam of them converges to the exact Timoshenko frequencies from above (a conforming
+    Rayleigh-Ritz basis with its consistent mass) at second order, at L/h = 5, 10 and 20, where shear and
+    rotary inertia lower the second mode by 1–20 %."""
+    arm = ArmSpec(length_m=slenderness * 0.012, width_m=0.016, thickness_m=0.012)
+    sec = fr.BeamSection.of_arm(arm, 0.35)
+    ei, rho_i = sec.ei_out_n_m2, sec.rho_i_out_kg_m
+    assert rho_i > 0
+    for mat in timoshenko_element(ei, sec.kga_n, sec.rho_a_kg_m, rho_i, arm.length_m / 7):
+        np.testing.assert_array_equal(mat, mat.T)
+        assert np.all(np.linalg.eigvalsh(mat)[-3:] > 0)
+    assert np.all(np.linalg.eigvalsh(timoshenko_element(ei, sec.kga_n, sec.rho_a_kg_m, rho_i, 0.01)[1]) > 0)
+    exact = _timoshenko_cantilever_hz(sec, arm.length_m, ei, rho_i, 3)
+    err = np.array([_timoshenko_beam_hz(sec, arm.length_m, ei, rho_i, n, 3) / exact - 1 for n in (20, 40, 80)])
+    assert np.all(err > 0), err
+    np.testing.assert_allclose(err[:-1] / err[1:], 4.0, rtol=0.12)      # O(h²)
+    assert np.all(err[-1] < 2e-4)
+    euler = cantilever_frequencies_hz(ei, sec.rho_a_kg_m, arm.length_m, 3)
+    assert 0.80 < exact[1] / euler[1] < 0.995
 
 
 def test_timoshenko_static_tip_deflection_is_exact_and_slender_arms_barely_notice():

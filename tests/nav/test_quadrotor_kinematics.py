@@ -1,0 +1,150 @@
+"""The quadrotor's rigid-body physics against independent references: the X-frame torques Σ rᵢ × fᵢ by hand,
+torque-free precession of an axisymmetric body, quaternion kinematics against SciPy's rotations, and the
+controller's tilt and thrust limits. The closed loop alone cannot tell a sign error in the mixer (the controller
+inverts the same mixer the plant uses), so these tests look at each piece from outside."""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from piezonav.nav import quadrotor as qd
+
+P = qd.f450_params()
+ZERO3 = jnp.zeros(3)
+
+
+def _state(quat=(1.0, 0.0, 0.0, 0.0), rates=(0.0, 0.0, 0.0), omega=None, p=P):
+    omega = jnp.full(4, qd.hover_omega(p)) if omega is None else jnp.asarray(omega, jnp.float32)
+    return qd.QuadState(jnp.zeros(3), jnp.zeros(3), jnp.asarray(quat, jnp.float32), jnp.asarray(rates, jnp.float32), omega)
+
+
+def test_mixer_is_the_sum_of_rotor_forces_times_lever_arms_and_rotor_drag():
+    """Rotor i at (L cos θᵢ, L sin θᵢ, 0) pushes kf·ωᵢ² along b₃: torque rᵢ × fᵢ; a counter-clockwise prop
+    (spin +1, seen from above) twists the body clockwise, −km·ωᵢ² about b₃."""
+    m = np.asarray(qd.mixer(P), float)
+    kf, km, arm = float(P.kf_n_per_rad2), float(P.km_nm_per_rad2), float(P.arm_m)
+    angles, spins = np.asarray(P.rotor_angles_rad, float), np.asarray(P.spins, float)
+    w2 = np.array([300.0, 420.0, 510.0, 610.0]) ** 2
+    pos = arm * np.stack([np.cos(angles), np.sin(angles), np.zeros(4)], 1)
+    forces = kf * w2[:, None] * np.array([0.0, 0.0, 1.0])
+    torque = np.cross(pos, forces).sum(0) + np.array([0.0, 0.0, -km * np.sum(spins * w2)])
+    np.testing.assert_allclose(m @ w2, np.concatenate([[kf * w2.sum()], torque]), rtol=1e-6)
+    # By hand for one differential-thrust case: rotors 0 and 1 (45°, 135°: the left side, +y) up by δ → a
+    # positive roll torque 2·δ·kf·L·sin 45° about +x, no pitch, a yaw torque that cancels (spins +1, −1).
+    delta = 1.0e4
+    d = m @ np.array([delta, delta, 0.0, 0.0])
+    assert d[1] == pytest.approx(2 * delta * kf * arm * math.sin(math.pi / 4), rel=1e-6)
+    assert abs(d[2]) < 1e-6 * d[1] and abs(d[3]) < 1e-6 * d[1]
+    # Front rotors (0 and 3, +x) up → nose up: a negative torque about +y (z-up, x forward, y left).
+    d = m @ np.array([delta, 0.0, 0.0, delta])
+    assert d[2] == pytest.approx(-2 * delta * kf * arm * math.cos(math.pi / 4), rel=1e-6) and abs(d[1]) < 1e-6 * abs(d[2])
+
+
+def test_a_forward_acceleration_speeds_up_the_rear_rotors_and_pitches_the_nose_down():
+    """+x acceleration needs b₃ tilted toward +x, a positive rotation about +y: the controller's first
+    command raises the rear rotors (135°, 225°) above the front ones (45°, 315°)."""
+    cmd = np.asarray(qd.controller(_state(), jnp.array([3.0, 0.0, 0.0]), P))
+    assert min(cmd[1], cmd[2]) > max(cmd[0], cmd[3])
+    s = _state()
+    step = jax.jit(lambda s: qd.agent_step(s, jnp.array([3.0, 0.0, 0.0]), ZERO3, 0.05, P)[0])
+    for _ in range(6):
+        s = step(s)
+    pitch = Rotation.from_quat(np.roll(np.asarray(s.quat, float), -1)).as_euler("xyz")[1]
+    assert pitch > 0.1 and float(s.vel[0]) > 0
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_constant_body_rate_about_a_principal_axis_turns_by_rate_times_time(axis):
+    """No torque and ω along a principal axis (ω × Jω = 0): ω stays constant and R(t) = R₀·exp(t[ω]ₓ). From
+    a general attitude, so every term of q̇ = ½ q ⊗ (0, ω) takes part."""
+    q0_xyzw = Rotation.from_euler("xyz", [0.4, -0.7, 1.1]).as_quat()
+    rates = np.zeros(3)
+    rates[axis] = 2.0
+    dt, n = 1e-4, 5000
+    p = P.replace(motor_tau_s=jnp.float32(1.0))                      # equal rotors: no torque at all
+    s = _state(quat=np.roll(q0_xyzw, 1), rates=rates, p=p)
+    run = jax.jit(lambda s: jax.lax.fori_loop(0, n, lambda _, s: qd.physics_step(s, s.omega, ZERO3, dt, p), s))
+    s = run(s)
+    np.testing.assert_allclose(np.asarray(s.rates), rates, atol=1e-5)
+    expected = (Rotation.from_quat(q0_xyzw) * Rotation.from_rotvec(rates * n * dt)).as_matrix()
+    np.testing.assert_allclose(np.asarray(qd.rotation(s.quat)), expected, atol=2e-3)
+
+
+def test_torque_free_axisymmetric_body_precesses_at_the_euler_rate():
+    """J = diag(a, a, c), no torque: Euler's equations give ω_z constant and (ω_x, ω_y) turning at
+    λ = (c − a)/a·ω_z, counter-clockwise for λ > 0 (ω̇_x = −λω_y, ω̇_y = λω_x), |ω| and ½ωᵀJω conserved."""
+    j = np.array([1.0e-2, 1.0e-2, 2.5e-2])
+    p = P.replace(inertia_kg_m2=jnp.asarray(j, jnp.float32), motor_tau_s=jnp.float32(1.0))
+    w0 = np.array([1.5, 0.0, 4.0])
+    lam = (j[2] - j[0]) / j[0] * w0[2]
+    dt, n = 1e-4, 3000
+    s = _state(rates=w0, p=p)
+    run = jax.jit(lambda s: jax.lax.fori_loop(0, n, lambda _, s: qd.physics_step(s, s.omega, ZERO3, dt, p), s))
+    w = np.asarray(run(s).rates, float)
+    t = n * dt
+    np.testing.assert_allclose(w, [w0[0] * math.cos(lam * t), w0[0] * math.sin(lam * t), w0[2]], atol=1e-2 * w0[0])
+    assert 0.5 * w @ (j * w) == pytest.approx(0.5 * w0 @ (j * w0), rel=1e-3)
+
+
+def test_the_rate_loop_cancels_the_gyroscopic_torque():
+    """With the rotors at their commands, Euler's equation J·ω̇ = τ − ω × Jω gives the rate loop's target
+    ω̇ = k_rate·(ω_sp − ω) exactly: the controller adds ω × Jω. Level and asked for nothing, ω_sp = 0."""
+    rates = np.array([0.6, -0.4, 0.05])                    # a small yaw rate: yaw torque is the first to saturate
+    cmd = qd.controller(_state(rates=rates), jnp.zeros(3), P)
+    torque = np.asarray(qd.mixer(P) @ cmd**2, float)[1:]
+    j = np.asarray(P.inertia_kg_m2, float)
+    rate_dot = (torque - np.cross(rates, j * rates)) / j
+    np.testing.assert_allclose(rate_dot, -float(P.k_rate_per_s) * rates, rtol=2e-3)
+
+
+def test_rotation_matrix_is_orthonormal_and_equals_the_axis_angle_form():
+    for q_xyzw in Rotation.random(8, random_state=3).as_quat():
+        r = np.asarray(qd.rotation(jnp.asarray(np.roll(q_xyzw, 1), jnp.float32)), float)
+        np.testing.assert_allclose(r, Rotation.from_quat(q_xyzw).as_matrix(), atol=1e-6)
+        np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-6)
+        assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-6)
+
+
+def _settle(accel, seconds=3.0):
+    step = jax.jit(lambda s: qd.agent_step(s, jnp.asarray(accel, jnp.float32), ZERO3, 0.05, P)[0])
+    s = _state()
+    tilts = []
+    for _ in range(int(seconds / 0.05)):
+        s = step(s)
+        tilts.append(math.degrees(math.acos(float(qd.rotation(s.quat)[2, 2]))))
+    return s, np.array(tilts)
+
+
+def test_a_lateral_command_beyond_the_tilt_limit_tilts_to_the_limit_and_no_further():
+    """|F*_xy| is cut to F*_z·tan(tilt_max): asked for 5 g sideways the vehicle settles at 35° ± 1°."""
+    s, tilts = _settle([5 * qd.G, 0.0, 0.0])
+    limit = math.degrees(float(P.max_tilt_rad))
+    assert abs(tilts[-20:].mean() - limit) < 1.0 and tilts.max() < limit + 3.0
+    assert float(s.vel[0]) > 0
+
+
+def test_a_downward_command_beyond_gravity_keeps_the_vehicle_upright():
+    """F*_z is floored at 0.1·m·g (a multirotor cannot pull itself down): asked for −3 g it stays level
+    and falls with at most g·(1 − 0.1)."""
+    thrust = (qd.mixer(P) @ qd.controller(_state(), jnp.array([0.0, 0.0, -3 * qd.G]), P) ** 2)[0]
+    assert float(thrust) == pytest.approx(0.1 * float(P.mass_kg) * qd.G, rel=1e-4)
+    s, tilts = _settle([0.0, 0.0, -3 * qd.G], seconds=1.0)
+    assert tilts.max() < 1.0
+    t = 1.0
+    assert -0.5 * qd.G * t**2 < float(s.pos[2]) < -0.3 * qd.G * t**2
+
+
+def test_physics_step_keeps_rotor_speeds_in_range_whatever_it_is_given():
+    lo, hi = float(P.omega_min_rad_s), float(P.omega_max_rad_s)
+    for omega, cmd in (([2 * hi] * 4, [hi] * 4), ([0.0] * 4, [lo] * 4), ([500.0] * 4, [10 * hi, -hi, 0.0, 500.0])):
+        for tau in (0.05, 1e-3):
+            s = qd.physics_step(_state(omega=omega), jnp.asarray(cmd, jnp.float32), ZERO3, 1 / 240,
+                                P.replace(motor_tau_s=jnp.float32(tau)))
+            w = np.asarray(s.omega)
+            assert np.all(w >= lo * (1 - 1e-6)) and np.all(w <= hi * (1 + 1e-6)), (omega, cmd, tau, w)
