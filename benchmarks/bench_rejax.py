@@ -68,10 +68,11 @@ def time_rejax(seeds: list[int], steps: int) -> dict:
 
     env, params = make_env("point-mass", **ENERGY)
     algo = SAC.create(env=nav_gymnax(env, params), env_params=params, total_timesteps=steps, eval_freq=steps,
-                      skip_initial_evaluation=True, eval_callback=lambda algo, ts, rng: jnp.float32(0.0),
+                      skip_initial_evaluation=True,
                       learning_rate=3e-4, gamma=0.99, num_envs=1, buffer_size=40_000, fill_buffer=1_500,
                       batch_size=64, polyak=0.995, target_update_freq=1, num_epochs=1,
                       hidden_layer_sizes=(128, 128), agent_kwargs={"activation": "relu"})
+    algo = algo.replace(eval_callback=lambda algo, ts, rng: jnp.float32(0.0))      # no evaluation: time training only
     train = jax.jit(jax.vmap(algo.train))
     t0 = time.perf_counter()
     ts, _ = train(jnp.stack([jax.random.PRNGKey(s) for s in seeds]))

@@ -62,6 +62,9 @@ def test_closed_form_eigenvalues_satisfy_characteristic_equation():
     np.testing.assert_allclose(beta_l[:3], [1.8751040687, 4.6940911330, 7.8547574382], rtol=1e-10)
     # Scaled by 1/cosh so the residual is O(1): 1/cosh(x) + cos(x) = 0.
     np.testing.assert_allclose(1 / np.cosh(beta_l) + np.cos(beta_l), 0, atol=1e-12)
+    for bad in (0, 201, 2.5):
+        with pytest.raises(ValueError, match="n_modes"):
+            closed_form.cantilever_eigenvalues(bad)
 
 
 def test_mode_shapes_mass_normalised_and_k_orthogonal():
