@@ -18,10 +18,10 @@ callback is replaced by a no-op).
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
 import math
 import os
-import platform
 import sys
 import time
 
@@ -33,6 +33,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from piezonav.agents import runner  # noqa: E402
+from piezonav.agents.precision import cpu_description  # noqa: E402
 from piezonav.experiments.matrix import ENERGY, PAPER_SEEDS  # noqa: E402
 from piezonav.nav.env import make_env  # noqa: E402
 from piezonav.util import atomic_write_json  # noqa: E402
@@ -98,10 +99,8 @@ def main(argv=None) -> int:
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     seeds = [int(s) for s in args.seeds.split(",")]
-    import rejax
-
-    out = {"seeds": seeds, "steps": args.steps, "cpu": platform.processor() or platform.machine(),
-           "cpu_count": os.cpu_count(), "jax": jax.__version__, "rejax": getattr(rejax, "__version__", "?")}
+    out = {"seeds": seeds, "steps": args.steps, "cpu": cpu_description(), "cpu_count": os.cpu_count(),
+           "jax": jax.__version__, "rejax_version": importlib.metadata.version("rejax")}
     out["ours_paper_preset"] = ours = time_ours(seeds, args.steps)
     print(f"piezonav SAC (--preset paper): {ours['wall_s']:.0f} s for {len(seeds)} × {args.steps:,} steps", flush=True)
     out["rejax"] = rj = time_rejax(seeds, args.steps)

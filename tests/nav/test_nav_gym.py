@@ -1,4 +1,7 @@
-"""The Gymnasium wrapper: registration, env_checker, input validation, rendering, SB3 smoke."""
+"""The Gymnasium wrapper: registration, env_checker, input validation, whole episodes (also in vector envs),
+rendering, SB3 smoke."""
+
+import functools
 
 import gymnasium as gym
 import numpy as np
@@ -7,7 +10,7 @@ from _navtest import TABLE
 from gymnasium.utils.env_checker import check_env
 
 import piezonav.nav  # noqa: F401  (registers the id)
-from piezonav.nav.gym_env import ENV_ID, DroneNavGymEnv
+from piezonav.nav.gym_env import ENV_ID, QUAD_ENV_ID, DroneNavGymEnv
 
 
 @pytest.fixture(scope="module")
@@ -123,3 +126,51 @@ def test_sb3_ppo_smoke():
     action, _ = model.predict(obs, deterministic=True)
     assert env.action_space.contains(action.astype(np.float32))
     assert model.num_timesteps >= 2048
+
+
+def _random_episodes(env, episodes: int, seed: int) -> list[dict]:
+    """Run ``episodes`` complete episodes with random actions; the last info of each."""
+    env.action_space.seed(seed)
+    ends = []
+    obs, _ = env.reset(seed=seed)
+    while len(ends) < episodes:
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs) and np.isfinite(reward)
+        if terminated or truncated:
+            ends.append(info)
+            obs, _ = env.reset()
+    return ends
+
+
+@pytest.mark.parametrize("env_id", [ENV_ID, QUAD_ENV_ID])
+def test_whole_random_episodes_end_with_host_values(env_id):
+    """Every episode end returns its statistics: scalars as Python numbers, the quadrotor's per-motor and
+    per-arm values as NumPy arrays of shape (4,)."""
+    env = gym.make(env_id, max_steps=60, **TABLE)
+    for info in _random_episodes(env, 3, seed=5):
+        assert isinstance(info["success"], bool) and isinstance(info["steps"], int)
+        assert isinstance(info["battery_used_pct"], float) and 0.0 <= info["battery_used_pct"] <= 100.0
+        if env_id == QUAD_ENV_ID:
+            for key in ("motor_rpm", "arm_harvested_energy_j"):
+                assert isinstance(info[key], np.ndarray) and info[key].shape == (4,)
+            assert np.all(info["motor_rpm"] > 0) and np.all(info["arm_harvested_energy_j"] >= 0)
+    env.close()
+
+
+@pytest.mark.parametrize("vector", ["sync", "async"])
+def test_vector_envs_run_whole_episodes(vector):
+    """Both envs side by side in Gymnasium's vector envs; the async one with ``context="spawn"`` (forking a
+    process that already runs JAX can deadlock, see the module docstring)."""
+    # "module:id" makes Gymnasium import the module (and so register the ids) in a spawned worker too
+    fns = [functools.partial(gym.make, f"piezonav.nav:{QUAD_ENV_ID if i else ENV_ID}", max_steps=40, **TABLE)
+           for i in range(2)]
+    envs = gym.vector.SyncVectorEnv(fns) if vector == "sync" else gym.vector.AsyncVectorEnv(fns, context="spawn")
+    envs.action_space.seed(0)
+    envs.reset(seed=0)
+    finished = np.zeros(2, int)
+    for _ in range(130):                                   # ≥ 3 whole episodes of ≤ 40 steps per env
+        obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+        assert obs.shape == (2, 17) and np.all(np.isfinite(reward))
+        finished += terminated | truncated
+    envs.close()
+    assert np.all(finished >= 3), finished

@@ -9,7 +9,12 @@ when ``discrete=True``; ``Box((17,), float32)`` observations with the bounds of 
 
 The wrapper steps the jitted functional core without auto-reset (Gymnasium's convention: the caller
 resets after ``terminated or truncated``); truncation at ``max_steps`` comes from the core, so no
-``TimeLimit`` wrapper is added. Episode statistics appear in ``info`` on the final step. Actions are
+``TimeLimit`` wrapper is added. Episode statistics appear in ``info`` on the final step: scalars as Python
+numbers, the quadrotor's per-motor and per-arm values (``motor_rpm``, ``arm_harvested_energy_j``) as NumPy
+arrays of shape (4,). In ``gymnasium.vector.AsyncVectorEnv`` pass ``context="spawn"`` (or ``"forkserver"``):
+the default ``fork`` copies a process whose JAX runtime is already running, and the children can deadlock;
+name the env as ``"piezonav.nav:piezonav/DroneNav-v0"`` so a spawned worker imports the package that registers it.
+Actions are
 checked: a wrong shape, NaN or inf raises ``ValueError``; finite continuous actions outside [−1, 1] are
 clipped (as in the core). ``render_mode="rgb_array"`` draws top (x–y) and side (x–z) views of the arena,
 obstacles, start, goal and trajectory with Matplotlib's Agg canvas; for the quadrotor also its four arms
@@ -47,6 +52,15 @@ _OBS_HIGH = np.ones(OBSERVATION_SIZE, dtype=np.float32)
 def _compiled(core: DroneNavEnv) -> tuple[Any, Any]:
     # shared by all wrappers of an equal core (DroneNavEnv hashes by its static configuration)
     return jax.jit(core.reset_env), jax.jit(core.step_env)
+
+
+def _host_value(value: Any) -> bool | int | float | np.ndarray:
+    """An info value on the host: a scalar as a Python bool / int / float, a vector (per motor, per arm) as a
+    NumPy array."""
+    v = np.asarray(value)
+    if v.ndim:
+        return v.copy()
+    return bool(v) if v.dtype == bool else (int(v) if v.dtype.kind in "iu" else float(v))
 
 
 class DroneNavGymEnv(gym.Env):
@@ -128,13 +142,7 @@ class DroneNavGymEnv(gym.Env):
         terminated, truncated = bool(term), bool(trunc)
         self._needs_reset = terminated or truncated
         self._trajectory.append(np.asarray(self._state.pos, dtype=np.float64))
-        out: dict[str, Any] = {}
-        if self._needs_reset:
-            for k, v in info.items():
-                if k in ("final_obs", "done"):
-                    continue
-                v = np.asarray(v)
-                out[k] = bool(v) if v.dtype == bool else (int(v) if v.dtype.kind in "iu" else float(v))
+        out = {k: _host_value(v) for k, v in info.items() if k not in ("final_obs", "done")} if self._needs_reset else {}
         return np.asarray(obs, dtype=np.float32), float(reward), terminated, truncated, out
 
     def render(self) -> np.ndarray | None:
