@@ -63,7 +63,7 @@ def test_closed_form_eigenvalues_satisfy_characteristic_equation():
     # Scaled by 1/cosh so the residual is O(1): 1/cosh(x) + cos(x) = 0.
     np.testing.assert_allclose(1 / np.cosh(beta_l) + np.cos(beta_l), 0, atol=1e-12)
     for bad in (0, 201, 2.5):
-        with pytest.raises(ValueError, match="n_modes"):
+        with pytest.raises(ValueError, match=r"\bn_modes\b"):
             closed_form.cantilever_eigenvalues(bad)
 
 
@@ -106,6 +106,26 @@ def test_fe_mode_shapes_match_closed_form():
         for r in range(3):
             shape = b @ model.modes[:, r] * np.sign(model.modes[model.tip_dof, r]) * np.sign(tip[r])
             np.testing.assert_allclose(shape, exact[:, r], atol=rtol * np.abs(exact[:, r]).max())
+
+
+def test_mesh_nodes_and_field_points_are_checked():
+    """A node is found only where one is (to 1e-9 m); field points must lie on the arm (to 1e-12 m, a point
+    that far behind the hub belongs to the first element); only derivatives 0–2 exist."""
+    arm = ArmSpec()
+    model = build_model(HarvesterSpec(arm=arm, patch=PatchSpec(start_m=0.03), n_elements=10))
+    mesh = model.mesh
+    assert mesh.node_index(0.03) == int(np.flatnonzero(np.isclose(mesh.nodes_m, 0.03))[0])
+    assert mesh.node_index(arm.length_m) == len(mesh.nodes_m) - 1
+    assert mesh.node_index(0.03 + 5e-10) == mesh.node_index(0.03)
+    with pytest.raises(ValueError, match="no mesh node at x = 0.031"):
+        mesh.node_index(0.031)
+    edge = fe.field_operator(mesh, [-5e-13, arm.length_m + 5e-13], 2)
+    np.testing.assert_allclose(edge, fe.field_operator(mesh, [0.0, arm.length_m], 2), rtol=1e-9, atol=1e-6)
+    for x in (-1e-9, arm.length_m + 1e-9):
+        with pytest.raises(ValueError, match=rf"x_m must lie on the arm \[0, {arm.length_m}\] m"):
+            fe.field_operator(mesh, [0.1, x], 0)
+    with pytest.raises(ValueError, match="derivative must be 0, 1 or 2, got 3"):
+        fe.field_operator(mesh, [0.1], 3)
 
 
 def test_element_matrices_rigid_body_and_mass():

@@ -89,7 +89,9 @@ def test_rectified_optimum_maximises_the_power_and_equals_its_closed_form(drop_v
 def test_rectified_power_is_zero_where_the_patch_cannot_conduct():
     i0, w, cp = 40e-6, 2 * math.pi * 87.0, 20e-9
     v_oc = i0 / (w * cp)                                       # open-circuit amplitude
-    assert rectified_power_w(v_oc, i0, w, cp) == 0.0 and rectified_power_w(0.5 * v_oc, i0, w, cp) > 0
+    assert rectified_power_w(v_oc, i0, w, cp) == 0.0
+    # an ideal bridge (the defaults: no diode drop, γ = −1) peaks at V_oc/2 with V_oc·I₀/(2π)
+    assert rectified_power_w(0.5 * v_oc, i0, w, cp) == pytest.approx(v_oc * i0 / (2 * math.pi), rel=1e-12)
     assert rectified_optimum(i0, w, cp, bridge_drop_v=1.01 * v_oc) == {"storage_v": 0.0, "power_w": 0.0}
 
 

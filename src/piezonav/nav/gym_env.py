@@ -13,10 +13,9 @@ resets after ``terminated or truncated``); truncation at ``max_steps`` comes fro
 numbers, the quadrotor's per-motor and per-arm values (``motor_rpm``, ``arm_harvested_energy_j``) as NumPy
 arrays of shape (4,). In ``gymnasium.vector.AsyncVectorEnv`` pass ``context="spawn"`` (or ``"forkserver"``):
 the default ``fork`` copies a process whose JAX runtime is already running, and the children can deadlock;
-name the env as ``"piezonav.nav:piezonav/DroneNav-v0"`` so a spawned worker imports the package that registers it.
-Actions are
-checked: a wrong shape, NaN or inf raises ``ValueError``; finite continuous actions outside [−1, 1] are
-clipped (as in the core). ``render_mode="rgb_array"`` draws top (x–y) and side (x–z) views of the arena,
+name the env as ``"piezonav.nav:piezonav/DroneNav-v0"`` so a spawned worker imports the package that registers
+it. Actions are checked: a wrong shape, NaN or inf raises ``ValueError``; finite continuous actions outside
+[−1, 1] are clipped (as in the core). ``render_mode="rgb_array"`` draws top (x–y) and side (x–z) views of the arena,
 obstacles, start, goal and trajectory with Matplotlib's Agg canvas; for the quadrotor also its four arms
 as they are tilted (drawn × 3 for visibility) and the tilt in the title.
 """
