@@ -8,8 +8,9 @@ modules and the tests that cover them) rewrites one operator, constant or argume
 tests that call the mutated function; a mutant is *killed* when a test fails. Its workers start from a
 forkserver that has only imported (forking a process with JAX running deadlocks) and each mutant runs in a
 fresh process, so no jit cache hides a mutant. ``circuits`` is limited to the three textbook optima
-(``ac_optimum``, ``rectified_power_w``, ``rectified_optimum``): the rest of that module is the time-domain
-circuit, whose tests take minutes per mutant. mutmut writes ``mutants/`` (git-ignored) in the project root.
+(``ac_optimum``, ``rectified_power_w``, ``rectified_optimum``: the rest of that module is the time-domain
+circuit, whose tests take minutes per mutant) and ``quadrotor`` to its dynamics and controller
+(:data:`QUAD_DYNAMICS`). mutmut writes ``mutants/`` (git-ignored) in the project root.
 Prints one row per file (killed, survived, timed out, other) and the survivors by name; ``mutmut show NAME``
 prints a survivor's diff.
 """
@@ -18,19 +19,25 @@ from __future__ import annotations
 
 import argparse
 import collections
+import fnmatch
 import re
 import subprocess
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the quadrotor's dynamics and controller (its parameter sets and checks are tested against their sources
+#: and bounds directly, and each of their mutants costs a jit compile of every quadrotor test)
+QUAD_DYNAMICS = ("hover_omega", "rotation", "mixer", "motor_commands", "_vee", "controller", "physics_step",
+                 "electrical_power_w", "agent_step")
+OPTIMA = ("ac_optimum", "rectified_power_w", "rectified_optimum")
 MODULES = {
     "fe": ["piezonav.harvest.fe.*"],
     "closed_form": ["piezonav.harvest.closed_form.*"],
     "piezo": ["piezonav.harvest.piezo.*"],
     "section": ["piezonav.harvest.section.*"],
-    "circuits": [f"piezonav.harvest.circuits.x_{f}__*" for f in ("ac_optimum", "rectified_power_w", "rectified_optimum")],
-    "quadrotor": ["piezonav.nav.quadrotor.*"],
+    "circuits": [f"piezonav.harvest.circuits.x_{f}__*" for f in OPTIMA],
+    "quadrotor": [f"piezonav.nav.quadrotor.x_{f}__*" for f in QUAD_DYNAMICS],
 }
 LINE = re.compile(r"^\s*(piezonav\.[\w.]+?)\.(?:x_|x[ǁ])[\w.ǁ]*__mutmut_\d+: (.+)$")
 
@@ -45,7 +52,7 @@ def tally(results: str, modules: list[str]) -> dict[str, dict]:
             continue
         module, status = wanted[match.group(1)], match.group(2).strip()
         name = line.split(":")[0].strip()
-        if module == "circuits" and not any(f"x_{f}__" in name for f in ("ac_optimum", "rectified_power_w", "rectified_optimum")):
+        if not any(fnmatch.fnmatch(name, p) for p in MODULES[module]):
             continue
         rows[module]["counts"][status] += 1
         if status == "survived":

@@ -148,3 +148,78 @@ def test_physics_step_keeps_rotor_speeds_in_range_whatever_it_is_given():
                                 P.replace(motor_tau_s=jnp.float32(tau)))
             w = np.asarray(s.omega)
             assert np.all(w >= lo * (1 - 1e-6)) and np.all(w <= hi * (1 + 1e-6)), (omega, cmd, tau, w)
+
+
+def test_f450_constants_follow_their_sources():
+    """k_f = C_T·ρ·D⁴/(2π)², k_m = C_P·ρ·D⁵/(2π)³ (UIUC static coefficients, ρ = 1.225 kg/m³, D = 10 in); the
+    inertia from the f450-frame preset's masses (four 69 g motor + prop at 0.225 m on the diagonals, a 0.44 kg
+    0.18 × 0.18 × 0.05 m centre box); hover 4,920 RPM, ≈ 158 W and ≈ 11.8 min on the 111,888 J pack."""
+    rho, d = 1.225, 0.254
+    assert float(P.kf_n_per_rad2) == pytest.approx(0.10 * rho * d**4 / (2 * math.pi) ** 2, rel=1e-6)
+    assert float(P.km_nm_per_rad2) == pytest.approx(0.04 * rho * d**5 / (2 * math.pi) ** 3, rel=1e-6)
+    m_rotor, arm, m_box, (a, b, c) = 0.069, 0.225, 0.44, (0.18, 0.18, 0.05)
+    j_xy = 4 * m_rotor * (arm * math.sin(math.pi / 4)) ** 2 + m_box * (b**2 + c**2) / 12
+    j_z = 4 * m_rotor * arm**2 + m_box * (a**2 + b**2) / 12
+    np.testing.assert_allclose(np.asarray(P.inertia_kg_m2), [j_xy, j_xy, j_z], rtol=0.01)
+    assert float(P.arm_m) == pytest.approx(0.225) and float(P.mass_kg) * qd.G / 4 == pytest.approx(3.43, rel=2e-3)
+    hover = float(qd.hover_omega(P))
+    assert hover * qd.RPM_PER_RAD_S == pytest.approx(4920, abs=10)
+    power = float(qd.electrical_power_w(jnp.full(4, hover), P))
+    assert power == pytest.approx(158, abs=1) and 111_888 / power / 60 == pytest.approx(11.8, abs=0.1)
+    assert float(P.omega_min_rad_s) * qd.RPM_PER_RAD_S == pytest.approx(1000, rel=1e-6)
+    assert float(P.omega_max_rad_s) * qd.RPM_PER_RAD_S == pytest.approx(10_000, rel=1e-6)
+    assert float(P.motor_tau_s) == pytest.approx(0.05) and float(P.drag_n_per_mps) == pytest.approx(0.1)
+
+
+def test_cf2x_constants_are_gym_pybullet_drones_urdf_in_si_units():
+    """cf2x.urdf: m 0.027 kg, L 0.0397 m, J diag(1.4e-5, 1.4e-5, 2.17e-5) kg·m², KF 3.16e-10 N/RPM², KM 7.94e-12
+    N·m/RPM², max 21,702 RPM; per (rad/s)² the coefficients are × (60/2π)²."""
+    p = qd.cf2x_params()
+    per_rad2 = (60 / (2 * math.pi)) ** 2
+    assert float(p.mass_kg) == pytest.approx(0.027) and float(p.arm_m) == pytest.approx(0.0397)
+    np.testing.assert_allclose(np.asarray(p.inertia_kg_m2), [1.4e-5, 1.4e-5, 2.17e-5], rtol=1e-6)
+    assert float(p.kf_n_per_rad2) == pytest.approx(3.16e-10 * per_rad2, rel=1e-6)
+    assert float(p.km_nm_per_rad2) == pytest.approx(7.94e-12 * per_rad2, rel=1e-6)
+    assert float(p.omega_max_rad_s) * qd.RPM_PER_RAD_S == pytest.approx(21_702, rel=1e-6)
+    assert float(p.omega_min_rad_s) == 0.0 and float(p.drag_n_per_mps) == 0.0
+    assert float(p.motor_tau_s) == pytest.approx(1e-3)
+    qd.check_params(p)                                  # a stopped rotor (ω_min = 0) is a valid limit
+
+
+def test_rest_state_is_level_still_float32_at_hover():
+    s = qd.rest_state(jnp.array([1.0, -2.0, 3.0]), P)
+    for leaf in (s.pos, s.vel, s.quat, s.rates, s.omega):
+        assert leaf.dtype == jnp.float32
+    np.testing.assert_array_equal(np.asarray(s.quat), [1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(np.asarray(s.omega), float(qd.hover_omega(P)), rtol=1e-6)
+    assert not np.any(np.asarray(s.vel)) and not np.any(np.asarray(s.rates))
+
+
+def test_randomised_scales_exactly_the_five_documented_fields():
+    scale = jnp.array([1.1, 0.9, 1.2, 0.8, 1.3], jnp.float32)
+    r = qd.randomised(P, scale)
+    for field, k in (("mass_kg", 0), ("inertia_kg_m2", 1), ("kf_n_per_rad2", 2), ("motor_tau_s", 3), ("drag_n_per_mps", 4)):
+        np.testing.assert_allclose(np.asarray(getattr(r, field)), np.asarray(getattr(P, field)) * float(scale[k]), rtol=1e-6)
+    for field in ("arm_m", "km_nm_per_rad2", "omega_max_rad_s", "k_att_per_s", "max_tilt_rad"):
+        np.testing.assert_array_equal(np.asarray(getattr(r, field)), np.asarray(getattr(P, field)))
+
+
+@pytest.mark.parametrize("change, ok", [
+    ({"omega_min_rad_s": 0.0}, True), ({"drive_efficiency": 1.0}, True), ({"max_tilt_rad": 1.2}, True),
+    ({"max_tilt_rad": 0.0}, False), ({"max_tilt_rad": math.pi / 2}, False), ({"drive_efficiency": 1.01}, False),
+    ({"omega_min_rad_s": 500.0, "omega_max_rad_s": 500.0}, False), ({"arm_m": 0.0}, False),
+])
+def test_check_params_boundaries(change, ok):
+    p = qd.f450_params(**change)
+    if ok:
+        qd.check_params(p)
+    else:
+        with pytest.raises(ValueError, match="quadrotor"):
+            qd.check_params(p)
+
+
+def test_an_airframe_too_heavy_to_hover_names_the_rpm_it_needs():
+    p = qd.f450_params(mass_kg=6.0)
+    need = float(qd.hover_omega(p)) * qd.RPM_PER_RAD_S
+    with pytest.raises(ValueError, match=rf"hover needs {need:.0f} RPM, above omega_max \(10000 RPM\)"):
+        qd.check_params(p)
