@@ -3,9 +3,15 @@
 The FE matrices are small (≤ a few hundred DOF); threaded OpenBLAS on 2 busy cores makes them up to
 ~200× slower (threads spin against each other), so every test runs with BLAS pinned to one thread, as
 the CLI does. JAX does not use this BLAS.
+
+Under mutmut's stats run (``benchmarks/mutation.py``) every test traces its jitted functions afresh: mutmut
+picks the tests for a mutant from the tests that called the mutated function, and a jitted function's
+Python body runs only when it is traced, so without this only the first test through a jit cache would count.
 """
 
 from __future__ import annotations
+
+import os
 
 import pytest
 from threadpoolctl import threadpool_limits
@@ -15,3 +21,12 @@ from threadpoolctl import threadpool_limits
 def _single_threaded_blas():
     with threadpool_limits(limits=1, user_api="blas"):
         yield
+
+
+@pytest.fixture(autouse=True)
+def _fresh_jax_traces_under_mutation_stats():
+    if os.environ.get("MUTANT_UNDER_TEST") == "stats":
+        import jax
+
+        jax.clear_caches()
+    yield

@@ -223,3 +223,51 @@ def test_an_airframe_too_heavy_to_hover_names_the_rpm_it_needs():
     need = float(qd.hover_omega(p)) * qd.RPM_PER_RAD_S
     with pytest.raises(ValueError, match=rf"hover needs {need:.0f} RPM, above omega_max \(10000 RPM\)"):
         qd.check_params(p)
+
+
+def test_a_sideways_command_rolls_the_vehicle_toward_it():
+    """+y acceleration needs b₃ tilted toward +y, a negative rotation about +x (z-up, y left): the roll
+    error of the attitude loop has to come from the (3, 2) entry of the rotation error."""
+    step = jax.jit(lambda s: qd.agent_step(s, jnp.array([0.0, 3.0, 0.0]), ZERO3, 0.05, P)[0])
+    s = _state()
+    for _ in range(6):
+        s = step(s)
+    roll, pitch, yaw = Rotation.from_quat(np.roll(np.asarray(s.quat, float), -1)).as_euler("xyz")
+    assert roll < -0.1 and abs(pitch) < 1e-3 and abs(yaw) < 1e-3 and float(s.vel[1]) > 0
+
+
+def test_the_controller_cancels_drag_at_cruise():
+    """Asked for zero acceleration at 2 m/s the controller adds c_d·v to the force and holds the speed."""
+    s = _state().replace(vel=jnp.array([2.0, 0.0, 0.0], jnp.float32))
+    step = jax.jit(lambda s: qd.agent_step(s, jnp.zeros(3), ZERO3, 0.05, P)[0])
+    for _ in range(20):
+        s = step(s)
+    assert float(s.vel[0]) == pytest.approx(2.0, abs=0.03)
+
+
+def test_a_controller_that_believes_a_lighter_airframe_lets_the_heavier_one_sink():
+    """``p_ctrl``: the physics flies ``p`` while the controller uses ``p_ctrl``; 10 % more mass than the
+    controller knows makes the vehicle sink (no integral action), the right mass hovers."""
+    heavy = P.replace(mass_kg=P.mass_kg * 1.1)
+
+    def z_after(p_ctrl):
+        s = qd.rest_state(jnp.zeros(3), heavy)
+        step = jax.jit(lambda s: qd.agent_step(s, jnp.zeros(3), ZERO3, 0.05, heavy, p_ctrl)[0])
+        for _ in range(20):
+            s = step(s)
+        return float(s.pos[2])
+
+    assert abs(z_after(heavy)) < 1e-3 and z_after(P) < -0.2
+
+
+def test_the_attitude_loop_turns_the_nose_back_to_zero_yaw():
+    """Yaw is held at zero: from 0.01 rad the yaw error (the (2, 1) entry of the rotation error) turns the
+    vehicle back, level all the while. (A larger error asks for more yaw torque than the rotors' drag can give,
+    and the mixer then drops the yaw torque altogether.)"""
+    q0 = Rotation.from_euler("z", 0.01).as_quat()
+    s = _state(quat=np.roll(q0, 1))
+    step = jax.jit(lambda s: qd.agent_step(s, jnp.zeros(3), ZERO3, 0.05, P)[0])
+    for _ in range(20):
+        s = step(s)
+    roll, pitch, yaw = Rotation.from_quat(np.roll(np.asarray(s.quat, float), -1)).as_euler("xyz")
+    assert 0 <= yaw < 0.003 and abs(roll) < 1e-4 and abs(pitch) < 1e-4
