@@ -119,6 +119,9 @@ def test_mesh_nodes_and_field_points_are_checked():
     assert mesh.node_index(0.03 + 5e-10) == mesh.node_index(0.03)
     with pytest.raises(ValueError, match="no mesh node at x = 0.031"):
         mesh.node_index(0.031)
+    assert (mesh.free_dof(1), mesh.free_dof(1, rotation=True), mesh.free_dof(3, rotation=True)) == (0, 1, 5)
+    with pytest.raises(ValueError, match="^node 0 is clamped and has no free DOF$"):
+        mesh.free_dof(0)
     edge = fe.field_operator(mesh, [-5e-13, arm.length_m + 5e-13], 2)
     np.testing.assert_allclose(edge, fe.field_operator(mesh, [0.0, arm.length_m], 2), rtol=1e-9, atol=1e-6)
     for x in (-1e-9, arm.length_m + 1e-9):
@@ -126,6 +129,24 @@ def test_mesh_nodes_and_field_points_are_checked():
             fe.field_operator(mesh, [0.1, x], 0)
     with pytest.raises(ValueError, match="derivative must be 0, 1 or 2, got 3"):
         fe.field_operator(mesh, [0.1], 3)
+
+
+def test_mesh_puts_nodes_on_patch_edges_and_keeps_the_clamp_and_tip():
+    """An edge within 1e-6·L of a node moves that node onto it, a farther one adds a node; the clamp (x = 0)
+    and the tip (x = L) never move; elements are marked covered exactly inside the patch."""
+    arm = ArmSpec()
+    n, le = 10, arm.length_m / 10
+    bare = fe.build_mesh(arm, None, n)
+    assert bare.patch_elements.dtype == bool and not bare.patch_elements.any() and len(bare.nodes_m) == n + 1
+    near = fe.build_mesh(arm, PatchSpec(start_m=le + 5e-7 * arm.length_m, length_m=8 * le), n)   # nodes 1 and 9
+    assert len(near.nodes_m) == n + 1 and near.nodes_m[1] == le + 5e-7 * arm.length_m
+    assert near.nodes_m[n - 1] == pytest.approx(9 * le + 5e-7 * arm.length_m, abs=1e-15)
+    assert near.patch_elements.tolist() == [False] + [True] * 8 + [False]
+    far = fe.build_mesh(arm, PatchSpec(start_m=2 * le + 4e-6 * arm.length_m, length_m=3 * le), n)
+    assert len(far.nodes_m) == n + 3                   # both edges 4e-6·L off a node: two nodes added
+    ends = fe.build_mesh(arm, PatchSpec(start_m=1e-7 * arm.length_m, length_m=arm.length_m * (1 - 2e-7)), n)
+    assert ends.nodes_m[0] == 0.0 and ends.nodes_m[-1] == arm.length_m and len(ends.nodes_m) == n + 1
+    assert ends.patch_elements.all()
 
 
 def test_element_matrices_rigid_body_and_mass():
