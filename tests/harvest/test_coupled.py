@@ -54,7 +54,7 @@ def test_composite_section_matches_hand_calculation():
     )
     ((y_c, sign),) = sec.piezo_offsets_m
     assert y_c == pytest.approx(h / 2 + t / 2 - y_bar, rel=1e-12) and sign == 1.0
-    assert section_properties(arm).neutral_axis_m == 0.0
+    assert section_properties(arm).neutral_axis_m == 0.0 and section_properties(arm).piezo_offsets_m == ()
     assert section_properties(arm).flexural_rigidity_n_m2 == pytest.approx(arm.flexural_rigidity_n_m2, rel=1e-12)
 
 
