@@ -64,6 +64,10 @@ def nav_gymnax(env, params):
     return NavGymnax()
 
 
+def _timing(wall_s: float, seeds: list[int], steps: int) -> dict:
+    return {"wall_s": wall_s, "per_seed_s": wall_s / len(seeds), "per_seed_200k_s": wall_s / len(seeds) * 200_000 / steps}
+
+
 def time_rejax(seeds: list[int], steps: int) -> dict:
     from rejax import SAC
 
@@ -78,8 +82,7 @@ def time_rejax(seeds: list[int], steps: int) -> dict:
     t0 = time.perf_counter()
     ts, _ = train(jnp.stack([jax.random.PRNGKey(s) for s in seeds]))
     jax.block_until_ready(ts)
-    wall = time.perf_counter() - t0
-    return {"wall_s": wall, "per_seed_s": wall / len(seeds), "per_seed_200k_s": wall / len(seeds) * 200_000 / steps}
+    return _timing(time.perf_counter() - t0, seeds, steps)
 
 
 def time_ours(seeds: list[int], steps: int) -> dict:
@@ -88,8 +91,7 @@ def time_ours(seeds: list[int], steps: int) -> dict:
     t0 = time.perf_counter()
     runner.train("sac", env, params, seeds, steps, cfg, curve_every=min(5_000, steps), checkpoint_every=steps,
                  workers=runner.default_workers())
-    wall = time.perf_counter() - t0
-    return {"wall_s": wall, "per_seed_s": wall / len(seeds), "per_seed_200k_s": wall / len(seeds) * 200_000 / steps}
+    return _timing(time.perf_counter() - t0, seeds, steps)
 
 
 def main(argv=None) -> int:

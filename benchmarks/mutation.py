@@ -20,10 +20,11 @@ from __future__ import annotations
 import argparse
 import collections
 import fnmatch
-import re
 import subprocess
 import sys
 from pathlib import Path
+
+from piezonav.util import atomic_write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the quadrotor's dynamics and controller (its parameter sets and checks are tested against their sources
@@ -39,20 +40,16 @@ MODULES = {
     "circuits": [f"piezonav.harvest.circuits.x_{f}__*" for f in OPTIMA],
     "quadrotor": [f"piezonav.nav.quadrotor.x_{f}__*" for f in QUAD_DYNAMICS],
 }
-LINE = re.compile(r"^\s*(piezonav\.[\w.]+?)\.(?:x_|x[ǁ])[\w.ǁ]*__mutmut_\d+: (.+)$")
 
 
 def tally(results: str, modules: list[str]) -> dict[str, dict]:
-    """Per module (short name): counts by status and the survivors' names, from ``mutmut results --all true``."""
-    wanted = {f"piezonav.harvest.{m}" if m != "quadrotor" else "piezonav.nav.quadrotor": m for m in modules}
+    """Per module (short name): counts by status and the survivors' names, from ``mutmut results --all true``
+    (lines ``NAME: STATUS``; a mutant belongs to the module whose :data:`MODULES` pattern its name matches)."""
     rows = {m: {"counts": collections.Counter(), "survived": []} for m in modules}
     for line in results.splitlines():
-        match = LINE.match(line)
-        if not match or match.group(1) not in wanted:
-            continue
-        module, status = wanted[match.group(1)], match.group(2).strip()
-        name = line.split(":")[0].strip()
-        if not any(fnmatch.fnmatch(name, p) for p in MODULES[module]):
+        name, sep, status = line.strip().rpartition(": ")
+        module = next((m for m in modules if any(fnmatch.fnmatch(name, p) for p in MODULES[m])), None) if sep else None
+        if module is None:
             continue
         rows[module]["counts"][status] += 1
         if status == "survived":
@@ -89,10 +86,7 @@ def main(argv=None) -> int:
         for name in rows[m]["survived"]:
             print(f"survived: {name}")
     if args.json:
-        import json
-
-        Path(args.json).write_text(json.dumps({m: {"counts": dict(r["counts"]), "survived": r["survived"]}
-                                               for m, r in rows.items()}, indent=1))
+        atomic_write_json(args.json, {m: {"counts": dict(r["counts"]), "survived": r["survived"]} for m, r in rows.items()})
     return 0
 
 
