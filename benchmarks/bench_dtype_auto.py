@@ -29,7 +29,7 @@ import json, os, sys
 os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
 sys.path.insert(0, sys.argv[2])
 os.environ["PIEZONAV_CACHE_DIR"] = sys.argv[3]            # measure afresh, do not touch the user's cache
-from piezonav.agents.runner import configure_xla_cpu
+from piezonav.xla import configure_xla_cpu
 configure_xla_cpu(1)
 import profile_sac
 from piezonav.agents import dqn, precision, runner, sac

@@ -31,7 +31,7 @@ import time
 if hasattr(os, "sched_setaffinity"):
     os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})   # before JAX sizes its thread pool
 
-from piezonav.agents.runner import configure_xla_cpu  # noqa: E402
+from piezonav.xla import configure_xla_cpu  # noqa: E402
 
 configure_xla_cpu(1)
 

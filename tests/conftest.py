@@ -4,6 +4,9 @@ The FE matrices are small (≤ a few hundred DOF); threaded OpenBLAS on 2 busy c
 ~200× slower (threads spin against each other), so every test runs with BLAS pinned to one thread, as
 the CLI does. JAX does not use this BLAS.
 
+XLA gets the flags the ``piezonav`` command gives it (:func:`piezonav.xla.configure_xla_cpu`), before any
+test imports JAX.
+
 Under mutmut's stats run (``benchmarks/mutation.py``) every test traces its jitted functions afresh: mutmut
 picks the tests for a mutant from the tests that called the mutated function, and a jitted function's
 Python body runs only when it is traced, so without this only the first test through a jit cache would count.
@@ -15,6 +18,10 @@ import os
 
 import pytest
 from threadpoolctl import threadpool_limits
+
+from piezonav.xla import configure_xla_cpu
+
+configure_xla_cpu()     # what the ``piezonav`` command does before JAX starts
 
 
 @pytest.fixture(autouse=True, scope="session")

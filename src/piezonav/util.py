@@ -66,15 +66,21 @@ def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
     atomic_write_text(path, json.dumps(jsonable(obj), indent=2))
 
 
-def save_figure(fig, path: str | os.PathLike, dpi: int = 110) -> None:
-    """Save a Matplotlib figure as PNG atomically and close it."""
-    import io
+def new_figure(nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (7.0, 4.0), **subplots_kw):
+    """``(figure, axes)`` like ``pyplot.subplots`` but without pyplot: no global figure registry, no backend
+    to select (a :class:`matplotlib.figure.Figure` renders PNG through Agg by itself). ``nrows = 0``: no axes."""
+    from matplotlib.figure import Figure
 
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=figsize)
+    return fig, (fig.subplots(nrows, ncols, **subplots_kw) if nrows else None)
+
+
+def save_figure(fig, path: str | os.PathLike, dpi: int = 110) -> None:
+    """Save a Matplotlib figure as PNG atomically."""
+    import io
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
     atomic_write_bytes(path, buf.getvalue())
 
 

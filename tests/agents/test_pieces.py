@@ -24,9 +24,6 @@ from piezonav.agents.reference_envs import CartPole, CartPoleParams, Pendulum, P
 from piezonav.agents.replay import NStepBatch, Transition, replay_add, replay_init, replay_sample, replay_sample_nstep
 from piezonav.agents.runner import init_run, static_config
 
-jax.config.update("jax_enable_x64", False)
-
-
 # ── squashed Gaussian ───────────────────────────────────────────────────────────────────────────
 
 @pytest.mark.parametrize("mu,log_std", [(0.3, -0.2), (-1.2, 0.5), (0.0, -2.0)])

@@ -40,10 +40,12 @@ def test_sobol_total_indices_bound_first_order(study):
     assert all(r["ST"] >= -0.05 for r in res["rows"])
 
 
-def test_sobol_is_deterministic(study):
-    a = sobol_indices(study, n_base=16, seed=3)
-    b = sobol_indices(study, n_base=16, seed=3)
+@pytest.mark.parametrize("seed", [0, 3])      # 0 is the default, and SALib ignores a falsy seed of its own
+def test_sobol_is_deterministic_confidence_intervals_included(study, seed):
+    a = sobol_indices(study, n_base=16, seed=seed)
+    b = sobol_indices(study, n_base=16, seed=seed)
     assert a == b
+    assert a != sobol_indices(study, n_base=16, seed=seed + 1)
 
 
 def test_optimum_beats_every_grid_point_and_baseline(study):

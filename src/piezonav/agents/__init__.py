@@ -12,14 +12,12 @@ The agents know only the functional env protocol (``reset(key, params)``,
 ``step(key, state, action, params)`` with auto-reset and ``info["final_obs"]``/``info["done"]``), never
 the navigation env itself.
 
-Quick start::
+Quick start (JAX's XLA flags first, as the ``piezonav`` command does; importing the package sets nothing)::
 
+    from piezonav.xla import configure_xla_cpu
+    configure_xla_cpu()
     from piezonav.agents import runner
     from piezonav.nav.env import DroneNavEnv, make_params
     res = runner.train("sac", DroneNavEnv(), make_params(), seeds=[42, 123], total_steps=200_000)
     stats = runner.evaluate("sac", res.config, DroneNavEnv(), res.policy_params(), make_params(), res.seeds)
 """
-
-from piezonav.agents.runner import configure_xla_cpu as _configure_xla_cpu
-
-_configure_xla_cpu()

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from piezonav.agents.rundir import PROGRESS, read_config
-from piezonav.util import save_figure
+from piezonav.util import new_figure, save_figure
 
 
 def read_progress(run_dir: str) -> dict:
@@ -61,15 +61,10 @@ def seed_band(ax, x, values, label, color=None, scale=1.0, clip=None):
 
 def plot_runs(run_dirs: Sequence[str], out_png: str) -> str:
     """Success and return vs env steps of ``run_dirs`` on one figure, written to ``out_png``; returns its path."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     if not run_dirs:
         raise ValueError("plot needs at least one run directory")
     data = [(d, read_config(d), read_progress(d)) for d in run_dirs]
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    fig, (a1, a2) = new_figure(1, 2, figsize=(11, 4))
     for k, (d, conf, p) in enumerate(data):
         label = f"{os.path.basename(os.path.normpath(d))} ({conf['algo'].upper()}, {conf.get('preset', '?')}, " \
                 f"{len(p['seeds'])} seed{'s' if len(p['seeds']) > 1 else ''})"

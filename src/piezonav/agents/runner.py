@@ -64,6 +64,7 @@ from piezonav.util import (
     eval_step_key,
     jsonable,
 )
+from piezonav.xla import XLA_CPU_SCHEDULER_FLAG, configure_xla_cpu
 
 ALGORITHMS = {"dqn": dqn, "ppo": ppo, "sac": sac}
 PRESET_NAMES = ("default", "paper")
@@ -741,26 +742,6 @@ def _start_worker(spec: dict, core: int, part: int, messages: queue_mod.Queue) -
 
     threading.Thread(target=forward, daemon=True).start()
     return proc
-
-
-# XLA:CPU (jaxlib 0.10) deadlocks executing the vmapped init of ≥ 12 runs with 20k+-slot replay
-# buffers on 2 cores under its concurrency-optimised scheduler; the default scheduler runs it fine and
-# no slower here.
-XLA_CPU_SCHEDULER_FLAG = "--xla_cpu_enable_concurrency_optimized_scheduler=false"
-
-
-def configure_xla_cpu(device_count: int | None = None) -> None:
-    """Add the scheduler work-around (and ``device_count`` host devices) to ``XLA_FLAGS``.
-
-    Must run before JAX initialises its backend (importing :mod:`piezonav.agents` does the first part);
-    flags already present in ``XLA_FLAGS`` are left alone.
-    """
-    flags = os.environ.get("XLA_FLAGS", "")
-    if "xla_cpu_enable_concurrency_optimized_scheduler" not in flags:
-        flags = f"{flags} {XLA_CPU_SCHEDULER_FLAG}"
-    if device_count and device_count > 1 and "xla_force_host_platform_device_count" not in flags:
-        flags = f"{flags} --xla_force_host_platform_device_count={device_count}"
-    os.environ["XLA_FLAGS"] = flags.strip()
 
 
 def enable_cpu_devices(count: int | None = None) -> None:

@@ -16,6 +16,7 @@ from piezonav.cli import agents as _agents
 from piezonav.cli import harvest as _harvest
 from piezonav.cli import nav as _nav
 from piezonav.cli import reproduce as _reproduce
+from piezonav.xla import configure_xla_cpu
 
 # Each module exposes ``register(subparsers)``; later layers add theirs here.
 _COMMAND_MODULES = [_harvest, _nav, _agents, _reproduce]
@@ -42,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    configure_xla_cpu()      # before any command starts JAX (a command may add host devices to it)
     try:
         # The FE matrices are small (≤ a few hundred DOF): threaded BLAS costs more than it gains on them
         # (10× slower on 2 busy cores). JAX does not use this BLAS, so the limit is harmless there.

@@ -1,4 +1,5 @@
-"""Package data: the paper's published numbers (``paper_values.json``), each tagged with its table."""
+"""Package data: the paper's published numbers (``paper_values.json``), each tagged with its table, and the harvest
+model's default power table for the navigation env (``harvest_table.json``)."""
 
 from __future__ import annotations
 
@@ -9,3 +10,17 @@ from importlib import resources
 def paper_values() -> dict:
     """The seed paper's published values, keyed by table/section (units as printed in the paper)."""
     return json.loads(resources.files(__package__).joinpath("paper_values.json").read_text())
+
+
+def harvest_table() -> dict:
+    """The harvest model's power table for the navigation env (``harvest_table.json``): ``rpm`` [RPM] and
+    ``power_w`` [W] (read-only arrays), one P3 patch on one arm of the paper preset, as
+    ``piezonav.harvest.get_harvested_power`` tabulates it (a harvest test checks the two agree)."""
+    import numpy as np
+
+    raw = json.loads(resources.files(__package__).joinpath("harvest_table.json").read_text())
+    out = dict(raw)
+    for k in ("rpm", "power_w"):
+        out[k] = np.asarray(raw[k], dtype=float)
+        out[k].setflags(write=False)
+    return out

@@ -14,18 +14,15 @@ import json
 import re
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.patches import Circle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from piezonav.agents.plots import seed_band  # noqa: E402
-from piezonav.data import paper_values  # noqa: E402
-from piezonav.experiments import dynamics_report, stats  # noqa: E402
-from piezonav.experiments.audit import appendix_findings, section45_findings  # noqa: E402
-from piezonav.experiments.runner import load_results  # noqa: E402
-from piezonav.experiments.summary import (  # noqa: E402
+from piezonav.agents.plots import seed_band
+from piezonav.data import paper_values
+from piezonav.experiments import dynamics_report, stats
+from piezonav.experiments.audit import appendix_findings, section45_findings
+from piezonav.experiments.runner import load_results
+from piezonav.experiments.summary import (
     ONE_SEED,
     astar_summary,
     cell_summary,
@@ -34,11 +31,11 @@ from piezonav.experiments.summary import (  # noqa: E402
     sample_efficiency,
     seed_values,
 )
-from piezonav.harvest.audit import formula_findings, section2_findings  # noqa: E402
-from piezonav.harvest.report import compute as harvest_compute  # noqa: E402
-from piezonav.harvest.report import draw_figures as harvest_figures  # noqa: E402
-from piezonav.harvest.report import render_markdown  # noqa: E402
-from piezonav.util import atomic_write_text, md_table, save_figure  # noqa: E402
+from piezonav.harvest.audit import formula_findings, section2_findings
+from piezonav.harvest.report import compute as harvest_compute
+from piezonav.harvest.report import draw_figures as harvest_figures
+from piezonav.harvest.report import render_markdown
+from piezonav.util import atomic_write_text, md_table, new_figure, save_figure
 
 ALGO_NAMES = {"sac": "SAC", "ppo": "PPO", "dqn": "DQN"}
 
@@ -126,7 +123,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
     out = {}
     main = [f"main/{a}" for a in ("sac", "ppo", "dqn")] + ["main/sac_harvest"]
 
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
+    fig, axes = new_figure(2, 2, figsize=(10, 7))
     for c in main:
         label = c.split("/")[1].upper().replace("_HARVEST", "+harvest")
         _band(axes[0, 0], results, c, "episode_return", label)
@@ -144,7 +141,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
     save_figure(fig, fig_dir / "fig1_training.png")
     out["fig1"] = "figures/fig1_training.png"
 
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    fig, axes = new_figure(1, 3, figsize=(12, 3.6))
     for c in _cells(results, "ablation"):
         _band(axes[0], results, c, "success", c.split("/")[1], 100)
         _band(axes[1], results, c, "battery_used_pct", c.split("/")[1])
@@ -158,7 +155,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
     save_figure(fig, fig_dir / "fig2_ablation.png")
     out["fig2"] = "figures/fig2_ablation.png"
 
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    fig, axes = new_figure(1, 3, figsize=(13, 4))
     _trajectories(axes[0], results)
     rob = _cells(results, "robustness")
     _ci_bars(axes[1], [c.split("/")[1] for c in rob], [seed_values(sums[c]) for c in rob])
@@ -182,7 +179,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
     hyp = _cells(results, "hyperparameters")
     budget = results["manifest"]["paper_budget_steps"]
     side_steps = {c.split("/")[1]: results["manifest"]["cells"][c]["steps"] for c in hyp}
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    fig, axes = new_figure(1, 3, figsize=(12, 3.6))
     for ax, name in zip(axes, ("lr", "batch_size", "buffer_size"), strict=True):
         for k, algo in enumerate(("sac", "ppo", "dqn")):
             pts = []
@@ -207,7 +204,7 @@ def _figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dic
     save_figure(fig, fig_dir / "fig4_hyperparameters.png")
     out["fig4"] = "figures/fig4_hyperparameters.png"
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    fig, axes = new_figure(1, 2, figsize=(10, 3.6))
     eff = [sample_efficiency(results, c) for c in main]
     axes[0].bar([e["cell"].split("/")[1] for e in eff], [e["steps_to_threshold"] or 0 for e in eff])
     for i, e in enumerate(eff):
@@ -257,7 +254,7 @@ def _trajectories(ax, results: dict) -> None:
             ax.plot(*ep["goal_m"][:2], "k*", ms=10)
             if not drawn:
                 for o in ep["obstacles_m"]:
-                    ax.add_patch(plt.Circle(o[:2], ep["obstacle_radius_m"], color="gray", alpha=0.3))
+                    ax.add_patch(Circle(o[:2], ep["obstacle_radius_m"], color="gray", alpha=0.3))
                 drawn = True
             break
     ax.set_xlim(-5, 5)

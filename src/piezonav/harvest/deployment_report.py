@@ -30,7 +30,7 @@ from piezonav.harvest.deployment import (
 from piezonav.harvest.model import build_model
 from piezonav.harvest.presets import Study, preset
 from piezonav.harvest.timedomain import reduce_arm, reduce_frame
-from piezonav.util import md_table, save_figure
+from piezonav.util import md_table, new_figure, save_figure
 
 #: (label, frame preset or None for the study's one-arm model × 4, hub, forcing) of the missions.
 MISSIONS = ((None, None, "clamped", None), ("paper-frame, free hub", "paper-frame", "free", "paper"),
@@ -67,9 +67,7 @@ def compute(study: Study | None = None) -> dict:
 
 def draw(res: dict, fig_dir: Path) -> str:
     """The supercapacitor over the mission for each case, the RPM profile behind; returns ``figures/NAME``."""
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(9, 4.0))
+    fig, ax = new_figure(figsize=(9, 4.0))
     for i, m in enumerate(res["missions"]):
         ax.plot(m["curve"]["t_s"], m["curve"]["supercap_v"], color=f"C{i}", label=m["label"])
     ax.axhline(VL53L1X_MIN_V, color="k", ls="--", lw=0.8, label=f"VL53L1X minimum {VL53L1X_MIN_V} V")
@@ -82,7 +80,6 @@ def draw(res: dict, fig_dir: Path) -> str:
     a2.set_ylabel("motor speed (RPM)", color="0.5")
     fig.tight_layout()
     save_figure(fig, fig_dir / "deployment_supercap.png")
-    plt.close(fig)
     return "figures/deployment_supercap.png"
 
 

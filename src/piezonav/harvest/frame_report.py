@@ -16,7 +16,7 @@ from piezonav.harvest import frame as fr
 from piezonav.harvest import frame_response as rsp
 from piezonav.harvest.lookup import build_lookup
 from piezonav.harvest.mission import mission_budget
-from piezonav.util import md_table, save_figure
+from piezonav.util import md_table, new_figure, save_figure
 
 #: (preset, hub, forcing) of the budget table.
 BUDGET_CASES = (("paper-frame", "clamped", "paper"), ("paper-frame", "free", "paper"),
@@ -51,8 +51,6 @@ def compute() -> dict:
 
 def draw(fig_dir: Path) -> str:
     """3-D shapes of the f450 frame's first elastic modes (free hub); returns its path as ``figures/NAME``."""
-    import matplotlib.pyplot as plt
-
     frame = fr.build_frame(fr.frame_preset("f450-frame"))
     freqs, shapes = fr.frame_mode_shapes(frame, 14)
     picks, seen = [], set()
@@ -61,7 +59,7 @@ def draw(fig_dir: Path) -> str:
             seen.add((mode.family, mode.arm_pattern))
             picks.append((mode, i))
     picks = picks[:4]
-    fig = plt.figure(figsize=(14, 3.8))
+    fig, _ = new_figure(0, figsize=(14, 3.8))
     x = frame.nodes_m
     for k, (mode, i) in enumerate(picks):
         ax = fig.add_subplot(1, len(picks), k + 1, projection="3d")

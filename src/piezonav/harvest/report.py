@@ -9,24 +9,20 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from piezonav.data import paper_values  # noqa: E402
-from piezonav.harvest import deployment_report, frame_report, studies  # noqa: E402
-from piezonav.harvest.audit import formula_findings, paper_formula_fit_gap, section2_findings  # noqa: E402
-from piezonav.harvest.closed_form import cantilever_mode_shapes  # noqa: E402
-from piezonav.harvest.fe import field_operator  # noqa: E402
-from piezonav.harvest.lookup import build_lookup  # noqa: E402
-from piezonav.harvest.mission import mission_budget  # noqa: E402
-from piezonav.harvest.model import build_model  # noqa: E402
-from piezonav.harvest.optimise import optimise_patch  # noqa: E402
-from piezonav.harvest.presets import Study, preset  # noqa: E402
-from piezonav.harvest.sensitivity import one_at_a_time, sobol_indices  # noqa: E402
-from piezonav.util import atomic_write_text, jsonable, md_table, save_figure  # noqa: E402
+from piezonav.data import paper_values
+from piezonav.harvest import deployment_report, frame_report, studies
+from piezonav.harvest.audit import formula_findings, paper_formula_fit_gap, section2_findings
+from piezonav.harvest.closed_form import cantilever_mode_shapes
+from piezonav.harvest.fe import field_operator
+from piezonav.harvest.lookup import build_lookup
+from piezonav.harvest.mission import mission_budget
+from piezonav.harvest.model import build_model
+from piezonav.harvest.optimise import optimise_patch
+from piezonav.harvest.presets import Study, preset
+from piezonav.harvest.sensitivity import one_at_a_time, sobol_indices
+from piezonav.util import atomic_write_text, jsonable, md_table, new_figure, save_figure
 
 
 def compute(study: Study, sobol_n: int = 128, frame: bool = False, circuit: bool = False) -> dict:
@@ -67,7 +63,7 @@ def draw_figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     x = np.linspace(0, arm.length_m, 200)
     fe_shapes = field_operator(model.mesh, x, 0) @ model.modes[:, :4]
     exact = cantilever_mode_shapes(x, arm.mass_per_length_kg_m, arm.length_m, 4)
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = new_figure(figsize=(7, 4))
     for r in range(4):
         sign = np.sign(fe_shapes[-1, r] * exact[-1, r]) or 1.0
         ax.plot(x * 1e3, sign * fe_shapes[:, r], lw=2, label=f"mode {r + 1} FE {model.freqs_hz[r]:.1f} Hz")
@@ -78,7 +74,7 @@ def draw_figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     names["mode_shapes"] = "figures/mode_shapes.png"
 
     # FRFs with the excitation lines.
-    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    fig, (a1, a2, a3) = new_figure(3, 1, figsize=(7, 8), sharex=True)
     frf, bare = res["frf"], res["frf_bare"]
     a1.semilogy(bare["freq_hz"], bare["tip_receptance_m_per_n"] * 1e6, label="bare arm")
     a1.semilogy(frf["freq_hz"], frf["tip_receptance_m_per_n"] * 1e6, label=f"with {study.base.patch.name}")
@@ -101,7 +97,7 @@ def draw_figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
 
     # Strain along the arm.
     st = res["strain"]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = new_figure(figsize=(7, 4))
     for i, c in enumerate(st["conditions"]):
         ax.plot(st["x_m"] * 1e3, st["surface_strain"][i] * 1e6, label=c)
     for p in study.patches:
@@ -113,7 +109,7 @@ def draw_figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
 
     # Power vs RPM.
     sw = res["sweep"]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = new_figure(figsize=(7, 4))
     ax.semilogy(sw["rpm"], sw["power_w"] * 1e3, label=f"{sw['patch']} coupled")
     if res["table7"]:
         t7 = res["table7"]
@@ -129,7 +125,7 @@ def draw_figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
     # Patch comparison.
     rows = res["patches"]
     pub6 = paper_values()["table6_mw"]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = new_figure(figsize=(7, 4))
     xs = np.arange(len(rows))
     ax.bar(xs - 0.2, [r["average_power_w"] * 1e3 for r in rows], 0.4, label="coupled model")
     ax.bar(xs + 0.2, [pub6.get(r["patch"], {}).get("average", np.nan) for r in rows], 0.4, label="paper Table 6")
@@ -142,7 +138,7 @@ def draw_figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
 
     # Contour.
     op = res["optimise"]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = new_figure(figsize=(7, 4))
     cs = ax.contourf(op["loads_ohm"] / 1e3, op["lengths_m"] * 1e3, op["power_w"] * 1e3, levels=20)
     fig.colorbar(cs, label="power (mW)")
     ax.plot(op["optimum"]["load_ohm"] / 1e3, op["optimum"]["length_m"] * 1e3, "r*", ms=12, label="optimum")
@@ -155,7 +151,7 @@ def draw_figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
 
     # Tornado.
     oat = res["oat"]["rows"]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = new_figure(figsize=(7, 4))
     ys = np.arange(len(oat))[::-1]
     ax.barh(ys, [r["low_change_pct"] for r in oat], color="C0", label="−10 %")
     ax.barh(ys, [r["high_change_pct"] for r in oat], color="C3", label="+10 %")
@@ -168,7 +164,7 @@ def draw_figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:
 
     # Mission timeline.
     tl = res["mission"]["timeline"]
-    fig, a1 = plt.subplots(figsize=(7, 3.5))
+    fig, a1 = new_figure(figsize=(7, 3.5))
     a1.plot(tl["t_s"], tl["power_per_patch_w"] * 1e3, color="C2")
     a1.set(xlabel="time (s)", ylabel="power per patch (mW)", title="Mission timeline")
     a2 = a1.twinx()

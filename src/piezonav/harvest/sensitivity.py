@@ -96,16 +96,20 @@ def one_at_a_time(study: Study, condition: str = "hover", delta: float = 0.10) -
 
 
 def sobol_indices(study: Study, condition: str = "hover", delta: float = 0.10, n_base: int = 128, seed: int = 0) -> dict:
-    """First-order (S1) and total (ST) Sobol indices with their 95 % confidence half-widths."""
+    """First-order (S1) and total (ST) Sobol indices with their 95 % confidence half-widths (bootstrap); the same
+    ``seed`` (≥ 0) gives the same indices and intervals."""
     spec, rpm = _setup(study, condition, delta)
     require_int_range("n_base", n_base, 8, 1 << 16)
+    require_int_range("seed", seed, 0, 2**31 - 2)
     if n_base & (n_base - 1):
         raise ValueError(f"n_base must be a power of 2 for Sobol' sampling, got {n_base}")
     names = list(PARAMETERS)
     problem = {"num_vars": len(names), "names": names, "bounds": [[1 - delta, 1 + delta]] * len(names)}
     x = sobol_sample.sample(problem, n_base, calc_second_order=False, seed=seed)
     y = np.array([_power(scaled_spec(spec, dict(zip(names, row, strict=True))), rpm) for row in x])
-    si = sobol_analyze.analyze(problem, y, calc_second_order=False, seed=seed)
+    # the bootstrap of the confidence intervals gets its own seed, never 0: SALib skips a falsy seed (``if seed:``)
+    # and would draw the intervals from an unseeded generator
+    si = sobol_analyze.analyze(problem, y, calc_second_order=False, seed=seed + 1)
     rows = [
         {
             "parameter": n,
