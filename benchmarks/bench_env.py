@@ -31,7 +31,8 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from piezonav.nav.env import PAPER_P3_POWER_W, PAPER_P3_RPM, DroneNavEnv, make_params
+from piezonav.nav.env import DroneNavEnv
+from piezonav.nav.params import PAPER_P3_POWER_W, PAPER_P3_RPM, make_params
 
 
 def _scan_rollout(env, params, steps, auto_reset=True):

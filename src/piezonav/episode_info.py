@@ -16,7 +16,8 @@ energy_used_j              J         quadrotor only: energy drawn from the pack
 arm_harvested_energy_j     J, (4,)   quadrotor only: harvest per arm
 =========================  ========  ==============================================================
 
-Every step also carries ``done`` and ``final_obs``; the quadrotor adds ``motor_rpm`` (4,), the step's motor speeds.
+Every step also carries ``done``, ``final_obs`` and ``rpm``, the step's mean motor speed [RPM] (the point
+mass's RPM proxy); the quadrotor adds ``motor_rpm`` (4,), each motor's.
 """
 
 from __future__ import annotations
@@ -29,5 +30,6 @@ SCALARS = (*OUTCOMES, "battery_used_pct", "harvested_energy_j", "climb_fraction"
 QUADROTOR_SCALARS = ("energy_used_j",)
 QUADROTOR_VECTORS = ("arm_harvested_energy_j",)
 QUADROTOR = (*QUADROTOR_SCALARS, *QUADROTOR_VECTORS)
-#: Per-step (not per-episode) info of the quadrotor.
+#: Per-step (not per-episode) info of every vehicle, and what the quadrotor adds.
+PER_STEP = ("done", "final_obs", "rpm")
 QUADROTOR_PER_STEP = ("motor_rpm",)

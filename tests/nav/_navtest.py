@@ -1,6 +1,6 @@
 """Shared helpers of the nav tests (explicit harvest table: no dependency on the harvest FE model)."""
 
-from piezonav.nav.env import PAPER_P3_POWER_W, PAPER_P3_RPM, make_params
+from piezonav.nav.params import PAPER_P3_POWER_W, PAPER_P3_RPM, make_params
 
 TABLE = {"harvest_rpm": PAPER_P3_RPM, "harvest_power_w": PAPER_P3_POWER_W}
 

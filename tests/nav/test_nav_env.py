@@ -8,8 +8,12 @@ import numpy as np
 import pytest
 from _navtest import mk
 
+from piezonav import episode_info
 from piezonav.nav import env as E
-from piezonav.nav.env import DISC_ACTIONS, REWARD_MODES, DroneNavEnv, make_params, stack_params
+from piezonav.nav import params as P
+from piezonav.nav import world as W
+from piezonav.nav.env import DISC_ACTIONS, DroneNavEnv
+from piezonav.nav.params import REWARD_MODES, make_params, stack_params
 
 KEY = jax.random.PRNGKey(0)
 
@@ -60,26 +64,31 @@ def test_make_params_modes_and_table_resampling():
     for i, name in enumerate(REWARD_MODES):
         assert int(mk(reward_mode=name).reward_mode) == i == int(mk(reward_mode=i).reward_mode)
     p = mk()
-    assert p.harvest_rpm.shape == p.harvest_power_w.shape == (E.HARVEST_TABLE_SIZE,)
+    assert p.harvest_rpm.shape == p.harvest_power_w.shape == (P.HARVEST_TABLE_SIZE,)
     np.testing.assert_allclose(np.diff(np.asarray(p.harvest_rpm)), 3800 / 63, rtol=1e-4)
     # a 3-point table is resampled onto the uniform grid by linear interpolation
     np.testing.assert_allclose(
-        p.harvest_power_w, np.interp(np.asarray(p.harvest_rpm), E.PAPER_P3_RPM, E.PAPER_P3_POWER_W), rtol=1e-5
+        p.harvest_power_w, np.interp(np.asarray(p.harvest_rpm), P.PAPER_P3_RPM, P.PAPER_P3_POWER_W), rtol=1e-5
     )
-    d = E.params_to_dict(mk(reward_mode="standard"))
+    d = P.params_to_dict(mk(reward_mode="standard"))
     assert d["reward_mode"] == "standard" and d["num_obstacles"] == 8
 
 
-def test_default_table_error_is_clear_without_harvest(monkeypatch):
+def test_env_needs_no_harvest_model(monkeypatch):
     import sys
 
-    E._default_harvest_table.cache_clear()
-    monkeypatch.setitem(sys.modules, "piezonav.harvest", None)
-    try:
-        with pytest.raises(RuntimeError, match="harvest_rpm= and harvest_power_w="):
-            make_params()
-    finally:
-        E._default_harvest_table.cache_clear()
+    for name in [m for m in sys.modules if m.startswith("piezonav.harvest")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "piezonav.harvest", None)        # importing it now fails
+    p = make_params()
+    assert float(np.max(p.harvest_power_w)) > 0.0
+    obs, _ = DroneNavEnv().reset(KEY, p)
+    assert np.all(np.isfinite(np.asarray(obs)))
+
+
+def test_default_table_range_error_names_the_fields():
+    with pytest.raises(ValueError, match=r"rpm_hover/rpm_max.*\[4000, 10000\].*harvest_rpm="):
+        make_params(rpm_hover=3000.0)
 
 
 # ── reset ─────────────────────────────────────────────────────────────────────────────────────────────
@@ -106,7 +115,7 @@ def test_reset_world_constraints(env, params):
     np.testing.assert_array_equal(obs[:, 6], 1.0)
     np.testing.assert_allclose(obs[:, 7], np.linalg.norm(goal - pos, axis=1) / (10 * math.sqrt(3)), atol=1e-6)
     assert np.all((obs[:, 8:16] >= 0) & (obs[:, 8:16] <= 1))
-    hover = np.interp(5200, E.PAPER_P3_RPM, E.PAPER_P3_POWER_W) / E.PAPER_P3_POWER_W.max()
+    hover = np.interp(5200, P.PAPER_P3_RPM, P.PAPER_P3_POWER_W) / P.PAPER_P3_POWER_W.max()
     np.testing.assert_allclose(obs[:, 16], hover, rtol=1e-4)
     # spread: starts are not all alike
     assert pos.std(0).min() > 1.5
@@ -158,7 +167,7 @@ def _rays(origin, dirs, centers, radius=0.6, half=5.0, rng=4.0, mask=None):
     centers = np.asarray(centers, np.float32).reshape(-1, 3)
     mask = np.ones(len(centers), bool) if mask is None else np.asarray(mask)
     return np.asarray(
-        E.ray_distances(
+        W.ray_distances(
             jnp.asarray(origin, jnp.float32),
             jnp.asarray(dirs, jnp.float32),
             jnp.asarray(centers.T),
@@ -264,10 +273,10 @@ def test_harvest_effect_is_tiny_and_scales_with_arms(env):
     _, s1, *_ = env.step_env(KEY, st, full, p1)
     _, s4, *_ = env.step_env(KEY, st, full, p4)
     np.testing.assert_allclose(float(s4.power_w), 4 * float(s1.power_w), rtol=1e-6)
-    np.testing.assert_allclose(float(s1.power_w), E.PAPER_P3_POWER_W[-1], rtol=1e-5)  # 9,000 RPM: max throttle
+    np.testing.assert_allclose(float(s1.power_w), P.PAPER_P3_POWER_W[-1], rtol=1e-5)  # 9,000 RPM: max throttle
     # the credit is ~1e-9 %/step against ~0.27 %/step of drain: invisible in float32 battery arithmetic
     drain = 0.10 + 0.05 * 2 * math.sqrt(3)
-    credit = 1.5e-8 * 4 * E.PAPER_P3_POWER_W[-1] * 1e3
+    credit = 1.5e-8 * 4 * P.PAPER_P3_POWER_W[-1] * 1e3
     assert credit / drain < 1e-7
     np.testing.assert_allclose(100 - float(s4.battery), drain - credit, atol=1e-5)
 
@@ -381,8 +390,11 @@ def test_info_keys(env, params):
         "steps",
         "episode_return",
         "final_obs",
+        "rpm",
     }
-    assert set(info) == expected
+    assert set(info) == expected == {*episode_info.SCALARS, *episode_info.PER_STEP}    # the one list consumers read
+    _, _, _, _, _, at_rest = env.step(KEY, env.reset(KEY, params)[1], jnp.zeros(3), params)
+    assert float(at_rest["rpm"]) == pytest.approx(float(params.rpm_hover))      # no thrust command: hover RPM
 
 
 # ── vmap over params ──────────────────────────────────────────────────────────────────────────────────
@@ -416,19 +428,19 @@ def test_vmap_over_keys_and_discrete(params):
 
 
 def test_hashed_draws_are_uniform_and_normal():
-    u = np.asarray(jax.jit(jax.vmap(lambda k: E.hashed_uniform(k, 64)))(jax.random.split(KEY, 2000))).ravel()
+    u = np.asarray(jax.jit(jax.vmap(lambda k: W.hashed_uniform(k, 64)))(jax.random.split(KEY, 2000))).ravel()
     assert abs(u.mean() - 0.5) < 0.005 and abs(u.var() - 1 / 12) < 0.002 and u.min() >= 0 and u.max() < 1
     hist = np.histogram(u, bins=16, range=(0, 1))[0] / u.size
     assert np.all(np.abs(hist - 1 / 16) < 0.004)
-    z = np.asarray(jax.jit(jax.vmap(lambda k: E.hashed_normal(k, 11)))(jax.random.split(KEY, 20000))).ravel()
+    z = np.asarray(jax.jit(jax.vmap(lambda k: W.hashed_normal(k, 11)))(jax.random.split(KEY, 20000))).ravel()
     assert abs(z.mean()) < 0.02 and abs(z.std() - 1) < 0.02 and np.isfinite(z).all()
-    u16 = np.asarray(jax.jit(jax.vmap(lambda k: E.hashed_uniform(k, 63, bits=16)))(jax.random.split(KEY, 2000)))
+    u16 = np.asarray(jax.jit(jax.vmap(lambda k: W.hashed_uniform(k, 63, bits=16)))(jax.random.split(KEY, 2000)))
     assert u16.shape == (2000, 63) and abs(u16.mean() - 0.5) < 0.005 and abs(u16.var() - 1 / 12) < 0.002
     assert abs(np.corrcoef(u16[:, 0], u16[:, 32])[0, 1]) < 0.05  # the two halves of one word
     with pytest.raises(ValueError, match="bits"):
-        E.hashed_uniform(KEY, 4, bits=8)
+        W.hashed_uniform(KEY, 4, bits=8)
     # neighbouring keys are uncorrelated
-    a = np.asarray(jax.jit(jax.vmap(lambda k: E.hashed_uniform(k, 8)))(jax.random.split(KEY, 4000)))
+    a = np.asarray(jax.jit(jax.vmap(lambda k: W.hashed_uniform(k, 8)))(jax.random.split(KEY, 4000)))
     assert abs(np.corrcoef(a[:-1, 0], a[1:, 0])[0, 1]) < 0.05
 
 

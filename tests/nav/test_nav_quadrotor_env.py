@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from piezonav.nav import quadrotor as qd
-from piezonav.nav.env import PACK_J, DroneNavEnv, default_params, make_env, make_params
+from piezonav.nav.dynamics import PACK_J
+from piezonav.nav.env import DroneNavEnv, make_env
+from piezonav.nav.params import default_params, make_params
 
 QUAD, PARAMS = make_env("quadrotor")
 
@@ -33,6 +35,7 @@ def test_same_observation_action_and_reward_interface_as_the_point_mass():
     out_p = point.step(key, s_p, jnp.zeros(3), PARAMS)
     assert out_q[0].shape == out_p[0].shape and out_q[2].dtype == out_p[2].dtype
     assert set(out_p[5]) < set(out_q[5]) and {"motor_rpm", "arm_harvested_energy_j", "energy_used_j"} <= set(out_q[5])
+    assert float(out_q[5]["rpm"]) == pytest.approx(float(np.mean(out_q[5]["motor_rpm"])), rel=1e-6)  # the mean motor
 
 
 def test_straight_line_limit_matches_the_point_mass_kinematics():
@@ -111,10 +114,10 @@ def test_astar_pid_flies_the_quadrotor_through_its_controller(capsys):
 def test_domain_randomisation_is_off_by_default_and_perturbs_the_flown_airframe_per_episode():
     keys = jax.random.split(jax.random.PRNGKey(5), 64)
     _, off = jax.vmap(QUAD.reset, in_axes=(0, None))(keys, PARAMS)
-    assert np.all(np.asarray(off.quad_scale) == 1.0)
+    assert np.all(np.asarray(off.vehicle.scale) == 1.0)
     dr = QUAD.default_params(dr_mass=0.2, dr_thrust=0.1)
     _, on = jax.vmap(QUAD.reset, in_axes=(0, None))(keys, dr)
-    scale = np.asarray(on.quad_scale)
+    scale = np.asarray(on.vehicle.scale)
     assert np.all(np.abs(scale[:, 0] - 1) <= 0.2) and np.all(np.abs(scale[:, 2] - 1) <= 0.1)
     assert scale[:, 0].std() > 0.05 and np.all(scale[:, [1, 3, 4]] == 1.0)   # only what was asked varies
     # the controller keeps the nominal airframe: a heavier episode sinks, a lighter one rises, at a = 0
@@ -155,7 +158,8 @@ def _linear_table(n_patches=4, n_motors=4):
 
 
 def test_a_frame_table_gives_each_patch_the_sum_over_motors():
-    from piezonav.nav.env import arm_power_w, frame_table_overrides
+    from piezonav.nav.params import frame_table_overrides
+    from piezonav.nav.power import arm_power_w
     table = _linear_table()
     params = QUAD.default_params(**frame_table_overrides(table))
     rpm = jnp.array([4500.0, 6100.0, 7300.0, 9900.0])
@@ -173,7 +177,7 @@ def test_a_frame_table_gives_each_patch_the_sum_over_motors():
 
 
 def test_bad_frame_tables_are_refused_naming_the_field():
-    from piezonav.nav.env import frame_table_overrides
+    from piezonav.nav.params import frame_table_overrides
     with pytest.raises(ValueError, match="1–4 patches"):
         frame_table_overrides(_linear_table(n_motors=3))
     good = frame_table_overrides(_linear_table())
@@ -206,22 +210,23 @@ def test_train_takes_a_frame_table_from_the_cli(tmp_path, capsys):
 
 
 def test_a_gust_is_one_horizontal_one_minus_cosine_push_per_episode():
-    from piezonav.nav.env import GUST_S
+    from piezonav.nav.dynamics import GUST_S
     keys = jax.random.split(jax.random.PRNGKey(8), 32)
     _, off = jax.vmap(QUAD.reset, in_axes=(0, None))(keys, PARAMS)
-    assert np.all(np.asarray(off.quad_gust)[:, :3] == 0)                # off by default
+    assert np.all(np.asarray(off.vehicle.gust)[:, :3] == 0)                # off by default
     gusty = QUAD.default_params(dr_gust_mps2=3.0)
     _, on = jax.vmap(QUAD.reset, in_axes=(0, None))(keys, gusty)
-    g = np.asarray(on.quad_gust)
+    g = np.asarray(on.vehicle.gust)
     peak = np.linalg.norm(g[:, :3], axis=1)
     assert np.all(g[:, 2] == 0) and np.all(peak <= 3.0) and peak.std() > 0.3      # horizontal, U(0, 3)
     assert np.all((g[:, 3] >= 0) & (g[:, 3] <= float(gusty.max_steps) * 0.05 - GUST_S))
     # hovering through it: the drift is along the gust, and the gust has ended by start + GUST_S
-    state = jax.tree.map(lambda x: x[0], on).replace(quad_gust=jnp.array([3.0, 0.0, 0.0, 0.5]))
+    state = jax.tree.map(lambda x: x[0], on)
+    state = state.replace(vehicle=state.vehicle.replace(gust=jnp.array([3.0, 0.0, 0.0, 0.5])))
     step = jax.jit(QUAD.step_env)
     for t in range(int((0.5 + GUST_S) / 0.05) + 1):
         _, state, *_ = step(jax.random.PRNGKey(t), state, jnp.zeros(3), gusty)
-    v = np.asarray(state.quad.vel)
+    v = np.asarray(state.vehicle.body.vel)
     assert v[0] > 0.3 and abs(v[1]) < 0.1 * v[0]
     with pytest.raises(ValueError, match="dr_gust_mps2"):
         make_params(dr_gust_mps2=-1.0)

@@ -10,16 +10,15 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from piezonav import episode_info
 from piezonav.util import check
 
-# Finished-episode statistics the env reports in ``info`` (valid where ``info["done"]``). Agents log
-# whichever of these the env provides; the reference envs provide the first three.
-EPISODE_STAT_KEYS = (
-    "episode_return", "success", "steps", "battery_used_pct", "crash", "out_of_bounds", "depleted",
-    "harvested_energy_j", "climb_fraction", "path_length_m", "energy_used_j",
-)
+#: Finished-episode statistics an env may report in ``info`` (valid where ``info["done"]``,
+#: :mod:`piezonav.episode_info`). Agents log whichever of these the env provides; the reference envs provide
+#: ``episode_return``, ``success`` and ``steps``.
+EPISODE_STAT_KEYS = (*episode_info.SCALARS, *episode_info.QUADROTOR_SCALARS)
 #: Per-episode statistics with an axis of their own (per arm), kept by evaluation only.
-EPISODE_VECTOR_KEYS = ("arm_harvested_energy_j",)
+EPISODE_VECTOR_KEYS = episode_info.QUADROTOR_VECTORS
 
 
 def episode_log(info: dict) -> dict:

@@ -122,7 +122,7 @@ def _env_spec(args) -> dict:
         if args.dynamics != "quadrotor":
             raise ValueError("--frame-table needs --dynamics quadrotor (the point mass has one speed for all motors)")
         from piezonav.harvest.frame_response import PowerTable
-        from piezonav.nav.env import frame_table_overrides
+        from piezonav.nav.params import frame_table_overrides
         from piezonav.util import read_json
         table = PowerTable.from_json(read_json(args.frame_table, "frame table"), args.frame_table)
         spec["params"] |= {k: (v.tolist() if hasattr(v, "tolist") else v)

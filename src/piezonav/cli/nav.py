@@ -51,7 +51,8 @@ def register(subparsers) -> None:
 
 def cmd_astar(args: argparse.Namespace) -> int:
     from piezonav.nav import astar_pid
-    from piezonav.nav.env import PAPER_P3_POWER_W, PAPER_P3_RPM, make_env
+    from piezonav.nav.env import make_env
+    from piezonav.nav.params import PAPER_P3_POWER_W, PAPER_P3_RPM
 
     if args.episodes < 1:
         raise ValueError(f"--episodes = {args.episodes} is invalid; allowed: ≥ 1")

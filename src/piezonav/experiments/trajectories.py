@@ -8,7 +8,7 @@ import numpy as np
 
 from piezonav.agents.policy import load_policy
 from piezonav.agents.runner import get_algorithm
-from piezonav.nav.env import accel_to_rpm, make_env
+from piezonav.nav.env import make_env
 from piezonav.util import eval_episode_keys, eval_step_key
 
 
@@ -34,9 +34,8 @@ def record_episode(policy_path: str, env_settings: dict, seed: int, episode: int
         nobs, nst, _, _, _, info = env.step_env(eval_step_key(key, t), st, a, params)   # env.step without its reset
         keep = lambda new, old: jax.tree.map(lambda x, y: jnp.where(done, y, x), new, old)  # noqa: E731
         now_done = done | info["done"]
-        rpm = (info["motor_rpm"] if env.dynamics == "quadrotor"
-               else accel_to_rpm(jnp.linalg.norm(env.accel_from_action(a, params)), params))
-        return (keep(nobs, obs), keep(nst, st), now_done), (nst.pos, now_done, info["success"] & ~done, rpm)
+        return (keep(nobs, obs), keep(nst, st), now_done), (nst.pos, now_done, info["success"] & ~done,
+                                                                   info.get("motor_rpm", info["rpm"]))   # per motor where known
 
     (_, _, _), (pos, done, success, rpm) = jax.lax.scan(body, (obs, state, jnp.bool_(False)), jnp.arange(n))
     done, success = np.asarray(done), np.asarray(success)

@@ -1,7 +1,9 @@
 """Energy-aware quadcopter navigation: functional JAX env, Gymnasium wrapper, A*+PID baseline.
 
-- :mod:`piezonav.nav.env` — ``DroneNavEnv`` (gymnax-style pure ``reset``/``step``), ``EnvParams``,
-  ``make_params``.
+- :mod:`piezonav.nav.env` — ``DroneNavEnv`` (gymnax-style pure ``reset``/``step``), built from
+  :mod:`~piezonav.nav.params` (``EnvParams``, ``make_params``), :mod:`~piezonav.nav.dynamics` (the vehicle: point
+  mass or quadrotor, one protocol), :mod:`~piezonav.nav.world` (layout, ray casts), :mod:`~piezonav.nav.power`
+  (RPM and harvest tables) and :mod:`~piezonav.nav.reward`.
 - :mod:`piezonav.nav.gym_env` — the Gymnasium wrapper, registered here as ``"piezonav/DroneNav-v0"`` and,
   with :mod:`piezonav.nav.quadrotor`'s rigid body, ``"piezonav/DroneNavQuad-v0"``.
 - :mod:`piezonav.nav.astar_pid` — the classical baseline: A* on an inflated occupancy grid + PID tracking.
@@ -11,16 +13,8 @@ from __future__ import annotations
 
 import gymnasium as _gym
 
-from piezonav.nav.env import (
-    DISC_ACTIONS,
-    REWARD_MODES,
-    DroneNavEnv,
-    EnvParams,
-    EnvState,
-    default_params,
-    make_params,
-    stack_params,
-)
+from piezonav.nav.env import DISC_ACTIONS, DroneNavEnv, EnvState
+from piezonav.nav.params import REWARD_MODES, EnvParams, default_params, make_params, stack_params
 
 ENV_ID = "piezonav/DroneNav-v0"
 QUAD_ENV_ID = "piezonav/DroneNavQuad-v0"

@@ -39,24 +39,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from piezonav.nav.env import DroneNavEnv, EnvParams, EnvState
+from piezonav import episode_info
+from piezonav.nav.env import DroneNavEnv, EnvState
+from piezonav.nav.params import EnvParams
 from piezonav.util import across_seeds, episode_means, eval_episode_keys, eval_step_key
 
-METRIC_KEYS = (
-    "success",
-    "crash",
-    "out_of_bounds",
-    "depleted",
-    "truncated",
-    "battery_used_pct",
-    "harvested_energy_j",
-    "climb_fraction",
-    "path_length_m",
-    "steps",
-    "episode_return",
-)
-#: What the quadrotor adds (J drawn from the pack; J harvested on each arm).
-QUAD_METRIC_KEYS = ("energy_used_j", "arm_harvested_energy_j")
+#: The env's episode statistics (:mod:`piezonav.episode_info`) and whether the episode ran to ``max_steps``.
+METRIC_KEYS = (*episode_info.SCALARS, "truncated")
 
 
 @dataclass(frozen=True)
@@ -286,24 +275,9 @@ def rollout_episode(
     _, state = env.reset(key, params)
     act = _controller(config, params, params.max_accel_mps2)
     ctrl0 = (jnp.int32(1), jnp.zeros(3), jnp.zeros(3))
-    zero_metrics = {
-        "success": False,
-        "crash": False,
-        "out_of_bounds": False,
-        "depleted": False,
-        "truncated": False,
-        "battery_used_pct": 0.0,
-        "harvested_energy_j": 0.0,
-        "climb_fraction": 0.0,
-        "path_length_m": 0.0,
-        "steps": 0,
-        "episode_return": 0.0,
-    }
-    if env.dynamics == "quadrotor":
-        zero_metrics |= {"energy_used_j": 0.0, "arm_harvested_energy_j": np.zeros(4)}
-    m0 = {k: jnp.asarray(v) for k, v in zero_metrics.items()}
-    m0["steps"] = jnp.int32(0)
-    m0 = {k: (v.astype(jnp.float32) if v.dtype == jnp.float64 else v) for k, v in m0.items()}
+    info = jax.eval_shape(env.step_env, key, state, jnp.zeros(3, jnp.float32), params)[5]
+    kept = [k for k in (*episode_info.SCALARS, *episode_info.QUADROTOR) if k in info]   # what this vehicle reports
+    m0 = {k: jnp.zeros(info[k].shape, info[k].dtype) for k in kept} | {"truncated": jnp.bool_(False)}
 
     def body(carry, t):
         st, ctrl, done, metrics = carry
@@ -311,8 +285,7 @@ def rollout_episode(
         # the evaluation step keys: the same noise and wind as an agent's evaluation (env.step's step is step_env)
         _, st_new, _, _, trunc, info = env.step_env(eval_step_key(key, t), st, action, params)
         step_done = info["done"]
-        new_metrics = {key_: info[key_] for key_ in zero_metrics if key_ != "truncated"}
-        new_metrics["truncated"] = trunc
+        new_metrics = {key_: info[key_] for key_ in kept} | {"truncated": trunc}
         metrics = jax.tree.map(lambda n, o: jnp.where(done, o, n.astype(o.dtype)), new_metrics, metrics)
         st = jax.tree.map(lambda n, o: jnp.where(done, o, n), st_new, st)
         ctrl = jax.tree.map(lambda n, o: jnp.where(done, o, n), ctrl_new, ctrl)
@@ -386,7 +359,7 @@ def _batched_rollout(env: DroneNavEnv, config: AStarPIDConfig, num_steps: int):
 def summarize(per_episode: dict[str, np.ndarray], seed: int = 0) -> dict[str, float]:
     """One seed's summary in the metric scheme of :mod:`piezonav.util` (means of the env's episode statistics),
     plus ``path_found`` (share of episodes with a plan) and ``battery_used_pct_on_success``."""
-    keys = (*METRIC_KEYS, *QUAD_METRIC_KEYS, "path_found")
+    keys = (*METRIC_KEYS, *episode_info.QUADROTOR, "path_found")
     out = episode_means({k: per_episode[k] for k in keys if k in per_episode}, seed)
     s = np.asarray(per_episode["success"], bool)
     out["battery_used_pct_on_success"] = float(np.mean(per_episode["battery_used_pct"][s])) if s.any() else math.nan

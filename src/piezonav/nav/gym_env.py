@@ -150,7 +150,7 @@ class DroneNavGymEnv(gym.Env):
             return None
         if self._state is None:
             raise RuntimeError("call reset() before render()")
-        return render_rgb(self._state, self.params, np.asarray(self._trajectory), quad_params=self.core.quad_params)
+        return render_rgb(self._state, self.params, np.asarray(self._trajectory), vehicle=self.core.vehicle)
 
     def close(self) -> None:
         self._state = None
@@ -158,15 +158,13 @@ class DroneNavGymEnv(gym.Env):
 
 def render_rgb(
     state: EnvState, params: EnvParams, trajectory: np.ndarray | None = None, size_px: tuple[int, int] = (800, 400),
-    quad_params=None,
+    vehicle=None,
 ) -> np.ndarray:
-    """(H, W, 3) uint8 image: top (x–y) and side (x–z) views of one (unbatched) state (with the
-    quadrotor's attitude when ``state.quad`` is set)."""
+    """(H, W, 3) uint8 image: top (x–y) and side (x–z) views of one (unbatched) state (with the attitude and arms
+    of a ``vehicle`` that has them, :mod:`piezonav.nav.dynamics`)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle
-
-    from piezonav.nav.quadrotor import rotation
 
     half = float(params.arena_half_m)
     radius = float(params.obstacle_radius_m)
@@ -174,6 +172,8 @@ def render_rgb(
     centers = np.asarray(state.obstacles).T[np.asarray(state.obstacle_mask)]
     traj = np.asarray(trajectory if trajectory is not None else np.asarray(state.pos)[None])
     goal = np.asarray(state.goal)
+    rotation = None if vehicle is None else vehicle.rotation(state.vehicle)
+    rot = None if rotation is None else np.asarray(rotation)
     dpi = 100
     fig = Figure(figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi)
     canvas = FigureCanvasAgg(fig)
@@ -191,16 +191,15 @@ def render_rgb(
         ax.plot(traj[:, i], traj[:, j], "-", color="tab:blue", lw=1.2)
         ax.plot(traj[0, i], traj[0, j], "o", color="tab:blue", ms=5)
         ax.plot(traj[-1, i], traj[-1, j], "^", color="tab:red", ms=6)
-        if state.quad is not None and quad_params is not None:
-            r = np.asarray(rotation(state.quad.quat))
-            ang = np.asarray(quad_params.rotor_angles_rad)
-            arms = 3.0 * float(quad_params.arm_m) * np.stack([np.cos(ang), np.sin(ang), np.zeros(4)])
-            tips = np.asarray(state.pos)[:, None] + r @ arms
+        if rot is not None:
+            ang = np.asarray(vehicle.params.rotor_angles_rad)
+            arms = 3.0 * float(vehicle.params.arm_m) * np.stack([np.cos(ang), np.sin(ang), np.zeros(4)])
+            tips = np.asarray(state.pos)[:, None] + rot @ arms
             for k in range(4):
                 ax.plot([traj[-1, i], tips[i, k]], [traj[-1, j], tips[j, k]], "-", color=("k", "tab:orange")[k % 2], lw=1.5)
     title = f"battery {float(state.battery):.1f} %   step {int(state.time)}"
-    if state.quad is not None:
-        tilt = np.degrees(np.arccos(np.clip(np.asarray(rotation(state.quad.quat))[2, 2], -1.0, 1.0)))
+    if rot is not None:
+        tilt = np.degrees(np.arccos(np.clip(rot[2, 2], -1.0, 1.0)))
         title += f"   tilt {tilt:.1f}°"
     fig.suptitle(title, fontsize=9)
     canvas.draw()
