@@ -20,11 +20,13 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from piezonav.harvest import build_model, preset, speed_response
-from piezonav.harvest import frame as fr
-from piezonav.harvest import frame_response as rsp
-from piezonav.harvest.circuits import CircuitSpec
-from piezonav.harvest.deployment import HISTORY_INTERVAL_S, mission_history
-from piezonav.harvest.timedomain import reduce_arm, reduce_frame, simulate
+from piezonav.harvest.circuits.deployment import HISTORY_INTERVAL_S, mission_history
+from piezonav.harvest.circuits.timedomain import reduce_arm, reduce_frame, simulate
+from piezonav.harvest.coupled import frame_response as rsp
+from piezonav.harvest.inputs.circuit_spec import CircuitSpec
+from piezonav.harvest.inputs.frame_spec import frame_preset
+from piezonav.harvest.inputs.rotors import four_root_patches
+from piezonav.harvest.structure import frame as fr
 
 
 def timed(fn):
@@ -38,7 +40,7 @@ def mission_rows():
     chain = CircuitSpec(kind="ltc3588")
     cases = [("paper P3, one arm × 4", reduce_arm(build_model(preset("paper").spec_for("P3"))).replicated(4), "paper")]
     for name, forcing in (("paper-frame", "paper"), ("f450-frame", "physical")):
-        spec = replace(fr.frame_preset(name), hub="free", patches=rsp.four_root_patches())
+        spec = replace(frame_preset(name), hub="free", patches=four_root_patches())
         frame = fr.build_frame(spec)
         cases.append((f"{name}, free hub", reduce_frame(frame, spec.patches, rsp.RotorForcing(convention=forcing),
                                                          rsp.default_damping(frame)), forcing))

@@ -10,8 +10,8 @@ def render_results():
     """``render(out) -> (markdown, summaries, results)`` for a results directory with every run finished."""
     from piezonav.experiments.report import render, summaries
     from piezonav.experiments.runner import load_results
-    from piezonav.harvest.presets import preset
-    from piezonav.harvest.report import compute
+    from piezonav.harvest.inputs.presets import preset
+    from piezonav.harvest.report.document import compute
 
     hres = dict(compute(preset("paper"), sobol_n=16), audit_count=3)
 

@@ -16,8 +16,8 @@ from piezonav.experiments.matrix import (
     experiment_matrix,
     plan_batches,
 )
-from piezonav.experiments.report import markdown_to_html
 from piezonav.experiments.runner import load_results, manifest_for, prepare_results_dir, reproduce
+from piezonav.reporting import markdown_to_html
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from piezonav.harvest import presets
+from piezonav.harvest.inputs import presets
 
 
 @pytest.fixture(scope="session")

@@ -7,20 +7,20 @@ import math
 import numpy as np
 import pytest
 
-from piezonav.harvest import presets
-from piezonav.harvest.closed_form import erturk_inman_voltage_frf
-from piezonav.harvest.model import build_model
-from piezonav.harvest.piezo import capacitance_f, coupling_vector
-from piezonav.harvest.response import speed_response
-from piezonav.harvest.section import section_properties
-from piezonav.harvest.solvers import (
+from piezonav.harvest.coupled.model import build_model
+from piezonav.harvest.coupled.piezo import capacitance_f, coupling_vector
+from piezonav.harvest.coupled.response import speed_response
+from piezonav.harvest.coupled.solvers import (
     base_force_vector,
     open_circuit_frequencies_hz,
     power_vs_load,
     solve_harmonic,
     tip_force_vector,
 )
-from piezonav.harvest.spec import ArmSpec, HarvesterSpec, PatchSpec
+from piezonav.harvest.inputs import presets
+from piezonav.harvest.inputs.spec import ArmSpec, HarvesterSpec, PatchSpec
+from piezonav.harvest.structure.closed_form import erturk_inman_voltage_frf
+from piezonav.harvest.structure.section import section_properties
 
 STATIC_HZ = 1e-4
 

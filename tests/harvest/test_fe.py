@@ -7,11 +7,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from piezonav.harvest import closed_form, fe, studies
-from piezonav.harvest.model import build_model
-from piezonav.harvest.section import section_properties
-from piezonav.harvest.solvers import along_arm, solve_harmonic, tip_force_vector
-from piezonav.harvest.spec import ArmSpec, DampingSpec, HarvesterSpec, PatchSpec
+from piezonav.harvest.coupled.model import build_model
+from piezonav.harvest.coupled.solvers import along_arm, solve_harmonic, tip_force_vector
+from piezonav.harvest.inputs.spec import ArmSpec, DampingSpec, HarvesterSpec, PatchSpec
+from piezonav.harvest.structure import closed_form, fe
+from piezonav.harvest.structure.section import section_properties
+from piezonav.harvest.studies import section2 as studies
 
 EPS = np.finfo(float).eps
 COUNTS = (2, 4, 8, 16, 32, 64)

@@ -10,10 +10,11 @@ import pytest
 import scipy.linalg
 import scipy.optimize
 
-from piezonav.harvest import frame as fr
-from piezonav.harvest.closed_form import cantilever_frequencies_hz
-from piezonav.harvest.fe import assemble, build_mesh, timoshenko_element
-from piezonav.harvest.spec import ArmSpec
+from piezonav.harvest.inputs.frame_spec import frame_preset
+from piezonav.harvest.inputs.spec import ArmSpec
+from piezonav.harvest.structure import frame as fr
+from piezonav.harvest.structure.closed_form import cantilever_frequencies_hz
+from piezonav.harvest.structure.fe import assemble, build_mesh, timoshenko_element
 
 ARM = ArmSpec()
 
@@ -24,7 +25,7 @@ def _one_d_hz(arm: ArmSpec, n_elements: int, n_modes: int) -> np.ndarray:
 
 
 def test_clamped_frame_without_masses_has_each_arms_cantilever_modes():
-    modes = fr.frame_modes(fr.build_frame(fr.frame_preset("paper-frame")), 16)
+    modes = fr.frame_modes(fr.build_frame(frame_preset("paper-frame")), 16)
     f = np.array([m.freq_hz for m in modes])
     out = f[[m.family == "out-of-plane bending" for m in modes]]
     one_d = _one_d_hz(ARM, 10, 2)
@@ -93,12 +94,12 @@ def test_frequencies_converge_from_above_with_mesh_refinement():
 
 
 def test_free_hub_has_six_rigid_body_modes_and_symmetric_arm_patterns():
-    modes = fr.frame_modes(fr.build_frame(fr.frame_preset("f450-frame")), 14)
+    modes = fr.frame_modes(fr.build_frame(frame_preset("f450-frame")), 14)
     f = np.array([m.freq_hz for m in modes])
     assert sum(m.family == "rigid body" for m in modes) == 6 and np.all(f[:6] < fr.RIGID_BODY_HZ) and f[6] > 10
     elastic = modes[6:]
     # the alternating out-of-plane mode leaves the hub still, so it equals the clamped frame's first mode
-    clamped = fr.frame_modes(fr.build_frame(fr.frame_preset("f450-frame").with_hub("clamped")), 1)[0]
+    clamped = fr.frame_modes(fr.build_frame(frame_preset("f450-frame").with_hub("clamped")), 1)[0]
     assert elastic[0].arm_pattern == "alternating" and elastic[0].freq_hz == pytest.approx(clamped.freq_hz, rel=1e-6)
     # a collective mode moves the hub: higher; antisymmetric modes come in degenerate pairs
     assert elastic[1].arm_pattern == "collective" and elastic[1].freq_hz > elastic[0].freq_hz
@@ -233,7 +234,7 @@ def test_elastic_hub_members_add_their_compliance_exactly():
 def test_elastic_hub_lowers_every_mode_of_the_flying_frame():
     """The rigid hub is the elastic one with its roots constrained and its members massless: relaxing
     constraints and adding mass can only lower each eigenvalue (Rayleigh's monotonicity)."""
-    rigid = fr.frame_preset("f450-frame")
+    rigid = frame_preset("f450-frame")
     members = replace(rigid, hub_model="members")
     f_rigid = fr.natural_frequencies_hz(fr.build_frame(rigid), 20)
     modes = fr.frame_modes(fr.build_frame(members), 20)

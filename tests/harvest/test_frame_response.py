@@ -8,17 +8,20 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from piezonav.harvest import frame as fr
-from piezonav.harvest import frame_response as rsp
-from piezonav.harvest.fe import assemble, build_mesh
-from piezonav.harvest.spec import ArmSpec
+from piezonav.harvest.coupled import frame_response as rsp
+from piezonav.harvest.inputs.frame_spec import frame_preset
+from piezonav.harvest.inputs.rotors import four_root_patches
+from piezonav.harvest.inputs.spec import ArmSpec
+from piezonav.harvest.structure import frame as fr
+from piezonav.harvest.structure.fe import assemble, build_mesh
+from piezonav.harvest.studies.mission import MISSION_RPM, frame_mission
 
 ARM = ArmSpec()
 ROTORS = [rsp.Rotor(6000.0, 0.3 * i, (-1) ** i) for i in range(4)]
 
 
 def test_thrust_ripple_on_a_clamped_arm_gives_the_one_arm_models_response():
-    frame = fr.build_frame(fr.frame_preset("paper-frame"))
+    frame = fr.build_frame(frame_preset("paper-frame"))
     alpha, beta = rsp.rayleigh_coefficients(0.02, 57.68, 361.47)
     tone = next(t for t in rsp.rotor_tones(frame, ROTORS) if t.motor == 0 and t.source == "thrust ripple ×1")
     shape = rsp.steady_state(frame, tone, alpha, beta)
@@ -36,7 +39,7 @@ def test_thrust_ripple_on_a_clamped_arm_gives_the_one_arm_models_response():
 
 
 def test_static_imbalance_bends_the_arm_in_plane_and_a_centred_patch_sees_none_of_it():
-    spec = replace(fr.frame_preset("paper-frame"), motor_mass_kg=0.069, stations_m=(0.01, 0.06))
+    spec = replace(frame_preset("paper-frame"), motor_mass_kg=0.069, stations_m=(0.01, 0.06))
     frame = fr.build_frame(spec)
     forcing = rsp.RotorForcing(dynamic_imbalance_kg_m2=0.0)
     tone = next(t for t in rsp.rotor_tones(frame, ROTORS, forcing) if t.motor == 0 and t.source == "imbalance")
@@ -118,7 +121,7 @@ def _tip_tone(frame, arms, force=1.0, freq=173.33):
 @pytest.mark.parametrize("load_ohm", [1e3, 1e5, 1e9])
 def test_coupled_patch_reproduces_the_one_arm_model_under_its_assumption(load_ohm):
     from piezonav.harvest import build_model, preset
-    from piezonav.harvest.solvers import solve_harmonic, tip_force_vector
+    from piezonav.harvest.coupled.solvers import solve_harmonic, tip_force_vector
 
     model = build_model(replace(preset("paper").spec_for("P3"), load_ohm=load_ohm))
     patch = fr.FramePatch()                                   # P3: 50 × 15 × 0.5 mm at x/L = 0.15, upper
@@ -158,7 +161,7 @@ def test_a_centred_patch_misses_in_plane_bending_an_offset_one_collects_it():
     centred, offset = fr.FramePatch(name="c"), fr.FramePatch(name="o", width_m=0.006, offset_m=0.005)
     powers = {}
     for patch in (centred, offset):
-        frame = fr.build_frame(replace(fr.frame_preset("paper-frame"), motor_mass_kg=0.069, patches=(patch,)))
+        frame = fr.build_frame(replace(frame_preset("paper-frame"), motor_mass_kg=0.069, patches=(patch,)))
         tone = next(t for t in rsp.rotor_tones(frame, ROTORS, rsp.RotorForcing(dynamic_imbalance_kg_m2=0.0))
                     if t.motor == 0 and t.source == "imbalance")
         res = rsp.solve_coupled(frame, (patch,), tone, *rsp.default_damping(frame), [100e3])
@@ -195,10 +198,10 @@ RPMS = np.array([4600.0, 5200.0, 7100.0, 9000.0])
 
 def test_paper_frame_table_and_mission_are_the_one_arm_model_times_four_under_its_assumptions():
     from piezonav.harvest import build_model, preset, speed_response
-    from piezonav.harvest.lookup import build_lookup
-    from piezonav.harvest.mission import mission_budget
+    from piezonav.harvest.coupled.lookup import build_lookup
+    from piezonav.harvest.studies.mission import mission_budget
 
-    spec = replace(fr.frame_preset("paper-frame"), patches=rsp.four_root_patches())
+    spec = replace(frame_preset("paper-frame"), patches=four_root_patches())
     frame = fr.build_frame(spec)
     one_arm_model = build_model(preset("paper").spec_for("P3"))       # its Rayleigh fit (modes 1–2 of the arm)
     table = rsp.power_table(frame, spec.patches, np.linspace(4000, 10000, 61), rsp.RotorForcing(convention="paper"),
@@ -211,7 +214,7 @@ def test_paper_frame_table_and_mission_are_the_one_arm_model_times_four_under_it
     np.testing.assert_allclose(per_motor[0, 0][table.rpm <= 7100], exact[table.rpm <= 7100], rtol=1e-3)
     off_diagonal = per_motor[~np.eye(4, dtype=bool)]
     assert np.all(off_diagonal == 0.0)                        # a clamped hub decouples the arms
-    mission = rsp.frame_mission(table)
+    mission = frame_mission(table)
     four = mission_budget(build_lookup(), arms=4)["energy_total_j"]           # the single-arm × 4 shortcut
     assert mission["mean"]["energy_total_j"] == pytest.approx(four, rel=5e-3)   # both tables interpolated
     assert mission["envelope"]["energy_total_j"] == pytest.approx(mission["mean"]["energy_total_j"], rel=1e-12)
@@ -226,7 +229,7 @@ def test_one_arm_physical_convention_is_the_frames_out_of_plane_forcing_on_a_cla
 
     study = preset("f450")
     model = build_model(replace(study.spec_for("P3"), n_elements=10))
-    spec = replace(fr.frame_preset("paper-frame"), patches=(fr.FramePatch(name="P3"),))
+    spec = replace(frame_preset("paper-frame"), patches=(fr.FramePatch(name="P3"),))
     frame = fr.build_frame(spec)
     rpm = np.array([5200.0, 7100.0, 9000.0])
     table = rsp.power_table(frame, spec.patches, rpm, rsp.RotorForcing(convention="physical"), neutral_axis=True,
@@ -241,7 +244,7 @@ def test_one_arm_physical_convention_is_the_frames_out_of_plane_forcing_on_a_cla
 
 
 def test_a_free_hub_couples_the_arms_and_phases_then_matter():
-    spec = replace(fr.frame_preset("paper-frame"), hub="free", patches=rsp.four_root_patches())
+    spec = replace(frame_preset("paper-frame"), hub="free", patches=four_root_patches())
     frame = fr.build_frame(spec)
     table = rsp.power_table(frame, spec.patches, RPMS, rsp.RotorForcing(convention="paper"))
     per_motor = table.per_motor()
@@ -262,7 +265,7 @@ def test_a_free_hub_couples_the_arms_and_phases_then_matter():
 def test_power_table_gives_each_patch_its_harvest_with_four_motors_at_four_speeds():
     """The env's use of P_ij: motors at different speeds excite distinct frequencies, so patch i harvests
     Σ_j P_ij(rpm_j) whatever their phases — checked against one solve of all four rotors' tones together."""
-    spec = replace(fr.frame_preset("f450-frame"), n_elements=8, patches=rsp.four_root_patches())
+    spec = replace(frame_preset("f450-frame"), n_elements=8, patches=four_root_patches())
     frame = fr.build_frame(spec)
     speeds = [5200.0, 5600.0, 4800.0, 6000.0]
     table = rsp.power_table(frame, spec.patches, np.arange(4800.0, 6001.0, 400.0))
@@ -286,7 +289,7 @@ def test_power_table_gives_each_patch_its_harvest_with_four_motors_at_four_speed
 
 
 def test_power_table_json_round_trip_and_foreign_files():
-    spec = replace(fr.frame_preset("paper-frame"), n_elements=6, patches=rsp.four_root_patches())
+    spec = replace(frame_preset("paper-frame"), n_elements=6, patches=four_root_patches())
     table = rsp.power_table(fr.build_frame(spec), spec.patches, [5000.0, 6000.0, 7000.0])
     back = rsp.PowerTable.from_json(table.to_json(preset="paper-frame"))
     np.testing.assert_array_equal(back.power_w, table.power_w)
@@ -302,14 +305,14 @@ def test_power_table_json_round_trip_and_foreign_files():
 
 
 def test_mission_grid_holds_every_steady_phase_speed_and_the_mission_converges_on_it():
-    from piezonav.harvest.mission import default_mission
+    from piezonav.harvest.studies.mission import default_mission
 
     for phase in default_mission():
-        assert np.min(np.abs(rsp.MISSION_RPM - phase.rpm)) < 1e-9
-    spec = replace(fr.frame_preset("paper-frame"), hub="free", n_elements=6, patches=rsp.four_root_patches())
+        assert np.min(np.abs(MISSION_RPM - phase.rpm)) < 1e-9
+    spec = replace(frame_preset("paper-frame"), hub="free", n_elements=6, patches=four_root_patches())
     frame = fr.build_frame(spec)
     paper = rsp.RotorForcing(convention="paper")
-    coarse = rsp.frame_mission(rsp.power_table(frame, spec.patches, rsp.MISSION_RPM, paper))
-    fine = rsp.frame_mission(rsp.power_table(frame, spec.patches, np.arange(4400.0, 9201.0, 25.0), paper))
+    coarse = frame_mission(rsp.power_table(frame, spec.patches, MISSION_RPM, paper))
+    fine = frame_mission(rsp.power_table(frame, spec.patches, np.arange(4400.0, 9201.0, 25.0), paper))
     # only the landing ramp (5,200 → 4,600 RPM, 10 s) is interpolated
     assert coarse["mean"]["energy_total_j"] == pytest.approx(fine["mean"]["energy_total_j"], rel=1e-4)

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from piezonav.harvest import config_file, excitation, presets
-from piezonav.harvest.materials import PiezoMaterial
-from piezonav.harvest.model import build_model
-from piezonav.harvest.solvers import power_vs_load, solve_harmonic, tip_force_vector
-from piezonav.harvest.spec import ArmSpec, DampingSpec, ExcitationSpec, HarvesterSpec, PatchSpec
+from piezonav.harvest.coupled.model import build_model
+from piezonav.harvest.coupled.solvers import power_vs_load, solve_harmonic, tip_force_vector
+from piezonav.harvest.inputs import config_file, excitation, presets
+from piezonav.harvest.inputs.materials import PiezoMaterial
+from piezonav.harvest.inputs.spec import ArmSpec, DampingSpec, ExcitationSpec, HarvesterSpec, PatchSpec
 
 # --------------------------------------------------------------------------- geometry
 

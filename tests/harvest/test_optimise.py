@@ -7,13 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from piezonav.harvest import presets
-from piezonav.harvest.excitation import harmonics
-from piezonav.harvest.materials import PZT_5A
-from piezonav.harvest.model import build_model
-from piezonav.harvest.optimise import optimal_load_ohm
-from piezonav.harvest.solvers import power_vs_load, tip_force_vector
-from piezonav.harvest.spec import ExcitationSpec, PatchSpec
+from piezonav.harvest.coupled.model import build_model
+from piezonav.harvest.coupled.optimal_load import optimal_load_ohm
+from piezonav.harvest.coupled.solvers import power_vs_load, tip_force_vector
+from piezonav.harvest.inputs import presets
+from piezonav.harvest.inputs.excitation import harmonics
+from piezonav.harvest.inputs.materials import PZT_5A
+from piezonav.harvest.inputs.spec import ExcitationSpec, PatchSpec
 
 WEAK_PZT = replace(PZT_5A, name="weak PZT", d31_m_per_v=PZT_5A.d31_m_per_v / 100)
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from piezonav.harvest import studies
-from piezonav.harvest.excitation import harmonics
+from piezonav.harvest.inputs.excitation import harmonics
+from piezonav.harvest.studies import section2 as studies
 
 TABLE4_FE_HZ = (57.68, 361.47, 1012.34, 1985.17, 3286.77, 4923.95)
 # Table 5 (and Table 2's force column): condition, f_exc [Hz], F [mN], r, U_tip [µm], "U_mid" [µm].

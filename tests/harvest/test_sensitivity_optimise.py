@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from piezonav.harvest import preset
-from piezonav.harvest.optimise import optimise_patch
-from piezonav.harvest.sensitivity import PARAMETERS, one_at_a_time, scaled_spec, sobol_indices
+from piezonav.harvest.studies.optimise import optimise_patch
+from piezonav.harvest.studies.sensitivity import PARAMETERS, one_at_a_time, scaled_spec, sobol_indices
 
 
 @pytest.fixture(scope="module")

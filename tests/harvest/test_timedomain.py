@@ -11,10 +11,13 @@ import pytest
 import scipy.optimize
 
 from piezonav.harvest import build_model, preset, solve_harmonic, speed_response
-from piezonav.harvest.circuits import CircuitSpec, ac_optimum, rectified_optimum, rectified_power_w
-from piezonav.harvest.excitation import harmonics
-from piezonav.harvest.solvers import tip_load_vectors
-from piezonav.harvest.timedomain import reduce_arm, simulate
+from piezonav.harvest.circuits.optima import ac_optimum, rectified_optimum, rectified_power_w
+from piezonav.harvest.circuits.timedomain import reduce_arm, simulate
+from piezonav.harvest.coupled.solvers import tip_load_vectors
+from piezonav.harvest.inputs.circuit_spec import CircuitSpec
+from piezonav.harvest.inputs.excitation import harmonics
+from piezonav.harvest.inputs.frame_spec import frame_preset
+from piezonav.harvest.inputs.rotors import four_root_patches
 
 INTERVAL = 0.01
 
@@ -157,11 +160,11 @@ def test_clamp_overshoot_is_a_first_order_numerical_loss_and_the_delivered_power
 
 
 def test_frame_time_domain_gives_the_per_motor_tables_sum_with_four_motors_at_four_speeds():
-    from piezonav.harvest import frame as fr
-    from piezonav.harvest import frame_response as rsp
-    from piezonav.harvest.timedomain import reduce_frame
+    from piezonav.harvest.circuits.timedomain import reduce_frame
+    from piezonav.harvest.coupled import frame_response as rsp
+    from piezonav.harvest.structure import frame as fr
 
-    spec = replace(fr.frame_preset("f450-frame"), n_elements=8, patches=rsp.four_root_patches())
+    spec = replace(frame_preset("f450-frame"), n_elements=8, patches=four_root_patches())
     frame = fr.build_frame(spec)
     damping = rsp.default_damping(frame)
     speeds = [5200.0, 5600.0, 4800.0, 6000.0]

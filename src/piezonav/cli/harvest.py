@@ -8,13 +8,13 @@ import numpy as np
 
 from piezonav.cli import harvest_circuit as flight
 from piezonav.cli.output import format_table, print_json
-from piezonav.harvest import studies
-from piezonav.harvest.config_file import load_study
-from piezonav.harvest.lookup import build_lookup
-from piezonav.harvest.mission import mission_budget
-from piezonav.harvest.optimise import optimise_patch
-from piezonav.harvest.presets import PRESETS, RpmGrid, Study, preset
-from piezonav.harvest.sensitivity import one_at_a_time, sobol_indices
+from piezonav.harvest.coupled.lookup import build_lookup
+from piezonav.harvest.inputs.config_file import load_study
+from piezonav.harvest.inputs.presets import PRESETS, RpmGrid, Study, preset
+from piezonav.harvest.studies import section2 as studies
+from piezonav.harvest.studies.mission import mission_budget
+from piezonav.harvest.studies.optimise import optimise_patch
+from piezonav.harvest.studies.sensitivity import one_at_a_time, sobol_indices
 
 
 def _study(args: argparse.Namespace) -> Study:
@@ -258,7 +258,7 @@ def cmd_mission(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from piezonav.harvest.report import write_report
+    from piezonav.harvest.report.document import write_report
 
     study = _study(args)
     path = write_report(study, args.out, sobol_n=args.sobol_n, frame=args.frame, circuit=args.circuit)
@@ -274,7 +274,7 @@ def _frame_setup(args, with_patches: bool = True):
     and ``--load`` applied on top (``with_patches=False``: the bare frame, for modal analysis)."""
     from dataclasses import replace
 
-    from piezonav.harvest.config_file import frame_setup, load_frame
+    from piezonav.harvest.inputs.config_file import frame_setup, load_frame
 
     setup = load_frame(args.config, args.preset) if args.config else frame_setup(args.preset)
     changes = {k: v for k, v in (("hub", args.hub), ("beam", args.beam), ("n_elements", args.elements)) if v is not None}
@@ -285,8 +285,8 @@ def _frame_setup(args, with_patches: bool = True):
 
 
 def _frame_table(args, rpm):
-    from piezonav.harvest.frame import build_frame
-    from piezonav.harvest.frame_response import power_table
+    from piezonav.harvest.coupled.frame_response import power_table
+    from piezonav.harvest.structure.frame import build_frame
 
     setup = _frame_setup(args)
     return setup, power_table(build_frame(setup.spec), setup.spec.patches, rpm, setup.forcing, loads_ohm=setup.load_ohm)
@@ -312,7 +312,7 @@ def cmd_frame_mission(args) -> int:
     if flight.wants_flight(args):
         return flight.cmd_frame_mission_flight(args, _frame_setup(args))
     from piezonav.data import paper_values
-    from piezonav.harvest.frame_response import MISSION_RPM, frame_mission
+    from piezonav.harvest.studies.mission import MISSION_RPM, frame_mission
 
     setup, table = _frame_table(args, MISSION_RPM)
     spec, forcing = setup.spec, setup.forcing
@@ -354,7 +354,7 @@ def cmd_frame_table(args) -> int:
 
 
 def cmd_frame_modal(args) -> int:
-    from piezonav.harvest.frame import modal_summary
+    from piezonav.harvest.structure.frame import modal_summary
 
     setup = _frame_setup(args, with_patches=False)
     spec = setup.spec

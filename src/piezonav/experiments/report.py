@@ -8,8 +8,6 @@ experiment matrix. Every statement that compares or concludes is computed from t
 
 from __future__ import annotations
 
-import base64
-import html
 import json
 import re
 from pathlib import Path
@@ -31,10 +29,11 @@ from piezonav.experiments.summary import (
     sample_efficiency,
     seed_values,
 )
-from piezonav.harvest.audit import formula_findings, section2_findings
-from piezonav.harvest.report import compute as harvest_compute
-from piezonav.harvest.report import draw_figures as harvest_figures
-from piezonav.harvest.report import render_markdown
+from piezonav.harvest.report.document import compute as harvest_compute
+from piezonav.harvest.report.document import draw_figures as harvest_figures
+from piezonav.harvest.report.document import render_markdown
+from piezonav.harvest.studies.audit import formula_findings, section2_findings
+from piezonav.reporting import markdown_to_html, slug
 from piezonav.util import atomic_write_text, md_table, new_figure, save_figure
 
 ALGO_NAMES = {"sac": "SAC", "ppo": "PPO", "dqn": "DQN"}
@@ -46,11 +45,6 @@ def _paper_pm(v, digits: int = 1) -> str:
 
 def _cells(results: dict, experiment: str) -> list[str]:
     return [c for c in results["manifest"]["cells"] if c.startswith(experiment + "/")]
-
-
-def slug(title: str) -> str:
-    """The anchor of a heading (lower case, words joined by '-'); the table of contents links to it."""
-    return re.sub(r"[^a-z0-9]+", "-", title.lower()).strip("-")
 
 
 # ── figures ──────────────────────────────────────────────────────────────────────────────────────────
@@ -564,63 +558,9 @@ def _budget_gap(budget_sums: dict, sums: dict, cells: list[str]) -> str:
             f"{np.min(late):.1f}–{np.max(late):.1f} %).")
 
 
-# ── html ─────────────────────────────────────────────────────────────────────────────────────────────
-
-def _inline(text: str) -> str:
-    t = html.escape(text, quote=False)
-    t = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", t)
-    t = re.sub(r"\[([^\]]+)\]\((#[a-z0-9-]+)\)", r'<a href="\2">\1</a>', t)
-    return re.sub(r"`(.+?)`", r"<code>\1</code>", t)
-
-
-def markdown_to_html(md: str, base: Path) -> str:
-    """Self-contained HTML for the Markdown this module writes (headings with anchors, tables, lists, images)."""
-    body, table, in_list = [], [], False
-
-    def flush_table():
-        if table:
-            rows = [r for r in table if not re.fullmatch(r"\|(-+:?\|)+", r.replace(" ", ""))]
-            cells = [[c.strip() for c in r.strip("|").split("|")] for r in rows]
-            head = "".join(f"<th>{_inline(c)}</th>" for c in cells[0])
-            rest = "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in cells[1:])
-            body.append(f"<table><tr>{head}</tr>{rest}</table>")
-            table.clear()
-
-    for line in md.splitlines():
-        if line.startswith("|"):
-            table.append(line)
-            continue
-        flush_table()
-        if in_list and not line.startswith("- "):
-            body.append("</ul>")
-            in_list = False
-        if m := re.match(r"^(#+) (.*)", line):
-            n = min(len(m.group(1)), 6)
-            body.append(f'<h{n} id="{slug(m.group(2))}">{_inline(m.group(2))}</h{n}>')
-        elif m := re.match(r"^!\[(.*?)\]\((.*?)\)", line):
-            data = base64.b64encode((base / m.group(2)).read_bytes()).decode()
-            body.append(f'<p><img alt="{html.escape(m.group(1))}" src="data:image/png;base64,{data}"></p>')
-        elif line.startswith("- "):
-            if not in_list:
-                body.append("<ul>")
-                in_list = True
-            body.append(f"<li>{_inline(line[2:])}</li>")
-        elif line.strip():
-            body.append(f"<p>{_inline(line)}</p>")
-    flush_table()
-    if in_list:
-        body.append("</ul>")
-    style = ("body{font-family:system-ui,sans-serif;max-width:1100px;margin:auto;padding:1em;line-height:1.4;color:#222}"
-             "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:2px 6px;font-size:13px}"
-             "th{background:#f3f3f3}img{max-width:100%}h1,h2{border-bottom:1px solid #ddd}h2{margin-top:1.6em}"
-             "code{background:#f5f5f5;padding:0 3px}a{color:#0645ad}")
-    return f"<!doctype html><html><head><meta charset='utf-8'><title>piezonav report</title><style>{style}</style></head>" \
-           f"<body>{''.join(body)}</body></html>"
-
-
 def write_report(out: str | Path, timings: dict | None = None, sobol_n: int = 128) -> Path:
     """Write report.md and report.html (and figures) into the results directory ``out``."""
-    from piezonav.harvest.presets import preset
+    from piezonav.harvest.inputs.presets import preset
 
     out = Path(out)
     results = load_results(out)

@@ -9,12 +9,12 @@ Start from a named configuration and its studies::
     get_harvested_power([6000, 7000])           # W, the table the navigation env consumes
 """
 
-from piezonav.harvest.lookup import HarvestLookup, build_lookup, get_harvested_power
-from piezonav.harvest.model import HarvesterModel, build_model
-from piezonav.harvest.presets import Study, preset
-from piezonav.harvest.response import speed_response
-from piezonav.harvest.solvers import solve_harmonic
-from piezonav.harvest.spec import ArmSpec, DampingSpec, ExcitationSpec, HarvesterSpec, PatchSpec
+from piezonav.harvest.coupled.lookup import HarvestLookup, build_lookup, get_harvested_power
+from piezonav.harvest.coupled.model import HarvesterModel, build_model
+from piezonav.harvest.coupled.response import speed_response
+from piezonav.harvest.coupled.solvers import solve_harmonic
+from piezonav.harvest.inputs.presets import Study, preset
+from piezonav.harvest.inputs.spec import ArmSpec, DampingSpec, ExcitationSpec, HarvesterSpec, PatchSpec
 
 __all__ = [
     "ArmSpec",

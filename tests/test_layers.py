@@ -1,0 +1,107 @@
+"""The import order of the package (``DESIGN.md``): a module imports only from lower ranks or its own folder, and
+siblings of one rank do not import each other. The same inside ``harvest/``, whose subpackages are ranked in the
+order its data flows. Every import counts, also those inside functions."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "piezonav"
+#: Top-level ranks: shared helpers and data 0, the harvest model 1, the env and the agents 2 (siblings),
+#: experiments and the flight link 3, the command line 4; ``python -m piezonav`` and the package root above.
+RANKS = {"util": 0, "data": 0, "xla": 0, "episode_info": 0, "reporting": 0, "harvest": 1, "nav": 2, "agents": 2,
+         "experiments": 3, "deploy": 3, "cli": 4, "__main__": 5, "__init__": 5}
+#: Lower layers a layer still may not import: the env receives harvest numbers (package data), never the model;
+#: the agents know only the env protocol.
+FORBIDDEN = {("nav", "harvest"), ("agents", "harvest")}
+#: Inside harvest/: inputs → structure → coupled → circuits → studies → report (the package's ``__init__``
+#: is its facade and may import any of them; nothing inside imports the facade).
+HARVEST_RANKS = {"inputs": 0, "structure": 1, "coupled": 2, "circuits": 3, "studies": 4, "report": 5}
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(SRC.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: Path) -> list[tuple[int, str]]:
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out += [(node.lineno, node.module)] + [(node.lineno, f"{node.module}.{a.name}") for a in node.names]
+    return [(line, name) for line, name in out if name == "piezonav" or name.startswith("piezonav.")]
+
+
+def _part(name: str, depth: int) -> str | None:
+    parts = name.split(".")
+    return parts[depth] if len(parts) > depth else None
+
+
+def violation(importer: str, imported: str) -> str | None:
+    """Why ``importer`` may not import ``imported`` (dotted names), or None."""
+    a, b = _part(importer, 1) or "__init__", _part(imported, 1)
+    if b is None or a == b and a != "harvest":
+        return None
+    if b not in RANKS:              # a name imported from the package root: not a layer
+        return None
+    if (a, b) in FORBIDDEN:
+        return f"{a} may not import {b} at all"
+    if a != b:
+        if RANKS[b] > RANKS[a]:
+            return f"rank {RANKS[a]} ({a}) imports rank {RANKS[b]} ({b})"
+        if RANKS[b] == RANKS[a]:
+            return f"siblings {a} and {b} (rank {RANKS[a]}) import each other"
+        return None
+    sa, sb = _part(importer, 2), _part(imported, 2)      # both in harvest
+    if sa is None:                  # the facade
+        return None
+    if sb is None:
+        return f"harvest.{sa} imports the harvest facade (import from the subpackage)"
+    if sb not in HARVEST_RANKS:     # a name re-exported by the facade
+        return None
+    if sa in HARVEST_RANKS and HARVEST_RANKS[sb] > HARVEST_RANKS[sa]:
+        return f"harvest.{sa} (rank {HARVEST_RANKS[sa]}) imports harvest.{sb} (rank {HARVEST_RANKS[sb]})"
+    return None
+
+
+def test_every_module_imports_along_the_layers():
+    bad = []
+    for path in sorted(SRC.rglob("*.py")):
+        importer = _module_name(path)
+        for line, imported in _imports(path):
+            why = violation(importer, imported)
+            if why:
+                bad.append(f"{path.relative_to(SRC.parent)}:{line} imports {imported}: {why}")
+    assert not bad, "\n".join(bad)
+
+
+def test_harvest_is_in_subpackages_of_known_rank():
+    folders = {p.name for p in (SRC / "harvest").iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    assert folders == set(HARVEST_RANKS)
+    assert {p.stem for p in (SRC / "harvest").glob("*.py")} == {"__init__"}
+    assert {p.stem for p in SRC.glob("*.py")} | {p.name for p in SRC.iterdir() if (p / "__init__.py").exists()} <= set(RANKS)
+
+
+@pytest.mark.parametrize(("importer", "imported", "bad"), [
+    ("piezonav.nav.env", "piezonav.harvest.coupled.lookup", True),          # nav receives numbers, never the model
+    ("piezonav.nav.env", "piezonav.agents.runner", True),                    # siblings
+    ("piezonav.agents.runner", "piezonav.nav.env", True),
+    ("piezonav.util", "piezonav.harvest", True),
+    ("piezonav.cli.harvest", "piezonav.harvest.report.document", False),
+    ("piezonav.experiments.report", "piezonav.agents.plots", False),
+    ("piezonav.harvest.inputs.presets", "piezonav.harvest.circuits.optima", True),   # an input reaching down
+    ("piezonav.harvest.coupled.frame_response", "piezonav.harvest.studies.mission", True),
+    ("piezonav.harvest.studies.mission", "piezonav.harvest.coupled.lookup", False),
+    ("piezonav.harvest.studies.audit", "piezonav.harvest", True),           # the facade, from inside
+    ("piezonav.harvest", "piezonav.harvest.report.document", False),       # the facade itself
+    ("piezonav.nav.params", "piezonav.data", False),
+    ("piezonav.agents.common", "piezonav.episode_info", False),
+    ("piezonav.agents.runner", "piezonav.harvest.coupled.lookup", True),
+])
+def test_the_rule_itself(importer, imported, bad):
+    assert (violation(importer, imported) is not None) == bad
