@@ -2,8 +2,8 @@
 response, the whole ``harvest report``), the env benchmark (both dynamics) and one short SAC training, each run
 alternately in a worktree of ``REV`` and in this checkout, through the interfaces both share.
 
-Run: ``python benchmarks/before_after.py REV [--rounds 2] [--sac-steps 20000] [--json OUT]`` (a clean worktree
-of REV is made under a temporary directory; each measurement is the best of ``--rounds``). Prints one table of
+Run: ``python benchmarks/before_after.py REV [--rounds 2] [--sac-steps 20000] [--only harvest,env,sac] [--json OUT]``
+(a clean worktree of REV is made under a temporary directory; each measurement is the best of ``--rounds``). Prints one table of
 before, after and the ratio (after / before; > 1 is faster for rates, slower for times).
 """
 
@@ -48,18 +48,24 @@ with threadpool_limits(1, "blas"):
 """
 
 
-def measure(tree: Path, sac_steps: int, tmp: Path) -> dict[str, float]:
-    """One round of every measurement in ``tree``."""
-    out = {f"harvest {k}": v for k, v in _run(tree, ["-c", HARVEST]).items()}
-    report_dir = str(tmp / f"report-{time.time_ns()}")
-    out["harvest report wall s"] = _run(tree, ["-m", "piezonav", "harvest", "report", "--out", report_dir], out_json=False)
-    for dyn in ("point-mass", "quadrotor"):
+GROUPS = ("harvest", "env", "sac")
+
+
+def measure(tree: Path, sac_steps: int, tmp: Path, groups=GROUPS) -> dict[str, float]:
+    """One round of the measurements of ``groups`` in ``tree``."""
+    out = {}
+    if "harvest" in groups:
+        out |= {f"harvest {k}": v for k, v in _run(tree, ["-c", HARVEST]).items()}
+        report_dir = str(tmp / f"report-{time.time_ns()}")
+        out["harvest report wall s"] = _run(tree, ["-m", "piezonav", "harvest", "report", "--out", report_dir], out_json=False)
+    for dyn in ("point-mass", "quadrotor") if "env" in groups else ():
         env = _run(tree, ["benchmarks/bench_env.py", "--json", "--dynamics", dyn, "--repeats", "3"])
         out[f"env {dyn} vmapped steps/s"] = env["vmapped_steps_per_s"]
         out[f"env {dyn} single steps/s"] = env["single_steps_per_s"]
-    run_dir = tmp / f"sac-{tree.name}-{time.time_ns()}"
-    out["SAC train + eval wall s"] = _run(tree, ["-m", "piezonav", "train", "--algo", "sac", "--seeds", "42", "--steps",
-                                                str(sac_steps), "--out", str(run_dir), "--json"], out_json=False)
+    if "sac" in groups:
+        run_dir = tmp / f"sac-{tree.name}-{time.time_ns()}"
+        out["SAC train + eval wall s"] = _run(tree, ["-m", "piezonav", "train", "--algo", "sac", "--seeds", "42", "--steps",
+                                                    str(sac_steps), "--out", str(run_dir), "--json"], out_json=False)
     return out
 
 
@@ -68,6 +74,7 @@ def main() -> None:
     ap.add_argument("rev", help="the git revision to compare against (e.g. a commit before the change)")
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--sac-steps", type=int, default=20_000)
+    ap.add_argument("--only", default=",".join(GROUPS), help=f"comma-separated subset of {', '.join(GROUPS)}")
     ap.add_argument("--json", help="write the table to this JSON file")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -76,8 +83,9 @@ def main() -> None:
         try:
             rounds = {"before": [], "after": []}
             for _ in range(args.rounds):                  # alternate, so drift of the machine hits both
-                rounds["before"].append(measure(before, args.sac_steps, Path(tmp)))
-                rounds["after"].append(measure(ROOT, args.sac_steps, Path(tmp)))
+                groups = tuple(args.only.split(","))
+                rounds["before"].append(measure(before, args.sac_steps, Path(tmp), groups))
+                rounds["after"].append(measure(ROOT, args.sac_steps, Path(tmp), groups))
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(before)], cwd=ROOT, check=True)
     rows = []

@@ -40,6 +40,9 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from piezonav.agents import runner  # noqa: E402
+from piezonav.agents.evaluation import evaluate, summarize_evaluation  # noqa: E402
+from piezonav.agents.parallel import default_workers  # noqa: E402
+from piezonav.agents.registry import PRESET_NAMES, config_to_dict, make_config  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
 
 PAPER_SEEDS = (42, 123, 456, 789, 1011)
@@ -49,19 +52,19 @@ PAPER_SEEDS = (42, 123, 456, 789, 1011)
 
 def bench_ours(algo: str, steps: int, seeds, episodes: int, preset: str = "default", workers: int | None = None) -> dict:
     env, params = DroneNavEnv(discrete=algo == "dqn"), make_params()
-    cfg = runner.make_config(algo, preset=preset)
+    cfg = make_config(algo, preset=preset)
     marks = []
     t0 = time.perf_counter()
     res = runner.train(algo, env, params, seeds, steps, cfg, checkpoint_every=20_000,
-                       workers=runner.default_workers() if workers is None else workers,
+                       workers=default_workers() if workers is None else workers,
                        progress=lambda d: marks.append((time.perf_counter(), d["steps_done"])))
     wall = time.perf_counter() - t0
     (t1, s1), (t2, s2) = marks[0], marks[-1]
     steady = (t2 - t1) / max(s2 - s1, 1) * res.steps_done if s2 > s1 else wall
-    stats = runner.evaluate(algo, cfg, env, res.policy_params(), params, seeds, episodes=episodes)
-    summ = runner.summarize_evaluation(stats, seeds)
+    stats = evaluate(algo, cfg, env, res.policy_params(), params, seeds, episodes=episodes)
+    summ = summarize_evaluation(stats, seeds)
     rnd = random_policy_success(env, params, seeds, episodes)
-    return {"algo": algo, "preset": preset, "config": runner.config_to_dict(cfg), "steps_per_seed": res.steps_done,
+    return {"algo": algo, "preset": preset, "config": config_to_dict(cfg), "steps_per_seed": res.steps_done,
             "seeds": len(seeds), "wall_s": wall,
             "wall_per_seed_s": wall / len(seeds), "steady_per_seed_s": steady / len(seeds),
             "first_chunk_s_incl_compile": t1 - t0, "devices": jax.local_device_count(),
@@ -288,7 +291,7 @@ def bench_numpy_paper(algo: str, n_updates: int) -> dict:
 def bench_latency() -> dict:
     from piezonav.agents.policy import EnvSpec, Policy, measure_latency
     env = DroneNavEnv()
-    cfg = runner.make_config("sac")
+    cfg = make_config("sac")
     from piezonav.agents import sac
     params = sac.actor_network(cfg, env).init(jax.random.PRNGKey(0), jnp.zeros(env.observation_size))
     pol = Policy("sac", cfg, EnvSpec.of(env), params)
@@ -312,7 +315,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sb3-steps", type=int, default=5_000, help="SB3 steps timed after warm-up (0: skip)")
     ap.add_argument("--numpy-updates", type=int, default=20, help="paper-NumPy updates timed (0: skip)")
     ap.add_argument("--no-ours", action="store_true")
-    ap.add_argument("--preset", default="default", choices=runner.PRESET_NAMES, help="our agents' preset")
+    ap.add_argument("--preset", default="default", choices=PRESET_NAMES, help="our agents' preset")
     ap.add_argument("--workers", type=int, default=None, help="our training processes (default: one per core)")
     ap.add_argument("--json", help="write all figures to this JSON file")
     ap.add_argument("--sb3-per-core", action="store_true",

@@ -35,11 +35,12 @@ import profile_sac
 from piezonav.agents import dqn, precision, runner, sac
 from piezonav.agents.networks import MATMUL_DTYPES
 from piezonav.nav.env import DroneNavEnv, make_params
+from piezonav.agents.registry import make_config  # noqa: E402
 micro = precision.measured_times()["times_us"]
 env, params = DroneNavEnv(), make_params()
 iteration = {}
 for dtype in MATMUL_DTYPES:
-    cfg = runner.make_config("sac", {"matmul_dtype": dtype})
+    cfg = make_config("sac", {"matmul_dtype": dtype})
     st, pb = profile_sac._state(cfg, env, params, 3)
     iteration[dtype] = profile_sac._time(profile_sac.pieces(cfg, env)["iteration"], st, pb, int(sys.argv[1])) * 1e6
 print(json.dumps({"micro_us": micro, "iteration_us": iteration,

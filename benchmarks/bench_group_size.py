@@ -27,19 +27,21 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from piezonav.agents import runner  # noqa: E402
+from piezonav.agents.batch import broadcast_env_params, make_schedule  # noqa: E402
+from piezonav.agents.registry import get_algorithm, make_config, static_config  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
 
 
 def per_run_step_us(algo: str, runs: int, steps: int) -> float:
     env, params = DroneNavEnv(discrete=algo == "dqn"), make_params()
-    mod = runner.get_algorithm(algo)
-    cfg = runner.make_config(algo)
-    pb = runner.broadcast_env_params(params, runs)
+    mod = get_algorithm(algo)
+    cfg = make_config(algo)
+    pb = broadcast_env_params(params, runs)
     st = runner.init_state_in_groups(algo, [cfg] * runs, env, pb, list(range(runs)))
     full = cfg.buffer_size
     st = st.replace(buffer=st.buffer.replace(size=jnp.full((runs,), full, jnp.int32), pos=jnp.zeros((runs,), jnp.int32)))
-    sched = runner.make_schedule(mod, cfg, steps, steps, steps)
-    fn = runner._chunk_fn(mod, runner.static_config(mod, cfg), env, sched)
+    sched = make_schedule(mod, cfg, steps, steps, steps)
+    fn = runner._chunk_fn(mod, static_config(mod, cfg), env, sched)
     copy = lambda: jax.tree.map(jnp.copy, st)  # noqa: E731
     jax.block_until_ready(fn(copy(), pb, 10_000, 1))
     best = float("inf")

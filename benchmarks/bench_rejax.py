@@ -33,7 +33,9 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from piezonav.agents import runner  # noqa: E402
+from piezonav.agents.parallel import default_workers  # noqa: E402
 from piezonav.agents.precision import cpu_description  # noqa: E402
+from piezonav.agents.registry import make_config  # noqa: E402
 from piezonav.experiments.matrix import ENERGY, PAPER_SEEDS  # noqa: E402
 from piezonav.nav.env import make_env  # noqa: E402
 from piezonav.util import atomic_write_json  # noqa: E402
@@ -87,10 +89,10 @@ def time_rejax(seeds: list[int], steps: int) -> dict:
 
 def time_ours(seeds: list[int], steps: int) -> dict:
     env, params = make_env("point-mass", **ENERGY)
-    cfg = runner.make_config("sac", {}, preset="paper")
+    cfg = make_config("sac", {}, preset="paper")
     t0 = time.perf_counter()
     runner.train("sac", env, params, seeds, steps, cfg, curve_every=min(5_000, steps), checkpoint_every=steps,
-                 workers=runner.default_workers())
+                 workers=default_workers())
     return _timing(time.perf_counter() - t0, seeds, steps)
 
 

@@ -5,7 +5,7 @@
 Starts a busy process (a pure-Python spin loop) pinned to the first core, so the training worker on that
 core gets about half of it, then trains SAC (default preset, ``--runs`` seeds × ``--steps`` steps on one
 worker per core, a chunk boundary every ``--chunk`` steps) twice: with work stealing as shipped
-(``piezonav.agents.runner.STEAL_MIN_S``) and with it switched off (``STEAL_MIN_S = inf``), and prints the
+(``piezonav.agents.parallel.STEAL_MIN_S``) and with it switched off (``STEAL_MIN_S = inf``), and prints the
 wall time of each and the worker jobs each started (runs, from which step). A moved run continues from its
 exact state; that the results do not change (to the rounding of another batch position) is a test
 (tests/agents/test_training.py), not measured here. The busy process is stopped at the end, whatever happens.
@@ -23,7 +23,9 @@ from piezonav.agents.runner import enable_cpu_devices
 
 enable_cpu_devices()
 
-from piezonav.agents import runner  # noqa: E402
+from piezonav.agents import parallel, runner  # noqa: E402
+from piezonav.agents.parallel import default_workers  # noqa: E402
+from piezonav.agents.registry import make_config  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
 from piezonav.util import atomic_write_json  # noqa: E402
 
@@ -32,22 +34,22 @@ SPIN = "import os, sys; os.sched_setaffinity(0, {int(sys.argv[1])})\nwhile True:
 
 def train_once(seeds: list[int], steps: int, chunk: int, steal_min_s: float) -> dict:
     env, params = DroneNavEnv(), make_params()
-    cfg = runner.make_config("sac")
+    cfg = make_config("sac")
     started = []
-    real_start = runner._start_worker
+    real_start = parallel.start_worker
 
     def start(spec, *a):
         started.append({"seeds": spec["seeds"], "from_step": spec["windows_done"] * spec["schedule"].window_steps,
                         "t_s": round(time.perf_counter() - t0, 1)})
         return real_start(spec, *a)
 
-    runner._start_worker, runner.STEAL_MIN_S = start, steal_min_s
+    parallel.start_worker, parallel.STEAL_MIN_S = start, steal_min_s
     t0 = time.perf_counter()
     try:
         res = runner.train("sac", env, params, seeds, steps, cfg, curve_every=chunk, checkpoint_every=chunk,
-                           workers=runner.default_workers())
+                           workers=default_workers())
     finally:
-        runner._start_worker = real_start
+        parallel.start_worker = real_start
     assert res.finished
     return {"wall_s": time.perf_counter() - t0, "jobs": started}
 
@@ -68,7 +70,7 @@ def main(argv=None) -> int:
     busy = subprocess.Popen([sys.executable, "-c", SPIN, str(cores[0])])
     try:
         out = {"cpu": os.uname().machine, "runs": args.runs, "steps": args.steps, "chunk": args.chunk}
-        modes = [("stealing", runner.STEAL_MIN_S), ("no stealing", float("inf"))]
+        modes = [("stealing", parallel.STEAL_MIN_S), ("no stealing", float("inf"))]
         for name, min_s in modes[::-1] if args.no_stealing_first else modes:
             out[name] = train_once(seeds, args.steps, args.chunk, min_s)
             print(f"{name:12s} {out[name]['wall_s']:7.1f} s   jobs: "

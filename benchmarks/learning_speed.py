@@ -27,6 +27,9 @@ enable_cpu_devices()
 import numpy as np  # noqa: E402
 
 from piezonav.agents import runner  # noqa: E402
+from piezonav.agents.evaluation import evaluate  # noqa: E402
+from piezonav.agents.parallel import default_workers  # noqa: E402
+from piezonav.agents.registry import PRESET_NAMES, config_to_dict, make_config  # noqa: E402
 from piezonav.experiments.matrix import ENERGY  # noqa: E402
 from piezonav.nav.env import make_env  # noqa: E402
 from piezonav.util import atomic_write_json  # noqa: E402
@@ -67,25 +70,25 @@ def learning_curve(algo: str, seeds: list[int], steps: int, every: int, episodes
     batch (variants may differ only in traced settings)."""
     variants = variants or [{}]
     env, params = make_env(dynamics, discrete=algo == "dqn", **ENERGY)
-    cfgs = [runner.make_config(algo, v, preset=preset) for v in variants]
+    cfgs = [make_config(algo, v, preset=preset) for v in variants]
     curve_every = every if algo != "ppo" else 2_048 * max(1, round(every / 2_048))
     snaps = tuple(range(curve_every, steps, curve_every))
     t0 = time.perf_counter()
     res = runner.train(algo, env, params, seeds * len(variants), steps, [c for c in cfgs for _ in seeds],
-                       curve_every=curve_every, checkpoint_every=steps, workers=runner.default_workers(),
+                       curve_every=curve_every, checkpoint_every=steps, workers=default_workers(),
                        snapshot_steps=snaps)
     train_s = time.perf_counter() - t0
     points = {**res.snapshots, res.steps_done: res.policy_params()}
     rows = [[] for _ in variants]
     for s in sorted(points):
-        ev = runner.evaluate(algo, res.config, env, points[s], params, seeds * len(variants), episodes=episodes)
+        ev = evaluate(algo, res.config, env, points[s], params, seeds * len(variants), episodes=episodes)
         success = np.mean(ev["success"], axis=1)
         battery = np.mean(ev["battery_used_pct"], axis=1)
         for k in range(len(variants)):
             part = slice(k * len(seeds), (k + 1) * len(seeds))
             rows[k].append({"steps": int(s), "success_per_seed": success[part].tolist(),
                             "battery_used_pct": float(np.mean(battery[part]))})
-    return [{"algo": algo, "preset": preset, "overrides": v, "config": runner.config_to_dict(c), "dynamics": dynamics,
+    return [{"algo": algo, "preset": preset, "overrides": v, "config": config_to_dict(c), "dynamics": dynamics,
              "seeds": seeds, "train_s": train_s, "train_runs": len(seeds) * len(variants), "points": r,
              "settled_at": [settled_step(r, i) for i in range(len(seeds))],
              "quick_budget": quick_budget(r, len(seeds), curve_every)}
@@ -99,7 +102,7 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=150_000)
     ap.add_argument("--every", type=int, default=10_000)
     ap.add_argument("--episodes", type=int, default=20)
-    ap.add_argument("--preset", default="default", choices=runner.PRESET_NAMES)
+    ap.add_argument("--preset", default="default", choices=PRESET_NAMES)
     ap.add_argument("--dynamics", default="point-mass", choices=("point-mass", "quadrotor"))
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
                     help="override a preset field for every algorithm, e.g. --set lr=1e-3 (repeatable)")

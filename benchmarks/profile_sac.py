@@ -41,14 +41,16 @@ import numpy as np  # noqa: E402
 import optax  # noqa: E402
 
 from piezonav.agents import runner, sac  # noqa: E402
+from piezonav.agents.batch import broadcast_env_params  # noqa: E402
 from piezonav.agents.networks import open_uniform, squashed_gaussian, standard_normal  # noqa: E402
+from piezonav.agents.registry import make_config, static_config  # noqa: E402
 from piezonav.agents.replay import Transition, replay_add, replay_sample_nstep, replay_sample_nstep_at  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
 from piezonav.util import atomic_write_json  # noqa: E402
 
 
 def _state(cfg, env, params, runs: int, fill: int = 20_000):
-    pb = runner.broadcast_env_params(params, runs)
+    pb = broadcast_env_params(params, runs)
     st = runner.init_state("sac", [cfg] * runs, env, pb, list(range(runs)))
     buf = st.buffer.replace(size=jnp.full((runs,), fill, jnp.int32), pos=jnp.full((runs,), fill, jnp.int32))
     return st.replace(buffer=buf), pb
@@ -70,7 +72,7 @@ def _time(body, st, pb, steps: int) -> float:
 
 
 def pieces(cfg, env):
-    static = runner.static_config(sac, cfg)
+    static = static_config(sac, cfg)
     actor, critic = sac._nets(static, env)
 
     def iteration(s, p, t):
@@ -140,7 +142,7 @@ def pieces(cfg, env):
 def update_flops(cfg, env, params) -> float:
     st, _ = _state(cfg, env, params, 1)
     one = jax.tree.map(lambda x: x[0], st)
-    static = runner.static_config(sac, cfg)
+    static = static_config(sac, cfg)
     ca = jax.jit(lambda s, k: sac.update(static, env, s, k)).lower(one, jax.random.PRNGKey(0)).compile().cost_analysis()
     ca = ca[0] if isinstance(ca, list) else ca
     return float(ca["flops"])
@@ -157,13 +159,13 @@ def main(argv=None) -> int:
     out = {"runs": args.runs, "steps": args.steps, "us_per_step": {}}
     dtypes = ("float32", "bfloat16", "bfloat16_all")
     for dtype in dtypes:
-        cfg = runner.make_config("sac", {"n_step": 5, "matmul_dtype": dtype}, preset="paper")
+        cfg = make_config("sac", {"n_step": 5, "matmul_dtype": dtype}, preset="paper")
         st, pb = _state(cfg, env, params, args.runs)
         for name, body in pieces(cfg, env).items():
             us = 1e6 * _time(body, st, pb, args.steps)
             out["us_per_step"].setdefault(name, {})[dtype] = us
             print(f"{name:18s} {dtype:9s} {us:8.1f} µs per step ({args.runs} runs)", file=sys.stderr, flush=True)
-    flops = update_flops(runner.make_config("sac", {"n_step": 5}, preset="paper"), env, params)
+    flops = update_flops(make_config("sac", {"n_step": 5}, preset="paper"), env, params)
     out["update_mflop"] = flops / 1e6
     print(f"\nSAC on one pinned core, {args.runs} runs vmapped, µs per env step (all runs); one update = "
           f"{flops / 1e6:.1f} MFLOP per run")
@@ -179,7 +181,7 @@ def main(argv=None) -> int:
     if sizes:
         per = {}
         for bs in sizes:
-            cfg = runner.make_config("sac", {"batch_size": bs})          # the default preset
+            cfg = make_config("sac", {"batch_size": bs})          # the default preset
             st, pb = _state(cfg, env, params, args.runs)
             per[bs] = 1e6 * _time(pieces(cfg, env)["iteration"], st, pb, args.steps)
         slope, t0 = np.polyfit(sizes, [per[b] for b in sizes], 1)

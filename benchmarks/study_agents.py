@@ -34,6 +34,9 @@ enable_cpu_devices()    # before JAX starts (evaluation uses one host device per
 import numpy as np  # noqa: E402
 
 from piezonav.agents import runner  # noqa: E402
+from piezonav.agents.evaluation import evaluate  # noqa: E402
+from piezonav.agents.parallel import default_workers  # noqa: E402
+from piezonav.agents.registry import config_to_dict, get_algorithm, make_config, static_config  # noqa: E402
 from piezonav.experiments import stats  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
 from piezonav.util import jsonable  # noqa: E402
@@ -67,11 +70,11 @@ def train_variants(algo: str, variants: list[tuple[str, dict]], seeds: list[int]
                    workers: int) -> dict:
     """Train every variant (grouped into one program per static config) and evaluate; per-variant results."""
     env, params = DroneNavEnv(discrete=algo == "dqn"), make_params()
-    mod = runner.get_algorithm(algo)
-    cfgs = {name: runner.make_config(algo, over, preset="paper") for name, over in variants}
+    mod = get_algorithm(algo)
+    cfgs = {name: make_config(algo, over, preset="paper") for name, over in variants}
     groups: dict = {}
     for name, cfg in cfgs.items():
-        groups.setdefault(runner.static_config(mod, cfg), []).append(name)
+        groups.setdefault(static_config(mod, cfg), []).append(name)
     out = {}
     for names in groups.values():
         run_cfgs = [cfgs[n] for n in names for _ in seeds]
@@ -79,13 +82,13 @@ def train_variants(algo: str, variants: list[tuple[str, dict]], seeds: list[int]
         t0 = time.perf_counter()
         res = runner.train(algo, env, params, run_seeds, steps, run_cfgs, workers=workers)
         train_s = time.perf_counter() - t0
-        ev = runner.evaluate(algo, res.config, env, res.policy_params(), params, run_seeds, episodes=episodes)
+        ev = evaluate(algo, res.config, env, res.policy_params(), params, run_seeds, episodes=episodes)
         curves = res.curves()
         for k, name in enumerate(names):
             sl = slice(k * len(seeds), (k + 1) * len(seeds))
             succ = 100.0 * np.mean(ev["success"][sl], axis=1)
             iqm, lo, hi = stats.stratified_bootstrap_ci(succ, n_boot=2000)
-            out[name] = {"overrides": dict(variants)[name], "config": runner.config_to_dict(cfgs[name]),
+            out[name] = {"overrides": dict(variants)[name], "config": config_to_dict(cfgs[name]),
                          "seeds": seeds, "success_pct": succ.tolist(), "iqm_success_pct": iqm,
                          "iqm_ci95": [lo, hi], "mean_success_pct": float(np.mean(succ)),
                          "battery_used_pct": np.mean(ev["battery_used_pct"][sl], axis=1).tolist(),
@@ -119,7 +122,7 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=200_000)
     ap.add_argument("--seeds", default=",".join(map(str, PAPER_SEEDS)))
     ap.add_argument("--episodes", type=int, default=40)
-    ap.add_argument("--workers", type=int, default=runner.default_workers())
+    ap.add_argument("--workers", type=int, default=default_workers())
     ap.add_argument("--json", default="study_agents.json")
     args = ap.parse_args(argv)
     seeds = [int(s) for s in args.seeds.split(",")]

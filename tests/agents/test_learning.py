@@ -15,16 +15,18 @@ import numpy as np
 import pytest
 
 from piezonav.agents import runner
+from piezonav.agents.evaluation import evaluate
 from piezonav.agents.reference_envs import CartPole, Pendulum
+from piezonav.agents.registry import make_config
 
 pytestmark = pytest.mark.slow
 
 
 def _learn(algo, env, steps, overrides=None):
-    cfg = runner.make_config(algo, overrides)
+    cfg = make_config(algo, overrides)
     res = runner.train(algo, env, env.default_params(), [0, 1], steps, cfg, curve_every=5_000,
                        checkpoint_every=steps)
-    stats = runner.evaluate(algo, cfg, env, res.policy_params(), env.default_params(), res.seeds, episodes=10)
+    stats = evaluate(algo, cfg, env, res.policy_params(), env.default_params(), res.seeds, episodes=10)
     return np.mean(stats["episode_return"], axis=1)
 
 

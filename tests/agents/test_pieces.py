@@ -21,8 +21,9 @@ from piezonav.agents.networks import (
     tanh_log_det_jacobian,
 )
 from piezonav.agents.reference_envs import CartPole, CartPoleParams, Pendulum, PendulumParams
+from piezonav.agents.registry import static_config
 from piezonav.agents.replay import NStepBatch, Transition, replay_add, replay_init, replay_sample, replay_sample_nstep
-from piezonav.agents.runner import init_run, static_config
+from piezonav.agents.runner import init_run
 
 # ── squashed Gaussian ───────────────────────────────────────────────────────────────────────────
 

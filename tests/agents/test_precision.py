@@ -6,8 +6,9 @@ import json
 
 import pytest
 
-from piezonav.agents import dqn, ppo, precision, runner, sac
+from piezonav.agents import dqn, ppo, precision, sac
 from piezonav.agents.networks import MATMUL_DTYPES
+from piezonav.agents.registry import make_config, per_run_configs
 
 SLOW_BF16 = {"float32": 100.0, "bfloat16": 121.0, "bfloat16_all": 143.0}     # AVX2-like: bf16 emulated
 FAST_BF16 = {"float32": 100.0, "bfloat16": 70.0, "bfloat16_all": 60.0}       # AMX-like
@@ -63,12 +64,12 @@ def test_a_broken_cache_file_is_measured_again_not_an_error(counted, monkeypatch
 def test_configs_record_the_precision_that_runs(counted):
     calls, _ = counted
     assert sac.PRESETS["default"]["matmul_dtype"] == "auto" and dqn.PRESETS["default"]["matmul_dtype"] == "auto"
-    assert runner.make_config("sac").matmul_dtype == "bfloat16_all"
-    assert runner.make_config("dqn").matmul_dtype == "bfloat16"
-    assert runner.make_config("ppo", {"matmul_dtype": "auto"}).matmul_dtype == "float32"
-    assert runner.make_config("sac", {"matmul_dtype": "float32"}).matmul_dtype == "float32"   # asked for: kept
-    assert runner.make_config("sac", preset="paper").matmul_dtype == "float32"
-    cfgs = runner.per_run_configs(sac, [sac.SACConfig(matmul_dtype="auto")] * 2, 2)
+    assert make_config("sac").matmul_dtype == "bfloat16_all"
+    assert make_config("dqn").matmul_dtype == "bfloat16"
+    assert make_config("ppo", {"matmul_dtype": "auto"}).matmul_dtype == "float32"
+    assert make_config("sac", {"matmul_dtype": "float32"}).matmul_dtype == "float32"   # asked for: kept
+    assert make_config("sac", preset="paper").matmul_dtype == "float32"
+    cfgs = per_run_configs(sac, [sac.SACConfig(matmul_dtype="auto")] * 2, 2)
     assert [c.matmul_dtype for c in cfgs] == ["bfloat16_all"] * 2
     assert calls == [1]
 

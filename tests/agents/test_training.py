@@ -9,9 +9,12 @@ import jax
 import numpy as np
 import pytest
 
-from piezonav.agents import rundir, runner
+from piezonav.agents import parallel, rundir, runner, sac
+from piezonav.agents.evaluation import evaluate, summarize_evaluation
+from piezonav.agents.parallel import Job, pick_victim, plan_jobs, runs_to_move, start_worker
 from piezonav.agents.policy import EnvSpec, Policy, load_policy, onnx_session, save_policy, to_onnx
 from piezonav.agents.reference_envs import CartPole, Pendulum, PendulumParams
+from piezonav.agents.registry import make_config, static_config
 
 TINY = {
     # lr 3e-4 (not the preset's 1e-3): these tests compare runs to float rounding and settings against each
@@ -43,7 +46,7 @@ def _max_abs_diff(a, b) -> float:
 @pytest.mark.parametrize("algo", ["sac", "ppo", "dqn"])
 def test_resume_gives_same_result_as_uninterrupted(tmp_path, algo):
     env = _env(algo)
-    cfg = runner.make_config(algo, TINY[algo])
+    cfg = make_config(algo, TINY[algo])
     kw = KW
     full = runner.train(algo, env, env.default_params(), [3, 7], 192, cfg, **kw)
     ck = str(tmp_path / "ck.npz")
@@ -60,10 +63,10 @@ def test_resume_gives_same_result_as_uninterrupted(tmp_path, algo):
 
 
 def test_checkpoint_mismatch_and_foreign_file_are_refused(tmp_path):
-    env, cfg = _env("sac"), runner.make_config("sac", TINY["sac"])
+    env, cfg = _env("sac"), make_config("sac", TINY["sac"])
     ck = str(tmp_path / "ck.npz")
     runner.train("sac", env, env.default_params(), [3, 7], 192, cfg, **KW, checkpoint_path=ck, max_chunks=1)
-    other = runner.make_config("sac", {**TINY["sac"], "lr": 1e-3})
+    other = make_config("sac", {**TINY["sac"], "lr": 1e-3})
     with pytest.raises(ValueError, match="configs do not match"):
         runner.train("sac", env, env.default_params(), [3, 7], 192, other, **KW, checkpoint_path=ck)
     with pytest.raises(ValueError, match=r"other env params \(run 0, g: 10.0 there, 9.0 now\)"):
@@ -77,9 +80,9 @@ def test_checkpoint_mismatch_and_foreign_file_are_refused(tmp_path):
 def test_traced_settings_are_per_run_in_one_program():
     """Runs that differ only in traced settings train in one program, each with its own values."""
     env = _env("sac")
-    a = runner.make_config("sac", TINY["sac"])
-    b = runner.make_config("sac", {**TINY["sac"], "lr": 1e-3, "n_step": 3, "tau": 0.02, "autotune_alpha": True})
-    assert runner.static_config(runner.sac, a) == runner.static_config(runner.sac, b)
+    a = make_config("sac", TINY["sac"])
+    b = make_config("sac", {**TINY["sac"], "lr": 1e-3, "n_step": 3, "tau": 0.02, "autotune_alpha": True})
+    assert static_config(sac, a) == static_config(sac, b)
 
     def actor(cfgs):
         return jax.device_get(runner.train("sac", env, env.default_params(), [7, 7], 192, cfgs, **KW).policy_params())
@@ -94,13 +97,15 @@ def test_traced_settings_are_per_run_in_one_program():
     settings = _max_abs_diff(first(ab, 0), first(ab, 1))
     assert position < 1e-4 < 1e-2 < settings
     with pytest.raises(ValueError, match="static field"):
-        runner.train("sac", env, env.default_params(), [1, 2], 64, [a, runner.make_config("sac", {**TINY["sac"],
+        runner.train("sac", env, env.default_params(), [1, 2], 64, [a, make_config("sac", {**TINY["sac"],
                                                                                       "batch_size": 4})], **KW)
 
 
 def test_runs_trained_in_groups_equal_runs_trained_alone(monkeypatch):
     """Grouping runs (one program per group, groups one after the other) does not mix them up."""
-    env, cfg = _env("dqn"), runner.make_config("dqn", TINY["dqn"])
+    if jax.local_device_count() > 1:        # a CLI test in this process started JAX with one device per core
+        pytest.skip("runs are grouped only on one host device; this process has several")
+    env, cfg = _env("dqn"), make_config("dqn", TINY["dqn"])
     monkeypatch.setattr(runner, "GROUP_SIZE", 1)
     grouped = runner.train("dqn", env, env.default_params(), [4, 5, 6], 128, cfg, **KW)
     alone = runner.train("dqn", env, env.default_params(), [5], 128, cfg, **KW)
@@ -109,7 +114,7 @@ def test_runs_trained_in_groups_equal_runs_trained_alone(monkeypatch):
 
 
 def test_snapshot_equals_shorter_run():
-    env, cfg = _env("dqn"), runner.make_config("dqn", TINY["dqn"])
+    env, cfg = _env("dqn"), make_config("dqn", TINY["dqn"])
     long = runner.train("dqn", env, env.default_params(), [1, 2], 192, cfg, snapshot_steps=(96,), **KW)
     short = runner.train("dqn", env, env.default_params(), [1, 2], 96, cfg, **KW)
     assert _leaves_equal(long.snapshots[96], short.policy_params())
@@ -118,7 +123,7 @@ def test_snapshot_equals_shorter_run():
 
 
 def test_workers_train_resume_and_match_an_uninterrupted_worker_run(tmp_path):
-    env, cfg = _env("ppo"), runner.make_config("ppo", TINY["ppo"])
+    env, cfg = _env("ppo"), make_config("ppo", TINY["ppo"])
     kw = dict(KW, workers=2, snapshot_steps=(64,))
     full = runner.train("ppo", env, env.default_params(), [3, 7, 9], 192, cfg, **kw)
     assert full.finished and full.curve_sums["count"].shape == (3, 6) and 64 in full.snapshots
@@ -135,17 +140,17 @@ def test_uneven_worker_split_moves_a_run_halfway_and_matches_one_process(algo, m
     """3 runs on 2 workers: the first worker's third run moves to the second worker after half the
     chunks (McNaughton); states, curves and snapshots equal an in-process run's to float rounding (the
     batched kernels round differently for other run counts)."""
-    env, cfg = _env(algo), runner.make_config(algo, TINY[algo])
+    env, cfg = _env(algo), make_config(algo, TINY[algo])
     seeds, kw = [3, 7, 9], dict(KW, snapshot_steps=(256,))
-    jobs = runner._plan_jobs(3, 2, 0, None, 6, None)
+    jobs = plan_jobs(3, 2, 0, None, 6, None)
     assert [(list(j.runs), j.max_chunks, j.move_to) for j in jobs] == [([0, 1], 3, 1), ([2], None, None)]
-    assert [j.max_chunks for j in runner._plan_jobs(3, 2, 0, None, 5, None)] == [None, None]   # too few chunks
-    assert [j.max_chunks for j in runner._plan_jobs(4, 2, 0, None, 6, None)] == [None, None]   # even split
-    assert [j.max_chunks for j in runner._plan_jobs(3, 2, 0, None, 6, 1)] == [1, 1]           # user's max_chunks
-    assert [j.max_chunks for j in runner._plan_jobs(3, 2, 0, None, 6, None, 2048)] == [None, None]  # PPO
+    assert [j.max_chunks for j in plan_jobs(3, 2, 0, None, 5, None)] == [None, None]   # too few chunks
+    assert [j.max_chunks for j in plan_jobs(4, 2, 0, None, 6, None)] == [None, None]   # even split
+    assert [j.max_chunks for j in plan_jobs(3, 2, 0, None, 6, 1)] == [1, 1]           # user's max_chunks
+    assert [j.max_chunks for j in plan_jobs(3, 2, 0, None, 6, None, 2048)] == [None, None]  # PPO
     started = []
-    real_start = runner._start_worker
-    monkeypatch.setattr(runner, "_start_worker", lambda spec, *a: started.append(
+    real_start = start_worker
+    monkeypatch.setattr(parallel, "start_worker", lambda spec, *a: started.append(
         (spec["seeds"], spec["windows_done"])) or real_start(spec, *a))
     moved = runner.train(algo, env, env.default_params(), seeds, 384, cfg, workers=2, **kw)
     assert sorted(started) == [([3], 6), ([3, 7], 0), ([7], 6), ([9], 0)]
@@ -160,14 +165,14 @@ def test_an_idle_worker_takes_half_the_runs_of_a_slowed_one_and_results_do_not_c
     """Work stealing: the worker on the first core is slowed after every chunk (as by another process);
     the second finishes its one run, asks the first to stop at a chunk boundary and trains one of its two
     runs from there. Every run ends where an in-process run ends, to float rounding."""
-    env, cfg = _env("ppo"), runner.make_config("ppo", TINY["ppo"])
+    env, cfg = _env("ppo"), make_config("ppo", TINY["ppo"])
     seeds, kw = [3, 7, 9], dict(curve_every=32, checkpoint_every=32)
     core0 = sorted(os.sched_getaffinity(0))[0]
     monkeypatch.setenv("PIEZONAV_WORKER_CHUNK_DELAY", f"{core0}:0.4")
-    monkeypatch.setattr(runner, "STEAL_MIN_S", 0.5)
+    monkeypatch.setattr(parallel, "STEAL_MIN_S", 0.5)
     started = []
-    real_start = runner._start_worker
-    monkeypatch.setattr(runner, "_start_worker", lambda spec, *a: started.append(
+    real_start = start_worker
+    monkeypatch.setattr(parallel, "start_worker", lambda spec, *a: started.append(
         (spec["seeds"], spec["windows_done"])) or real_start(spec, *a))
     stolen = runner.train("ppo", env, env.default_params(), seeds, 384, cfg, workers=2, **kw)
     first, later = started[:2], started[2:]
@@ -181,20 +186,20 @@ def test_an_idle_worker_takes_half_the_runs_of_a_slowed_one_and_results_do_not_c
 
 
 def test_the_victim_is_the_busiest_job_that_can_give_runs_away():
-    jobs = [runner._Job(range(0, 3), 0, 0, None, None), runner._Job(range(3, 5), 1, 0, None, None),
-            runner._Job(range(5, 6), 2, 0, None, None), runner._Job(range(6, 8), 3, 0, None, None, move_to=2)]
+    jobs = [Job(range(0, 3), 0, 0, None, None), Job(range(3, 5), 1, 0, None, None),
+            Job(range(5, 6), 2, 0, None, None), Job(range(6, 8), 3, 0, None, None, move_to=2)]
     running = {0: 0, 1: 1, 2: 2, 3: 3}
-    pick = lambda left, idle=4, min_s=30.0: runner._pick_victim(jobs, running, idle, left, min_s)  # noqa: E731
+    pick = lambda left, idle=4, min_s=30.0: pick_victim(jobs, running, idle, left, min_s)  # noqa: E731
     assert pick({0: 100.0, 1: 200.0, 2: 900.0, 3: 900.0}) == 1        # 2: one run; 3: a move is planned already
     assert pick({0: 100.0, 1: 20.0}) == 0 and pick({0: 29.0, 1: 20.0}) is None     # not worth a restart
     assert pick({0: 100.0}, idle=0) is None and pick({}) is None          # not from itself; no estimate yet
     running.pop(0)
     assert pick({0: 100.0, 1: 50.0}) == 1                                 # only running jobs
     # the idle slot takes as many runs as makes both finish together
-    assert runner._runs_to_move(4, None, None) == 2 and runner._runs_to_move(3, None, 1.0) == 1
-    assert runner._runs_to_move(3, 2.0, 1.0) == 2          # busy slot half as fast: it keeps one run
-    assert runner._runs_to_move(4, 1.0, 1.0) == 2 and runner._runs_to_move(2, 1.0, 9.0) == 1
-    assert runner._runs_to_move(6, 1.0, 5.0) == 1          # the idle slot is 5× slower: it takes one
+    assert runs_to_move(4, None, None) == 2 and runs_to_move(3, None, 1.0) == 1
+    assert runs_to_move(3, 2.0, 1.0) == 2          # busy slot half as fast: it keeps one run
+    assert runs_to_move(4, 1.0, 1.0) == 2 and runs_to_move(2, 1.0, 9.0) == 1
+    assert runs_to_move(6, 1.0, 5.0) == 1          # the idle slot is 5× slower: it takes one
 
 
 def _leaves_close(a, b) -> bool:
@@ -206,7 +211,7 @@ def _leaves_close(a, b) -> bool:
 
 
 def test_vmap_over_env_params_and_curves():
-    env, cfg = _env("sac"), runner.make_config("sac", TINY["sac"])
+    env, cfg = _env("sac"), make_config("sac", TINY["sac"])
     params = [PendulumParams(g=10.0), PendulumParams(g=0.0)]
     res = runner.train("sac", env, params, [5, 5], 400, cfg, curve_every=200, checkpoint_every=400)
     c = res.curves()
@@ -217,13 +222,13 @@ def test_vmap_over_env_params_and_curves():
 
 
 def test_evaluation_deterministic_and_offset():
-    env, cfg = _env("dqn"), runner.make_config("dqn", TINY["dqn"])
+    env, cfg = _env("dqn"), make_config("dqn", TINY["dqn"])
     res = runner.train("dqn", env, env.default_params(), [1, 2], 192, cfg, **KW)
-    a = runner.evaluate("dqn", cfg, env, res.policy_params(), env.default_params(), res.seeds, episodes=6)
-    b = runner.evaluate("dqn", cfg, env, res.policy_params(), env.default_params(), res.seeds, episodes=6)
+    a = evaluate("dqn", cfg, env, res.policy_params(), env.default_params(), res.seeds, episodes=6)
+    b = evaluate("dqn", cfg, env, res.policy_params(), env.default_params(), res.seeds, episodes=6)
     assert a["episode_return"].shape == (2, 6)
     np.testing.assert_array_equal(a["episode_return"], b["episode_return"])
-    s = runner.summarize_evaluation(a, res.seeds)
+    s = summarize_evaluation(a, res.seeds)
     assert [r["seed"] for r in s["per_seed"]] == [1, 2] and "success" in s["mean"]
     v = [r["episode_return"] for r in s["per_seed"]]
     assert s["std"]["episode_return"] == pytest.approx(float(np.std(v, ddof=1)))    # sample std
@@ -232,7 +237,7 @@ def test_evaluation_deterministic_and_offset():
 @pytest.mark.parametrize("algo", ["sac", "ppo", "dqn"])
 def test_policy_save_load_and_onnx_matches_jax(tmp_path, algo):
     env = _env(algo)
-    cfg = runner.make_config(algo, TINY[algo])
+    cfg = make_config(algo, TINY[algo])
     res = runner.train(algo, env, env.default_params(), [3, 7], 192, cfg, **KW)
     params = jax.tree.map(lambda x: np.asarray(x[0]), res.policy_params())
     pol = Policy(algo, cfg, EnvSpec.of(env), params)
@@ -253,7 +258,7 @@ def test_policy_save_load_and_onnx_matches_jax(tmp_path, algo):
 
 
 def test_run_dir_train_resume_skip_and_refusals(tmp_path):
-    env, cfg = _env("sac"), runner.make_config("sac", TINY["sac"])
+    env, cfg = _env("sac"), make_config("sac", TINY["sac"])
     run = str(tmp_path / "run")
     kw = dict(env_spec={"name": "pendulum", "params": {}}, **KW, eval_episodes=6)
     out = rundir.train_run(run, "sac", env, env.default_params(), [1, 2], 192, cfg, max_chunks=1, **kw)

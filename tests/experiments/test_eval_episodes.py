@@ -6,7 +6,9 @@ import jax
 import numpy as np
 
 from piezonav.agents import runner
+from piezonav.agents.evaluation import evaluate
 from piezonav.agents.policy import EnvSpec, Policy, save_policy
+from piezonav.agents.registry import make_config
 from piezonav.experiments.trajectories import record_episode
 from piezonav.nav import astar_pid
 from piezonav.nav.env import DroneNavEnv, make_params
@@ -17,11 +19,11 @@ SETTINGS = {"noise_std": 0.1, "wind_std": 0.8, "num_obstacles": 8}   # randomnes
 
 def test_same_seed_same_episodes_with_noise_and_wind(tmp_path):
     env, params = DroneNavEnv(), make_params(**SETTINGS)
-    cfg = runner.make_config("sac", {"hidden": (16,)})
+    cfg = make_config("sac", {"hidden": (16,)})
     state = runner.init_run("sac", cfg, env, jax.random.PRNGKey(3), params)
     actor = jax.device_get(state.actor_params)
     seed, n = 42, 3
-    stats = runner.evaluate("sac", cfg, env, jax.tree.map(lambda x: x[None], actor), params, [seed], episodes=n)
+    stats = evaluate("sac", cfg, env, jax.tree.map(lambda x: x[None], actor), params, [seed], episodes=n)
     path = str(tmp_path / "p.npz")
     save_policy(path, Policy("sac", cfg, EnvSpec.of(env), actor))
     for i in range(n):

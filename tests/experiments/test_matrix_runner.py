@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from piezonav.agents.runner import make_config
+from piezonav.agents.registry import make_config
 from piezonav.experiments import stats
 from piezonav.experiments.matrix import (
     PAPER_SEEDS,
@@ -55,7 +55,8 @@ def test_batches_share_one_static_config_and_traced_variants_train_together(full
     cells, batches = full
     keys = [r.key for b in batches for r in b.runs]
     assert len(keys) == len(set(keys)) == len({k for c in cells.values() for k in c.run_keys()})
-    from piezonav.agents.runner import config_from_dict, get_algorithm, static_config
+    from piezonav.agents.common import config_from_dict
+    from piezonav.agents.registry import get_algorithm, static_config
     for b in batches:  # one compiled program: one algorithm, static agent config and step count
         mod = get_algorithm(b.algo)
         assert len({static_config(mod, config_from_dict(mod.Config, r.agent)) for r in b.runs}) == 1
@@ -70,7 +71,7 @@ def test_batches_share_one_static_config_and_traced_variants_train_together(full
 def test_cells_use_the_default_preset_unless_asked(full):
     cells, _ = full
     for algo in ("sac", "ppo", "dqn"):
-        from piezonav.agents.runner import config_to_dict
+        from piezonav.agents.registry import config_to_dict
         assert cells[f"main/{algo}"].config_dict() == config_to_dict(make_config(algo))
     paper = {c.name: c for c in experiment_matrix("full", agent_preset="paper")}
     assert paper["main/sac"].config_dict()["n_step"] == 1 and paper["main/dqn"].config_dict()["n_step"] == 1

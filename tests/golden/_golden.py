@@ -219,14 +219,16 @@ def tiny_training() -> dict:
     import jax
 
     from piezonav.agents import runner
+    from piezonav.agents.evaluation import evaluate
+    from piezonav.agents.registry import make_config
     from piezonav.nav.env import make_env
 
     out = {"machine": machine_tag()}
     for algo, tiny in TRAIN_TINY.items():
         env, params = make_env("point-mass", discrete=algo == "dqn")
-        cfg = runner.make_config(algo, tiny)
+        cfg = make_config(algo, tiny)
         res = runner.train(algo, env, params, [42, 123], 1_024, cfg, curve_every=512, checkpoint_every=1_024, workers=1)
-        stats = runner.evaluate(algo, res.config, env, res.policy_params(), params, res.seeds, episodes=4)
+        stats = evaluate(algo, res.config, env, res.policy_params(), params, res.seeds, episodes=4)
         out[algo] = fingerprint({"params": [np.asarray(x) for x in jax.tree.leaves(res.policy_params())],
                                  "eval": {k: np.asarray(v) for k, v in stats.items()}})
     return out

@@ -25,7 +25,7 @@ import numpy as np
 
 from piezonav.agents.common import config_from_dict, read_npz_record
 from piezonav.agents.networks import mlp_layers
-from piezonav.agents.runner import config_to_dict, get_algorithm
+from piezonav.agents.registry import config_to_dict, get_algorithm
 from piezonav.util import atomic_write_bytes, jsonable
 
 POLICY_FORMAT = "piezonav-policy/1"

@@ -36,7 +36,12 @@ import jax
 import numpy as np
 
 from piezonav.agents import runner
+from piezonav.agents.batch import TrainResult, broadcast_env_params, make_schedule
+from piezonav.agents.checkpoint import load_checkpoint
+from piezonav.agents.common import config_from_dict
+from piezonav.agents.evaluation import evaluate, summarize_evaluation
 from piezonav.agents.policy import EnvSpec, Policy, save_policy
+from piezonav.agents.registry import config_to_dict, get_algorithm, make_config
 from piezonav.util import EVAL_SEED_OFFSET, atomic_write_json, atomic_write_text, jsonable, read_json
 
 RUN_FORMAT = "piezonav-agents-run/2"
@@ -50,7 +55,7 @@ PROGRESS_COLUMNS = ("seed", "env_steps", "episodes", *[("episode_length" if k ==
 
 def run_config(algo: str, preset: str, cfg, env_spec: dict, seeds: Sequence[int], total_steps: int,
                curve_every: int, checkpoint_every: int) -> dict:
-    return {"format": RUN_FORMAT, "algo": algo, "preset": preset, "agent_config": runner.config_to_dict(cfg),
+    return {"format": RUN_FORMAT, "algo": algo, "preset": preset, "agent_config": config_to_dict(cfg),
             "env": env_spec, "seeds": [int(s) for s in seeds], "total_steps": int(total_steps),
             "curve_every": int(curve_every), "checkpoint_every": int(checkpoint_every)}
 
@@ -101,7 +106,7 @@ class CurveWriter:
         self.tb_written = max(self.wall, default=0)
         self._tb = None
 
-    def __call__(self, result: runner.TrainResult) -> None:
+    def __call__(self, result: TrainResult) -> None:
         c = result.curves()
         steps = c["env_steps"]
         now = self.wall_before + time.perf_counter() - self.t0
@@ -159,7 +164,7 @@ def train_run(run_dir: str, algo: str, env, env_params, seeds: Sequence[int], to
     ``config`` defaults to the preset's; ``env_spec`` is recorded in config.json so that the env can be
     rebuilt (CLI: name + params).
     """
-    cfg = config if config is not None else runner.make_config(algo, preset=preset)
+    cfg = config if config is not None else make_config(algo, preset=preset)
     conf = run_config(algo, preset, cfg, env_spec or {}, seeds, total_steps, curve_every, checkpoint_every)
     _prepare(run_dir, conf)
     metrics_path = os.path.join(run_dir, METRICS)
@@ -181,7 +186,7 @@ def train_run(run_dir: str, algo: str, env, env_params, seeds: Sequence[int], to
     return {"status": "trained", "steps_done": result.steps_done, "metrics": metrics}
 
 
-def save_policies(run_dir: str, result: runner.TrainResult, env) -> None:
+def save_policies(run_dir: str, result: TrainResult, env) -> None:
     os.makedirs(os.path.join(run_dir, POLICIES), exist_ok=True)
     pp = result.policy_params()
     for i, s in enumerate(result.seeds):
@@ -193,30 +198,30 @@ def policy_path(run_dir: str, seed: int) -> str:
     return os.path.join(run_dir, POLICIES, f"seed_{int(seed)}.npz")
 
 
-def evaluate_result(result: runner.TrainResult, env, env_params, *, episodes: int = 40,
+def evaluate_result(result: TrainResult, env, env_params, *, episodes: int = 40,
                     seed_offset: int = EVAL_SEED_OFFSET) -> dict:
-    stats = runner.evaluate(result.algo, result.config, env, result.policy_params(), env_params,
+    stats = evaluate(result.algo, result.config, env, result.policy_params(), env_params,
                             result.seeds, episodes=episodes, seed_offset=seed_offset)
-    summary = runner.summarize_evaluation(stats, result.seeds)
+    summary = summarize_evaluation(stats, result.seeds)
     return {"algo": result.algo, "steps": result.steps_done, "episodes_per_seed": episodes,
             "eval_seed_offset": seed_offset, **summary}
 
 
-def load_result(run_dir: str, env, env_params) -> runner.TrainResult:
+def load_result(run_dir: str, env, env_params) -> TrainResult:
     """The finished training state of a run (ValueError if incomplete or not a run)."""
     conf = read_config(run_dir)
     ckpt = os.path.join(run_dir, CHECKPOINT)
     if not os.path.exists(ckpt):
         raise ValueError(f"{run_dir}: no checkpoint yet; run `piezonav train` with --out {run_dir} to start it")
-    algo_mod = runner.get_algorithm(conf["algo"])
-    cfg = runner.config_from_dict(algo_mod.Config, conf["agent_config"])
-    sched = runner.make_schedule(algo_mod, cfg, conf["total_steps"], conf["curve_every"], conf["checkpoint_every"])
+    algo_mod = get_algorithm(conf["algo"])
+    cfg = config_from_dict(algo_mod.Config, conf["agent_config"])
+    sched = make_schedule(algo_mod, cfg, conf["total_steps"], conf["curve_every"], conf["checkpoint_every"])
     seeds = conf["seeds"]
     cfgs = [cfg] * len(seeds)
-    params_b = runner.broadcast_env_params(env_params, len(seeds))
+    params_b = broadcast_env_params(env_params, len(seeds))
     template = jax.eval_shape(lambda p: runner.init_state(conf["algo"], cfgs, env, p, seeds), params_b)
-    state, curves, meta = runner.load_checkpoint(ckpt, template)
-    res = runner.TrainResult(conf["algo"], cfgs, seeds, state, int(meta["windows_done"]), sched, curves)
+    state, curves, meta = load_checkpoint(ckpt, template)
+    res = TrainResult(conf["algo"], cfgs, seeds, state, int(meta["windows_done"]), sched, curves)
     if not res.finished:
         raise ValueError(f"{run_dir}: training incomplete ({res.steps_done:,}/{sched.total_steps:,} steps); "
                          f"run the same `piezonav train` command again to resume")

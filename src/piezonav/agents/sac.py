@@ -85,14 +85,12 @@ Config = SACConfig
 STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_grad_norm", "max_n_step",
                  "matmul_dtype")
 
-#: Named configurations. ``paper``: Table 9 exactly. ``default``: the best configuration measured on the
-#: navigation env. ``benchmarks/study_agents.py`` (5 seeds × 200k, table in ``benchmarks/README.md``): n-step
-#: targets with α tuned towards the target entropy −|A| learn (5-step: IQM success 100 % [95, 100]) where the
-#: paper's one-step, fixed-α targets do not (0.8 % [0, 2.5]). ``benchmarks/learning_speed.py`` (5 seeds,
-#: every 10k steps, issue 18): with lr 1e-3 and 10-step targets every seed stays above 80 % success from
-#: 60k steps on (from 40–60k), against 130k for the former 5-step / lr 3e-4 default and 90k for 5-step /
-#: lr 1e-3 — the quick reproduction's budget falls from 180k to 80k; at 200k it holds (``benchmarks/README.md``,
-#: "Agents"). ``matmul_dtype = "auto"``: the fastest precision on this CPU (:mod:`piezonav.agents.precision`).
+#: Named configurations. ``paper``: Table 9 exactly. ``default``: the configuration that learns the navigation
+#: env soonest and surely: n-step targets with α tuned towards the target entropy −|A| learn where the paper's
+#: one-step, fixed-α targets do not, and lr 1e-3 with 10-step targets settles every seed soonest
+#: (``benchmarks/study_agents.py``, ``benchmarks/learning_speed.py``; the figures in ``benchmarks/README.md``,
+#: "Agent settings" and "Learning speed"). ``matmul_dtype = "auto"``: the fastest precision on this CPU
+#: (:mod:`piezonav.agents.precision`).
 PRESETS = {
     "paper": {},
     "default": {"n_step": 10, "lr": 1e-3, "autotune_alpha": True, "matmul_dtype": "auto"},

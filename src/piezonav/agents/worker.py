@@ -1,9 +1,9 @@
-"""A training worker process: ``python -m piezonav.agents.worker FD`` (started by :mod:`piezonav.agents.runner`).
+"""A training worker process: ``python -m piezonav.agents.worker FD`` (started by :mod:`piezonav.agents.parallel`).
 
 Reads its share of the runs (a pickled spec) from stdin, pins itself to the core in
 ``PIEZONAV_WORKER_CORE`` with one XLA host device (set by the parent in ``XLA_FLAGS``), trains chunk by
-chunk with :func:`piezonav.agents.runner._train_in_process` and writes pickled messages to file
-descriptor ``FD`` (see :func:`piezonav.agents.runner._train_in_workers` for the protocol). A ``stop``
+chunk with :func:`piezonav.agents.runner.train_in_process` and writes pickled messages to file
+descriptor ``FD`` (see :func:`piezonav.agents.parallel.train_in_workers` for the protocol). A ``stop``
 line on stdin (an idle worker wants some of its runs) ends it after the chunk in progress, its state sent.
 
 ``PIEZONAV_WORKER_CHUNK_DELAY`` (``CORE:SECONDS``, for tests of the scheduling only) makes the worker on
@@ -50,12 +50,13 @@ def main(fd: int) -> None:
         import numpy as np
 
         from piezonav.agents import runner
+        from piezonav.agents.batch import TrainResult
 
         cfgs, seeds, env, max_chunks = spec["configs"], spec["seeds"], spec["env"], spec["max_chunks"]
         params_b = jax.tree.map(jnp.asarray, spec["env_params"])
         state = (runner.init_state_in_groups(spec["algo"], cfgs, env, params_b, seeds) if spec["state"] is None
                  else jax.tree.map(jnp.asarray, spec["state"]))
-        res = runner.TrainResult(spec["algo"], cfgs, seeds, state, spec["windows_done"], spec["schedule"], {},
+        res = TrainResult(spec["algo"], cfgs, seeds, state, spec["windows_done"], spec["schedule"], {},
                                  spec["snapshot_steps"])
         chunks, stopped, delay_s = [0], [False], _chunk_delay_s()
 
@@ -69,7 +70,7 @@ def main(fd: int) -> None:
             send(("chunk", part, r.windows_done, leaves, logs,
                   None if snap is None else [np.asarray(x) for x in jax.tree.leaves(snap)]))
 
-        runner._train_in_process(res, env, params_b, max_chunks, report, group_size=runner.GROUP_SIZE,
+        runner.train_in_process(res, env, params_b, max_chunks, report, group_size=runner.GROUP_SIZE,
                                  stop=lambda: stopped[0])
         send(("done", part))
     except Exception as exc:  # noqa: BLE001 — every failure is reported to the parent

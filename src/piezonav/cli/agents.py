@@ -14,6 +14,8 @@ import os
 import sys
 import time
 
+from piezonav.agents.parallel import default_workers
+from piezonav.agents.registry import make_config
 from piezonav.cli.output import format_table, print_json
 
 ENV_NAMES = ("nav", "pendulum", "cartpole")
@@ -168,12 +170,12 @@ def cmd_train(args: argparse.Namespace) -> int:
     _check_counts(args)
     from piezonav.agents.runner import enable_cpu_devices
     enable_cpu_devices()                 # before JAX starts: one host device per core
-    from piezonav.agents import rundir, runner
+    from piezonav.agents import rundir
 
-    cfg = runner.make_config(args.algo, dict(args.overrides), preset=args.preset)
+    cfg = make_config(args.algo, dict(args.overrides), preset=args.preset)
     spec = _env_spec(args)
     env, params = build_env(spec, args.algo)
-    workers = runner.default_workers() if args.workers is None else args.workers
+    workers = default_workers() if args.workers is None else args.workers
     t0 = time.perf_counter()
     out = rundir.train_run(args.out, args.algo, env, params, args.seeds, args.steps, cfg, preset=args.preset,
                            env_spec=spec, curve_every=args.curve_every, checkpoint_every=args.checkpoint_every,

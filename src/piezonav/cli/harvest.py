@@ -365,17 +365,8 @@ def cmd_frame_modal(args) -> int:
                  f"Modes of the {setup.name} X-frame, hub {spec.hub}, {spec.beam}, {spec.n_elements} elements per arm")
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    harvest = sub.add_parser("harvest", help="piezoelectric harvesting model of the arm (Section 2)")
-    hs = harvest.add_subparsers(dest="harvest_command", required=True, metavar="STUDY")
-
-    p = hs.add_parser("modal", help="natural frequencies: FE vs closed form (Table 4)")
-    _common(p)
-    p.add_argument("--elements", type=int, help="number of elements (default: the preset's)")
-    p.add_argument("--modes", type=int, default=6)
-    p.add_argument("--convergence", action="store_true", help="also run the mesh-convergence study")
-    p.set_defaults(handler=cmd_modal)
-
+def _register_frame(hs) -> None:
+    """``piezonav harvest frame modal|response|table|mission``."""
     frame = hs.add_parser("frame", help="the four-arm X-frame (3-D beam FE, hub clamped or free)")
     fs = frame.add_subparsers(dest="frame_command", required=True, metavar="STUDY")
 
@@ -383,7 +374,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--preset", default="paper-frame", choices=("paper-frame", "f450-frame"),
                        help="paper-frame: four of the paper's arms, no masses (default); f450-frame: a flying F450")
         p.add_argument("--config", metavar="FILE.toml", help="a frame TOML file over the preset (format: "
-                       "piezonav.harvest.config_file.load_frame)")
+                       "piezonav.harvest.inputs.config_file.load_frame)")
         p.add_argument("--hub", choices=("clamped", "free"), help="hub boundary condition (default: the preset's)")
         p.add_argument("--beam", choices=("euler-bernoulli", "timoshenko"), help="beam theory (default: the preset's)")
         p.add_argument("--elements", type=int, help="elements per arm (default: the preset's)")
@@ -413,6 +404,46 @@ def register(sub: argparse._SubParsersAction) -> None:
     frame_common(p, patches=True)
     flight.add_flight_options(p, frame=True)
     p.set_defaults(handler=cmd_frame_mission)
+
+
+def _register_circuit_and_bench(hs) -> None:
+    """``piezonav harvest circuit|simulate|calibrate``: the circuits at steady speeds and the bench rig."""
+    p = hs.add_parser("circuit", help="AC, DC bridge, SSHI and LTC3588-like chain side by side (steady speeds)")
+    _common(p)
+    p.add_argument("--patch", default="P3")
+    p.add_argument("--condition", nargs="+", help="operating conditions (default: all of the study's)")
+    p.set_defaults(handler=lambda args: flight.cmd_circuit(args, _study(args)))
+
+    p = hs.add_parser("simulate", help="write a synthetic bench record (clamped arm, voltage across the load, CSV)")
+    _common(p)
+    p.add_argument("--rpm", type=float, help="a steady speed")
+    p.add_argument("--rpm-ramp", metavar="R0,R1", help="a linear run-up from R0 to R1 RPM")
+    p.add_argument("--seconds", type=float, default=20.0)
+    p.add_argument("--sample-rate", type=float, default=10_000.0, help="Hz (default 10,000, the paper's plan)")
+    p.add_argument("--noise-std", type=float, default=0.0, help="Gaussian voltage noise, V (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed")
+    p.add_argument("--out", required=True, help="output CSV (time_s,voltage_v,rpm; load_ohm in a # header)")
+    p.set_defaults(handler=lambda args: flight.cmd_simulate(args, _study(args)))
+
+    p = hs.add_parser("calibrate", help="fit damping ratio and excitation scale (and coupling) to bench records")
+    _common(p)
+    p.add_argument("records", nargs="+", metavar="REC.csv")
+    p.add_argument("--fit-coupling", action="store_true", help="also fit a factor on d31")
+    p.set_defaults(handler=lambda args: flight.cmd_calibrate(args, _study(args)))
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    harvest = sub.add_parser("harvest", help="piezoelectric harvesting model of the arm (Section 2)")
+    hs = harvest.add_subparsers(dest="harvest_command", required=True, metavar="STUDY")
+
+    p = hs.add_parser("modal", help="natural frequencies: FE vs closed form (Table 4)")
+    _common(p)
+    p.add_argument("--elements", type=int, help="number of elements (default: the preset's)")
+    p.add_argument("--modes", type=int, default=6)
+    p.add_argument("--convergence", action="store_true", help="also run the mesh-convergence study")
+    p.set_defaults(handler=cmd_modal)
+
+    _register_frame(hs)
 
     p = hs.add_parser("response", help="harmonic response to motor excitation (Table 5) and FRFs")
     _common(p)
@@ -452,28 +483,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     flight.add_flight_options(p)
     p.set_defaults(handler=cmd_mission)
 
-    p = hs.add_parser("circuit", help="AC, DC bridge, SSHI and LTC3588-like chain side by side (steady speeds)")
-    _common(p)
-    p.add_argument("--patch", default="P3")
-    p.add_argument("--condition", nargs="+", help="operating conditions (default: all of the study's)")
-    p.set_defaults(handler=lambda args: flight.cmd_circuit(args, _study(args)))
-
-    p = hs.add_parser("simulate", help="write a synthetic bench record (clamped arm, voltage across the load, CSV)")
-    _common(p)
-    p.add_argument("--rpm", type=float, help="a steady speed")
-    p.add_argument("--rpm-ramp", metavar="R0,R1", help="a linear run-up from R0 to R1 RPM")
-    p.add_argument("--seconds", type=float, default=20.0)
-    p.add_argument("--sample-rate", type=float, default=10_000.0, help="Hz (default 10,000, the paper's plan)")
-    p.add_argument("--noise-std", type=float, default=0.0, help="Gaussian voltage noise, V (default 0)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed")
-    p.add_argument("--out", required=True, help="output CSV (time_s,voltage_v,rpm; load_ohm in a # header)")
-    p.set_defaults(handler=lambda args: flight.cmd_simulate(args, _study(args)))
-
-    p = hs.add_parser("calibrate", help="fit damping ratio and excitation scale (and coupling) to bench records")
-    _common(p)
-    p.add_argument("records", nargs="+", metavar="REC.csv")
-    p.add_argument("--fit-coupling", action="store_true", help="also fit a factor on d31")
-    p.set_defaults(handler=lambda args: flight.cmd_calibrate(args, _study(args)))
+    _register_circuit_and_bench(hs)
 
     p = hs.add_parser("report", help="Markdown report with figures, paper values beside ours")
     _common(p)

@@ -6,7 +6,7 @@ ask for the same configuration share runs (the main SAC runs serve the main comp
 ``full`` mode, Table 10's energy-aware row and the robustness ``clean`` condition). A run is identified by
 its *complete* agent config, env settings, steps and seed, so an override equal to the default is the
 same run as no override. A **batch** is every run with the same algorithm, *static* agent config (array
-shapes, program structure; :func:`piezonav.agents.runner.static_config`) and step count: they share one
+shapes, program structure; :func:`piezonav.agents.registry.static_config`) and step count: they share one
 compiled program and train together under ``vmap``, with their env params (reward mode, harvest bonus,
 noise, wind, obstacle count) and traced agent settings (learning rate, n-step, …) as per-run values. So
 e.g. the learning-rate sweep of Figure 4 trains inside the main SAC batch.
@@ -54,7 +54,7 @@ QUADROTOR_PREFIX = "quadrotor-"
 
 def agent_config(algo: str, agent: dict, preset: str):
     """The complete agent config of a cell (the preset, then its overrides)."""
-    from piezonav.agents.runner import make_config
+    from piezonav.agents.registry import make_config
 
     return make_config(algo, agent, preset=preset)
 
@@ -77,7 +77,7 @@ class Cell:
         return f"{self.experiment}/{self.label}"
 
     def config_dict(self) -> dict:
-        from piezonav.agents.runner import config_to_dict
+        from piezonav.agents.registry import config_to_dict
 
         return config_to_dict(agent_config(self.algo, self.agent, self.preset))
 
@@ -92,7 +92,8 @@ def _digest(obj) -> str:
 
 def batch_key(algo: str, config: dict, steps: int, dynamics: str = "point-mass") -> str:
     """Identity of the compiled program: algorithm, static agent config, steps, and the env's dynamics."""
-    from piezonav.agents.runner import config_from_dict, config_to_dict, get_algorithm, static_config
+    from piezonav.agents.common import config_from_dict
+    from piezonav.agents.registry import config_to_dict, get_algorithm, static_config
 
     mod = get_algorithm(algo)
     static = config_to_dict(static_config(mod, config_from_dict(mod.Config, config)))
@@ -150,19 +151,15 @@ class Scale:
 ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.0), "wind_0.5": (0.0, 0.5),
               "noise_5_wind_0.3": (0.05, 0.3)}
 
-#: ``quick`` gives SAC and DQN the budget where every seed of a 5-seed learning-speed study has settled
-#: above 80 % success by 75 % of it (issue 18's rule, ``benchmarks/learning_speed.py --seeds
-#: 42,123,456,789,1011``, AVX2 EPYC, float32 products, 2026-12-17): SAC (lr 1e-3, 10-step) settles at
-#: 40–60k → 80k; DQN (10-step) at 150–225k → 300k; PPO gets SAC's budget (it has not learned by 200k).
-#: Every cell of an algorithm trains at that budget, so each algorithm is one compiled program. SAC's cells
-#: are cut to the main comparison and the harvest bonus (2 seeds each) and one standard-reward seed (the
-#: ablation and Table 10's standard row); the other side cells share those runs. Chunks of 10k steps let
-#: the runs of an uneven split move between the cores. Training took 569 s on an AVX2 2-core machine
-#: (SAC 331 s, DQN 176 s; 20k-step chunks then), where a SAC step costs ≈ 1 ms per run and core: issue 18's
-#: 6 minutes are not met there (``benchmarks/bench_reproduce.py --scale quick``). Its quadrotor cells
-#: (``--dynamics quadrotor``) train 200k steps: SAC on the quadrotor takes off between 160k and 200k
-#: (``benchmarks/learning_speed.py --dynamics quadrotor``: 40 % mean success at 160k, 90 % at 200k; a quick
-#: run at 110k had 5 %).
+#: ``quick`` gives SAC and DQN the budget where every seed of a 5-seed learning-speed study has settled above
+#: 80 % success by 75 % of it (``benchmarks/learning_speed.py``): SAC (lr 1e-3, 10-step) 80k, DQN (10-step)
+#: 300k; PPO gets SAC's budget (it has not learned by 200k). Every cell of an algorithm trains at that budget,
+#: so each algorithm is one compiled program. SAC's cells are cut to the main comparison and the harvest bonus
+#: (2 seeds each) and one standard-reward seed (the ablation and Table 10's standard row); the other side
+#: cells share those runs. Chunks of 10k steps let the runs of an uneven split move between the cores. Its
+#: quadrotor cells (``--dynamics quadrotor``) train 200k steps, where SAC on the quadrotor has taken off.
+#: Timings and the learning curves behind these budgets: ``benchmarks/README.md`` ("Learning speed",
+#: "Full reproduction").
 SCALE = {
     "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
                   PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,
@@ -294,7 +291,7 @@ class Batch:
 
 
 def _traced_part(run: Run) -> dict:
-    from piezonav.agents.runner import get_algorithm
+    from piezonav.agents.registry import get_algorithm
 
     static = get_algorithm(run.algo).STATIC_FIELDS
     return {k: v for k, v in run.agent.items() if k not in static}

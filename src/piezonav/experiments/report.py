@@ -539,7 +539,7 @@ def _eval_episodes(results: dict) -> int:
 
 def _vs_paper(algo: str, config: dict) -> dict:
     """The entries of ``config`` that differ from the paper's Table 9 preset."""
-    from piezonav.agents.runner import config_to_dict, make_config
+    from piezonav.agents.registry import config_to_dict, make_config
 
     paper = config_to_dict(make_config(algo, preset="paper"))
     return {k: v for k, v in config.items() if paper.get(k) != v}

@@ -28,6 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
+from piezonav.agents.batch import make_schedule
+from piezonav.agents.common import config_from_dict
+from piezonav.agents.evaluation import evaluate
+from piezonav.agents.parallel import default_workers
+from piezonav.agents.registry import get_algorithm
 from piezonav.experiments.matrix import SCALE, Batch, Cell, experiment_matrix, plan_batches
 from piezonav.util import atomic_write_json as _write_json
 from piezonav.util import read_json, require_choice
@@ -108,14 +113,14 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
     out = Path(out)
     if all(run_is_done(out, r.key) for r in batch.runs):
         return "skipped"
-    mod = runner.get_algorithm(batch.algo)
+    mod = get_algorithm(batch.algo)
     env, _ = _env_and_params(batch.algo, {"dynamics": batch.dynamics})
     params = [_env_and_params(batch.algo, r.env)[1] for r in batch.runs]
     seeds = [r.seed for r in batch.runs]
-    cfgs = [runner.config_from_dict(mod.Config, r.agent) for r in batch.runs]
+    cfgs = [config_from_dict(mod.Config, r.agent) for r in batch.runs]
     # a snapshot sits on a curve-window boundary: the requested step count, or the last boundary before it
     # (PPO's windows are whole 2,048-step rollouts: 49,152 for 50,000)
-    window = runner.make_schedule(mod, cfgs[0], batch.steps, curve_every, checkpoint_every).window_steps
+    window = make_schedule(mod, cfgs[0], batch.steps, curve_every, checkpoint_every).window_steps
     snap_at = {s: (s // window) * window for s in snapshot_steps if window <= s < batch.steps}
     snaps = tuple(sorted(set(snap_at.values())))
     ckpt = out / "batches" / batch.key / "checkpoint.npz"
@@ -123,11 +128,11 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
                                               "runs": [r.key for r in batch.runs]})
     result = runner.train(batch.algo, env, params, seeds, batch.steps, cfgs, curve_every=curve_every,
                           checkpoint_every=checkpoint_every, checkpoint_path=str(ckpt), progress=progress,
-                          workers=runner.default_workers() if workers is None else workers, snapshot_steps=snaps)
-    evals = {None: runner.evaluate(batch.algo, result.config, env, result.policy_params(), params, seeds,
+                          workers=default_workers() if workers is None else workers, snapshot_steps=snaps)
+    evals = {None: evaluate(batch.algo, result.config, env, result.policy_params(), params, seeds,
                                    episodes=eval_episodes)}
     for s in snaps:
-        evals[s] = runner.evaluate(batch.algo, result.config, env, result.snapshots[s], params, seeds,
+        evals[s] = evaluate(batch.algo, result.config, env, result.snapshots[s], params, seeds,
                                    episodes=eval_episodes)
         evals[s]["policy_steps"] = np.full((len(seeds),), s)
     curves = result.curves()

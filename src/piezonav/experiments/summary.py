@@ -88,7 +88,7 @@ def sample_efficiency(results: dict, cell: str, threshold: float = 0.5) -> dict:
 
 
 #: How a one-seed number is marked wherever it is shown: one seed at a reduced budget says nothing about
-#: the method (a different CPU's rounding moves such a run by tens of points, issue 18).
+#: the method (a different CPU's rounding can move such a run by tens of points; README, "Reproducibility").
 ONE_SEED = "1 seed — not a result"
 
 

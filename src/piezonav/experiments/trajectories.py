@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from piezonav.agents.policy import load_policy
-from piezonav.agents.runner import get_algorithm
+from piezonav.agents.registry import get_algorithm
 from piezonav.nav.env import make_env
 from piezonav.util import eval_episode_keys, eval_step_key
 

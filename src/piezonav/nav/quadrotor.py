@@ -1,5 +1,5 @@
 """A DJI F450 quadrotor: 6-DOF rigid body, per-motor speeds, a cascaded controller behind the env's
-acceleration set-point, and the electrical power its motors draw (issue 12, part 1 and 3).
+acceleration set-point, and the electrical power its motors draw.
 
 **Model** (world frame z up, body frame b₃ along the thrust; JAX, pure functions, jit/vmap-able):
 
@@ -66,7 +66,7 @@ def f450_params(**changes) -> QuadParams:
     Sources and assumptions:
 
     * mass 1.4 kg: assumption, a typical F450 take-off mass with a 3S pack, the one the harvesting model's
-      3.43 N hover thrust per rotor implies (:class:`piezonav.harvest.spec.ExcitationSpec`).
+      3.43 N hover thrust per rotor implies (:class:`piezonav.harvest.inputs.spec.ExcitationSpec`).
     * arm 0.225 m: DJI Flame Wheel F450 manual, 450 mm wheelbase.
     * inertia (8.3e-3, 8.3e-3, 1.63e-2) kg·m²: computed from the f450-frame preset's masses (motors + props
       69 g each at 0.225 m, a 0.44 kg centre box 0.18 × 0.18 × 0.05 m) — an estimate, not a measurement.

@@ -1,4 +1,4 @@
-"""Rotor forces on the X-frame and its steady-state response, tone by tone (issue 10, part 2: mechanical).
+"""Rotor forces on the X-frame and its steady-state response, tone by tone.
 
 Each motor has its own speed, phase and spin direction and loads its arm tip with
 
@@ -15,7 +15,7 @@ same frequency their phases matter: :func:`combine_tones` gives the mean over in
 (Σ|a_i|², the cross terms average out), the envelope over all phases ((Σ|a_i|)²) and the value at the
 given phases (|Σ a_i|²).
 
-Per-motor defaults are those of :class:`piezonav.harvest.spec.ExcitationSpec` (the one-arm model's, with
+Per-motor defaults are those of :class:`piezonav.harvest.inputs.spec.ExcitationSpec` (the one-arm model's, with
 their sources and assumptions): 0.1 g at 5 mm of static imbalance, the same imbalance 10 mm out of the rotor
 plane as the dynamic imbalance (U_d = U·h), and its blade-pass coefficients. The one-arm ``physical``
 convention is this forcing's out-of-plane part on one clamped arm (tested).

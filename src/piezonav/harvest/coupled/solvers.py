@@ -1,4 +1,4 @@
-"""Solvers on an assembled :class:`~piezonav.harvest.model.HarvesterModel`.
+"""Solvers on an assembled :class:`~piezonav.harvest.coupled.model.HarvesterModel`.
 
 The coupled harmonic solve uses the full mass-normalised modal basis, which is exact for Rayleigh
 damping (ΦᵀCΦ = αI + βΩ² is diagonal). Eliminating the voltage gives, per frequency,

@@ -4,7 +4,7 @@
 f_bp = RPM·n_blades/60, F = m·r·(2π f_bp)². A real static imbalance, however, rotates in the rotor plane at
 the shaft frequency and does not bend the arm out of plane; the ``physical`` convention therefore puts
 the dynamic-imbalance moment M₁ = m·r·h·(2π·RPM/60)² at 1× shaft and the thrust ripple c_k·T(RPM),
-T = T_hover·(RPM/RPM_hover)², at k·f_bp (see :class:`~piezonav.harvest.spec.ExcitationSpec`).
+T = T_hover·(RPM/RPM_hover)², at k·f_bp (see :class:`~piezonav.harvest.inputs.spec.ExcitationSpec`).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ BEAM_THEORIES = ("euler-bernoulli", "timoshenko")
 
 @dataclass(frozen=True)
 class FramePatch(PatchSpec):
-    """A :class:`~piezonav.harvest.spec.PatchSpec` (span from the arm root, size, material; ``upper`` or
+    """A :class:`~piezonav.harvest.inputs.spec.PatchSpec` (span from the arm root, size, material; ``upper`` or
     ``lower`` surface, poled through its thickness) on arm ``arm``, centred ``offset_m`` across the width
     (+ towards ŷ = ẑ × x̂). A bimorph is two patches, one per surface."""
 

@@ -4,7 +4,7 @@ Each node has six DOFs (u, v, w, θx, θy, θz) in the global frame: x, y in the
 element is a 2-node Euler-Bernoulli frame element (axial, torsion, bending in the rotor plane, bending out
 of it; cubic Hermite bending, linear axial and torsion, consistent mass with the section's torsional
 inertia). ``beam = "timoshenko"`` adds shear deformation and rotary inertia to both bendings
-(:func:`piezonav.harvest.fe.timoshenko_element`). Local element axes: x̂ along the arm, ẑ = global z
+(:func:`piezonav.harvest.structure.fe.timoshenko_element`). Local element axes: x̂ along the arm, ẑ = global z
 (out of plane), ŷ = ẑ × x̂ (in plane); the rectangular arm bends out of plane about ŷ with I = b·h³/12
 and in plane about ẑ with I = h·b³/12.
 

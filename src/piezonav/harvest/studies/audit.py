@@ -17,11 +17,9 @@ from piezonav.harvest.studies.mission import PACK_J
 from piezonav.harvest.studies.section2 import modal_table, response_table, table7
 
 
-def section2_findings(study: Study) -> list[dict]:
-    """List of {"item", "paper", "ours", "evidence"} for the paper's Section 2 (paper preset)."""
-    pv = paper_values()
+def _table4_findings(study: Study, pv: dict) -> list[dict]:
+    """Table 4: the printed closed-form frequencies."""
     out = []
-
     modes = modal_table(study)
     analytic_paper = pv["table4"]["analytical_hz"]
     worst = max(abs(m["closed_form_hz"] - a) / m["closed_form_hz"] * 100 for m, a in zip(modes, analytic_paper, strict=True))
@@ -39,8 +37,12 @@ def section2_findings(study: Study) -> list[dict]:
             f"non-monotonic {min(pv['table4']['error_pct'])}–{max(pv['table4']['error_pct'])} %.",
         }
     )
+    return out
 
-    rows = response_table(study)
+
+def _response_findings(study: Study, pv: dict, rows: list) -> list[dict]:
+    """Tables 5 and 7: the response columns and the power trend with speed."""
+    out = []
     out.append(
         {
             "item": "Table 5 'U_mid' column",
@@ -96,7 +98,12 @@ def section2_findings(study: Study) -> list[dict]:
             "the stated model.",
         }
     )
+    return out
 
+
+def _table6_findings(study: Study, pv: dict, rows: list) -> list[dict]:
+    """Table 6: the ratios the paper's own formula implies between conditions and patches."""
+    out = []
     t6 = pv["table6_mw"]
     r1, r3 = t6["P1"]["climb"] / t6["P1"]["hover"], t6["P3"]["climb"] / t6["P3"]["hover"]
     u = {r["condition"]: r["tip_displacement_m"] for r in rows}
@@ -134,6 +141,12 @@ def section2_findings(study: Study) -> list[dict]:
             "evidence": "The single-arm model has no feature that could separate these three.",
         }
     )
+    return out
+
+
+def _budget_findings(study: Study, pv: dict) -> list[dict]:
+    """§2.12 and §4.3: the energy budget arithmetic; Table 1: k31."""
+    out = []
     s12 = pv["section2_12"]
     out.append(
         {
@@ -174,6 +187,15 @@ def section2_findings(study: Study) -> list[dict]:
                 "evidence": "d31, E and ε33ᵀ as tabulated imply a lower coupling; the model uses the consistent value.",
             }
         )
+    return out
+
+
+def section2_findings(study: Study) -> list[dict]:
+    """List of {"item", "paper", "ours", "evidence"} for the paper's Section 2 (paper preset)."""
+    pv = paper_values()
+    rows = response_table(study)
+    out = [*_table4_findings(study, pv), *_response_findings(study, pv, rows), *_table6_findings(study, pv, rows),
+           *_budget_findings(study, pv)]
     return [dict(o, paper=str(o["paper"]), ours=str(o["ours"])) for o in out]
 
 

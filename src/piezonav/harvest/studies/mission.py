@@ -79,7 +79,7 @@ def frame_mission(table: PowerTable, phases=None) -> dict:
     """§2.12's mission budget on the frame: every motor on the profile's speed, each patch on its own load.
 
     ``mean``: motors at independent random phases (the expected harvest); ``envelope``: all in phase (the
-    upper bound). Each is :func:`piezonav.harvest.mission.mission_budget` of the patches' summed power
+    upper bound). Each is :func:`piezonav.harvest.studies.mission.mission_budget` of the patches' summed power
     (``energy_total_j`` = all patches); ``per_patch_j`` splits the mean by patch.
     """
     cs = table.common_speed()

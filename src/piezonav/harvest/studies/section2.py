@@ -1,6 +1,6 @@
 """The Section-2 studies: modal table, convergence, response table, FRFs, patch comparison, RPM sweep.
 
-Each function takes a :class:`~piezonav.harvest.presets.Study` and returns plain dicts/arrays in SI
+Each function takes a :class:`~piezonav.harvest.inputs.presets.Study` and returns plain dicts/arrays in SI
 units (keys carry the unit), ready for the CLI's tables and JSON and for the report.
 """
 

@@ -1,0 +1,84 @@
+"""The algorithms by name, what each must provide (:class:`Algorithm`), and their configs: the presets
+(``default``: measured best on this env; ``paper``: Table 9), overrides, and the split of a config into the static
+part that identifies a compiled program and the settings traced per run."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Protocol
+
+from piezonav.agents import dqn, ppo, sac
+from piezonav.agents.common import config_from_dict
+from piezonav.agents.precision import resolve_config
+
+
+class Algorithm(Protocol):
+    """What an algorithm module (:mod:`~piezonav.agents.dqn`, :mod:`~piezonav.agents.ppo`,
+    :mod:`~piezonav.agents.sac`) provides to the training driver. ``cfg`` is its ``Config``; ``hp`` and ``lrs`` the
+    traced settings and learning rates of one run; every function is pure and jit/vmap-able."""
+
+    Config: type                          # frozen dataclass of every hyperparameter, the paper's defaults
+    PRESETS: dict[str, dict[str, Any]]    # "default" and "paper": overrides of Config
+    STATIC_FIELDS: tuple[str, ...]        # the Config fields that shape the program; the rest are traced per run
+    AUTO_MATMUL_DTYPES: tuple[str, ...]   # the precisions matmul_dtype = "auto" may choose from
+
+    def steps_per_iteration(self, cfg) -> int: ...
+    def hyperparams(self, cfg) -> dict: ...
+    def learning_rates(self, cfg) -> dict: ...
+    def init(self, cfg, env, key, env_params, hp: dict, lrs: dict) -> Any: ...
+    def iteration(self, cfg, env, state, env_params, t) -> tuple[Any, dict]: ...
+    def policy_params(self, state) -> Any: ...
+    def actor_network(self, cfg, env) -> Any: ...
+    def deterministic_action(self, cfg, env, params, obs) -> Any: ...
+
+
+#: What :class:`Algorithm` asks of a module, by name (checked by the tests on dqn, ppo and sac).
+ALGORITHM_MEMBERS = ("Config", "PRESETS", "STATIC_FIELDS", "AUTO_MATMUL_DTYPES", "steps_per_iteration", "hyperparams",
+                     "learning_rates", "init", "iteration", "policy_params", "actor_network", "deterministic_action")
+ALGORITHMS = {"dqn": dqn, "ppo": ppo, "sac": sac}
+
+
+PRESET_NAMES = ("default", "paper")
+
+
+def get_algorithm(name: str):
+    if name not in ALGORITHMS:
+        raise ValueError(f"algo = {name!r} is invalid; allowed: {', '.join(ALGORITHMS)}")
+    return ALGORITHMS[name]
+
+
+def make_config(algo: str, overrides: dict | None = None, preset: str = "default"):
+    """The algorithm's config: the named preset (``default``: measured best; ``paper``: Table 9), then ``overrides``."""
+    if preset not in PRESET_NAMES:
+        raise ValueError(f"preset = {preset!r} is invalid; allowed: {', '.join(PRESET_NAMES)}")
+    mod = get_algorithm(algo)
+    return resolve_config(config_from_dict(mod.Config, {**mod.PRESETS[preset], **dict(overrides or {})}),
+                          mod.AUTO_MATMUL_DTYPES)
+
+
+def config_to_dict(cfg) -> dict:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(cfg).items()}
+
+
+def static_config(algo_mod, cfg):
+    """``cfg`` with every traced field at its class default: what identifies the compiled program."""
+    defaults = algo_mod.Config()
+    return dataclasses.replace(cfg, **{f.name: getattr(defaults, f.name) for f in dataclasses.fields(cfg)
+                                       if f.name not in algo_mod.STATIC_FIELDS})
+
+
+def per_run_configs(algo_mod, config, num_runs: int) -> list:
+    """One config per run (``config`` may be one shared config or a list; None: the ``default`` preset); all
+    must share one program."""
+    default = config_from_dict(algo_mod.Config, algo_mod.PRESETS["default"]) if config is None else config
+    cfgs = list(config) if isinstance(config, list | tuple) else [default] * num_runs
+    cfgs = [resolve_config(c, algo_mod.AUTO_MATMUL_DTYPES) for c in cfgs]
+    if len(cfgs) != num_runs:
+        raise ValueError(f"got {len(cfgs)} agent configs for {num_runs} seeds")
+    first = static_config(algo_mod, cfgs[0])
+    for c in cfgs[1:]:
+        if static_config(algo_mod, c) != first:
+            diff = [f for f in algo_mod.STATIC_FIELDS if getattr(c, f) != getattr(cfgs[0], f)]
+            raise ValueError(f"agent configs differ in static field(s) {', '.join(diff)}: such runs cannot "
+                             "train in one program; train them separately")
+    return cfgs

@@ -1,0 +1,35 @@
+"""The algorithm registry: every algorithm provides what the training driver asks of it (the ``Algorithm``
+protocol), both presets, and static fields that are fields of its config."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from piezonav.agents.registry import ALGORITHM_MEMBERS, ALGORITHMS, PRESET_NAMES, Algorithm, get_algorithm, make_config
+
+
+@pytest.mark.parametrize("name", sorted(ALGORITHMS))
+def test_each_algorithm_provides_the_protocol(name):
+    mod = get_algorithm(name)
+    missing = [m for m in ALGORITHM_MEMBERS if not hasattr(mod, m)]
+    assert not missing, f"{name} lacks {missing}"
+    assert set(mod.PRESETS) == set(PRESET_NAMES)
+    fields = {f.name for f in dataclasses.fields(mod.Config)}
+    assert set(mod.STATIC_FIELDS) <= fields
+    for preset in PRESET_NAMES:
+        assert set(mod.PRESETS[preset]) <= fields
+        assert isinstance(make_config(name, preset=preset), mod.Config)
+
+
+def test_the_member_list_is_the_protocol():
+    declared = {n for n in vars(Algorithm) if not n.startswith("_")} | set(Algorithm.__annotations__)
+    assert declared == set(ALGORITHM_MEMBERS)
+
+
+def test_unknown_names_are_one_line_errors():
+    with pytest.raises(ValueError, match="algo = 'a2c' is invalid; allowed: dqn, ppo, sac"):
+        get_algorithm("a2c")
+    with pytest.raises(ValueError, match="preset = 'fast' is invalid"):
+        make_config("sac", preset="fast")
