@@ -215,3 +215,24 @@ def test_the_summary_ranks_agents_only_on_a_significant_test_and_marks_one_seed_
     assert "no significant difference" in best_agent_sentence(sums)        # SAC vs DQN: p ≫ α
     sums["main/dqn"]["per_seed"] = [{"success_pct": 40.0}, {"success_pct": 45.0}, {"success_pct": 42.5}]
     assert best_agent_sentence(sums).startswith("Best agent: SAC (97.5 % success; significantly above")
+
+
+def test_report_markdown_is_unchanged(tmp_path, render_results):
+    """Golden output (``tests/golden/reproduction_report.json``): the report of the synthetic results, line by line
+    (numbers within one unit of their last printed digit). Rewrite it, when a change is meant, with
+    ``PIEZONAV_GOLDEN_WRITE=1 python -m pytest tests/experiments/test_matrix_runner.py -k markdown_is_unchanged``."""
+    import os
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parents[1] / "golden"))
+    import _golden as g
+
+    md, _, _ = render_results(_fake_results(tmp_path))
+    if os.environ.get("PIEZONAV_GOLDEN_WRITE") == "1":
+        g.save("reproduction_report", {"markdown": md})
+    expected = g.load("reproduction_report")["markdown"]
+    if g.rtol_or(1.0) == 0.0:                # on the recording machine: identical text
+        assert md == expected
+    diffs = g.markdown_differences(md, expected)
+    assert not diffs, "; ".join(diffs[:5])

@@ -1,5 +1,7 @@
 """Write the golden fixtures of ``tests/test_golden.py`` (run from the repository root, only when an output
-is meant to change, and say why in the commit): ``python tests/golden/record.py [NAME ...]``."""
+is meant to change, and say why in the commit): ``python tests/golden/record.py [NAME ...]``. The reproduction
+report's golden (``reproduction_report.json``, synthetic results) is written by its own test:
+``PIEZONAV_GOLDEN_WRITE=1 python -m pytest tests/experiments/test_matrix_runner.py -k markdown_is_unchanged``."""
 
 from __future__ import annotations
 

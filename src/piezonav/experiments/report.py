@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +34,7 @@ from piezonav.harvest.report.document import compute as harvest_compute
 from piezonav.harvest.report.document import draw_figures as harvest_figures
 from piezonav.harvest.report.document import render_markdown
 from piezonav.harvest.studies.audit import formula_findings, section2_findings
-from piezonav.reporting import markdown_to_html, slug
+from piezonav.reporting import Section, markdown_to_html, render_sections, slug
 from piezonav.util import atomic_write_text, md_table, new_figure, save_figure
 
 ALGO_NAMES = {"sac": "SAC", "ppo": "PPO", "dqn": "DQN"}
@@ -361,16 +362,38 @@ SECTIONS = ("Summary", "Setting", "Table 11 — per-seed evaluation", "Table 12 
             "Section 2 — harvesting model")
 
 
-def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, harvest: dict, figs: dict) -> str:
-    """The report's Markdown. ``harvest`` holds the Section-2 report's Markdown (``md``) and results (``res``)."""
-    pv = paper_values()
-    m = results["manifest"]
+@dataclass(frozen=True)
+class _Context:
+    """What the reproduction report is about: the results, their summaries and the Section-2 report."""
+
+    results: dict
+    sums: dict
+    budget_sums: dict
+    timings: dict | None
+    harvest: dict
+    figs: dict
+    quad_md: list
+
+
+def _summary_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """Title, the one-screen summary and the contents."""
+    results = c.results
+    sums = c.sums
+    timings = c.timings
+    harvest = c.harvest
+    quad_md = c.quad_md
     md = ["# piezonav — reproduction report", "", "## Summary", ""]
     md += _headline(results, sums, harvest["res"])
-    quad_md = dynamics_report.section(sums, m["cells"])
     shown = [s for s in SECTIONS if (s != "Compute" or timings) and (s != dynamics_report.TITLE or quad_md)]
     md += ["", "Contents: " + " · ".join(f"[{s}](#{slug(s)})" for s in shown), ""]
+    return md
 
+
+def _setting_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """How everything was evaluated; what a reduced matrix cuts."""
+    m = c.results["manifest"]
+    results = c.results
+    md = []
     md += ["## Setting", ""]
     md += ["Evaluation: deterministic policy on the evaluation episodes of each seed (env keys from seed + 9999, the same "
            "episodes for every method, A*+PID included); success and battery are per-seed means over the evaluation "
@@ -386,8 +409,14 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
         md += ["**This is a reduced matrix** (same code paths, every table and figure). What it cuts:", ""]
         md += [f"- {r}" for r in m["reduced"]]
         md += ["", "Run `piezonav reproduce` for the paper's scale.", ""]
+    return md
 
-    # Table 11
+
+def _table11_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """Table 11: per-seed evaluation of the main comparison."""
+    sums = c.sums
+    pv = paper_values()
+    md = []
     md += ["## Table 11 — per-seed evaluation", ""]
     t11 = pv["table11"]
     rows = []
@@ -408,8 +437,14 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
                  " / ".join(_paper_pm(t11["mean_std"][f"{a}_sr"]) for a in ("sac", "ppo", "dqn"))])
     md.append(md_table(["seed", "SAC SR %", "SAC bat %", "PPO SR %", "PPO bat %", "DQN SR %", "DQN bat %",
                         "paper SR % SAC / PPO / DQN"], rows))
+    return md
 
-    # Table 12
+
+def _table12_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """Table 12: pairwise tests, IQM with bootstrap CIs, Welch's test."""
+    sums = c.sums
+    pv = paper_values()
+    md = []
     groups = {ALGO_NAMES[a]: [p["success_pct"] for p in sums[f"main/{a}"]["per_seed"]] for a in ("sac", "ppo", "dqn")}
     md += ["", "## Table 12 — pairwise tests on per-seed success", "",
            "Student's t (as the paper), Bonferroni α = 0.05/3; Cohen's d on the pooled sample std.", ""]
@@ -438,8 +473,14 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
             f"{r['a']}–{r['b']} " + ("identical groups" if r["identical"] else f"p = {r['p']:.2g}") for r in welch) + "."]
     else:
         md += ["Needs at least two seeds per algorithm."]
+    return md
 
-    # Table 13
+
+def _table13_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """Table 13: every method beside A*+PID."""
+    sums = c.sums
+    pv = paper_values()
+    md = []
     t13 = pv["table13"]
     md += ["", "## Table 13 — all methods vs A*+PID", ""]
     comp = [("SAC + harvest bonus", "main/sac_harvest", "sac_harvest"), ("SAC (energy-aware)", "main/sac", "sac"),
@@ -448,8 +489,14 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
                        [[n, pm(sums[c].get("success_pct")), _paper_pm(t13[p]["sr_pct"]), pm(sums[c].get("battery_pct")),
                          _paper_pm(t13[p]["battery_pct"]), pm(sums[c].get("reward")), _paper_pm(t13[p]["reward"])]
                         for n, c, p in comp]))
+    return md
 
-    # Table 10
+
+def _table10_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """Table 10: the harvest-aware comparison of SAC."""
+    sums = c.sums
+    pv = paper_values()
+    md = []
     t10 = pv["table10"]
     md += ["", "## Table 10 — harvest-aware comparison (SAC)", ""]
     rows = []
@@ -464,8 +511,15 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
                         "harvest/ep mJ ours", "paper", "climb % ours", "paper"], rows))
     md += ["", "Climb share = fraction of steps at or above the climb speed (7,100 RPM, ‖a‖ ≥ 1.73 m/s²). Harvest per "
            "episode is the P3 coupled-model power integrated over the episode (one arm)."]
+    return md
 
-    # Sample efficiency
+
+def _efficiency_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """Sample efficiency of the main runs and Figure 1."""
+    results = c.results
+    figs = c.figs
+    pv = paper_values()
+    md = []
     se = pv["sample_efficiency"]
     md += ["", "## Sample efficiency (main runs)", ""]
     effs = {c: sample_efficiency(results, c) for c in ("main/sac_harvest", "main/sac", "main/ppo", "main/dqn")}
@@ -481,7 +535,18 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
     md += ["", "Steps to 50 % and AUC come from the seed-mean training success curve (stochastic policy, exploration "
            "included); AUC = its mean over training (0–1). \"vs DQN\" = DQN's steps to 50 % divided by the algorithm's.",
            "", f"![Figure 1]({figs['fig1']})", ""]
+    return md
 
+
+def _side_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """The side experiments (Figures 2–5) and Figure 5 beside the paper."""
+    m = c.results["manifest"]
+    results = c.results
+    sums = c.sums
+    budget_sums = c.budget_sums
+    figs = c.figs
+    pv = paper_values()
+    md = []
     budget = m["paper_budget_steps"]
     for title, exp in (("Reward ablation (Figure 2)", "ablation"), ("Robustness (Figure 3b)", "robustness"),
                        ("Hyperparameter sensitivity (Figure 4)", "hyperparameters"), ("Obstacle density (Figure 5)", "density")):
@@ -515,21 +580,54 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
                    f"DQN {pm(dqn16['success_pct'])} % ({m['cells']['density/sac/16']['steps'] // 1000}k steps); "
                    f"at {budget // 1000}k: SAC {pm(budget_sums['density/sac/16'].get('success_pct'))} %, DQN "
                    f"{pm(budget_sums['density/dqn/16'].get('success_pct'))} %.", ""]
+    return md
 
+
+def _quadrotor_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """The point mass beside the quadrotor (only with its cells)."""
+    quad_md = c.quad_md
+    md = []
     md += quad_md
+    return md
+
+
+def _compute_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """Seconds per batch (only with timings)."""
+    timings = c.timings
+    md = []
     if timings:
         md += ["## Compute", ""]
         rows = [[k, v["status"], f"{v['seconds']:.0f}"] for k, v in timings.items()]
         md.append(md_table(["batch", "status", "seconds"], rows))
         md.append("")
+    return md
 
+
+def _audits_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """The audits of Sections 4–5 and the code appendix, then the Section-2 report."""
+    sums = c.sums
+    harvest = c.harvest
+    md = []
     md += ["## Audit — Sections 4–5", ""]
     md += [f"- **{f['item']}.** {f['text']}" for f in section45_findings(sums)]
     md += ["", "## Audit — the code appendix", ""]
     md += [f"- **{f['item']}.** {f['text']}" for f in appendix_findings()]
     md += ["", "## Section 2 — harvesting model", ""]
     md.append(re.sub(r"^(#+) ", lambda mm: "#" + mm.group(1) + " ", harvest["md"].split("\n", 1)[1], flags=re.M))
-    return "\n".join(md)
+    return md
+
+
+def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, harvest: dict, figs: dict) -> str:
+    """The report's Markdown. ``harvest`` holds the Section-2 report's Markdown (``md``) and results (``res``)."""
+    quad_md = dynamics_report.section(sums, results["manifest"]["cells"])
+    ctx = _Context(results, sums, budget_sums, timings, harvest, figs, quad_md)
+    return render_sections(REPORT_SECTIONS, ctx, {}, figs)
+
+
+#: The report's parts in order (:mod:`piezonav.reporting`); each renders from the summaries in its context.
+REPORT_SECTIONS = [Section(f.__name__[1:-3], markdown=f) for f in (
+    _summary_md, _setting_md, _table11_md, _table12_md, _table13_md, _table10_md, _efficiency_md, _side_md, _quadrotor_md,
+    _compute_md, _audits_md)]
 
 
 def _eval_episodes(results: dict) -> int:
