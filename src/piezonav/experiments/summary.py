@@ -106,3 +106,11 @@ def pm(ms, digits: int = 1, mark: bool = True) -> str:
 def seed_values(summary: dict, key: str = "success_pct") -> list[float]:
     """The per-seed values of ``key`` in a cell summary (empty if the cell has none)."""
     return [p[key] for p in summary.get("per_seed", []) if key in p]
+
+
+#: Display names of the algorithms.
+ALGO_NAMES = {"sac": "SAC", "ppo": "PPO", "dqn": "DQN"}
+
+
+def experiment_cells(results: dict, experiment: str) -> list[str]:
+    return [c for c in results["manifest"]["cells"] if c.startswith(experiment + "/")]
