@@ -33,11 +33,11 @@ QUAD_DYNAMICS = ("hover_omega", "rotation", "mixer", "motor_commands", "_vee", "
                  "electrical_power_w", "agent_step")
 OPTIMA = ("ac_optimum", "rectified_power_w", "rectified_optimum")
 MODULES = {
-    "fe": ["piezonav.harvest.fe.*"],
-    "closed_form": ["piezonav.harvest.closed_form.*"],
-    "piezo": ["piezonav.harvest.piezo.*"],
-    "section": ["piezonav.harvest.section.*"],
-    "circuits": [f"piezonav.harvest.circuits.x_{f}__*" for f in OPTIMA],
+    "fe": ["piezonav.harvest.structure.fe.*"],
+    "closed_form": ["piezonav.harvest.structure.closed_form.*"],
+    "piezo": ["piezonav.harvest.coupled.piezo.*"],
+    "section": ["piezonav.harvest.structure.section.*"],
+    "circuits": [f"piezonav.harvest.circuits.optima.x_{f}__*" for f in OPTIMA],
     "quadrotor": [f"piezonav.nav.quadrotor.x_{f}__*" for f in QUAD_DYNAMICS],
 }
 

@@ -67,11 +67,14 @@ def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
 
 
 def new_figure(nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (7.0, 4.0), **subplots_kw):
-    """``(figure, axes)`` like ``pyplot.subplots`` but without pyplot: no global figure registry, no backend
-    to select (a :class:`matplotlib.figure.Figure` renders PNG through Agg by itself). ``nrows = 0``: no axes."""
+    """``(figure, axes)`` like ``pyplot.subplots`` but without pyplot: no global figure registry and no backend
+    to select — the figure gets its own Agg canvas (which also measures text, for label placement). ``nrows =
+    0``: no axes."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
     return fig, (fig.subplots(nrows, ncols, **subplots_kw) if nrows else None)
 
 

@@ -236,3 +236,14 @@ def test_report_markdown_is_unchanged(tmp_path, render_results):
         assert md == expected
     diffs = g.markdown_differences(md, expected)
     assert not diffs, "; ".join(diffs[:5])
+
+
+def test_figures_place_labels_without_pyplot():
+    """The report's figures measure text on their own Agg canvas (no pyplot, no global backend)."""
+    from piezonav.experiments.report_figures import _place_labels
+    from piezonav.util import new_figure
+
+    fig, ax = new_figure()
+    ax.plot([0, 1], [0, 1], "o")
+    _place_labels(ax, [(0.0, 0.0), (1.0, 1.0)], ["a", "b"])
+    assert sorted(t.get_text() for t in ax.texts) == ["a", "b"]
