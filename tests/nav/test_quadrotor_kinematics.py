@@ -270,4 +270,4 @@ def test_the_attitude_loop_turns_the_nose_back_to_zero_yaw():
     for _ in range(20):
         s = step(s)
     roll, pitch, yaw = Rotation.from_quat(np.roll(np.asarray(s.quat, float), -1)).as_euler("xyz")
-    assert 0 <= yaw < 0.003 and abs(roll) < 1e-4 and abs(pitch) < 1e-4
+    assert abs(yaw) < 0.003 and abs(roll) < 1e-4 and abs(pitch) < 1e-4

@@ -4,11 +4,17 @@ acceleration set-point, and the electrical power its motors draw.
 **Model** (world frame z up, body frame b₃ along the thrust; JAX, pure functions, jit/vmap-able):
 
 * rotor i at angle θ_i in the body plane, arm length L, speed ω_i [rad/s] with first-order lag τ_m toward
-  its command, clipped to [ω_min, ω_max]; thrust f_i = k_f·ω_i² along b₃, drag torque s_i·k_m·ω_i² about
-  b₃ with s_i = −spin (a counter-clockwise prop, seen from above, twists the body clockwise);
-* m·v̇ = R·(Σf_i)·ẑ − m·g·ẑ − c_d·v;  J·ω̇_b = τ − ω_b × J·ω_b;  q̇ = ½·q ⊗ (0, ω_b) (unit quaternion);
+  its command c_i (clipped to [ω_min, ω_max]), integrated exactly over a step: ω_i ← c_i + (ω_i − c_i)·e^(−dt/τ_m),
+  stable and monotone for any τ_m (an explicit Euler step diverges for τ_m < dt/2); thrust f_i = k_f·ω_i²
+  along b₃, drag torque −s_i·k_m·ω_i² about b₃ (s_i = +1 for a counter-clockwise prop seen from above,
+  which twists the body clockwise);
+* propeller inertia J_p (prop + motor bell about its spin axis): the rotors carry angular momentum
+  h_r = J_p·Σ s_i ω_i along b₃ relative to the body, so changing their speeds reacts on the body with
+  −J_p·Σ s_i ω̇_i about b₃ and a body rate turns h_r with the gyroscopic torque −ω_b × h_r·b₃;
+* m·v̇ = R·(Σf_i)·ẑ − m·g·ẑ − c_d·v;  J·ω̇_b = τ − ω_b × (J·ω_b + h_r·b₃) − J_p·Σ s_i ω̇_i·b₃;
+  q̇ = ½·q ⊗ (0, ω_b) (unit quaternion);
 * semi-implicit Euler at ``substeps`` × the agent's rate (the default 12 × 20 Hz = 240 Hz, the physics
-  rate of gym-pybullet-drones).
+  rate of gym-pybullet-drones), the rotors first.
 
 **Controller** (the Pixhawk's cascade, §6.5): the agent's acceleration set-point a* (world) → force
 F* = m(a* + g·ẑ) + c_d·v → collective thrust T = F*·b₃ and desired b₃* = F*/|F*| (tilt limited, yaw held
@@ -47,6 +53,7 @@ class QuadParams:
     kf_n_per_rad2: jax.Array        # thrust per (rad/s)²
     km_nm_per_rad2: jax.Array       # rotor drag torque per (rad/s)²
     motor_tau_s: jax.Array
+    prop_inertia_kg_m2: jax.Array   # J_p of one rotor (prop + motor bell) about its spin axis; 0 = none
     omega_min_rad_s: jax.Array
     omega_max_rad_s: jax.Array
     drag_n_per_mps: jax.Array
@@ -75,6 +82,9 @@ def f450_params(**changes) -> QuadParams:
       tests; an assumption for the DJI 9450): k_f = C_T·ρ·D⁴/(2π)², k_m = C_P·ρ·D⁵/(2π)³, ρ = 1.225 kg/m³,
       D = 0.254 m. Hover: ω = √(m·g/4k_f) = 515 rad/s = 4,920 RPM, 5 % below the paper's 5,200 RPM.
     * motor time constant 0.05 s: assumption (a 920 kV outrunner with a 10-inch prop, 30–60 ms).
+    * propeller inertia 4.6e-5 kg·m² per rotor: an estimate — a 13 g 9450 blade as a slender rod of length
+      D, m·D²/12 = 7.0e-5, times 0.6 for its taper towards the tip (assumption), plus the 2212 motor's
+      rotating bell, ≈ 20 g at 13.5 mm radius, m·r² = 3.6e-6.
     * speed range 1,000–10,000 RPM: 920 kV × 11.1 V ≈ 10,200 RPM unloaded (upper); idle (lower) assumed.
     * linear drag 0.1 N/(m/s): assumption (a 0.4 m frame at a few m/s).
     * drive efficiency 0.75 (motor × ESC) and avionics 5 W (flight controller, Raspberry Pi 4B, sensors):
@@ -84,7 +94,8 @@ def f450_params(**changes) -> QuadParams:
     rho, d, c_t, c_p = 1.225, 0.254, 0.10, 0.04
     base = dict(mass_kg=1.4, inertia_kg_m2=jnp.array([8.3e-3, 8.3e-3, 1.63e-2]), arm_m=0.225,
                 kf_n_per_rad2=c_t * rho * d**4 / (2 * math.pi) ** 2, km_nm_per_rad2=c_p * rho * d**5 / (2 * math.pi) ** 3,
-                motor_tau_s=0.05, omega_min_rad_s=1000.0 / RPM_PER_RAD_S, omega_max_rad_s=10_000.0 / RPM_PER_RAD_S,
+                motor_tau_s=0.05, prop_inertia_kg_m2=0.6 * 0.013 * d**2 / 12 + 0.020 * 0.0135**2,
+                omega_min_rad_s=1000.0 / RPM_PER_RAD_S, omega_max_rad_s=10_000.0 / RPM_PER_RAD_S,
                 drag_n_per_mps=0.1, drive_efficiency=0.75, avionics_w=5.0, k_att_per_s=8.0, k_rate_per_s=40.0,
                 max_tilt_rad=math.radians(35.0), rotor_angles_rad=jnp.radians(jnp.array([45.0, 135.0, 225.0, 315.0])),
                 spins=jnp.array([1.0, -1.0, 1.0, -1.0]))
@@ -101,6 +112,8 @@ def check_params(p: QuadParams) -> None:
         v = float(getattr(p, name))
         if not (np.isfinite(v) and v > 0):
             raise ValueError(f"quadrotor.{name} must be > 0, got {v!r}")
+    if not float(p.prop_inertia_kg_m2) >= 0:
+        raise ValueError(f"quadrotor.prop_inertia_kg_m2 must be >= 0, got {float(p.prop_inertia_kg_m2)!r}")
     if np.any(~(np.asarray(p.inertia_kg_m2) > 0)):
         raise ValueError(f"quadrotor.inertia_kg_m2 must be three values > 0, got {np.asarray(p.inertia_kg_m2).tolist()}")
     lo, hi = float(p.omega_min_rad_s), float(p.omega_max_rad_s)
@@ -116,10 +129,12 @@ def check_params(p: QuadParams) -> None:
 
 
 def cf2x_params(**changes) -> QuadParams:
-    """gym-pybullet-drones' Crazyflie 2.x (cf2x.urdf) in our units: KF, KM per RPM² → per (rad/s)²."""
+    """gym-pybullet-drones' Crazyflie 2.x (cf2x.urdf) in our units: KF, KM per RPM² → per (rad/s)²; the
+    motor time constant 1 ms and propeller inertia 3.45e-8 kg·m² are crazyflow 0.4.0's for the same drone."""
     base = dict(mass_kg=0.027, inertia_kg_m2=jnp.array([1.4e-5, 1.4e-5, 2.17e-5]), arm_m=0.0397,
                 kf_n_per_rad2=3.16e-10 * RPM_PER_RAD_S**2, km_nm_per_rad2=7.94e-12 * RPM_PER_RAD_S**2,
-                motor_tau_s=1e-3, omega_min_rad_s=0.0, omega_max_rad_s=21_702.0 / RPM_PER_RAD_S, drag_n_per_mps=0.0)
+                motor_tau_s=1e-3, prop_inertia_kg_m2=3.45e-8, omega_min_rad_s=0.0,
+                omega_max_rad_s=21_702.0 / RPM_PER_RAD_S, drag_n_per_mps=0.0)
     base.update(changes)
     return f450_params(**base)
 
@@ -197,16 +212,21 @@ def controller(state: QuadState, accel_cmd: jax.Array, p: QuadParams) -> jax.Arr
 
 
 def physics_step(state: QuadState, omega_cmd: jax.Array, wind_force_n: jax.Array, dt: float, p: QuadParams) -> QuadState:
-    """One semi-implicit Euler step of ``dt`` [s]."""
-    omega = state.omega + (jnp.clip(omega_cmd, p.omega_min_rad_s, p.omega_max_rad_s) - state.omega) * (dt / p.motor_tau_s)
-    omega = jnp.clip(omega, p.omega_min_rad_s, p.omega_max_rad_s)
+    """One step of ``dt`` [s]: the rotors' exact first-order response, then semi-implicit Euler."""
+    cmd = jnp.clip(omega_cmd, p.omega_min_rad_s, p.omega_max_rad_s)
+    omega0 = jnp.clip(state.omega, p.omega_min_rad_s, p.omega_max_rad_s)
+    omega = cmd + (omega0 - cmd) * jnp.exp(-dt / p.motor_tau_s)
     wrench = mixer(p) @ omega**2
     r = rotation(state.quat)
     acc = (r[:, 2] * wrench[0] - p.drag_n_per_mps * state.vel + wind_force_n) / p.mass_kg - jnp.array([0.0, 0.0, G])
     vel = state.vel + acc * dt
     pos = state.pos + vel * dt
     j = p.inertia_kg_m2
-    rates = state.rates + (wrench[1:] - jnp.cross(state.rates, j * state.rates)) / j * dt
+    h_rotors = p.prop_inertia_kg_m2 * (p.spins @ omega)                 # along b₃, relative to the body
+    reaction = -p.prop_inertia_kg_m2 * (p.spins @ (omega - omega0)) / dt
+    gyro = -h_rotors * jnp.array([state.rates[1], -state.rates[0], 0.0])  # −ω_b × h_r·b₃
+    torque = wrench[1:] + gyro + jnp.array([0.0, 0.0, 1.0]) * reaction
+    rates = state.rates + (torque - jnp.cross(state.rates, j * state.rates)) / j * dt
     w, x, y, z = state.quat
     wx, wy, wz = rates
     dq = 0.5 * jnp.array([-x * wx - y * wy - z * wz, w * wx + y * wz - z * wy, w * wy + z * wx - x * wz,
