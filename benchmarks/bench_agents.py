@@ -97,7 +97,8 @@ def random_policy_success(env, params, seeds, episodes: int) -> list[float]:
 
 # ── Stable-Baselines3 ───────────────────────────────────────────────────────────────────────────
 
-def bench_sb3(algo: str, n_steps: int) -> dict:
+def bench_sb3(algo: str, n_steps: int, train_freq: int = 1) -> dict:
+    """SB3 with the paper's settings (``train_freq`` env steps per gradient step: the paper's 1, or ours)."""
     import gymnasium as gym
     import torch
     from stable_baselines3 import DQN, PPO, SAC
@@ -119,12 +120,12 @@ def bench_sb3(algo: str, n_steps: int) -> dict:
     if algo == "sac":
         warm = 1_500
         model = SAC("MlpPolicy", gym.make("piezonav/DroneNav-v0"), learning_rate=3e-4, buffer_size=40_000,
-                    batch_size=64, tau=0.005, gamma=0.99, learning_starts=warm, ent_coef=0.2, train_freq=1,
+                    batch_size=64, tau=0.005, gamma=0.99, learning_starts=warm, ent_coef=0.2, train_freq=train_freq,
                     gradient_steps=1, policy_kwargs=dict(net_arch=[128, 128], **relu), seed=0, device="cpu")
     elif algo == "dqn":
         warm = 1_000
         model = DQN("MlpPolicy", gym.make("piezonav/DroneNav-v0", discrete=True), learning_rate=3e-4,
-                    buffer_size=40_000, learning_starts=warm, batch_size=64, gamma=0.99, train_freq=1,
+                    buffer_size=40_000, learning_starts=warm, batch_size=64, gamma=0.99, train_freq=train_freq,
                     gradient_steps=1, target_update_interval=400, exploration_initial_eps=1.0,
                     exploration_final_eps=0.05, exploration_fraction=0.05, max_grad_norm=10,
                     policy_kwargs=dict(net_arch=[128, 128], **relu), seed=0, device="cpu")
@@ -147,12 +148,13 @@ def bench_sb3(algo: str, n_steps: int) -> dict:
             "extrapolated_200k_s": est, "torch_threads": torch.get_num_threads()}
 
 
-def bench_sb3_per_core(algo: str, n_steps: int, procs: int) -> dict:
+def bench_sb3_per_core(algo: str, n_steps: int, procs: int, train_freq: int = 1) -> dict:
     """SB3 as a user with ``procs`` cores would run seeds: one process per core, one torch thread each, all
     at once; per-seed time = the slowest process's extrapolated 200k-step time ÷ ``procs``."""
     import subprocess
 
-    cmd = [sys.executable, os.path.abspath(__file__), "--sb3-child", algo, str(n_steps)]
+    cmd = [sys.executable, os.path.abspath(__file__), "--sb3-child", algo, str(n_steps), "--sb3-train-freq",
+           str(train_freq)]
     children = [subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True) for _ in range(procs)]
     runs = [json.loads(c.communicate()[0].strip().splitlines()[-1]) for c in children]
     slowest = max(r["extrapolated_200k_s"] for r in runs)
@@ -320,13 +322,15 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="write all figures to this JSON file")
     ap.add_argument("--sb3-per-core", action="store_true",
                     help="also time SB3 as one single-threaded process per core, all at once")
+    ap.add_argument("--sb3-train-freq", type=int, default=1,
+                    help="SB3's env steps per gradient step for SAC and DQN (1: the paper's; 2: our SAC default's)")
     ap.add_argument("--sb3-child", nargs=2, metavar=("ALGO", "STEPS"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.sb3_child:                      # one process of --sb3-per-core
         import torch
 
         torch.set_num_threads(1)
-        print(json.dumps(bench_sb3(args.sb3_child[0], int(args.sb3_child[1]))))
+        print(json.dumps(bench_sb3(args.sb3_child[0], int(args.sb3_child[1]), args.sb3_train_freq)))
         return 0
     algos = args.algos.split(",")
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -340,13 +344,14 @@ def main(argv=None) -> int:
                   f"vs random {r['random_success_per_seed']}", file=sys.stderr, flush=True)
         if args.sb3_steps:
             try:
-                report["sb3"][algo] = r = bench_sb3(algo, args.sb3_steps)
+                report["sb3"][algo] = r = bench_sb3(algo, args.sb3_steps, args.sb3_train_freq)
                 print(f"sb3 {algo}: {r['per_step_ms']:.2f} ms/step -> ~{r['extrapolated_200k_s']:.0f} s per 200k "
                       f"(extrapolated from {r['measured_steps']:,} steps)", file=sys.stderr, flush=True)
             except ImportError as exc:
                 report["sb3"][algo] = f"skipped: {exc}"
             if args.sb3_per_core and isinstance(report["sb3"][algo], dict):
-                report["sb3"][algo]["per_core"] = r = bench_sb3_per_core(algo, args.sb3_steps, os.cpu_count() or 1)
+                report["sb3"][algo]["per_core"] = r = bench_sb3_per_core(algo, args.sb3_steps, os.cpu_count() or 1,
+                                                                    args.sb3_train_freq)
                 print(f"sb3 {algo}, one process per core: {r['per_seed_200k_s']:.0f} s per seed per 200k",
                       file=sys.stderr, flush=True)
         if args.numpy_updates:

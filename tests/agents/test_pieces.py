@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -9,6 +11,7 @@ import pytest
 from scipy.stats import norm
 
 from piezonav.agents import dqn, ppo, sac
+from piezonav.agents.common import updates_before
 from piezonav.agents.networks import (
     BF16_WEIGHT_GRAD_MIN_WIDTH,
     MLP,
@@ -208,6 +211,39 @@ def test_dqn_updates_start_after_warmup_and_target_copies_every_n():
             assert _same(s.target_params, prev_target)
         prev_target = s.target_params
     assert not _same(s.q_params, q0)
+
+
+@pytest.mark.parametrize("algo", ["dqn", "sac"])
+@pytest.mark.parametrize("every", [1, 3])
+def test_updates_happen_every_update_every_steps_once_warm(algo, every):
+    """With ``update_every = k`` the learner changes exactly on env steps n = t + 1 ≥ start with n ≡ 0 (mod k),
+    and DQN's ε decays per update done, not per env step."""
+    mod = {"dqn": dqn, "sac": sac}[algo]
+    env = CartPole() if algo == "dqn" else Pendulum()
+    cfg = dataclasses.replace(_tiny_dqn(), update_every=every) if algo == "dqn" else _tiny_sac(update_every=every)
+    p = env.default_params()
+    s = init_run(algo, cfg, env, jax.random.PRNGKey(1), p)
+    step = _stepper(mod, cfg, env, p)
+    learner = (lambda st: st.q_params) if algo == "dqn" else (lambda st: st.critic_params)
+    start, updates = mod.updates_start(cfg), 0
+    for t in range(16):
+        if algo == "dqn":
+            assert int(updates_before(cfg, t, start)) == updates
+        prev = learner(s)
+        s = step(s, t)[0]
+        n = t + 1
+        due = n >= start and n % every == 0
+        assert _same(learner(s), prev) == (not due), f"env step {n}"
+        updates += due
+    assert updates == len([n for n in range(start, 17) if n % every == 0]) > 0
+
+
+def test_update_every_is_checked():
+    for bad in (0, -1, 1.5):
+        with pytest.raises(ValueError, match="update_every"):
+            sac.SACConfig(update_every=bad)
+        with pytest.raises(ValueError, match="update_every"):
+            dqn.DQNConfig(update_every=bad)
 
 
 def test_dqn_td_target_bootstraps_on_truncation_only():

@@ -101,13 +101,12 @@ def test_traced_settings_are_per_run_in_one_program():
                                                                                       "batch_size": 4})], **KW)
 
 
-def test_runs_trained_in_groups_equal_runs_trained_alone(monkeypatch):
+def test_runs_trained_in_groups_equal_runs_trained_alone():
     """Grouping runs (one program per group, groups one after the other) does not mix them up."""
     if jax.local_device_count() > 1:        # a CLI test in this process started JAX with one device per core
         pytest.skip("runs are grouped only on one host device; this process has several")
     env, cfg = _env("dqn"), make_config("dqn", TINY["dqn"])
-    monkeypatch.setattr(runner, "GROUP_SIZE", 1)
-    grouped = runner.train("dqn", env, env.default_params(), [4, 5, 6], 128, cfg, **KW)
+    grouped = runner.train("dqn", env, env.default_params(), [4, 5, 6], 128, cfg, group_size=1, **KW)
     alone = runner.train("dqn", env, env.default_params(), [5], 128, cfg, **KW)
     assert _leaves_equal(jax.tree.map(lambda x: x[1:2], grouped.state), alone.state)
     np.testing.assert_array_equal(grouped.curve_sums["episode_return"][1:2], alone.curve_sums["episode_return"])

@@ -68,6 +68,28 @@ def check_common(cfg) -> None:
     check(cfg.reward_scale > 0, "reward_scale", cfg.reward_scale, "> 0")
 
 
+def check_update_every(cfg) -> None:
+    check(isinstance(cfg.update_every, int) and cfg.update_every >= 1, "update_every", cfg.update_every,
+          "integer >= 1")
+
+
+def update_due(cfg, t, start: int):
+    """Whether env step ``t`` (the batch's step count, the same for every run) ends with a gradient update:
+    from env step ``start`` on, one update every ``cfg.update_every`` env steps (Stable-Baselines3's
+    ``train_freq``). ``t`` is unbatched, so the agents' ``lax.cond`` on this skips the update's work."""
+    if cfg.update_every == 1:
+        return t + 1 >= start
+    return (t + 1 >= start) & ((t + 1) % cfg.update_every == 0)
+
+
+def updates_before(cfg, t, start: int):
+    """Gradient updates done before env step ``t`` under :func:`update_due`."""
+    if cfg.update_every == 1:
+        return jnp.maximum(t - start + 1, 0)
+    k = cfg.update_every
+    return jnp.maximum(t // k - (start - 1) // k, 0)
+
+
 def read_npz_record(path: str, what: str, fmt: str) -> tuple[dict, dict]:
     """(arrays, meta) of a piezonav ``.npz`` file carrying a JSON ``meta`` record of format ``fmt``.
 

@@ -23,7 +23,16 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from piezonav.agents.common import check_common, episode_log, make_optimizer, traced_values, tree_select
+from piezonav.agents.common import (
+    check_common,
+    check_update_every,
+    episode_log,
+    make_optimizer,
+    traced_values,
+    tree_select,
+    update_due,
+    updates_before,
+)
 from piezonav.agents.networks import MATMUL_DTYPES, MLP
 from piezonav.agents.replay import NStepBatch, ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep
 from piezonav.util import check, pytree_dataclass
@@ -40,6 +49,7 @@ class DQNConfig:
     warmup_steps: int = 1_000
     max_grad_norm: float = 10.0        # 0 = no clipping (the paper does not say; 10 is CleanRL's/SB3's)
     double_q: bool = False             # paper: plain DQN target
+    update_every: int = 1              # env steps per gradient update (SB3's train_freq; paper: every step)
     max_n_step: int = 10               # transitions the n-step sampler reads (n_step ≤ max_n_step)
     matmul_dtype: str = "float32"
     # traced
@@ -63,6 +73,7 @@ class DQNConfig:
         check(0.0 <= self.eps_end <= self.eps_start <= 1.0, "eps_start/eps_end",
               (self.eps_start, self.eps_end), "0 <= eps_end <= eps_start <= 1")
         check(0.0 < self.eps_decay <= 1.0, "eps_decay", self.eps_decay, "(0, 1]")
+        check_update_every(self)
         check(self.max_grad_norm >= 0, "max_grad_norm", self.max_grad_norm, ">= 0")
         check(isinstance(self.double_q, bool), "double_q", self.double_q, "true or false")
         check(isinstance(self.max_n_step, int) and 1 <= self.max_n_step <= 64, "max_n_step", self.max_n_step,
@@ -75,7 +86,7 @@ class DQNConfig:
 
 Config = DQNConfig
 STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_grad_norm", "double_q",
-                 "max_n_step", "matmul_dtype")
+                 "update_every", "max_n_step", "matmul_dtype")
 
 #: ``paper``: Table 9 exactly. ``default``: the best configuration measured on the navigation env by
 #: ``benchmarks/study_agents.py`` (5 seeds × 200k, table in ``benchmarks/README.md``): 10-step targets reach
@@ -174,7 +185,8 @@ def update(cfg, env, s: DQNState, key) -> DQNState:
 
 
 def iteration(cfg, env, s: DQNState, env_params, t):
-    """ε-greedy env step ``t``, one update once warm, hard target copy every ``target_update_every`` steps.
+    """ε-greedy env step ``t``; once warm one update every ``update_every`` steps; a hard target copy every
+    ``target_update_every`` steps.
 
     ``t`` is the batch's step count (the same for every run): the warm-up test is an unbatched ``lax.cond``.
     """
@@ -182,7 +194,7 @@ def iteration(cfg, env, s: DQNState, env_params, t):
     key, k_eps, k_rand, k_env, k_upd = jax.random.split(s.key, 5)
     greedy = jnp.argmax(q_net.apply(s.q_params, s.obs)).astype(jnp.int32)
     rand = jax.random.randint(k_rand, (), 0, env.num_actions, dtype=jnp.int32)
-    n_updates = jnp.maximum(t - updates_start(cfg) + 1, 0)
+    n_updates = updates_before(cfg, t, updates_start(cfg))
     explore = (jax.random.uniform(k_eps) < epsilon(s.hp, n_updates)) | (t < cfg.warmup_steps)
     action = jnp.where(explore, rand, greedy)
 
@@ -192,7 +204,7 @@ def iteration(cfg, env, s: DQNState, env_params, t):
                     next_obs=real_next, terminated=jnp.asarray(terminated, jnp.float32),
                     done=jnp.asarray(info["done"], jnp.float32))
     s = s.replace(buffer=replay_add(s.buffer, tr), env_state=env_state, obs=obs2, key=key)
-    s = jax.lax.cond(t + 1 >= updates_start(cfg), lambda st: update(cfg, env, st, k_upd), lambda st: st, s)
+    s = jax.lax.cond(update_due(cfg, t, updates_start(cfg)), lambda st: update(cfg, env, st, k_upd), lambda st: st, s)
     copy = ((t + 1) % s.hp["target_update_every"]) == 0
     s = s.replace(target_params=tree_select(copy, s.q_params, s.target_params))
     return s, episode_log(info)

@@ -38,9 +38,16 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+#: Fewest chunks left at which an uneven split of the runs over the workers moves a run halfway (see
+#: :func:`plan_jobs`); only agents with one update per env step move runs. Each move starts two more
+#: worker processes, which the better balance repays for SAC but not for PPO, whose update comes once per
+#: rollout (measured in benchmarks/README.md, "Agents").
 MIGRATE_MIN_CHUNKS = 6
 
 
+#: An idle worker takes runs from a busy one only if the busy one's estimated remaining time (its seconds
+#: per chunk so far × chunks left) is at least this: a hand-over restarts two worker processes (start-up
+#: and compile), which a short remainder does not repay (benchmarks/README.md, "Work stealing").
 STEAL_MIN_S = 120.0
 
 

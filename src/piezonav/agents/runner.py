@@ -128,23 +128,20 @@ def init_state_in_groups(algo: str, cfgs: list, env, env_params_batched, seeds: 
     return jax.tree.map(lambda *xs: jnp.asarray(np.concatenate(xs)), *parts)
 
 
-# ── checkpoints ─────────────────────────────────────────────────────────────────────────────────────
-
-
-
-
-
-
-
 # ── training ────────────────────────────────────────────────────────────────────────────────────────
 
+
+#: Runs one compiled chunk program trains at once on a core. More runs per program amortise nothing
+#: (the cost is per run) but no longer fit the core's cache: measured per-run cost per env step on the
+#: 2-core machine in benchmarks/README.md ("Runs per program").
+GROUP_SIZE = 6
 
 
 def train(algo: str, env, env_params, seeds: Sequence[int], total_steps: int, config=None, *,
           curve_every: int = 5_000, checkpoint_every: int = 20_000, checkpoint_path: str | None = None,
           progress: Callable[[dict], None] | None = None, max_chunks: int | None = None,
           on_chunk: Callable[[TrainResult], None] | None = None, workers: int = 1,
-          snapshot_steps: Sequence[int] = ()) -> TrainResult:
+          snapshot_steps: Sequence[int] = (), group_size: int = GROUP_SIZE) -> TrainResult:
     """Train ``len(seeds)`` runs of ``algo`` together; resumes from ``checkpoint_path`` if it exists.
 
     ``env_params``: one params pytree shared by all runs, or a list with one per run (a sweep); ``config``
@@ -155,6 +152,7 @@ def train(algo: str, env, env_params, seeds: Sequence[int], total_steps: int, co
     ``snapshot_steps`` (multiples of the curve window) keep the policy parameters at those step counts in
     ``result.snapshots`` (and the checkpoint): e.g. the paper's 50k budget read off a 200k-step run, which
     is exactly what a 50k-step run would end with (nothing in training depends on the total budget).
+    ``group_size``: runs per compiled program in one process on one host device (:data:`GROUP_SIZE`).
     """
     algo_mod = get_algorithm(algo)
     seeds = [int(s) for s in seeds]
@@ -206,10 +204,8 @@ def train(algo: str, env, env_params, seeds: Sequence[int], total_steps: int, co
         if result.state is None:
             result.state = init_state_in_groups(algo, cfgs, env, params_b, seeds)
         train_in_process(result, env, params_b, max_chunks, after_chunk,
-                          group_size=GROUP_SIZE if jax.local_device_count() == 1 else None)
+                          group_size=group_size if jax.local_device_count() == 1 else None)
     return result
-
-
 
 
 def train_in_process(result: TrainResult, env, params_b, max_chunks, after_chunk, group_size: int | None = None,
@@ -248,46 +244,7 @@ def train_in_process(result: TrainResult, env, params_b, max_chunks, after_chunk
         after_chunk(result, t0, steps0, logs)
 
 
-
-
-
-
-
-
-#: Runs one compiled chunk program trains at once on a core. More runs per program amortise nothing
-#: (the cost is per run) but no longer fit the core's cache: measured per-run cost per env step on the
-#: 2-core machine in benchmarks/README.md ("Runs per program").
-GROUP_SIZE = 6
-
-
-# ── worker processes ────────────────────────────────────────────────────────────────────────────────
-
-
-
-#: Fewest chunks left at which an uneven split of the runs over the workers moves a run halfway (see
-#: :func:`plan_jobs`); only agents with one update per env step move runs. Each move starts two more
-#: worker processes (≈ 9 s of start-up and compile each on the 2-core machine), which the better balance
-#: repays for SAC (5 seeds × 200k, 10 chunks: 50.4 → 45.4 s per seed) but not for PPO, whose update comes
-#: once per 2,048-step rollout (7.7 → 8.9 s per seed; the moved half-run is ≈ 4 s of work).
-
-
-#: An idle worker takes runs from a busy one only if the busy one's estimated remaining time (its seconds
-#: per chunk so far × chunks left) is at least this: a hand-over restarts two worker processes (≈ 9 s of
-#: start-up and compile each on an idle core, twice that on the slowed one). ``benchmarks/bench_work_stealing.py``
-#: (4 SAC runs × 20k, one core shared with a spin loop, AVX2 EPYC) found no gain when ≈ 2 minutes were left
-#: (0.79× and 0.98× in the two orders), so only longer remainders are split.
-
-
-
-
-
-
-
-
-
-
-
-
+# ── process set-up ──────────────────────────────────────────────────────────────────────────────────
 
 
 def enable_cpu_devices(count: int | None = None) -> None:
@@ -304,11 +261,3 @@ def _last_window_means(logs: dict) -> dict:
     cnt = float(np.sum(logs["count"]))
     return {k: (float(np.sum(v)) / cnt if cnt > 0 else float("nan"))
             for k, v in logs.items() if k != "count"}
-
-
-# ── evaluation ──────────────────────────────────────────────────────────────────────────────────────
-
-
-
-
-

@@ -31,7 +31,15 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from piezonav.agents.common import check_common, episode_log, make_optimizer, traced_values, tree_select
+from piezonav.agents.common import (
+    check_common,
+    check_update_every,
+    episode_log,
+    make_optimizer,
+    traced_values,
+    tree_select,
+    update_due,
+)
 from piezonav.agents.networks import MATMUL_DTYPES, MLP, open_uniform, squashed_gaussian, standard_normal
 from piezonav.agents.replay import ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep_at
 from piezonav.util import check, pytree_dataclass
@@ -47,6 +55,7 @@ class SACConfig:
     batch_size: int = 64
     warmup_steps: int = 1_500         # uniformly random actions, no updates, until this many transitions
     max_grad_norm: float = 0.0        # 0 = no clipping
+    update_every: int = 1              # env steps per gradient update (SB3's train_freq; paper: every step)
     max_n_step: int = 10              # transitions the n-step sampler reads (n_step ≤ max_n_step)
     matmul_dtype: str = "float32"     # or "bfloat16", "bfloat16_all" (mixed precision, piezonav.agents.networks)
     # traced
@@ -72,6 +81,7 @@ class SACConfig:
         check(self.alpha_lr > 0, "alpha_lr", self.alpha_lr, "> 0")
         check(isinstance(self.autotune_alpha, bool), "autotune_alpha", self.autotune_alpha, "true or false")
         check(self.log_std_min < self.log_std_max, "log_std_min", self.log_std_min, "< log_std_max")
+        check_update_every(self)
         check(self.max_grad_norm >= 0, "max_grad_norm", self.max_grad_norm, ">= 0")
         check(isinstance(self.max_n_step, int) and 1 <= self.max_n_step <= 64, "max_n_step", self.max_n_step,
               "integer in [1, 64]")
@@ -82,18 +92,19 @@ class SACConfig:
 
 
 Config = SACConfig
-STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_grad_norm", "max_n_step",
-                 "matmul_dtype")
+STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_grad_norm", "update_every",
+                 "max_n_step", "matmul_dtype")
 
 #: Named configurations. ``paper``: Table 9 exactly. ``default``: the configuration that learns the navigation
 #: env soonest and surely: n-step targets with α tuned towards the target entropy −|A| learn where the paper's
-#: one-step, fixed-α targets do not, and lr 1e-3 with 10-step targets settles every seed soonest
-#: (``benchmarks/study_agents.py``, ``benchmarks/learning_speed.py``; the figures in ``benchmarks/README.md``,
-#: "Agent settings" and "Learning speed"). ``matmul_dtype = "auto"``: the fastest precision on this CPU
-#: (:mod:`piezonav.agents.precision`).
+#: one-step, fixed-α targets do not, and lr 1e-3 with 10-step targets settles every seed soonest; one update
+#: every second env step learns almost as fast per env step for half the update work (every third settles
+#: much later) (``benchmarks/study_agents.py``, ``benchmarks/learning_speed.py``; the figures in
+#: ``benchmarks/README.md``, "Agent settings" and "Learning speed"). ``matmul_dtype = "auto"``: the fastest
+#: precision on this CPU (:mod:`piezonav.agents.precision`).
 PRESETS = {
     "paper": {},
-    "default": {"n_step": 10, "lr": 1e-3, "autotune_alpha": True, "matmul_dtype": "auto"},
+    "default": {"n_step": 10, "lr": 1e-3, "autotune_alpha": True, "update_every": 2, "matmul_dtype": "auto"},
 }
 #: Precisions ``matmul_dtype = "auto"`` chooses from (:mod:`piezonav.agents.precision`): all three learn as
 #: well as float32 (study: 5-step auto-α bfloat16 99.2 % IQM; ``bfloat16_all`` 98.5 % on 5 seeds).
@@ -231,7 +242,7 @@ def update(cfg, env, s: SACState, key) -> SACState:
 
 
 def iteration(cfg, env, s: SACState, env_params, t):
-    """Env step ``t`` (random during warm-up, else a policy sample), then one update once warm.
+    """Env step ``t`` (random during warm-up, else a policy sample), then once warm one update every ``update_every`` steps.
 
     ``t`` is the batch's step count, the same for every run, so the warm-up test is an unbatched
     ``lax.cond``: no update is computed (and no learner state copied) before it.
@@ -249,5 +260,6 @@ def iteration(cfg, env, s: SACState, env_params, t):
                     next_obs=real_next, terminated=jnp.asarray(terminated, jnp.float32),
                     done=jnp.asarray(info["done"], jnp.float32))
     s = s.replace(buffer=replay_add(s.buffer, tr), env_state=env_state, obs=obs2, key=key)
-    s = jax.lax.cond(t + 1 >= updates_start(cfg), lambda st: update(cfg, env, st, k_upd), lambda st: st, s)
+    s = jax.lax.cond(update_due(cfg, t, updates_start(cfg)), lambda st: update(cfg, env, st, k_upd),
+                     lambda st: st, s)
     return s, episode_log(info)

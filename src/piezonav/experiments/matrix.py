@@ -152,23 +152,23 @@ ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.
               "noise_5_wind_0.3": (0.05, 0.3)}
 
 #: ``quick`` gives SAC and DQN the budget where every seed of a 5-seed learning-speed study has settled above
-#: 80 % success by 75 % of it (``benchmarks/learning_speed.py``): SAC (lr 1e-3, 10-step) 80k, DQN (10-step)
-#: 300k; PPO gets SAC's budget (it has not learned by 200k). Every cell of an algorithm trains at that budget,
-#: so each algorithm is one compiled program. SAC's cells are cut to the main comparison and the harvest bonus
-#: (2 seeds each) and one standard-reward seed (the ablation and Table 10's standard row); the other side
-#: cells share those runs. Chunks of 10k steps let the runs of an uneven split move between the cores. Its
-#: quadrotor cells (``--dynamics quadrotor``) train 200k steps, where SAC on the quadrotor has taken off.
-#: Timings and the learning curves behind these budgets: ``benchmarks/README.md`` ("Learning speed",
-#: "Full reproduction").
+#: 80 % success by 75 % of it (``benchmarks/learning_speed.py``): SAC (lr 1e-3, 10-step, an update every
+#: second step) 100k, DQN (10-step) 300k; PPO gets SAC's budget (it has not learned by 200k). Every cell of
+#: an algorithm trains at that budget, so each algorithm is one compiled program. SAC's cells are cut to the
+#: main comparison and the harvest bonus (2 seeds each) and one standard-reward seed (the ablation and Table
+#: 10's standard row); the other side cells share those runs. Chunks of 10k steps let the runs of an uneven
+#: split move between the cores. Its quadrotor cells (``--dynamics quadrotor``) train 200k steps, where SAC
+#: on the quadrotor has taken off. Timings and the learning curves behind these budgets:
+#: ``benchmarks/README.md`` ("Learning speed", "Full reproduction").
 SCALE = {
     "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
                   PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,
                   50_000, 5_000),
-    "quick": Scale({"sac": 80_000, "ppo": 80_000, "dqn": 300_000}, {"sac": 80_000, "ppo": 80_000, "dqn": 300_000},
+    "quick": Scale({"sac": 100_000, "ppo": 100_000, "dqn": 300_000}, {"sac": 100_000, "ppo": 100_000, "dqn": 300_000},
                    PAPER_SEEDS[:2], PAPER_SEEDS[:1], ("clean",), PAPER_SEEDS[:1],
                    (1e-3,), (64,), (40_000,), (8,), 20, 50_000, 5_000, side_algos=("sac",),
                    ablation_modes=("full", "standard"), standard_seeds=PAPER_SEEDS[:1], checkpoint_every=10_000,
-                   reduced=("80k training steps per run for SAC and PPO, 300k for DQN (paper: 200k; its "
+                   reduced=("100k training steps per run for SAC and PPO, 300k for DQN (paper: 200k; its "
                             "Figures 4–5: 50k, evaluated here from the 50k snapshot)",
                             "2 seeds in the main comparison and the harvest-bonus rows (paper: 5), 1 seed in the "
                             "ablation and Table 10's standard row (paper: 5)",
