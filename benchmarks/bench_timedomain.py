@@ -25,7 +25,7 @@ from piezonav.harvest.circuits.timedomain import reduce_arm, reduce_frame, simul
 from piezonav.harvest.coupled import frame_response as rsp
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.frame_spec import frame_preset
-from piezonav.harvest.inputs.rotors import four_root_patches
+from piezonav.harvest.inputs.rotors import RotorForcing, four_root_patches
 from piezonav.harvest.structure import frame as fr
 
 
@@ -42,7 +42,7 @@ def mission_rows():
     for name, forcing in (("paper-frame", "paper"), ("f450-frame", "physical")):
         spec = replace(frame_preset(name), hub="free", patches=four_root_patches())
         frame = fr.build_frame(spec)
-        cases.append((f"{name}, free hub", reduce_frame(frame, spec.patches, rsp.RotorForcing(convention=forcing),
+        cases.append((f"{name}, free hub", reduce_frame(frame, spec.patches, RotorForcing(convention=forcing),
                                                          rsp.default_damping(frame)), forcing))
     rows = []
     for label, red, _ in cases:

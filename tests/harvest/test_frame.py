@@ -10,7 +10,7 @@ import pytest
 import scipy.linalg
 import scipy.optimize
 
-from piezonav.harvest.inputs.frame_spec import frame_preset
+from piezonav.harvest.inputs.frame_spec import FrameSpec, frame_preset
 from piezonav.harvest.inputs.spec import ArmSpec
 from piezonav.harvest.structure import frame as fr
 from piezonav.harvest.structure.closed_form import cantilever_frequencies_hz
@@ -60,7 +60,7 @@ def test_free_free_beam_matches_the_closed_form_in_both_planes():
 
 @pytest.mark.parametrize("angle", [45.0, 200.0])
 def test_static_tip_deflections_in_both_planes_and_along_the_arm(angle):
-    spec = fr.FrameSpec(arm_angles_deg=(angle,), hub_radius_m=0.03, n_elements=7)
+    spec = FrameSpec(arm_angles_deg=(angle,), hub_radius_m=0.03, n_elements=7)
     frame = fr.build_frame(spec)
     tip = frame.arm_nodes[0][-1]
     ex = np.array([math.cos(math.radians(angle)), math.sin(math.radians(angle)), 0.0])
@@ -74,7 +74,7 @@ def test_static_tip_deflections_in_both_planes_and_along_the_arm(angle):
 
 
 def test_maxwell_betti_reciprocity_between_arbitrary_points_and_directions():
-    frame = fr.build_frame(fr.FrameSpec(arm_angles_deg=(30.0, 150.0, 270.0), n_elements=6))
+    frame = fr.build_frame(FrameSpec(arm_angles_deg=(30.0, 150.0, 270.0), n_elements=6))
     rng = np.random.default_rng(1)
     i, j = frame.arm_nodes[0][3], frame.arm_nodes[0][-1]
     a, b = rng.normal(size=3), rng.normal(size=3)
@@ -86,7 +86,7 @@ def test_maxwell_betti_reciprocity_between_arbitrary_points_and_directions():
 
 
 def test_frequencies_converge_from_above_with_mesh_refinement():
-    f = [fr.frame_modes(fr.build_frame(fr.FrameSpec(hub="free", n_elements=n)), 10)[6:10] for n in (2, 4, 8, 16)]
+    f = [fr.frame_modes(fr.build_frame(FrameSpec(hub="free", n_elements=n)), 10)[6:10] for n in (2, 4, 8, 16)]
     f = np.array([[m.freq_hz for m in row] for row in f])
     assert np.all(np.diff(f, axis=0) <= 1e-9 * f[1:])                    # consistent mass: upper bounds
     d = np.abs(np.diff(f, axis=0))
@@ -110,7 +110,7 @@ def test_free_hub_has_six_rigid_body_modes_and_symmetric_arm_patterns():
 
 
 def test_motor_mass_lowers_the_frequencies():
-    base = fr.FrameSpec(n_elements=8)
+    base = FrameSpec(n_elements=8)
     f0 = fr.frame_modes(fr.build_frame(base), 1)[0].freq_hz
     f1 = fr.frame_modes(fr.build_frame(replace(base, motor_mass_kg=0.05)), 1)[0].freq_hz
     assert f1 < f0
@@ -141,7 +141,7 @@ def _timoshenko_cantilever_hz(sec: fr.BeamSection, length: float, ei: float, rho
 
 
 def test_timoshenko_frame_converges_to_the_exact_timoshenko_cantilever_in_both_planes():
-    modes = fr.frame_modes(fr.build_frame(fr.FrameSpec(arm=STUBBY, arm_angles_deg=(0.0,), beam="timoshenko",
+    modes = fr.frame_modes(fr.build_frame(FrameSpec(arm=STUBBY, arm_angles_deg=(0.0,), beam="timoshenko",
                                                       n_elements=40)), 8)
     sec = fr.BeamSection.of_arm(STUBBY, 0.35)
     for family, ei, rho_i in (("out-of-plane bending", sec.ei_out_n_m2, sec.rho_i_out_kg_m),
@@ -202,13 +202,13 @@ def test_timoshenko_element_is_symmetric_and_converges_to_the_exact_cantilever(s
 
 
 def test_timoshenko_static_tip_deflection_is_exact_and_slender_arms_barely_notice():
-    frame = fr.build_frame(fr.FrameSpec(arm=STUBBY, arm_angles_deg=(0.0,), beam="timoshenko", n_elements=3))
+    frame = fr.build_frame(FrameSpec(arm=STUBBY, arm_angles_deg=(0.0,), beam="timoshenko", n_elements=3))
     sec, tip = frame.sections[0], frame.arm_nodes[0][-1]
     w = fr.static_deflection(frame, tip, np.array([0.0, 0.0, 1.5]))[tip, 2]
     assert w == pytest.approx(1.5 * (STUBBY.length_m**3 / (3 * sec.ei_out_n_m2) + STUBBY.length_m / sec.kga_n), rel=1e-9)
     # the paper's arm (L/h ≈ 41): first mode within 0.1 % of Euler-Bernoulli; a huge κGA recovers it exactly
-    euler = fr.natural_frequencies_hz(fr.build_frame(fr.FrameSpec(arm_angles_deg=(0.0,))), 1)[0]
-    timo = fr.natural_frequencies_hz(fr.build_frame(fr.FrameSpec(arm_angles_deg=(0.0,), beam="timoshenko")), 1)[0]
+    euler = fr.natural_frequencies_hz(fr.build_frame(FrameSpec(arm_angles_deg=(0.0,))), 1)[0]
+    timo = fr.natural_frequencies_hz(fr.build_frame(FrameSpec(arm_angles_deg=(0.0,), beam="timoshenko")), 1)[0]
     assert 0.999 * euler < timo < euler
     sec = replace(fr.BeamSection.of_arm(ARM, 0.35), kga_n=1e20, rho_i_out_kg_m=0.0, rho_i_in_kg_m=0.0)
     for a, b in zip(fr.element_matrices(sec, 0.02, timoshenko=True), fr.element_matrices(sec, 0.02), strict=True):
@@ -219,7 +219,7 @@ def test_elastic_hub_members_add_their_compliance_exactly():
     """One arm on a clamped elastic hub: a stepped cantilever, spoke (EI_h, length r) then arm (EI_a, L):
     δ_tip = F·[((r + L)³ − L³)/(3·EI_h) + L³/(3·EI_a)] (unit-load method; Hermite elements are exact)."""
     r = 0.04
-    spec = fr.FrameSpec(arm_angles_deg=(30.0,), hub_radius_m=r, hub_model="members", n_elements=5)
+    spec = FrameSpec(arm_angles_deg=(30.0,), hub_radius_m=r, hub_model="members", n_elements=5)
     frame = fr.build_frame(spec)
     tip = frame.arm_nodes[0][-1]
     ei_a, ei_h = frame.sections[0].ei_out_n_m2, frame.sections[-1].ei_out_n_m2
@@ -259,9 +259,9 @@ def test_rectangle_torsion_constant_limits():
 ])
 def test_bad_frame_inputs_name_the_field(field, value, match):
     with pytest.raises(ValueError, match=match):
-        fr.FrameSpec(**{field: value})
+        FrameSpec(**{field: value})
 
 
 def test_elastic_hub_needs_a_radius():
     with pytest.raises(ValueError, match="frame.hub_radius_m must be > 0 for hub_model = members"):
-        fr.FrameSpec(hub_model="members")
+        FrameSpec(hub_model="members")

@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from piezonav.harvest.coupled import frame_response as rsp
-from piezonav.harvest.inputs.frame_spec import frame_preset
-from piezonav.harvest.inputs.rotors import four_root_patches
+from piezonav.harvest.inputs.frame_spec import FramePatch, FrameSpec, frame_preset
+from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing, four_root_patches
 from piezonav.harvest.inputs.spec import ArmSpec
 from piezonav.harvest.structure import frame as fr
 from piezonav.harvest.structure.fe import assemble, build_mesh
 from piezonav.harvest.studies.mission import MISSION_RPM, frame_mission
 
 ARM = ArmSpec()
-ROTORS = [rsp.Rotor(6000.0, 0.3 * i, (-1) ** i) for i in range(4)]
+ROTORS = [Rotor(6000.0, 0.3 * i, (-1) ** i) for i in range(4)]
 
 
 def test_thrust_ripple_on_a_clamped_arm_gives_the_one_arm_models_response():
@@ -41,7 +41,7 @@ def test_thrust_ripple_on_a_clamped_arm_gives_the_one_arm_models_response():
 def test_static_imbalance_bends_the_arm_in_plane_and_a_centred_patch_sees_none_of_it():
     spec = replace(frame_preset("paper-frame"), motor_mass_kg=0.069, stations_m=(0.01, 0.06))
     frame = fr.build_frame(spec)
-    forcing = rsp.RotorForcing(dynamic_imbalance_kg_m2=0.0)
+    forcing = RotorForcing(dynamic_imbalance_kg_m2=0.0)
     tone = next(t for t in rsp.rotor_tones(frame, ROTORS, forcing) if t.motor == 0 and t.source == "imbalance")
     shape = rsp.steady_state(frame, tone, *rsp.default_damping(frame))
     tip = rsp.tip_displacement(frame, shape, 0)
@@ -61,8 +61,8 @@ def test_static_imbalance_bends_the_arm_in_plane_and_a_centred_patch_sees_none_o
 
 
 def test_rotating_force_turns_with_the_spin():
-    frame = fr.build_frame(fr.FrameSpec(n_elements=2))
-    ccw, cw = (rsp.rotor_tones(frame, [rsp.Rotor(6000.0, 0.0, s)] * 4)[0].load for s in (1, -1))
+    frame = fr.build_frame(FrameSpec(n_elements=2))
+    ccw, cw = (rsp.rotor_tones(frame, [Rotor(6000.0, 0.0, s)] * 4)[0].load for s in (1, -1))
     tip = frame.arm_nodes[0][-1]
     t = np.linspace(0, 1 / 100.0, 7)
     w = 2 * math.pi * 100.0
@@ -73,7 +73,7 @@ def test_rotating_force_turns_with_the_spin():
 
 
 def test_footprint_strain_of_a_static_tip_load_matches_beam_theory():
-    spec = fr.FrameSpec(arm_angles_deg=(45.0,), n_elements=5, stations_m=(0.02, 0.07))
+    spec = FrameSpec(arm_angles_deg=(45.0,), n_elements=5, stations_m=(0.02, 0.07))
     frame = fr.build_frame(spec)
     force = 1.5
     shape = fr.static_deflection(frame, frame.arm_nodes[0][-1], np.array([0.0, 0.0, force]))
@@ -99,12 +99,12 @@ def test_tones_at_one_frequency_depend_on_phase_and_distinct_ones_add():
 
 
 @pytest.mark.parametrize("build, match", [
-    (lambda: rsp.Rotor(0.0), "rotor.rpm"), (lambda: rsp.Rotor(5000.0, spin=2), "rotor.spin"),
-    (lambda: rsp.RotorForcing(thrust_ripple=(-0.1,)), "forcing.thrust_ripple"),
-    (lambda: rsp.rotor_tones(fr.build_frame(fr.FrameSpec(n_elements=2)), ROTORS[:3]), "one motor per arm"),
-    (lambda: rsp.footprint_strain_operator(fr.build_frame(fr.FrameSpec(n_elements=5)), 0, 0.1, 0.3), "on the arm"),
-    (lambda: rsp.footprint_strain_operator(fr.build_frame(fr.FrameSpec(n_elements=5)), 0, 0.0, 0.049, 0.02), "offset_m"),
-    (lambda: fr.FrameSpec(stations_m=(0.3,)), "frame.stations_m"),
+    (lambda: Rotor(0.0), "rotor.rpm"), (lambda: Rotor(5000.0, spin=2), "rotor.spin"),
+    (lambda: RotorForcing(thrust_ripple=(-0.1,)), "forcing.thrust_ripple"),
+    (lambda: rsp.rotor_tones(fr.build_frame(FrameSpec(n_elements=2)), ROTORS[:3]), "one motor per arm"),
+    (lambda: rsp.footprint_strain_operator(fr.build_frame(FrameSpec(n_elements=5)), 0, 0.1, 0.3), "on the arm"),
+    (lambda: rsp.footprint_strain_operator(fr.build_frame(FrameSpec(n_elements=5)), 0, 0.0, 0.049, 0.02), "offset_m"),
+    (lambda: FrameSpec(stations_m=(0.3,)), "frame.stations_m"),
 ])
 def test_bad_inputs_name_the_field(build, match):
     with pytest.raises(ValueError, match=match):
@@ -124,8 +124,8 @@ def test_coupled_patch_reproduces_the_one_arm_model_under_its_assumption(load_oh
     from piezonav.harvest.coupled.solvers import solve_harmonic, tip_force_vector
 
     model = build_model(replace(preset("paper").spec_for("P3"), load_ohm=load_ohm))
-    patch = fr.FramePatch()                                   # P3: 50 × 15 × 0.5 mm at x/L = 0.15, upper
-    frame = fr.build_frame(fr.FrameSpec(patches=(patch,)))
+    patch = FramePatch()                                   # P3: 50 × 15 × 0.5 mm at x/L = 0.15, upper
+    frame = fr.build_frame(FrameSpec(patches=(patch,)))
     one_arm = solve_harmonic(model, [173.33], tip_force_vector(model, 1.0))
     na = rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), model.alpha, model.beta, [load_ohm], neutral_axis=True)
     assert abs(na.patch_voltages_v[0]) == pytest.approx(abs(one_arm.voltage_v[0]), rel=1e-3)
@@ -142,8 +142,8 @@ def test_coupled_patch_reproduces_the_one_arm_model_under_its_assumption(load_oh
 def test_wiring_identities_for_two_identical_independent_patches():
     """Clamped hub: two identical arms are independent sources; in parallel into R each sees 2R, in series
     each sees R/2."""
-    patches = (fr.FramePatch(arm=0, name="a"), fr.FramePatch(arm=2, name="b"))
-    frame = fr.build_frame(fr.FrameSpec(patches=patches))
+    patches = (FramePatch(arm=0, name="a"), FramePatch(arm=2, name="b"))
+    frame = fr.build_frame(FrameSpec(patches=patches))
     tone = _tip_tone(frame, [0, 2])
     ab = rsp.rayleigh_coefficients(0.02, 60.0, 380.0)
     r = 50e3
@@ -158,11 +158,11 @@ def test_wiring_identities_for_two_identical_independent_patches():
 
 
 def test_a_centred_patch_misses_in_plane_bending_an_offset_one_collects_it():
-    centred, offset = fr.FramePatch(name="c"), fr.FramePatch(name="o", width_m=0.006, offset_m=0.005)
+    centred, offset = FramePatch(name="c"), FramePatch(name="o", width_m=0.006, offset_m=0.005)
     powers = {}
     for patch in (centred, offset):
         frame = fr.build_frame(replace(frame_preset("paper-frame"), motor_mass_kg=0.069, patches=(patch,)))
-        tone = next(t for t in rsp.rotor_tones(frame, ROTORS, rsp.RotorForcing(dynamic_imbalance_kg_m2=0.0))
+        tone = next(t for t in rsp.rotor_tones(frame, ROTORS, RotorForcing(dynamic_imbalance_kg_m2=0.0))
                     if t.motor == 0 and t.source == "imbalance")
         res = rsp.solve_coupled(frame, (patch,), tone, *rsp.default_damping(frame), [100e3])
         assert res.energy_balance_error < 1e-7
@@ -171,11 +171,11 @@ def test_a_centred_patch_misses_in_plane_bending_an_offset_one_collects_it():
 
 
 @pytest.mark.parametrize("build, match", [
-    (lambda: fr.FrameSpec(patches=(fr.FramePatch(start_m=0.2),)), "past the arm tip"),
-    (lambda: fr.FrameSpec(patches=(fr.FramePatch(offset_m=0.002),)), "overhangs"),
-    (lambda: fr.FrameSpec(patches=(fr.FramePatch(arm=4),)), "arm"),
-    (lambda: fr.FrameSpec(patches=(fr.FramePatch(name="a"), fr.FramePatch(name="b", start_m=0.03))), "overlap"),
-    (lambda: fr.FramePatch(surface="both"), "surface"),
+    (lambda: FrameSpec(patches=(FramePatch(start_m=0.2),)), "past the arm tip"),
+    (lambda: FrameSpec(patches=(FramePatch(offset_m=0.002),)), "overhangs"),
+    (lambda: FrameSpec(patches=(FramePatch(arm=4),)), "arm"),
+    (lambda: FrameSpec(patches=(FramePatch(name="a"), FramePatch(name="b", start_m=0.03))), "overlap"),
+    (lambda: FramePatch(surface="both"), "surface"),
 ])
 def test_bad_patches_are_refused(build, match):
     with pytest.raises(ValueError, match=match):
@@ -183,8 +183,8 @@ def test_bad_patches_are_refused(build, match):
 
 
 def test_bad_circuits_are_refused():
-    patch = fr.FramePatch()
-    frame = fr.build_frame(fr.FrameSpec(patches=(patch,)))
+    patch = FramePatch()
+    frame = fr.build_frame(FrameSpec(patches=(patch,)))
     with pytest.raises(ValueError, match="circuit"):
         rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [1e5], circuit="bridge")
     with pytest.raises(ValueError, match="loads_ohm"):
@@ -204,7 +204,7 @@ def test_paper_frame_table_and_mission_are_the_one_arm_model_times_four_under_it
     spec = replace(frame_preset("paper-frame"), patches=four_root_patches())
     frame = fr.build_frame(spec)
     one_arm_model = build_model(preset("paper").spec_for("P3"))       # its Rayleigh fit (modes 1–2 of the arm)
-    table = rsp.power_table(frame, spec.patches, np.linspace(4000, 10000, 61), rsp.RotorForcing(convention="paper"),
+    table = rsp.power_table(frame, spec.patches, np.linspace(4000, 10000, 61), RotorForcing(convention="paper"),
                             neutral_axis=True, damping=(one_arm_model.alpha, one_arm_model.beta))
     per_motor = table.per_motor()
     exact = speed_response(one_arm_model, table.rpm).power_w  # paper preset, P3, 100 kΩ, every harmonic
@@ -229,10 +229,10 @@ def test_one_arm_physical_convention_is_the_frames_out_of_plane_forcing_on_a_cla
 
     study = preset("f450")
     model = build_model(replace(study.spec_for("P3"), n_elements=10))
-    spec = replace(frame_preset("paper-frame"), patches=(fr.FramePatch(name="P3"),))
+    spec = replace(frame_preset("paper-frame"), patches=(FramePatch(name="P3"),))
     frame = fr.build_frame(spec)
     rpm = np.array([5200.0, 7100.0, 9000.0])
-    table = rsp.power_table(frame, spec.patches, rpm, rsp.RotorForcing(convention="physical"), neutral_axis=True,
+    table = rsp.power_table(frame, spec.patches, rpm, RotorForcing(convention="physical"), neutral_axis=True,
                             damping=(model.alpha, model.beta))
     one_arm = speed_response(model, rpm)
     np.testing.assert_allclose(table.per_motor()[0, 0], one_arm.power_w, rtol=5e-3)
@@ -246,15 +246,15 @@ def test_one_arm_physical_convention_is_the_frames_out_of_plane_forcing_on_a_cla
 def test_a_free_hub_couples_the_arms_and_phases_then_matter():
     spec = replace(frame_preset("paper-frame"), hub="free", patches=four_root_patches())
     frame = fr.build_frame(spec)
-    table = rsp.power_table(frame, spec.patches, RPMS, rsp.RotorForcing(convention="paper"))
+    table = rsp.power_table(frame, spec.patches, RPMS, RotorForcing(convention="paper"))
     per_motor = table.per_motor()
     assert np.all(per_motor[0, 1:] > 0)                       # every motor now feeds patch 1
     cs = table.common_speed()
     assert np.all(cs["envelope"] >= cs["mean"] * (1 - 1e-12)) and np.any(cs["envelope"] > 1.5 * cs["mean"])
     # linearity: two motors together at given phases = combine_tones' "given" of their separate voltages
     alpha, beta = rsp.default_damping(frame)
-    rotors = [rsp.Rotor(6000.0, ph, s) for ph, s in zip((0.0, 1.0, 2.0, 3.0), rsp.F450_SPINS, strict=True)]
-    tones = [t for t in rsp.rotor_tones(frame, rotors, rsp.RotorForcing(convention="paper")) if t.motor in (0, 1)]
+    rotors = [Rotor(6000.0, ph, s) for ph, s in zip((0.0, 1.0, 2.0, 3.0), F450_SPINS, strict=True)]
+    tones = [t for t in rsp.rotor_tones(frame, rotors, RotorForcing(convention="paper")) if t.motor in (0, 1)]
     alone = [rsp.solve_coupled(frame, spec.patches, t, alpha, beta, [100e3] * 4).patch_voltages_v[0] for t in tones]
     both = rsp.solve_coupled(frame, spec.patches, rsp.Tone(tones[0].freq_hz, -1, "both", tones[0].load + tones[1].load),
                              alpha, beta, [100e3] * 4)
@@ -270,7 +270,7 @@ def test_power_table_gives_each_patch_its_harvest_with_four_motors_at_four_speed
     speeds = [5200.0, 5600.0, 4800.0, 6000.0]
     table = rsp.power_table(frame, spec.patches, np.arange(4800.0, 6001.0, 400.0))
     rng = np.random.default_rng(3)
-    rotors = [rsp.Rotor(r, rng.uniform(0, 2 * math.pi), rsp.F450_SPINS[a]) for a, r in enumerate(speeds)]
+    rotors = [Rotor(r, rng.uniform(0, 2 * math.pi), F450_SPINS[a]) for a, r in enumerate(speeds)]
     damping = rsp.default_damping(frame)
     direct = np.zeros(4)
     for tone in rsp.rotor_tones(frame, rotors):             # every tone has its own frequency: powers add
@@ -305,13 +305,13 @@ def test_power_table_json_round_trip_and_foreign_files():
 
 
 def test_mission_grid_holds_every_steady_phase_speed_and_the_mission_converges_on_it():
-    from piezonav.harvest.studies.mission import default_mission
+    from piezonav.harvest.inputs.mission_profile import default_mission
 
     for phase in default_mission():
         assert np.min(np.abs(MISSION_RPM - phase.rpm)) < 1e-9
     spec = replace(frame_preset("paper-frame"), hub="free", n_elements=6, patches=four_root_patches())
     frame = fr.build_frame(spec)
-    paper = rsp.RotorForcing(convention="paper")
+    paper = RotorForcing(convention="paper")
     coarse = frame_mission(rsp.power_table(frame, spec.patches, MISSION_RPM, paper))
     fine = frame_mission(rsp.power_table(frame, spec.patches, np.arange(4400.0, 9201.0, 25.0), paper))
     # only the landing ramp (5,200 → 4,600 RPM, 10 s) is interpolated

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from piezonav.harvest import build_lookup, build_model, get_harvested_power, preset, speed_response
+from piezonav.harvest.inputs.mission_profile import FlightPhase, default_mission
 from piezonav.harvest.inputs.presets import RpmGrid
-from piezonav.harvest.studies.mission import PACK_J, FlightPhase, default_mission, mission_budget
+from piezonav.harvest.studies.mission import PACK_J, mission_budget
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,7 @@ from piezonav.harvest.coupled.solvers import tip_load_vectors
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.frame_spec import frame_preset
-from piezonav.harvest.inputs.rotors import four_root_patches
+from piezonav.harvest.inputs.rotors import RotorForcing, four_root_patches
 
 INTERVAL = 0.01
 
@@ -169,7 +169,7 @@ def test_frame_time_domain_gives_the_per_motor_tables_sum_with_four_motors_at_fo
     damping = rsp.default_damping(frame)
     speeds = [5200.0, 5600.0, 4800.0, 6000.0]
     table = rsp.power_table(frame, spec.patches, np.array(sorted(speeds)), damping=damping)
-    red = reduce_frame(frame, spec.patches, rsp.RotorForcing(), damping)
+    red = reduce_frame(frame, spec.patches, RotorForcing(), damping)
     res = simulate(red, CircuitSpec(kind="ac"), np.tile(speeds, (351, 1)), INTERVAL, phases_rad=[0.3, 1.0, 2.0, 4.0])
     # 1.5 s holds whole periods of every beat between the motors (shaft frequencies 80 … 100 Hz, 6.67 Hz apart)
     assert res.mean_power_w(1.5) == pytest.approx(table.harvest_w(speeds).sum(), rel=1e-2)

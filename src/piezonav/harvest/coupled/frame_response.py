@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezonav.harvest.inputs.frame_spec import FramePatch
-from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing  # noqa: F401 (part of the response API)
+from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing
 from piezonav.harvest.structure.frame import DOFS_PER_NODE, RIGID_BODY_HZ, Frame, local_axes, natural_frequencies_hz
 from piezonav.util import require_positive, require_range
 

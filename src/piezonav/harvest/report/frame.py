@@ -14,8 +14,8 @@ import numpy as np
 from piezonav.data import paper_values
 from piezonav.harvest.coupled import frame_response as rsp
 from piezonav.harvest.coupled.lookup import build_lookup
-from piezonav.harvest.inputs.frame_spec import BEAM_THEORIES, frame_preset
-from piezonav.harvest.inputs.rotors import four_root_patches
+from piezonav.harvest.inputs.frame_spec import BEAM_THEORIES, FramePatch, frame_preset
+from piezonav.harvest.inputs.rotors import RotorForcing, four_root_patches
 from piezonav.harvest.structure import frame as fr
 from piezonav.harvest.studies.mission import MISSION_RPM, frame_mission, mission_budget
 from piezonav.util import md_table, new_figure, save_figure
@@ -35,15 +35,15 @@ def compute() -> dict:
     beam_theory = [{"family": e.family, "arm_pattern": e.arm_pattern, "euler_bernoulli_hz": e.freq_hz,
                     "timoshenko_hz": t.freq_hz} for e, t in zip(*theories.values(), strict=True)]
     contributions = {}
-    for label, patch in (("centred P3", fr.FramePatch(name="root1")),
-                         ("6 mm patch offset 5 mm", fr.FramePatch(name="root1", width_m=0.006, offset_m=0.005))):
+    for label, patch in (("centred P3", FramePatch(name="root1")),
+                         ("6 mm patch offset 5 mm", FramePatch(name="root1", width_m=0.006, offset_m=0.005))):
         spec = replace(f450, patches=(patch,))
         table = rsp.power_table(fr.build_frame(spec), spec.patches, [HOVER_RPM])
         contributions[label] = dict(zip(table.tones, table.power_w[0, :, :, 0].sum(axis=0).tolist(), strict=True))
     budget = []
     for preset, hub, forcing in BUDGET_CASES:
         spec = replace(frame_preset(preset), hub=hub, patches=four_root_patches())
-        table = rsp.power_table(fr.build_frame(spec), spec.patches, MISSION_RPM, rsp.RotorForcing(convention=forcing))
+        table = rsp.power_table(fr.build_frame(spec), spec.patches, MISSION_RPM, RotorForcing(convention=forcing))
         m = frame_mission(table)
         budget.append({"preset": preset, "hub": hub, "forcing": forcing, "mean_j": m["mean"]["energy_total_j"],
                        "envelope_j": m["envelope"]["energy_total_j"]})

@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg
 
-from piezonav.harvest.inputs.frame_spec import FramePatch, FrameSpec  # noqa: F401 (part of the frame API)
+from piezonav.harvest.inputs.frame_spec import FrameSpec
 from piezonav.harvest.inputs.spec import ArmSpec
 from piezonav.harvest.structure.fe import element_mass, element_stiffness, timoshenko_element
 from piezonav.util import require_int_range

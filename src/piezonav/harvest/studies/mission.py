@@ -12,7 +12,7 @@ import numpy as np
 
 from piezonav.harvest.coupled.frame_response import PowerTable
 from piezonav.harvest.coupled.lookup import HarvestLookup
-from piezonav.harvest.inputs.mission_profile import SENSOR_LOAD_W, FlightPhase, default_mission  # noqa: F401 (the budget's inputs)
+from piezonav.harvest.inputs.mission_profile import SENSOR_LOAD_W, FlightPhase, default_mission
 from piezonav.util import require_int_range, require_positive
 
 BLE_TRANSMISSION_J = 8e-6
