@@ -21,7 +21,8 @@ from scipy.integrate import solve_ivp
 
 from piezonav.harvest import build_model, preset, speed_response
 from piezonav.harvest.circuits.deployment import HISTORY_INTERVAL_S, mission_history
-from piezonav.harvest.circuits.timedomain import reduce_arm, reduce_frame, simulate
+from piezonav.harvest.circuits.reduced_model import reduce_arm, reduce_frame
+from piezonav.harvest.circuits.timedomain import simulate
 from piezonav.harvest.coupled import frame_response as rsp
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.frame_spec import frame_preset

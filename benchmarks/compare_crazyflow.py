@@ -41,8 +41,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -243,8 +245,9 @@ def main(argv=None) -> int:
                  ("mass_kg", "inertia_kg_m2", "arm_m", "kf_n_per_rad2", "km_nm_per_rad2", "spins")}
     scen = scenarios(constants)
     job = {"constants": constants, "scenarios": scen, "worlds": args.worlds, "agent_steps": args.agent_steps}
-    proc = subprocess.run([args.crazyflow_python, __file__, "--side", "crazyflow"], input=json.dumps(job),
-                          capture_output=True, text=True)
+    proc = subprocess.run([args.crazyflow_python, os.path.abspath(__file__), "--side", "crazyflow"],
+                          input=json.dumps(job), capture_output=True, text=True,
+                          cwd=tempfile.gettempdir())          # MuJoCo writes its log file into the cwd
     if proc.returncode:
         print(proc.stderr[-3000:], file=sys.stderr)
         return 1

@@ -12,7 +12,8 @@ import scipy.optimize
 
 from piezonav.harvest import build_model, preset, solve_harmonic, speed_response
 from piezonav.harvest.circuits.optima import ac_optimum, rectified_optimum, rectified_power_w
-from piezonav.harvest.circuits.timedomain import reduce_arm, simulate
+from piezonav.harvest.circuits.reduced_model import reduce_arm
+from piezonav.harvest.circuits.timedomain import simulate
 from piezonav.harvest.coupled.solvers import tip_load_vectors
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.excitation import harmonics
@@ -160,7 +161,7 @@ def test_clamp_overshoot_is_a_first_order_numerical_loss_and_the_delivered_power
 
 
 def test_frame_time_domain_gives_the_per_motor_tables_sum_with_four_motors_at_four_speeds():
-    from piezonav.harvest.circuits.timedomain import reduce_frame
+    from piezonav.harvest.circuits.reduced_model import reduce_frame
     from piezonav.harvest.coupled import frame_response as rsp
     from piezonav.harvest.structure import frame as fr
 

@@ -63,7 +63,7 @@ def test_mixer_balances_yaw_and_a_spin_pair_trade_yaws_without_roll_pitch_or_thr
     np.testing.assert_allclose(np.asarray(qd.motor_commands(jnp.asarray(wrench), P)) ** 2, w2, rtol=1e-5)
 
 
-def test_saturation_keeps_thrust_and_tilt_and_drops_yaw():
+def test_saturation_keeps_thrust_and_tilt_and_scales_yaw_into_range():
     w = np.asarray(qd.motor_commands(jnp.array([4 * P.kf_n_per_rad2 * P.omega_max_rad_s**2 * 2, 0.0, 0.0, 0.0]), P))
     np.testing.assert_allclose(w, float(P.omega_max_rad_s), rtol=1e-6)
     traj = fly([0.0, 0.0, 30.0], 30)                   # far beyond the thrust: full throttle, straight up
@@ -72,10 +72,16 @@ def test_saturation_keeps_thrust_and_tilt_and_drops_yaw():
     a_max = 4 * float(P.kf_n_per_rad2) * float(P.omega_max_rad_s) ** 2 / float(P.mass_kg) - qd.G
     a = (float(traj[-1][0].vel[2]) - float(traj[-2][0].vel[2])) / DT
     assert a == pytest.approx(a_max - float(P.drag_n_per_mps) * float(s.vel[2]) / float(P.mass_kg), rel=0.02)
-    hover = np.full(4, float(qd.hover_omega(P))) ** 2
-    yaw_only = np.asarray(qd.mixer(P)) @ (hover + 0.99 * hover * np.asarray(P.spins))   # cw rotors below idle
-    got = np.asarray(qd.mixer(P)) @ np.asarray(qd.motor_commands(jnp.asarray(yaw_only), P)) ** 2
-    assert got[0] == pytest.approx(yaw_only[0], rel=1e-5) and abs(got[3]) < 1e-6 * got[0]   # yaw given up, thrust kept
+    # a yaw torque that would take the clockwise rotors below idle: thrust kept, the yaw torque scaled to the
+    # share s that brings them exactly to idle, s = (ω_h² − ω_min²) / (0.99·ω_h²)
+    w_h2, lo2 = float(qd.hover_omega(P)) ** 2, float(P.omega_min_rad_s) ** 2
+    yaw_only = np.asarray(qd.mixer(P)) @ (w_h2 + 0.99 * w_h2 * np.asarray(P.spins))
+    cmd = np.asarray(qd.motor_commands(jnp.asarray(yaw_only, jnp.float32), P))
+    got = np.asarray(qd.mixer(P)) @ cmd**2
+    share = (w_h2 - lo2) / (0.99 * w_h2)
+    assert got[0] == pytest.approx(yaw_only[0], rel=1e-5)
+    assert got[3] == pytest.approx(share * yaw_only[3], rel=1e-4) and abs(got[1]) < 1e-6 * got[0]
+    np.testing.assert_allclose(cmd[np.asarray(P.spins) < 0], float(P.omega_min_rad_s), rtol=1e-5)
 
 
 def test_controller_tracks_a_lateral_acceleration_step_within_its_bandwidth():

@@ -260,14 +260,18 @@ def test_a_controller_that_believes_a_lighter_airframe_lets_the_heavier_one_sink
     assert abs(z_after(heavy)) < 1e-3 and z_after(P) < -0.2
 
 
-def test_the_attitude_loop_turns_the_nose_back_to_zero_yaw():
-    """Yaw is held at zero: from 0.01 rad the yaw error (the (2, 1) entry of the rotation error) turns the
-    vehicle back, level all the while. (A larger error asks for more yaw torque than the rotors' drag can give,
-    and the mixer then drops the yaw torque altogether.)"""
-    q0 = Rotation.from_euler("z", 0.01).as_quat()
+@pytest.mark.parametrize("yaw0, seconds", [(0.01, 1.0), (0.3, 1.0)])
+def test_the_attitude_loop_turns_the_nose_back_to_zero_yaw(yaw0, seconds):
+    """Yaw is held at zero: the yaw error (the (2, 1) entry of the rotation error) turns the vehicle back,
+    level all the while. From 0.3 rad the loop asks for more yaw torque than the rotors can give at hover; the
+    mixer scales it into their range (it used to drop it, and the nose stayed at 0.3 rad)."""
+    q0 = Rotation.from_euler("z", yaw0).as_quat()
     s = _state(quat=np.roll(q0, 1))
     step = jax.jit(lambda s: qd.agent_step(s, jnp.zeros(3), ZERO3, 0.05, P)[0])
-    for _ in range(20):
+    for _ in range(round(seconds / 0.05)):
         s = step(s)
     roll, pitch, yaw = Rotation.from_quat(np.roll(np.asarray(s.quat, float), -1)).as_euler("xyz")
-    assert abs(yaw) < 0.003 and abs(roll) < 1e-4 and abs(pitch) < 1e-4
+    assert abs(yaw) < 0.3 * yaw0 and abs(roll) < 1e-3 and abs(pitch) < 1e-3
+    # no altitude loop behind an acceleration set-point: the rotors' unequal lag during the turn leaves a
+    # small sink rate (thrust ∝ ω², and the pairs move by ±Δω², not ±Δω)
+    assert abs(float(s.vel[2])) < 0.15

@@ -131,123 +131,148 @@ def train_in_workers(result: TrainResult, env, params_b, template, n_workers: in
     together (:func:`runs_to_move`; work stealing: a core slowed by another process no longer holds up runs
     the other core could train).
     """
-    try:
-        cores = sorted(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover
-        cores = list(range(os.cpu_count() or 1))
-    host_params, host_state = jax.device_get(params_b), jax.device_get(result.state)
-    n_runs, sched = len(result.seeds), result.schedule
-    treedef = jax.tree.structure(template)
-    pp_def = jax.tree.structure(get_algorithm(result.algo).policy_params(template))
-    first = plan_jobs(n_runs, n_workers, result.windows_done,
-                       None if host_state is None else [np.asarray(x) for x in jax.tree.leaves(host_state)],
-                       chunks_left(sched, result.windows_done, result.snapshot_steps), max_chunks,
-                       sched.steps_per_iteration)
-    jobs: list[Job] = []                                                  # index = job id
-    messages: queue_mod.Queue = queue_mod.Queue()
-    procs: dict[int, subprocess.Popen] = {}
-    queued: dict[int, list[Job]] = {k: [] for k in range(n_workers)}     # jobs waiting for their slot
-    running: dict[int, int] = {}                                           # slot → job id
-    last_leaves: dict[int, tuple[int, list]] = {}      # job id → (windows_done, leaves), jobs that hand a run on
-    first_chunk: dict[int, tuple[float, int]] = {}     # job id → (time of its first chunk, windows done then)
-    remaining_s: dict[int, float] = {}                 # job id → estimated seconds left
-    run_chunk_s: dict[int, float] = {}                 # slot → seconds per chunk and run, its latest job
-
-    def start(job: Job) -> None:
-        job_id = len(jobs)
-        jobs.append(job)
-        sl = slice(job.runs.start, job.runs.stop)
-        spec = {"algo": result.algo, "configs": result.configs[sl], "seeds": result.seeds[sl], "env": env,
-                "env_params": jax.tree.map(lambda x: np.asarray(x)[sl], host_params),
-                "state": None if job.state is None else jax.tree.unflatten(treedef, job.state),
-                "windows_done": job.windows_done, "schedule": sched, "max_chunks": job.max_chunks,
-                "snapshot_steps": result.snapshot_steps, "want_state": want_state, "part": job_id}
-        procs[job_id] = start_worker(spec, cores[job.slot % len(cores)], job_id, messages)
-        running[job.slot] = job_id
-
-    def next_job(slot: int) -> None:
-        running.pop(slot, None)
-        if queued[slot]:
-            start(queued[slot].pop(0))
-
-    def steal_for_idle_slots() -> None:
-        """Each idle slot asks the busiest stealable job to stop and hand it some of its runs."""
-        for slot in range(n_workers):
-            if slot in running or queued[slot] or any(jobs[j].move_to == slot for j in running.values()):
-                continue
-            victim = pick_victim(jobs, running, slot, remaining_s, STEAL_MIN_S)
-            if victim is None:
-                continue
-            jobs[victim].move_to, jobs[victim].n_move = slot, runs_to_move(
-                len(jobs[victim].runs), run_chunk_s.get(jobs[victim].slot), run_chunk_s.get(slot))
-            try:
-                procs[victim].stdin.write(b"stop\n")
-                procs[victim].stdin.flush()
-            except OSError:          # it has finished already: its "done" comes with nothing left to move
-                pass
-
-    def track(job_id: int, windows_done: int) -> None:
-        """A job's estimated seconds left: its time per chunk since its first chunk (compile excluded)."""
-        now = time.perf_counter()
-        if job_id not in first_chunk:
-            first_chunk[job_id] = (now, windows_done)
-            return
-        t_first, w_first = first_chunk[job_id]
-        done = chunks_left(sched, w_first, result.snapshot_steps) - chunks_left(sched, windows_done, result.snapshot_steps)
-        left = chunks_left(sched, windows_done, result.snapshot_steps)
-        per_chunk = (now - t_first) / max(done, 1)
-        remaining_s[job_id] = per_chunk * left
-        run_chunk_s[jobs[job_id].slot] = per_chunk / len(jobs[job_id].runs)
-
-    for job in first:
-        start(job)
+    pool = _WorkerPool(result, env, params_b, template, n_workers, want_state)
+    host_state = jax.device_get(result.state)
+    sched = result.schedule
+    for job in plan_jobs(len(result.seeds), n_workers, result.windows_done,
+                         None if host_state is None else [np.asarray(x) for x in jax.tree.leaves(host_state)],
+                         chunks_left(sched, result.windows_done, result.snapshot_steps), max_chunks,
+                         sched.steps_per_iteration):
+        pool.start(job)
     t0, steps0 = time.perf_counter(), result.steps_done
-    pending: dict[int, dict] = {}          # windows_done → runs.start → (runs, leaves, logs, snapshot)
     try:
-        while running:
-            msg = messages.get()
+        while pool.running:
+            msg = pool.messages.get()
             if msg[0] == "error":
                 _, job_id, kind, text = msg
                 raise ValueError(text) if kind == "ValueError" else RuntimeError(f"training worker {job_id} failed:\n{text}")
             if msg[0] == "eof":
                 raise RuntimeError(f"training worker {msg[1]} exited without finishing "
-                                   f"(exit code {procs[msg[1]].wait()}); see its output above")
+                                   f"(exit code {pool.procs[msg[1]].wait()}); see its output above")
             if msg[0] == "done":
-                job = jobs[msg[1]]
-                remaining_s.pop(msg[1], None)
-                w, leaves = last_leaves.pop(msg[1], (sched.num_windows, None))
-                if job.move_to is not None and w < sched.num_windows:   # the others go on here, the last runs there
-                    n_stay = len(job.runs) - job.n_move
-                    queued[job.slot].insert(0, Job(job.runs[:n_stay], job.slot, w, [x[:n_stay] for x in leaves], None))
-                    queued[job.move_to].append(Job(job.runs[n_stay:], job.move_to, w, [x[n_stay:] for x in leaves], None))
-                    if job.move_to not in running:
-                        next_job(job.move_to)
-                next_job(job.slot)
-                steal_for_idle_slots()
-                continue
-            _, job_id, windows_done, leaves, logs, snap = msg
-            track(job_id, windows_done)
-            if leaves is not None and jobs[job_id].move_to is not None:
-                last_leaves[job_id] = (windows_done, leaves)
-            runs = jobs[job_id].runs
-            pending.setdefault(windows_done, {})[runs.start] = (runs, leaves, logs, snap)
-            if sum(len(g[0]) for g in pending[windows_done].values()) < n_runs:
-                continue
-            got = [g for _, g in sorted(pending.pop(windows_done).items())]
-            logs = {k: np.concatenate([g[2][k] for g in got]) for k in got[0][2]}
-            if all(g[1] is not None for g in got):
-                merged = [np.concatenate(xs) for xs in zip(*[g[1] for g in got], strict=True)]
-                result.state = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in merged])
-            if got[0][3] is not None:
-                snap = [np.concatenate(xs) for xs in zip(*[g[3] for g in got], strict=True)]
-                result.snapshots[windows_done * sched.window_steps] = jax.tree.unflatten(pp_def, snap)
-            merge_logs(result, logs)
-            result.windows_done = windows_done
-            after_chunk(result, t0, steps0, logs)
-            steal_for_idle_slots()
+                pool.finish(msg[1])
+            else:
+                logs = pool.merge_chunk(*msg[1:])
+                if logs is None:                     # the chunk still waits for other jobs' runs
+                    continue
+                after_chunk(result, t0, steps0, logs)
+            pool.steal_for_idle_slots()
     finally:
-        for p in procs.values():
-            if p.poll() is None and running:
+        pool.close()
+
+
+class _WorkerPool:
+    """The parent's side of :func:`train_in_workers`: which job trains in which slot, the jobs waiting for a
+    slot, the chunks being merged and the estimates that decide a hand-over."""
+
+    def __init__(self, result: TrainResult, env, params_b, template, n_workers: int, want_state: bool):
+        try:
+            self.cores = sorted(os.sched_getaffinity(0))
+        except AttributeError:  # pragma: no cover
+            self.cores = list(range(os.cpu_count() or 1))
+        self.result, self.env, self.want_state, self.n_workers = result, env, want_state, n_workers
+        self.host_params = jax.device_get(params_b)
+        self.sched = result.schedule
+        self.treedef = jax.tree.structure(template)
+        self.pp_def = jax.tree.structure(get_algorithm(result.algo).policy_params(template))
+        self.jobs: list[Job] = []                                          # index = job id
+        self.messages: queue_mod.Queue = queue_mod.Queue()
+        self.procs: dict[int, subprocess.Popen] = {}
+        self.queued: dict[int, list[Job]] = {k: [] for k in range(n_workers)}   # jobs waiting for their slot
+        self.running: dict[int, int] = {}                                  # slot → job id
+        self.last_leaves: dict[int, tuple[int, list]] = {}  # job id → (windows_done, leaves), jobs that hand runs on
+        self.first_chunk: dict[int, tuple[float, int]] = {}  # job id → (time of its first chunk, windows done then)
+        self.remaining_s: dict[int, float] = {}              # job id → estimated seconds left
+        self.run_chunk_s: dict[int, float] = {}              # slot → seconds per chunk and run, its latest job
+        self.pending: dict[int, dict] = {}                   # windows_done → runs.start → (runs, leaves, logs, snap)
+
+    def start(self, job: Job) -> None:
+        job_id = len(self.jobs)
+        self.jobs.append(job)
+        res, sl = self.result, slice(job.runs.start, job.runs.stop)
+        spec = {"algo": res.algo, "configs": res.configs[sl], "seeds": res.seeds[sl], "env": self.env,
+                "env_params": jax.tree.map(lambda x: np.asarray(x)[sl], self.host_params),
+                "state": None if job.state is None else jax.tree.unflatten(self.treedef, job.state),
+                "windows_done": job.windows_done, "schedule": self.sched, "max_chunks": job.max_chunks,
+                "snapshot_steps": res.snapshot_steps, "want_state": self.want_state, "part": job_id}
+        self.procs[job_id] = start_worker(spec, self.cores[job.slot % len(self.cores)], job_id, self.messages)
+        self.running[job.slot] = job_id
+
+    def next_job(self, slot: int) -> None:
+        self.running.pop(slot, None)
+        if self.queued[slot]:
+            self.start(self.queued[slot].pop(0))
+
+    def finish(self, job_id: int) -> None:
+        """A job is done: its planned or stolen hand-over starts (the others go on in its slot, the last
+        runs in the other), and its slot takes its next job."""
+        job = self.jobs[job_id]
+        self.remaining_s.pop(job_id, None)
+        w, leaves = self.last_leaves.pop(job_id, (self.sched.num_windows, None))
+        if job.move_to is not None and w < self.sched.num_windows:
+            n_stay = len(job.runs) - job.n_move
+            self.queued[job.slot].insert(0, Job(job.runs[:n_stay], job.slot, w, [x[:n_stay] for x in leaves], None))
+            self.queued[job.move_to].append(Job(job.runs[n_stay:], job.move_to, w, [x[n_stay:] for x in leaves], None))
+            if job.move_to not in self.running:
+                self.next_job(job.move_to)
+        self.next_job(job.slot)
+
+    def merge_chunk(self, job_id: int, windows_done: int, leaves, logs, snap) -> dict | None:
+        """Book one job's chunk; once the chunk covers every run, merge it into the result and return its
+        logs (else None)."""
+        self.track(job_id, windows_done)
+        if leaves is not None and self.jobs[job_id].move_to is not None:
+            self.last_leaves[job_id] = (windows_done, leaves)
+        runs = self.jobs[job_id].runs
+        self.pending.setdefault(windows_done, {})[runs.start] = (runs, leaves, logs, snap)
+        if sum(len(g[0]) for g in self.pending[windows_done].values()) < len(self.result.seeds):
+            return None
+        got = [g for _, g in sorted(self.pending.pop(windows_done).items())]
+        logs = {k: np.concatenate([g[2][k] for g in got]) for k in got[0][2]}
+        res = self.result
+        if all(g[1] is not None for g in got):
+            merged = [np.concatenate(xs) for xs in zip(*[g[1] for g in got], strict=True)]
+            res.state = jax.tree.unflatten(self.treedef, [jnp.asarray(x) for x in merged])
+        if got[0][3] is not None:
+            snap = [np.concatenate(xs) for xs in zip(*[g[3] for g in got], strict=True)]
+            res.snapshots[windows_done * self.sched.window_steps] = jax.tree.unflatten(self.pp_def, snap)
+        merge_logs(res, logs)
+        res.windows_done = windows_done
+        return logs
+
+    def track(self, job_id: int, windows_done: int) -> None:
+        """A job's estimated seconds left: its time per chunk since its first chunk (compile excluded)."""
+        now = time.perf_counter()
+        if job_id not in self.first_chunk:
+            self.first_chunk[job_id] = (now, windows_done)
+            return
+        t_first, w_first = self.first_chunk[job_id]
+        steps = self.result.snapshot_steps
+        left = chunks_left(self.sched, windows_done, steps)
+        per_chunk = (now - t_first) / max(chunks_left(self.sched, w_first, steps) - left, 1)
+        self.remaining_s[job_id] = per_chunk * left
+        self.run_chunk_s[self.jobs[job_id].slot] = per_chunk / len(self.jobs[job_id].runs)
+
+    def steal_for_idle_slots(self) -> None:
+        """Each idle slot asks the busiest stealable job to stop and hand it some of its runs."""
+        for slot in range(self.n_workers):
+            if slot in self.running or self.queued[slot] or any(self.jobs[j].move_to == slot for j in self.running.values()):
+                continue
+            victim = pick_victim(self.jobs, self.running, slot, self.remaining_s, STEAL_MIN_S)
+            if victim is None:
+                continue
+            job = self.jobs[victim]
+            job.move_to, job.n_move = slot, runs_to_move(len(job.runs), self.run_chunk_s.get(job.slot),
+                                                         self.run_chunk_s.get(slot))
+            try:
+                self.procs[victim].stdin.write(b"stop\n")
+                self.procs[victim].stdin.flush()
+            except OSError:          # it has finished already: its "done" comes with nothing left to move
+                pass
+
+    def close(self) -> None:
+        for p in self.procs.values():
+            if p.poll() is None and self.running:
                 p.kill()
             p.wait()
             try:

@@ -73,7 +73,7 @@ def cmd_mission_flight(args, study) -> int:
     """One-arm model on every motor of the history (arms independent, as on a clamped hub), each patch on
     its own circuit, all into one supercapacitor."""
     from piezonav.harvest.circuits.deployment import fly_through_circuit
-    from piezonav.harvest.circuits.timedomain import reduce_arm
+    from piezonav.harvest.circuits.reduced_model import reduce_arm
     from piezonav.harvest.coupled.model import build_model
 
     interval, rpm = _history(args)
@@ -91,7 +91,7 @@ def cmd_mission_flight(args, study) -> int:
 
 def cmd_frame_mission_flight(args, setup) -> int:
     from piezonav.harvest.circuits.deployment import fly_through_circuit, spread_motors
-    from piezonav.harvest.circuits.timedomain import reduce_frame
+    from piezonav.harvest.circuits.reduced_model import reduce_frame
     from piezonav.harvest.coupled.frame_response import default_damping
     from piezonav.harvest.structure.frame import build_frame
 

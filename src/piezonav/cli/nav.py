@@ -101,35 +101,20 @@ def cmd_astar(args: argparse.Namespace) -> int:
         )
         return 0
     print(f"A*+PID baseline, {args.episodes} episodes per seed (env seeds s + 9999)")
-    rows = [
-        [
-            r["seed"],
-            f"{100 * r['success']:.1f}",
-            f"{100 * r['crash']:.1f}",
-            f"{100 * r['out_of_bounds']:.1f}",
-            f"{100 * (r['truncated'] + r['depleted']):.1f}",
-            f"{r['battery_used_pct']:.2f}",
-            f"{r['episode_return']:.1f}",
-            f"{r['steps']:.1f}",
-        ]
-        for r in per_seed
-    ]
+    print(_astar_table(per_seed, mean, std))
+    return 0
+
+
+def _astar_table(per_seed: list[dict], mean: dict, std: dict) -> str:
+    """The A*+PID result as a text table: one row per seed, then mean ± std."""
+    rows = [[r["seed"], f"{100 * r['success']:.1f}", f"{100 * r['crash']:.1f}", f"{100 * r['out_of_bounds']:.1f}",
+             f"{100 * (r['truncated'] + r['depleted']):.1f}", f"{r['battery_used_pct']:.2f}",
+             f"{r['episode_return']:.1f}", f"{r['steps']:.1f}"] for r in per_seed]
 
     def ms(k: str, fmt: str, scale: float = 1.0) -> str:
         return f"{scale * mean[k]:{fmt}} ± {scale * std[k]:{fmt}}"
 
-    rows.append(
-        [
-            "mean ± std",
-            ms("success", ".1f", 100),
-            ms("crash", ".1f", 100),
-            ms("out_of_bounds", ".1f", 100),
-            "",
-            ms("battery_used_pct", ".2f"),
-            ms("episode_return", ".1f"),
-            ms("steps", ".1f"),
-        ]
-    )
+    rows.append(["mean ± std", ms("success", ".1f", 100), ms("crash", ".1f", 100), ms("out_of_bounds", ".1f", 100), "",
+                 ms("battery_used_pct", ".2f"), ms("episode_return", ".1f"), ms("steps", ".1f")])
     headers = ["seed", "success (%)", "crash (%)", "oob (%)", "timeout+empty (%)", "battery (%)", "reward", "steps"]
-    print(format_table(headers, rows))
-    return 0
+    return format_table(headers, rows)

@@ -77,9 +77,18 @@ def _place_labels(ax, points: list[tuple[float, float]], labels: list[str], font
 
 
 def draw_figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dict[str, str]:
+    """Draw Figures 1–5 into ``fig_dir``; returns their paths relative to the report, by key fig1 … fig5."""
     fig_dir.mkdir(parents=True, exist_ok=True)
-    out = {}
     main = [f"main/{a}" for a in ("sac", "ppo", "dqn")] + ["main/sac_harvest"]
+    out = {}
+    for k, (draw, name) in enumerate(_FIGURES, start=1):
+        save_figure(draw(results, sums, budget_sums, main), fig_dir / name)
+        out[f"fig{k}"] = f"figures/{name}"
+    return out
+
+
+def _figure_training(results: dict, sums: dict, budget_sums: dict, main: list[str]):
+    """Figure 1: training curves of the main cells and their final success."""
 
     fig, axes = new_figure(2, 2, figsize=(10, 7))
     for c in main:
@@ -96,8 +105,11 @@ def draw_figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) ->
     for ax in axes.flat[:3]:
         ax.legend(fontsize=7)
     fig.tight_layout()
-    save_figure(fig, fig_dir / "fig1_training.png")
-    out["fig1"] = "figures/fig1_training.png"
+    return fig
+
+
+def _figure_ablation(results: dict, sums: dict, budget_sums: dict, main: list[str]):
+    """Figure 2: the reward ablation's curves and final success."""
 
     fig, axes = new_figure(1, 3, figsize=(12, 3.6))
     for c in experiment_cells(results, "ablation"):
@@ -110,8 +122,11 @@ def draw_figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) ->
     axes[2].set(title="(c) final success (%), 95 % CI")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    save_figure(fig, fig_dir / "fig2_ablation.png")
-    out["fig2"] = "figures/fig2_ablation.png"
+    return fig
+
+
+def _figure_trajectories_robustness(results: dict, sums: dict, budget_sums: dict, main: list[str]):
+    """Figure 3: trajectories, robustness, and success against battery."""
 
     fig, axes = new_figure(1, 3, figsize=(13, 4))
     _trajectories(axes[0], results)
@@ -131,8 +146,11 @@ def draw_figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) ->
     fig.tight_layout()
     _place_labels(axes[2], [(b[0], s[0]) for b, s in zip(bat, sr, strict=True)],
                   [c.split("/")[-1] + (f" ({ONE_SEED})" if len(seed_values(sums[c])) == 1 else "") for c in comp])
-    save_figure(fig, fig_dir / "fig3_trajectories_robustness.png")
-    out["fig3"] = "figures/fig3_trajectories_robustness.png"
+    return fig
+
+
+def _figure_hyperparameters(results: dict, sums: dict, budget_sums: dict, main: list[str]):
+    """Figure 4: success against learning rate, batch and buffer size, at the trained and the paper's budget."""
 
     hyp = experiment_cells(results, "hyperparameters")
     budget = results["manifest"]["paper_budget_steps"]
@@ -159,8 +177,12 @@ def draw_figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) ->
     fig.suptitle(f"Hyperparameter sensitivity: trained budget (solid) and the paper's "
                  f"{budget // 1000}k (dashed), {_seeds_note(sums, hyp)}", fontsize=9)
     fig.tight_layout()
-    save_figure(fig, fig_dir / "fig4_hyperparameters.png")
-    out["fig4"] = "figures/fig4_hyperparameters.png"
+    return fig
+
+
+def _figure_efficiency_density(results: dict, sums: dict, budget_sums: dict, main: list[str]):
+    """Figure 5: steps to 50 % success, and success against obstacle density."""
+    budget = results["manifest"]["paper_budget_steps"]
 
     fig, axes = new_figure(1, 2, figsize=(10, 3.6))
     eff = [sample_efficiency(results, c) for c in main]
@@ -181,9 +203,14 @@ def draw_figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) ->
                 xlabel="obstacles", ylabel="success (%)", ylim=(-5, 105))
     axes[1].legend(fontsize=7)
     fig.tight_layout()
-    save_figure(fig, fig_dir / "fig5_efficiency_density.png")
-    out["fig5"] = "figures/fig5_efficiency_density.png"
-    return out
+    return fig
+
+
+#: Figures 1–5 of the report: the function that draws each, and its file name.
+_FIGURES = ((_figure_training, "fig1_training.png"), (_figure_ablation, "fig2_ablation.png"),
+            (_figure_trajectories_robustness, "fig3_trajectories_robustness.png"),
+            (_figure_hyperparameters, "fig4_hyperparameters.png"),
+            (_figure_efficiency_density, "fig5_efficiency_density.png"))
 
 
 def _trajectories(ax, results: dict) -> None:

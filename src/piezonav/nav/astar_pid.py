@@ -28,6 +28,7 @@ A*+PID and the agents face the same worlds, sensor noise and wind (``env.step`` 
 
 from __future__ import annotations
 
+import functools
 import heapq
 import itertools
 import math
@@ -334,26 +335,20 @@ def evaluate_seed(
     return out
 
 
-_ROLLOUT_CACHE: dict[tuple, Any] = {}
-
-
+@functools.cache
 def _batched_reset(env: DroneNavEnv):
-    key = (env, "reset")
-    if key not in _ROLLOUT_CACHE:
-        _ROLLOUT_CACHE[key] = jax.jit(jax.vmap(env.reset_env, in_axes=(0, None)))
-    return _ROLLOUT_CACHE[key]
+    """The env's reset, vmapped over keys and compiled once per env (the env is hashable and immutable)."""
+    return jax.jit(jax.vmap(env.reset_env, in_axes=(0, None)))
 
 
+@functools.cache
 def _batched_rollout(env: DroneNavEnv, config: AStarPIDConfig, num_steps: int):
-    # a per-process cache of compiled programs keyed by static configuration (not results)
-    key = (env, config, num_steps)
-    if key not in _ROLLOUT_CACHE:
+    """The rollout vmapped over episodes, compiled once per env, controller config and episode length."""
 
-        def run(params, keys, wps, nwp):
-            return jax.vmap(lambda k, w, n: rollout_episode(env, params, k, w, n, num_steps, config))(keys, wps, nwp)
+    def run(params, keys, wps, nwp):
+        return jax.vmap(lambda k, w, n: rollout_episode(env, params, k, w, n, num_steps, config))(keys, wps, nwp)
 
-        _ROLLOUT_CACHE[key] = jax.jit(run)
-    return _ROLLOUT_CACHE[key]
+    return jax.jit(run)
 
 
 def summarize(per_episode: dict[str, np.ndarray], seed: int = 0) -> dict[str, float]:

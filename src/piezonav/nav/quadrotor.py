@@ -20,7 +20,7 @@ acceleration set-point, and the electrical power its motors draw.
 F* = m(a* + g·ẑ) + c_d·v → collective thrust T = F*·b₃ and desired b₃* = F*/|F*| (tilt limited, yaw held
 at 0) → attitude P loop on the rotation error e_R = ½·vee(R*ᵀR − RᵀR*) → body-rate set-point → rate P loop
 → torque (plus ω × Jω) → the X-mixer's inverse. Saturation keeps thrust and roll/pitch: the yaw torque is
-dropped first, then every motor clipped to its range.
+scaled into what the rotors have left, then every motor clipped to its range.
 
 **Power**: shaft power Σ k_m·ω_i³ (aerodynamic torque × speed) over the drive efficiency, plus avionics.
 
@@ -176,14 +176,18 @@ def mixer(p: QuadParams) -> jax.Array:
 
 
 def motor_commands(wrench: jax.Array, p: QuadParams) -> jax.Array:
-    """Rotor speed commands [rad/s] for a desired (T, τ_x, τ_y, τ_z): the mixer's inverse; if a rotor would
-    leave its range the yaw torque is dropped, then every rotor is clipped (thrust and roll/pitch first)."""
+    """Rotor speed commands [rad/s] for a desired (T, τ_x, τ_y, τ_z): the mixer's inverse, thrust and
+    roll/pitch first. The yaw torque is scaled down to the largest share s ∈ [0, 1] that keeps every rotor in
+    range (as PX4's mixer does: yaw has the least authority and matters least for the path), then every rotor
+    is clipped (only needed when thrust and roll/pitch alone leave the range)."""
     inv = jnp.linalg.inv(mixer(p))
     lo, hi = p.omega_min_rad_s**2, p.omega_max_rad_s**2
-    w2 = inv @ wrench
-    w2_no_yaw = inv @ wrench.at[3].set(0.0)
-    w2 = jnp.where(jnp.any((w2 < lo) | (w2 > hi)), w2_no_yaw, w2)
-    return jnp.sqrt(jnp.clip(w2, lo, hi))
+    base = inv @ wrench.at[3].set(0.0)
+    yaw = inv[:, 3] * wrench[3]
+    room = jnp.where(yaw > 0, hi - base, lo - base)                  # how far each rotor may move that way
+    share = jnp.where(jnp.abs(yaw) > 0, room / jnp.where(yaw == 0, 1.0, yaw), jnp.inf)
+    s = jnp.clip(jnp.min(share), 0.0, 1.0)
+    return jnp.sqrt(jnp.clip(base + s * yaw, lo, hi))
 
 
 def _vee(m: jax.Array) -> jax.Array:

@@ -16,7 +16,8 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from piezonav.harvest.circuits.optima import ac_optimum, rectified_optimum
-from piezonav.harvest.circuits.timedomain import ReducedModel, reduce_arm, simulate
+from piezonav.harvest.circuits.reduced_model import ReducedModel, reduce_arm
+from piezonav.harvest.circuits.timedomain import simulate
 from piezonav.harvest.coupled.model import build_model
 from piezonav.harvest.coupled.optimal_load import optimal_load_ohm
 from piezonav.harvest.coupled.response import speed_response

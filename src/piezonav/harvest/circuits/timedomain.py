@@ -1,19 +1,7 @@
 """Time-domain simulation of the harvester and its conditioning circuit along an RPM history.
 
-**Reduced model.** The structure is its lowest elastic modes (mass-normalised, short-circuit), each with
-the modal damping ratio the Rayleigh fit implies, coupled to every patch's voltage:
-
-    q̈_r + 2ζ_r ω_r q̇_r + ω_r² q_r − Σ_p Θ_rp V_p = u_r(t),     C_p V̇_p + Σ_r Θ_rp q̇_r = −i_p(t),
-
-the modal form of the frequency-domain model in :mod:`piezonav.harvest.coupled.solvers` (same signs; i_p the current
-the circuit draws). The modes left out respond quasi-statically (their frequencies are far above the
-forcing): q_r = (u_r + Θ_r·V)/ω_r², which adds Σ Θ_r²/ω_r² to each patch's capacitance and a current
-g_p = Σ Θ_rp·u̇_r/ω_r² to its equation (the static correction, or mode-acceleration method); without it a
-tip-loaded arm's root patch misses ≈ 1 % of its power even with half the modes kept.
-
-Every rotor load grows with RPM², so source k of motor j is a complex modal vector b_k per RPM² at a
-multiple h_k of the shaft rotation: u(t) = Σ_k Re(b_k·e^{i h_k φ_j(t)})·RPM_j(t)², with the shaft angle
-φ_j = ∫ 2π·RPM_j/60 dt. Changing speed changes frequency and amplitude together, as in flight.
+The structure enters as a :class:`~piezonav.harvest.circuits.reduced_model.ReducedModel` (its lowest elastic
+modes coupled to the patch voltages, the rest as a static correction).
 
 **Stepping.** The linear part (modes + patch capacitances, and the resistor of the ``ac`` circuit) is
 advanced exactly over each step dt by its matrix exponential, the forcing held at its mid-step value and
@@ -41,22 +29,17 @@ segments, an inner loop the fine steps of each.
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import scipy.linalg
 
-from piezonav.harvest.coupled.frame_response import patch_coupling, rotor_tones
-from piezonav.harvest.coupled.model import HarvesterModel
-from piezonav.harvest.coupled.solvers import tip_load_vectors
+from piezonav.harvest.circuits.reduced_model import ReducedModel
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
-from piezonav.harvest.inputs.excitation import harmonics
-from piezonav.harvest.inputs.frame_spec import FramePatch
-from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing
-from piezonav.harvest.structure.frame import RIGID_BODY_HZ, Frame
 from piezonav.util import require_int_range, require_positive
 
 #: Default resolution: samples per period of the highest excitation tone (the issue's minimum is 20).
@@ -73,121 +56,6 @@ KEEP_ABOVE_TONE = 6.0
 #: flying f450-frame at 7,800–9,000 RPM (tones to 600 Hz): 12 modes −12 %, 24 modes +0.5 %, 36 modes
 #: +0.3 % against the frequency domain; a 10-minute mission with 24 modes runs in ≈ 20 s.
 MAX_MODES = 24
-
-
-@dataclass(frozen=True)
-class ReducedModel:
-    """Modal model for time stepping (see the module docstring).
-
-    ``omega_rad_s``, ``zeta`` (n_modes,); ``theta`` (n_modes, n_patches) [N/V per unit modal coordinate];
-    ``cp_f`` (n_patches,) the patches' own capacitance, ``residual_cap_f`` (n_patches,) what the left-out
-    modes add; ``sources``: ``source_force`` (n_modes, n_sources) complex [N per RPM²], ``residual_charge``
-    (n_patches, n_sources) complex [C per RPM²] (Σ over left-out modes of Θ_rp·b_kr/ω_r²),
-    ``source_motor`` and ``source_multiple`` (n_sources,) — the motor and the multiple of its shaft
-    frequency; ``n_motors``; ``observe`` (n_modes,): the modal vector of the displacement to record [m].
-    """
-
-    omega_rad_s: np.ndarray
-    zeta: np.ndarray
-    theta: np.ndarray
-    cp_f: np.ndarray
-    residual_cap_f: np.ndarray
-    source_force: np.ndarray
-    residual_charge: np.ndarray
-    source_motor: np.ndarray
-    source_multiple: np.ndarray
-    n_motors: int
-    observe: np.ndarray
-
-    def truncated(self, keep: np.ndarray) -> ReducedModel:
-        """Keep the modes where ``keep`` (bool, (n_modes,)) is true; the others respond quasi-statically
-        (the static correction)."""
-        keep = np.asarray(keep, bool)
-        if keep.shape != self.omega_rad_s.shape or not keep.any():
-            raise ValueError(f"keep must select at least one of the {self.n_modes} modes")
-        rest = ~keep
-        w2 = self.omega_rad_s[rest, None] ** 2
-        return replace(self, omega_rad_s=self.omega_rad_s[keep], zeta=self.zeta[keep], theta=self.theta[keep],
-                       source_force=self.source_force[keep], observe=self.observe[keep],
-                       residual_cap_f=self.residual_cap_f + np.sum(self.theta[rest] ** 2 / w2, axis=0),
-                       residual_charge=self.residual_charge + (self.theta[rest] / w2).T @ self.source_force[rest])
-
-    def replicated(self, n: int) -> ReducedModel:
-        """``n`` independent copies (block-diagonal), copy i driven by motor i: one-arm models on a
-        clamped hub, e.g. four arms, each patch on its own circuit, all into one supercapacitor."""
-        require_int_range("n", n, 1, 64)
-        if self.n_motors != 1:
-            raise ValueError("replicated needs a one-motor model")
-        blocks = lambda a: scipy.linalg.block_diag(*([a] * n))  # noqa: E731
-        k = self.source_force.shape[1]
-        return replace(self, omega_rad_s=np.tile(self.omega_rad_s, n), zeta=np.tile(self.zeta, n),
-                       theta=blocks(self.theta), cp_f=np.tile(self.cp_f, n), residual_cap_f=np.tile(self.residual_cap_f, n),
-                       source_force=blocks(self.source_force), residual_charge=blocks(self.residual_charge),
-                       source_motor=np.repeat(np.arange(n), k), source_multiple=np.tile(self.source_multiple, n),
-                       n_motors=n, observe=np.r_[self.observe, np.zeros((n - 1) * self.n_modes)])
-
-    @property
-    def n_modes(self) -> int:
-        return len(self.omega_rad_s)
-
-    @property
-    def n_patches(self) -> int:
-        return len(self.cp_f)
-
-    def highest_tone_hz(self, rpm: float) -> float:
-        """Frequency of the highest source at ``rpm`` [Hz]."""
-        return float(np.max(self.source_multiple)) * rpm / 60.0
-
-
-def modal_model(omega_rad_s: np.ndarray, zeta: np.ndarray, modes: np.ndarray, theta: np.ndarray, cp_f,
-                loads: np.ndarray, source_motor, source_multiple, n_motors: int, observe: np.ndarray) -> ReducedModel:
-    """Every mode of a complete elastic set kept (no static correction yet; see :meth:`ReducedModel.truncated`).
-
-    ``modes`` mass-normalised (n_dof, N) with ``omega_rad_s`` and ``zeta`` (N,); ``theta`` (n_dof, n_patches)
-    [N/V]; ``loads`` (n_dof, n_sources) complex [N per RPM²]; ``observe`` (n_dof,): the DOF combination to
-    record."""
-    p = np.shape(theta)[1]
-    return ReducedModel(np.asarray(omega_rad_s, float), np.asarray(zeta, float), modes.T @ theta, np.asarray(cp_f, float),
-                        np.zeros(p), (modes.T @ loads).astype(complex), np.zeros((p, loads.shape[1]), complex),
-                        np.asarray(source_motor, int), np.asarray(source_multiple, float), n_motors, modes.T @ observe)
-
-
-def reduce_arm(model: HarvesterModel) -> ReducedModel:
-    """The one-arm model's modes, its patch, and its excitation (tip forces and moments)."""
-    if not model.has_patch:
-        raise ValueError("the time-domain model needs a patch (spec.patch is None)")
-    exc = model.spec.excitation
-    freqs, forces, moments = harmonics(exc, [1.0])
-    f2, forces2, moments2 = harmonics(exc, [2.0])
-    if not (np.allclose(forces2, 4 * forces) and np.allclose(moments2, 4 * moments) and np.allclose(f2, 2 * freqs)):
-        raise ValueError("the time-domain model needs loads ∝ RPM² at fixed multiples of the shaft frequency")
-    omega = model.omegas_rad_s
-    observe = np.zeros(model.mesh.n_free_dofs)
-    observe[model.tip_dof] = 1.0
-    return modal_model(omega, model.alpha / (2 * omega) + model.beta * omega / 2, model.modes, model.theta[:, None],
-                       [model.capacitance_f], tip_load_vectors(model, forces[0], moments[0]).T,
-                       np.zeros(len(freqs[0]), int), freqs[0] * 60.0, 1, observe)
-
-
-def reduce_frame(frame: Frame, patches: tuple[FramePatch, ...], forcing: RotorForcing,
-                 damping: tuple[float, float]) -> ReducedModel:
-    """The frame's elastic modes (rigid-body ones carry no strain and are dropped), each patch on its own
-    circuit, and every motor's tones (one motor per arm, F450 spins); records arm 1's tip deflection."""
-    if not patches:
-        raise ValueError("the time-domain model needs at least one patch")
-    w2, vecs = scipy.linalg.eigh(frame.stiffness, frame.mass)
-    elastic = np.sqrt(np.clip(w2, 0.0, None)) / (2 * math.pi) >= (RIGID_BODY_HZ if frame.free_hub else 0.0)
-    omega, vecs = np.sqrt(w2[elastic]), vecs[:, elastic]
-    alpha, beta = damping
-    pairs = [patch_coupling(frame, p) for p in patches]
-    theta = np.stack([frame.transform.T @ th for th, _ in pairs], axis=1)
-    rotors = [Rotor(1.0, 0.0, F450_SPINS[a % 4]) for a in range(frame.n_arms)]
-    tones = rotor_tones(frame, rotors, forcing)
-    loads = np.stack([frame.transform.T @ t.load.reshape(-1) for t in tones], axis=1)
-    observe = np.zeros(frame.transform.shape[0])
-    observe[6 * frame.arm_nodes[0][-1] + 2] = 1.0
-    return modal_model(omega, alpha / (2 * omega) + beta * omega / 2, vecs, theta, [c for _, c in pairs], loads,
-                       [t.motor for t in tones], [t.freq_hz * 60.0 for t in tones], frame.n_arms, frame.transform.T @ observe)
 
 
 @dataclass(frozen=True)
@@ -261,6 +129,80 @@ _ENERGY_KEYS = ("input", "damping", "extracted", "load", "delivered", "diode", "
 SHUNT_V = 20.0
 
 
+def _resistor(e, v0, v, cp, dt):
+    """The resistive load: its Joule heat over the step (trapezoid rule) is taken from the patches, delivered
+    and dissipated."""
+    heat = 0.5 * dt * jnp.sum(v0**2 + v**2) / cp["load_ohm"]
+    e = e.at[2].add(heat)
+    e = e.at[3].add(heat)
+    return e.at[4].add(heat)
+
+
+def _bridge_to_rail(e, v, cp, cpf):
+    """The full-wave bridge onto the DC rail V_dc: a patch voltage above V_dc + V_D is clamped there, the
+    charge above it delivered to the rail (and its diode loss booked). Returns (energies, voltages)."""
+    vt = cp["v_dc"] + cp["drop"]
+    over = jnp.maximum(jnp.abs(v) - vt, 0.0)
+    q = cpf * over
+    v_new = v - jnp.sign(v) * over
+    e = e.at[2].add(jnp.sum(0.5 * cpf * (v**2 - v_new**2)))
+    e = e.at[4].add(jnp.sum(q) * cp["v_dc"])
+    e = e.at[5].add(jnp.sum(q) * cp["drop"])
+    e = e.at[6].add(jnp.sum(0.5 * cpf * (v**2 - v_new**2)) - jnp.sum(q) * vt)
+    return e, v_new
+
+
+def _sshi_switch(e, v, peak, strain, rate, cp, cpf):
+    """SSHI: invert each patch voltage (v → −γ·v) at the extremum of its strain (its open-circuit charge),
+    where the rate flips sign, once the strain has moved 1 % of the last swing away from the previous
+    switching point (no chatter on higher-mode ripple). Returns (energies, voltages, switch state)."""
+    dprev, last, swing, armed = peak
+    armed = armed | (jnp.abs(strain - last) > 0.01 * swing)
+    passed = armed & (rate * dprev < 0.0)
+    v_inv = jnp.where(passed, -cp["gamma"] * v, v)
+    swing = jnp.where(passed, jnp.abs(strain - last), swing)
+    last = jnp.where(passed, strain, last)
+    lost = jnp.sum(0.5 * cpf * (v**2 - v_inv**2))
+    e = e.at[2].add(lost)
+    e = e.at[7].add(lost)
+    return e, v_inv, (rate, last, swing, armed & ~passed)
+
+
+def _ltc3588(e, v, vc, on, vo, cp, cpf, dt):
+    """The LTC3588 chain over one step: bridge into C_in, the buck's UVLO hysteresis (on above V_rise, off
+    below V_fall), the energy it moves to the output capacitor at efficiency η, quiescent current, the
+    input shunt and the output's leakage. Returns (energies, patch voltages, V_in, on, V_out)."""
+    c_in = cp["c_in"]
+    over = jnp.maximum(jnp.abs(v) - cp["drop"] - vc, 0.0)
+    q = over / (1.0 / cpf + 1.0 / c_in)
+    v_new = v - jnp.sign(v) * q / cpf
+    vc_new = vc + q / c_in
+    out_of_patch = 0.5 * cpf * (v**2 - v_new**2)
+    e = e.at[2].add(jnp.sum(out_of_patch))
+    e = e.at[5].add(jnp.sum(q) * cp["drop"])
+    e = e.at[6].add(jnp.sum(out_of_patch - q * cp["drop"] - 0.5 * c_in * (vc_new**2 - vc**2)))
+    v, vc = v_new, vc_new
+    on = jnp.where(vc > cp["v_rise"], True, jnp.where(vc < cp["v_fall"], False, on))
+    avail = jnp.where(on, 0.5 * c_in * jnp.maximum(vc**2 - cp["v_fall"] ** 2, 0.0), 0.0)
+    need = 0.5 * cp["c_out"] * jnp.maximum(cp["v_out"] ** 2 - vo**2, 0.0) / cp["eta"]
+    share = jnp.where(jnp.sum(avail) > need, need / jnp.maximum(jnp.sum(avail), 1e-300), 1.0)
+    taken = avail * share
+    vc = jnp.sqrt(jnp.maximum(vc**2 - 2.0 * taken / c_in, 0.0))
+    on = jnp.where((taken > 0) & (share >= 1.0), False, on)          # drained to V_fall: lock out
+    vo = jnp.sqrt(vo**2 + 2.0 * cp["eta"] * jnp.sum(taken) / cp["c_out"])
+    e = e.at[4].add(cp["eta"] * jnp.sum(taken))
+    e = e.at[8].add((1.0 - cp["eta"]) * jnp.sum(taken))
+    iq = jnp.where(on, cp["iq_active"], cp["iq_uvlo"])
+    vc_q = jnp.maximum(vc - iq * dt / c_in, 0.0)
+    e = e.at[9].add(jnp.sum(0.5 * c_in * (vc**2 - vc_q**2)))
+    vc_s = jnp.minimum(vc_q, SHUNT_V)
+    e = e.at[11].add(jnp.sum(0.5 * c_in * (vc_q**2 - vc_s**2)))
+    vo_l = vo * jnp.exp(-dt / (cp["r_leak"] * cp["c_out"]))
+    e = e.at[10].add(0.5 * cp["c_out"] * (vo**2 - vo_l**2))
+    return e, v, vc_s, on, vo_l
+
+
+@functools.cache
 def _make_runner(kind: str, m: int, p: int, substeps: int):
     """A jitted run(model arrays, circuit params, rpm history) for one circuit kind and shape."""
 
@@ -289,67 +231,13 @@ def _make_runner(kind: str, m: int, p: int, substeps: int):
             e = e.at[1].add(dt * jnp.sum(zeta * omega * (qd0**2 + qd1**2)))
             v = x[2 * m:]
             if kind == "ac":
-                heat = 0.5 * dt * jnp.sum(v0**2 + v**2) / cp["load_ohm"]
-                e = e.at[2].add(heat)
-                e = e.at[3].add(heat)
-                e = e.at[4].add(heat)
+                e = _resistor(e, v0, v, cp, dt)
             elif kind in ("dc", "sshi"):
-                vt = cp["v_dc"] + cp["drop"]
-                over = jnp.maximum(jnp.abs(v) - vt, 0.0)
-                q = cpf * over
-                v_new = v - jnp.sign(v) * over
-                e = e.at[2].add(jnp.sum(0.5 * cpf * (v**2 - v_new**2)))
-                e = e.at[4].add(jnp.sum(q) * cp["v_dc"])
-                e = e.at[5].add(jnp.sum(q) * cp["drop"])
-                e = e.at[6].add(jnp.sum(0.5 * cpf * (v**2 - v_new**2)) - jnp.sum(q) * vt)
-                v = v_new
+                e, v = _bridge_to_rail(e, v, cp, cpf)
                 if kind == "sshi":
-                    # switch at the extremum of the patch strain (its open-circuit charge Θᵀq + static part),
-                    # where its rate (the open-circuit current) flips sign, once the strain has moved 1 % of
-                    # the last swing away from the previous switching point (no chatter on higher-mode ripple)
-                    strain = theta.T @ x[:m] + static
-                    dprev, last, swing, armed = peak
-                    d = theta.T @ qd1 + g
-                    armed = armed | (jnp.abs(strain - last) > 0.01 * swing)
-                    passed = armed & (d * dprev < 0.0)
-                    v_inv = jnp.where(passed, -cp["gamma"] * v, v)
-                    swing = jnp.where(passed, jnp.abs(strain - last), swing)
-                    last = jnp.where(passed, strain, last)
-                    peak = (d, last, swing, armed & ~passed)
-                    lost = jnp.sum(0.5 * cpf * (v**2 - v_inv**2))
-                    e = e.at[2].add(lost)
-                    e = e.at[7].add(lost)
-                    v = v_inv
-            else:                                             # ltc3588
-                c_in = cp["c_in"]
-                over = jnp.maximum(jnp.abs(v) - cp["drop"] - vc, 0.0)
-                q = over / (1.0 / cpf + 1.0 / c_in)
-                v_new = v - jnp.sign(v) * q / cpf
-                vc_new = vc + q / c_in
-                out_of_patch = 0.5 * cpf * (v**2 - v_new**2)
-                e = e.at[2].add(jnp.sum(out_of_patch))
-                e = e.at[5].add(jnp.sum(q) * cp["drop"])
-                e = e.at[6].add(jnp.sum(out_of_patch - q * cp["drop"] - 0.5 * c_in * (vc_new**2 - vc**2)))
-                v, vc = v_new, vc_new
-                on = jnp.where(vc > cp["v_rise"], True, jnp.where(vc < cp["v_fall"], False, on))
-                avail = jnp.where(on, 0.5 * c_in * jnp.maximum(vc**2 - cp["v_fall"] ** 2, 0.0), 0.0)
-                need = 0.5 * cp["c_out"] * jnp.maximum(cp["v_out"] ** 2 - vo**2, 0.0) / cp["eta"]
-                share = jnp.where(jnp.sum(avail) > need, need / jnp.maximum(jnp.sum(avail), 1e-300), 1.0)
-                taken = avail * share
-                vc = jnp.sqrt(jnp.maximum(vc**2 - 2.0 * taken / c_in, 0.0))
-                on = jnp.where((taken > 0) & (share >= 1.0), False, on)          # drained to V_fall: lock out
-                vo = jnp.sqrt(vo**2 + 2.0 * cp["eta"] * jnp.sum(taken) / cp["c_out"])
-                e = e.at[4].add(cp["eta"] * jnp.sum(taken))
-                e = e.at[8].add((1.0 - cp["eta"]) * jnp.sum(taken))
-                iq = jnp.where(on, cp["iq_active"], cp["iq_uvlo"])
-                vc_q = jnp.maximum(vc - iq * dt / c_in, 0.0)
-                e = e.at[9].add(jnp.sum(0.5 * c_in * (vc**2 - vc_q**2)))
-                vc_s = jnp.minimum(vc_q, SHUNT_V)
-                e = e.at[11].add(jnp.sum(0.5 * c_in * (vc_q**2 - vc_s**2)))
-                vc = vc_s
-                vo_l = vo * jnp.exp(-dt / (cp["r_leak"] * cp["c_out"]))
-                e = e.at[10].add(0.5 * cp["c_out"] * (vo**2 - vo_l**2))
-                vo = vo_l
+                    e, v, peak = _sshi_switch(e, v, peak, theta.T @ x[:m] + static, theta.T @ qd1 + g, cp, cpf)
+            else:
+                e, v, vc, on, vo = _ltc3588(e, v, vc, on, vo, cp, cpf, dt)
             x = x.at[2 * m:].set(v)
             phase = phase + 2 * jnp.pi * rpm_mid / 60.0 * dt
             return x, phase, vc, on, vo, peak, e
@@ -369,9 +257,6 @@ def _make_runner(kind: str, m: int, p: int, substeps: int):
         return carry, rec
 
     return jax.jit(run)
-
-
-_RUNNERS: dict = {}
 
 
 def simulate(red: ReducedModel, circuit: CircuitSpec, rpm: np.ndarray, interval_s: float,
@@ -405,16 +290,14 @@ def simulate(red: ReducedModel, circuit: CircuitSpec, rpm: np.ndarray, interval_
     ad, bd = _discretise(red, dt, circuit.load_ohm if circuit.kind == "ac" else None)
     phase0 = np.zeros(red.n_motors) if phases_rad is None else np.asarray(phases_rad, float)
     with jax.enable_x64(True):
-        key = (circuit.kind, red.n_modes, red.n_patches, substeps)
-        if key not in _RUNNERS:
-            _RUNNERS[key] = _make_runner(*key)
+        runner = _make_runner(circuit.kind, red.n_modes, red.n_patches, substeps)
         turn = np.exp(1j * red.source_multiple * phase0[red.source_motor])
         arr = {"omega": red.omega_rad_s, "zeta": red.zeta, "theta": red.theta, "cp": red.cp_f + red.residual_cap_f,
                "sf": red.source_force * turn, "sr": red.residual_charge * turn,
                "smotor": red.source_motor, "smult": red.source_multiple, "ad": ad, "bd": bd, "observe": red.observe}
         arr = jax.tree_util.tree_map(jnp.asarray, arr)
         cp = jax.tree_util.tree_map(jnp.asarray, _circuit_params(circuit))
-        carry, rec = _RUNNERS[key](arr, cp, jnp.asarray(rpm), dt)
+        carry, rec = runner(arr, cp, jnp.asarray(rpm), dt)
         carry, rec = jax.device_get((carry, rec))
     x, _, vc, _, vo, _, e = carry
     m = red.n_modes

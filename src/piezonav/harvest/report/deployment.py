@@ -25,7 +25,7 @@ from piezonav.harvest.circuits.deployment import (
     mission_history,
     spread_motors,
 )
-from piezonav.harvest.circuits.timedomain import reduce_arm, reduce_frame
+from piezonav.harvest.circuits.reduced_model import reduce_arm, reduce_frame
 from piezonav.harvest.coupled import frame_response as rsp
 from piezonav.harvest.coupled.model import build_model
 from piezonav.harvest.inputs.frame_spec import frame_preset

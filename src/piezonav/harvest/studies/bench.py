@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize_scalar, nnls
 
-from piezonav.harvest.circuits.timedomain import reduce_arm, simulate
+from piezonav.harvest.circuits.reduced_model import reduce_arm
+from piezonav.harvest.circuits.timedomain import simulate
 from piezonav.harvest.coupled.model import build_model
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.excitation import harmonics
