@@ -39,9 +39,9 @@ def default_workers() -> int:
 
 
 #: Fewest chunks left at which an uneven split of the runs over the workers moves a run halfway (see
-#: :func:`plan_jobs`); only agents with one update per env step move runs. Each move starts two more
-#: worker processes, which the better balance repays for SAC but not for PPO, whose update comes once per
-#: rollout (measured in benchmarks/README.md, "Agents").
+#: :func:`plan_jobs`); only agents that iterate one env step at a time (SAC, DQN) move runs. Each move starts
+#: two more worker processes, which the better balance repays for SAC but not for PPO, whose update comes
+#: once per rollout (measured in benchmarks/README.md, "Agents").
 MIGRATE_MIN_CHUNKS = 6
 
 
