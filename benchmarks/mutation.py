@@ -29,8 +29,8 @@ from piezonav.util import atomic_write_json
 ROOT = Path(__file__).resolve().parents[1]
 #: the quadrotor's dynamics and controller (its parameter sets and checks are tested against their sources
 #: and bounds directly, and each of their mutants costs a jit compile of every quadrotor test)
-QUAD_DYNAMICS = ("hover_omega", "rotation", "mixer", "motor_commands", "_vee", "controller", "physics_step",
-                 "electrical_power_w", "agent_step")
+QUAD_DYNAMICS = ("hover_omega", "rotation", "mixer", "motor_commands", "_vee", "desired_force", "desired_attitude",
+                 "controller", "physics_step", "electrical_power_w", "agent_step")
 OPTIMA = ("ac_optimum", "rectified_power_w", "rectified_optimum")
 MODULES = {
     "fe": ["piezonav.harvest.structure.fe.*"],

@@ -84,6 +84,35 @@ def test_saturation_keeps_thrust_and_tilt_and_scales_yaw_into_range():
     np.testing.assert_allclose(cmd[np.asarray(P.spins) < 0], float(P.omega_min_rad_s), rtol=1e-5)
 
 
+def test_a_yaw_torque_beyond_the_top_of_the_range_is_scaled_so_thrust_is_kept():
+    """Thrust at 90 % of the rotors' ω_max² each and a yaw torque of k_m·ω_max² (the mixer's inverse spreads it
+    as ±0.25·ω_max² on every rotor, taking the clockwise pair to 115 %): the share s = (1 − 0.9)/0.25 = 0.4 of it
+    is given, the clockwise pair exactly at ω_max and the other at 0.8·ω_max², thrust unchanged."""
+    hi2 = float(P.omega_max_rad_s) ** 2
+    spins = np.asarray(P.spins)
+    m = np.asarray(qd.mixer(P), float)
+    asked = m @ (0.9 * hi2 + 0.5 * hi2 * (spins < 0))               # clockwise rotors up: +τ_z
+    asked[0] = m[0] @ np.full(4, 0.9 * hi2)                         # thrust of the base alone
+    cmd = np.asarray(qd.motor_commands(jnp.asarray(asked, jnp.float32), P), float)
+    got = m @ cmd**2
+    assert got[0] == pytest.approx(asked[0], rel=1e-5) and got[3] == pytest.approx(0.4 * asked[3], rel=1e-3)
+    np.testing.assert_allclose(cmd[spins < 0], float(P.omega_max_rad_s), rtol=1e-6)
+    np.testing.assert_allclose(cmd[spins > 0] ** 2, 0.8 * hi2, rtol=1e-5)
+
+
+def test_yaw_that_would_push_an_out_of_range_rotor_further_out_is_not_given():
+    """Thrust and roll/pitch alone take rotor 1 below idle; a yaw request that lowers rotor 1 further gets
+    share 0 (never a negative share, i.e. the opposite yaw): the speeds are those of the request without yaw."""
+    h = float(qd.hover_omega(P)) ** 2
+    m = np.asarray(qd.mixer(P), float)
+    base = np.array([h, -0.2 * h, h, 2.2 * h])                      # Σ s_i ω_i² = 0: no yaw of its own
+    wrench = m @ base
+    wrench[3] = -0.05 * abs(m[3, 0]) * h                             # lowers the clockwise rotor 1
+    with_yaw = np.asarray(qd.motor_commands(jnp.asarray(wrench, jnp.float32), P))
+    no_yaw = np.asarray(qd.motor_commands(jnp.asarray(np.r_[wrench[:3], 0.0], jnp.float32), P))
+    np.testing.assert_allclose(with_yaw, no_yaw, rtol=1e-6)
+
+
 def test_controller_tracks_a_lateral_acceleration_step_within_its_bandwidth():
     traj = fly([1.0, 0.0, 0.0], 30)
     vx = np.array([float(s.vel[0]) for s, _, _ in traj])

@@ -275,3 +275,30 @@ def test_the_attitude_loop_turns_the_nose_back_to_zero_yaw(yaw0, seconds):
     # no altitude loop behind an acceleration set-point: the rotors' unequal lag during the turn leaves a
     # small sink rate (thrust ∝ ω², and the pairs move by ±Δω², not ±Δω)
     assert abs(float(s.vel[2])) < 0.15
+
+
+def test_desired_force_floors_the_vertical_part_and_cuts_the_horizontal_part_only_beyond_the_tilt_limit():
+    """F* = m(a* + g·ẑ) + c_d·v; F*_z ≥ 0.1·m·g; |F*_xy| ≤ F*_z·tan(tilt_max), and passed unchanged below it
+    (also when F*_z sits on its floor and |F*_xy| < 1 N)."""
+    p, m = P, float(P.mass_kg)
+    vel = jnp.array([0.4, -0.2, 0.1])
+    f = np.asarray(qd.desired_force(vel, jnp.array([0.5, 0.3, 0.2]), p), float)
+    np.testing.assert_allclose(f, m * np.array([0.5, 0.3, 0.2 + qd.G]) + float(p.drag_n_per_mps) * np.asarray(vel),
+                               rtol=1e-6)
+    f = np.asarray(qd.desired_force(jnp.zeros(3), jnp.array([0.3, 0.0, -3 * qd.G]), p), float)
+    np.testing.assert_allclose(f, [m * 0.3, 0.0, 0.1 * m * qd.G], rtol=1e-6)          # 0.42 N < 0.96 N: unscaled
+    f = np.asarray(qd.desired_force(jnp.zeros(3), jnp.array([3 * qd.G, 4 * qd.G, 0.0]), p), float)
+    assert f[2] == pytest.approx(m * qd.G, rel=1e-6)
+    assert math.hypot(f[0], f[1]) == pytest.approx(m * qd.G * math.tan(float(p.max_tilt_rad)), rel=1e-6)
+    assert f[1] / f[0] == pytest.approx(4 / 3, rel=1e-6)                                # direction kept
+
+
+def test_desired_attitude_is_a_rotation_with_its_thrust_axis_along_the_force_at_zero_yaw():
+    rng = np.random.default_rng(5)
+    for _ in range(8):
+        f = rng.normal(size=3) * [3.0, 3.0, 1.0] + [0.0, 0.0, 14.0]
+        r = np.asarray(qd.desired_attitude(jnp.asarray(f, jnp.float32)), float)
+        np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-6)
+        assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-6)
+        np.testing.assert_allclose(r[:, 2], f / np.linalg.norm(f), atol=1e-6)
+        assert abs(r[0, 1]) < 1e-6 and r[0, 0] > 0                  # b₂ ⟂ world x, b₁ forward: zero yaw

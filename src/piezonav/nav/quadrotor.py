@@ -194,19 +194,29 @@ def _vee(m: jax.Array) -> jax.Array:
     return jnp.array([m[2, 1], m[0, 2], m[1, 0]])
 
 
+def desired_force(vel: jax.Array, accel_cmd: jax.Array, p: QuadParams) -> jax.Array:
+    """The world-frame force F* [N] the rotors should give for the set-point: m(a* + g·ẑ) + c_d·v, its vertical
+    part at least 0.1·m·g (a multirotor cannot push itself down) and its horizontal part cut to F*_z·tan(tilt_max)."""
+    f = p.mass_kg * (accel_cmd + jnp.array([0.0, 0.0, G])) + p.drag_n_per_mps * vel
+    f = f.at[2].set(jnp.maximum(f[2], 0.1 * p.mass_kg * G))
+    horiz = jnp.linalg.norm(f[:2])
+    max_h = f[2] * jnp.tan(p.max_tilt_rad)
+    return f.at[:2].multiply(jnp.minimum(1.0, max_h / jnp.maximum(horiz, 1e-9)))
+
+
+def desired_attitude(force: jax.Array) -> jax.Array:
+    """The rotation R* (body → world) whose b₃ points along ``force``, at zero yaw (b₂ ⟂ world x)."""
+    b3 = force / jnp.linalg.norm(force)
+    b2 = jnp.cross(b3, jnp.array([1.0, 0.0, 0.0]))
+    b2 = b2 / jnp.linalg.norm(b2)
+    return jnp.stack([jnp.cross(b2, b3), b2, b3], axis=1)
+
+
 def controller(state: QuadState, accel_cmd: jax.Array, p: QuadParams) -> jax.Array:
     """Rotor speed commands [rad/s] that track the world-frame acceleration set-point ``accel_cmd``."""
     r = rotation(state.quat)
-    f = p.mass_kg * (accel_cmd + jnp.array([0.0, 0.0, G])) + p.drag_n_per_mps * state.vel
-    f = f.at[2].set(jnp.maximum(f[2], 0.1 * p.mass_kg * G))         # never ask to push downwards
-    horiz = jnp.linalg.norm(f[:2])
-    max_h = f[2] * jnp.tan(p.max_tilt_rad)
-    f = f.at[:2].multiply(jnp.minimum(1.0, max_h / jnp.maximum(horiz, 1e-9)))
-    b3 = f / jnp.linalg.norm(f)
-    b1c = jnp.array([1.0, 0.0, 0.0])                                  # yaw held at zero
-    b2 = jnp.cross(b3, b1c)
-    b2 = b2 / jnp.linalg.norm(b2)
-    r_des = jnp.stack([jnp.cross(b2, b3), b2, b3], axis=1)
+    f = desired_force(state.vel, accel_cmd, p)
+    r_des = desired_attitude(f)
     e_r = 0.5 * _vee(r_des.T @ r - r.T @ r_des)
     rates_sp = -p.k_att_per_s * e_r
     j = p.inertia_kg_m2
