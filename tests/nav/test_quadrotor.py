@@ -111,6 +111,7 @@ def test_yaw_that_would_push_an_out_of_range_rotor_further_out_is_not_given():
     with_yaw = np.asarray(qd.motor_commands(jnp.asarray(wrench, jnp.float32), P))
     no_yaw = np.asarray(qd.motor_commands(jnp.asarray(np.r_[wrench[:3], 0.0], jnp.float32), P))
     np.testing.assert_allclose(with_yaw, no_yaw, rtol=1e-6)
+    assert np.all(np.isfinite(with_yaw)) and with_yaw.min() == pytest.approx(float(P.omega_min_rad_s), rel=1e-6)
 
 
 def test_controller_tracks_a_lateral_acceleration_step_within_its_bandwidth():

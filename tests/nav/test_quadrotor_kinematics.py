@@ -302,3 +302,13 @@ def test_desired_attitude_is_a_rotation_with_its_thrust_axis_along_the_force_at_
         assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-6)
         np.testing.assert_allclose(r[:, 2], f / np.linalg.norm(f), atol=1e-6)
         assert abs(r[0, 1]) < 1e-6 and r[0, 0] > 0                  # b₂ ⟂ world x, b₁ forward: zero yaw
+
+
+def test_a_wind_force_accelerates_the_body_by_force_over_mass_in_its_direction():
+    """Rotors held at hover and level: Σf = m·g cancels gravity, so a wind force F gives v̇ = F/m exactly (no
+    drag at rest, first step)."""
+    p = P.replace(drag_n_per_mps=jnp.float32(0.0))
+    wind = jnp.array([0.7, -0.4, 0.2])
+    dt = 1 / 240
+    s = qd.physics_step(_state(p=p), jnp.full(4, qd.hover_omega(p)), wind, dt, p)
+    np.testing.assert_allclose(np.asarray(s.vel) / dt, np.asarray(wind) / float(p.mass_kg), rtol=1e-3, atol=1e-4)
