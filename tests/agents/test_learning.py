@@ -31,10 +31,11 @@ def _learn(algo, env, steps, overrides=None):
 
 
 def test_sac_learns_pendulum_in_15k_steps():
-    """The SAC implementation learns a standard task. With 5-step targets and lr 3e-4 (the nav preset until
-    issue 18; −205 / −239 at 15k): the current nav preset (10-step, lr 1e-3) is tuned for the nav env's
-    sparse goal and is slower on Pendulum's dense reward (seed 0: −492 at 15k)."""
-    ret = _learn("sac", Pendulum(), 15_000, {"n_step": 5, "lr": 3e-4})
+    """The SAC implementation learns a standard task. With 5-step targets, lr 3e-4 and an update every env
+    step (the nav preset until issue 18; −205 / −239 at 15k): the current nav preset (10-step, lr 1e-3, an
+    update every second step) is tuned for the nav env's sparse goal and is slower on Pendulum's dense reward
+    (seed 0: −492 at 15k with 10-step lr 1e-3; −357 with 5-step lr 3e-4 and half the updates)."""
+    ret = _learn("sac", Pendulum(), 15_000, {"n_step": 5, "lr": 3e-4, "update_every": 1})
     assert np.all(ret > -300), ret
 
 
