@@ -29,6 +29,8 @@ from piezonav.agents.registry import config_to_dict, get_algorithm
 from piezonav.util import atomic_write_bytes, jsonable
 
 POLICY_FORMAT = "piezonav-policy/1"
+#: The ONNX ``metadata_props`` key of an exported policy's training record (algorithm, env spec).
+ONNX_METADATA_KEY = "piezonav"
 
 
 @dataclass(frozen=True)
@@ -106,8 +108,9 @@ def load_policy(path: str) -> Policy:
 
 # ── ONNX ────────────────────────────────────────────────────────────────────────────────────────
 
-def to_onnx(policy: Policy):
-    """The policy's deterministic action as an ``onnx.ModelProto`` (requires the ``onnx`` extra)."""
+def to_onnx(policy: Policy, metadata: dict | None = None):
+    """The policy's deterministic action as an ``onnx.ModelProto`` (requires the ``onnx`` extra); ``metadata``
+    (JSON-able: what the policy was trained on) goes into the model's ``metadata_props`` under ``piezonav``."""
     try:
         import onnx
         from onnx import TensorProto, helper, numpy_helper
@@ -143,12 +146,14 @@ def to_onnx(policy: Policy):
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)],
                               producer_name="piezonav")
     model.ir_version = min(model.ir_version, 9)
+    if metadata is not None:
+        helper.set_model_props(model, {ONNX_METADATA_KEY: json.dumps(jsonable(metadata))})
     onnx.checker.check_model(model)
     return model
 
 
-def export_onnx(policy: Policy, path: str) -> None:
-    model = to_onnx(policy)
+def export_onnx(policy: Policy, path: str, metadata: dict | None = None) -> None:
+    model = to_onnx(policy, metadata)
     atomic_write_bytes(path, model.SerializeToString())
 
 

@@ -13,13 +13,14 @@ import sys
 from threadpoolctl import threadpool_limits
 
 from piezonav.cli import agents as _agents
+from piezonav.cli import deploy as _deploy
 from piezonav.cli import harvest as _harvest
 from piezonav.cli import nav as _nav
 from piezonav.cli import reproduce as _reproduce
 from piezonav.xla import configure_xla_cpu
 
 # Each module exposes ``register(subparsers)``; later layers add theirs here.
-_COMMAND_MODULES = [_harvest, _nav, _agents, _reproduce]
+_COMMAND_MODULES = [_harvest, _nav, _agents, _reproduce, _deploy]
 
 
 class OneLineErrors(argparse.ArgumentParser):

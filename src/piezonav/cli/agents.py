@@ -98,6 +98,14 @@ def register(subparsers) -> None:
     e.add_argument("--episode", type=int, default=0, help="which evaluation episode (default 0)")
     e.set_defaults(handler=cmd_evaluate)
 
+    x = subparsers.add_parser("export", help="write a trained run's policy as ONNX (for `piezonav fly` or a robot)",
+                              description="The deterministic actor of one seed as an ONNX graph (input obs float32 "
+                                          "[N, 17], output action), with the run's algorithm and env in its metadata.")
+    x.add_argument("run_dir")
+    x.add_argument("--out", required=True, metavar="policy.onnx")
+    x.add_argument("--seed", type=int, help="which seed's policy (default the run's first)")
+    x.set_defaults(handler=cmd_export)
+
 
 def build_env(env_spec: dict, algo: str):
     """(env, params) from a recorded env spec ``{"name": ..., "params": {...}}``."""
@@ -209,6 +217,23 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.rpm_csv:
         metrics["rpm_csv"] = _write_episode_rpm(args, conf)
     _print_metrics(metrics, args.json)
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from piezonav.agents import rundir
+    from piezonav.agents.policy import export_onnx, load_policy
+
+    conf = rundir.read_config(args.run_dir)
+    seeds = list(conf["seeds"])
+    seed = seeds[0] if args.seed is None else args.seed
+    if seed not in seeds:
+        raise ValueError(f"--seed = {seed} is invalid; allowed: one of the run's seeds {seeds}")
+    if not args.out.endswith(".onnx"):
+        raise ValueError(f"--out = {args.out!r} is invalid; allowed: a path ending in .onnx")
+    policy = load_policy(rundir.policy_path(args.run_dir, seed))
+    export_onnx(policy, args.out, {"algo": conf["algo"], "env": conf["env"], "seed": seed, "run": args.run_dir})
+    print(f"piezonav: {conf['algo']} policy of seed {seed} -> {args.out}")
     return 0
 
 

@@ -196,17 +196,25 @@ class DroneNavEnv:
 
     def get_obs(self, state: EnvState, params: EnvParams, noise: jax.Array | None = None) -> jax.Array:
         """17-dim observation; ``noise`` is a standard-normal (8,) draw scaled by ``noise_std``."""
-        side = 2.0 * params.arena_half_m
-        disp = jnp.clip((state.goal - state.pos) / side, -1.0, 1.0)
-        vel = jnp.clip(state.vel / params.v_max_mps, -1.0, 1.0)
-        bat = jnp.clip(state.battery / 100.0, 0.0, 1.0)
-        dist = jnp.clip(jnp.linalg.norm(state.goal - state.pos) / (side * math.sqrt(3.0)), 0.0, 1.0)
         sens = self.sensor_distances_m(state, params) / params.sensor_range_m
         if noise is not None:
             sens = sens + params.noise_std * noise
-        sens = jnp.clip(sens, 0.0, 1.0)
-        pw = jnp.clip(state.power_w / jnp.maximum(self.vehicle.max_power_w(params), 1e-30), 0.0, 1.0)
-        return jnp.concatenate([disp, vel, bat[None], dist[None], sens, pw[None]]).astype(jnp.float32)
+        return self.observation(state.goal, state.pos, state.vel, state.battery, sens, state.power_w, params)
+
+    def observation(self, goal, pos, vel, battery_pct, sensors, power_w, params: EnvParams) -> jax.Array:
+        """The 17-dim observation (see the class docstring) from its physical parts: goal, position (m) and
+        velocity (m/s) in the env frame, battery (%), the 8 sensor readings as fractions of the range, and the
+        harvested power (W). Every part is clipped to its bound. The in-process step and the MAVLink runtime
+        (:mod:`piezonav.deploy`, which has these parts from telemetry) both build it here."""
+        goal, pos, vel = (jnp.asarray(x, jnp.float32) for x in (goal, pos, vel))
+        side = 2.0 * params.arena_half_m
+        disp = jnp.clip((goal - pos) / side, -1.0, 1.0)
+        v = jnp.clip(vel / params.v_max_mps, -1.0, 1.0)
+        bat = jnp.clip(jnp.asarray(battery_pct, jnp.float32) / 100.0, 0.0, 1.0)
+        dist = jnp.clip(jnp.linalg.norm(goal - pos) / (side * math.sqrt(3.0)), 0.0, 1.0)
+        sens = jnp.clip(jnp.asarray(sensors, jnp.float32), 0.0, 1.0)
+        pw = jnp.clip(power_w / jnp.maximum(self.vehicle.max_power_w(params), 1e-30), 0.0, 1.0)
+        return jnp.concatenate([disp, v, bat[None], dist[None], sens, pw[None]]).astype(jnp.float32)
 
     # ── reset ──
     def reset_env(self, key: jax.Array, params: EnvParams | None = None) -> tuple[jax.Array, EnvState]:

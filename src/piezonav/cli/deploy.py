@@ -1,0 +1,110 @@
+"""``piezonav fly`` (a policy on a MAVLink vehicle) and ``piezonav sitl`` (the project's vehicle as one)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from piezonav.cli.output import print_json
+
+
+def _triple(text: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z in metres, got {text!r}")
+    return values
+
+
+def register(subparsers) -> None:
+    f = subparsers.add_parser(
+        "fly", help="fly a trained policy on a MAVLink vehicle (PX4 offboard / ArduPilot guided) at 20 Hz",
+        description="Connect to a vehicle, stream set-points, arm, switch to offboard and fly the policy's "
+                    "acceleration set-points toward the goal; land at the goal or after --seconds. Failsafes "
+                    "(stale telemetry, lost heartbeat, geofence, low battery, a bad action) hold, then land, "
+                    "and exit 1.")
+    f.add_argument("policy", metavar="RUN_DIR|policy.onnx")
+    f.add_argument("--connect", default="udp:127.0.0.1:14540",
+                   help="pymavlink connection: udp:HOST:PORT listens where the vehicle sends (default "
+                        "udp:127.0.0.1:14540, PX4 SITL's offboard port)")
+    f.add_argument("--goal", type=_triple, help="goal X,Y,Z [m] in the env frame (x East, y North, z up; origin at "
+                                                "the local position origin); default: the goal of --world")
+    f.add_argument("--world", type=int, default=0, help="the sitl world SEED whose goal to fly to (default 0)")
+    f.add_argument("--episode", type=int, default=0, help="that world's evaluation episode (default 0)")
+    f.add_argument("--seed", type=int, help="which of a run's seeds flies (default its first)")
+    f.add_argument("--seconds", type=float, default=30.0, help="flight time before landing (default 30 s)")
+    f.add_argument("--log", metavar="FLIGHT.csv", help="write the flight log (time, position, set-point, battery, "
+                                                       "supercapacitor voltage, harvest)")
+    f.add_argument("--min-battery", type=float, default=10.0, help="land below this battery %% (default 10)")
+    f.add_argument("--stale", type=float, default=0.5, help="telemetry older than this [s] is lost (default 0.5)")
+    f.add_argument("--fence", type=float, help="geofence: largest |x|, |y|, |z| [m] (default: the arena's half-size)")
+    f.add_argument("--time-scale", type=float, default=1.0,
+                   help="a simulated vehicle's speed-up over real time (sitl --time-scale; default 1)")
+    f.add_argument("--json", action="store_true", help="print the flight's summary as JSON")
+    f.set_defaults(handler=cmd_fly)
+
+    s = subparsers.add_parser(
+        "sitl", help="serve the project's quadrotor or point mass as a MAVLink vehicle over UDP",
+        description="A PX4-like vehicle: heartbeat, LOCAL_POSITION_NED, ATTITUDE, 8 DISTANCE_SENSOR, BATTERY_STATUS "
+                    "(id 1: the harvest supercapacitor), HARV_PWR; takes SET_POSITION_TARGET_LOCAL_NED, arm, "
+                    "OFFBOARD / hold / land. Its world is an evaluation episode of `piezonav evaluate`.")
+    s.add_argument("--dynamics", choices=("point-mass", "quadrotor"), default="point-mass")
+    s.add_argument("--host", default="127.0.0.1", help="where the offboard computer listens (default 127.0.0.1)")
+    s.add_argument("--port", type=int, default=14540, help="its UDP port (default 14540)")
+    s.add_argument("--world", type=int, default=0, help="evaluation seed of the world (default 0)")
+    s.add_argument("--episode", type=int, default=0, help="which of its evaluation episodes (default 0)")
+    s.add_argument("--latency-ms", type=float, default=0.0, help="one-way delay of every message (default 0)")
+    s.add_argument("--jitter-ms", type=float, default=0.0, help="uniform ± jitter on that delay (default 0)")
+    s.add_argument("--loss", type=float, default=0.0, help="probability a message is lost, each way (default 0)")
+    s.add_argument("--time-scale", type=float, default=1.0, help="simulated seconds per wall second (default 1)")
+    s.add_argument("--seconds", type=float, help="stop after this long (default: until interrupted)")
+    s.set_defaults(handler=cmd_sitl)
+
+
+def cmd_sitl(args: argparse.Namespace) -> int:
+    from piezonav.deploy.link import Impairment
+    from piezonav.deploy.sitl import Sitl, SitlSettings
+
+    imp = Impairment(args.latency_ms / 1e3, args.jitter_ms / 1e3, args.loss)
+    settings = SitlSettings(args.host, args.port, args.dynamics, args.world, args.episode, args.time_scale,
+                            args.seconds, imp)
+    sitl = Sitl(settings)
+    goal = sitl.vehicle.goal
+    print(f"piezonav sitl: {args.dynamics} vehicle, world {args.world} episode {args.episode} (goal "
+          f"{goal[0]:.2f},{goal[1]:.2f},{goal[2]:.2f} m), sending to udp {args.host}:{args.port}; Ctrl-C stops",
+          flush=True)
+    sitl.run()
+    return 0
+
+
+def cmd_fly(args: argparse.Namespace) -> int:
+    from piezonav.deploy.flight_policy import load_flight_policy
+    from piezonav.deploy.fly import FlightError, FlySettings, fly
+    from piezonav.deploy.safety import Limits
+    from piezonav.deploy.vehicle import world_goal
+
+    policy = load_flight_policy(args.policy, args.seed)
+    limits = Limits(stale_s=args.stale, min_battery_pct=args.min_battery, fence_m=args.fence)
+    settings = FlySettings(args.connect, args.goal, args.seconds, time_scale=args.time_scale, limits=limits,
+                           log=args.log)
+    goal = args.goal if args.goal is not None else world_goal(policy.env, policy.params, args.world, args.episode)
+    try:
+        result = fly(policy, settings, goal)
+    except FlightError as exc:
+        print(f"piezonav fly: not flown: {exc}", file=sys.stderr)
+        return 1
+    summary = {"outcome": result.outcome, "reason": result.reason, "setpoints": result.steps,
+               "flight_s": result.flight_s, "goal_distance_m": result.goal_distance_m, "landed": result.landed,
+               "bytes_sent": result.bytes_sent, "bytes_received": result.bytes_received, "log": args.log}
+    if args.json:
+        print_json(summary)
+    else:
+        end = "landed" if result.landed else "landing not confirmed"
+        held = f"held {settings.hold_s:g} s, " if result.outcome == "failsafe" else ""
+        kind = "failsafe: " if result.outcome == "failsafe" else ""
+        print(f"piezonav fly: {kind}{result.reason} after {result.flight_s:.2f} s, {result.steps} set-points; "
+              f"{held}{end}" + (f"; log -> {args.log}" if args.log else ""),
+              file=sys.stdout if result.ok else sys.stderr)
+    return 0 if result.ok else 1

@@ -1,0 +1,165 @@
+"""One MAVLink connection (pymavlink), a clock that may run faster than real time, and a faulty network.
+
+pymavlink is the MAVLink reference implementation's Python binding (ArduPilot's, generated from the message
+definitions): it speaks the wire protocol directly over UDP, with no server process in between — what both ends
+here need. MAVSDK-Python talks to the vehicle through its own ``mavsdk_server`` and exposes PX4's offboard API, not
+the raw messages the simulated vehicle must produce.
+
+Connection strings are pymavlink's: ``udp:HOST:PORT`` (or ``udpin:``) listens where a vehicle sends its telemetry
+— what a companion computer or ground station does, and what ``piezonav fly`` uses — and ``udpout:HOST:PORT`` sends
+to a listener and takes its replies, what an autopilot does (``piezonav sitl``).
+
+Every time here is simulated time [s] from :class:`Clock`: ``time_scale`` × wall time, so a test can fly a 25 s
+episode in a few wall seconds, and the impairments scale with it.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from piezonav.util import require_range
+
+
+class Clock:
+    """Simulated seconds since creation: ``time_scale`` × the wall time (1 = real time)."""
+
+    def __init__(self, time_scale: float = 1.0):
+        require_range("time_scale", time_scale, 1e-3, 1000.0)
+        self.time_scale = float(time_scale)
+        self._t0 = time.monotonic()
+
+    def now(self) -> float:
+        return (time.monotonic() - self._t0) * self.time_scale
+
+    def wall(self, sim_s: float) -> float:
+        """A simulated duration in wall seconds."""
+        return max(sim_s, 0.0) / self.time_scale
+
+
+@dataclass(frozen=True)
+class Impairment:
+    """What the network does to each message, in each direction: a delay of ``latency_s`` plus a uniform jitter in
+    [−jitter_s, +jitter_s] (never below zero), and a loss with probability ``loss``."""
+
+    latency_s: float = 0.0
+    jitter_s: float = 0.0
+    loss: float = 0.0
+
+    def __post_init__(self):
+        require_range("latency_s", self.latency_s, 0.0, 10.0)
+        require_range("jitter_s", self.jitter_s, 0.0, 10.0)
+        require_range("loss", self.loss, 0.0, 1.0)
+
+    @property
+    def active(self) -> bool:
+        return self.latency_s > 0 or self.jitter_s > 0 or self.loss > 0
+
+
+class Link:
+    """A pymavlink connection with a sender identity, an optional :class:`Impairment` on both directions (messages
+    held in a queue until their time, or dropped) and byte counters."""
+
+    def __init__(self, connect: str, clock: Clock, source_system: int, source_component: int,
+                 impairment: Impairment | None = None, seed: int = 0):
+        os.environ.setdefault("MAVLINK20", "1")           # MAVLink 2: the extension fields (sensor quaternions)
+        from pymavlink import mavutil
+
+        if not connect or ":" not in connect:
+            raise ValueError(f"connect = {connect!r} is invalid; allowed: udp:HOST:PORT, udpin:HOST:PORT or udpout:HOST:PORT")
+        try:
+            self.conn = mavutil.mavlink_connection(connect, source_system=source_system,
+                                                   source_component=source_component, dialect="common")
+        except OSError as exc:
+            raise ValueError(f"connect = {connect!r}: {exc.strerror or exc}") from exc
+        self.mav = self.conn.mav
+        self.clock = clock
+        self.impairment = impairment or Impairment()
+        self._rng = np.random.default_rng(seed)
+        self._outgoing: list = []
+        self._incoming: list = []
+        self._order = itertools.count()
+        self.bytes_sent = 0
+        self.bytes_received = 0
+
+    def _delay(self) -> float | None:
+        """This message's delay [s], or None when it is lost."""
+        imp = self.impairment
+        if imp.loss and self._rng.random() < imp.loss:
+            return None
+        return max(imp.latency_s + imp.jitter_s * (2.0 * self._rng.random() - 1.0), 0.0)
+
+    def send(self, msg) -> None:
+        """Send a message built with ``link.mav.<name>_encode(...)`` (held back or dropped by the impairment)."""
+        if not self.impairment.active:
+            self._write(msg)
+            return
+        delay = self._delay()
+        if delay is not None:
+            heapq.heappush(self._outgoing, (self.clock.now() + delay, next(self._order), msg))
+
+    def _write(self, msg) -> None:
+        try:
+            self.mav.send(msg)
+            self.bytes_sent += len(msg.get_msgbuf())
+        except OSError:                                     # nobody listening yet (connection refused): UDP drops it
+            pass
+
+    def flush(self) -> None:
+        """Send what the impairment held back and is now due."""
+        now = self.clock.now()
+        while self._outgoing and self._outgoing[0][0] <= now:
+            self._write(heapq.heappop(self._outgoing)[2])
+
+    def receive(self, timeout_s: float) -> list:
+        """Messages due within ``timeout_s`` simulated seconds (waits at most that long for the first one)."""
+        deadline = self.clock.now() + timeout_s
+        while True:
+            self.flush()
+            out = self._due()
+            for msg in self._read():
+                if not self.impairment.active:
+                    out.append(msg)
+                    continue
+                delay = self._delay()
+                if delay is not None:
+                    heapq.heappush(self._incoming, (self.clock.now() + delay, next(self._order), msg))
+            out += self._due()
+            now = self.clock.now()
+            if out or now >= deadline:
+                return out
+            wake = min([deadline, *(q[0][0] for q in (self._incoming, self._outgoing) if q)])
+            self.conn.select(max(self.clock.wall(wake - now), 1e-4))
+
+    def _read(self) -> list:
+        msgs = []
+        while True:
+            try:
+                msg = self.conn.recv_msg()
+            except (OSError, ValueError):
+                return msgs
+            if msg is None:
+                return msgs
+            if msg.get_type() != "BAD_DATA":
+                self.bytes_received += len(msg.get_msgbuf())
+                msgs.append(msg)
+
+    def _due(self) -> list:
+        now, out = self.clock.now(), []
+        while self._incoming and self._incoming[0][0] <= now:
+            out.append(heapq.heappop(self._incoming)[2])
+        return out
+
+    def close(self) -> None:
+        self.conn.close()
+
+
+def time_boot_ms(sim_s: float) -> int:
+    """A MAVLink ``time_boot_ms`` field from simulated seconds."""
+    return int(math.floor(sim_s * 1e3)) & 0xFFFFFFFF

@@ -1,0 +1,152 @@
+"""``fly`` ↔ ``sitl`` over the loopback: the protocol carries the episode the env flies in process, and every
+failure ends in a hold and a landing (or a clear refusal), never a traceback or a bad set-point on the link."""
+
+import itertools
+import threading
+
+import jax
+import numpy as np
+import pytest
+
+from piezonav.deploy import frames
+from piezonav.deploy.flight_policy import FlightPolicy
+from piezonav.deploy.fly import FlightError, FlySettings, fly
+from piezonav.deploy.link import Impairment
+from piezonav.deploy.safety import Limits
+from piezonav.deploy.sitl import Sitl, SitlSettings
+from piezonav.deploy.vehicle import world_goal
+from piezonav.nav.env import make_env
+from piezonav.util import eval_episode_keys, eval_step_key
+
+TIME_SCALE = 4.0
+_ports = itertools.count(14_700)
+
+
+def _steer(obs) -> np.ndarray:
+    """A scripted policy: toward the goal, damped (the protocol's test needs a policy, not a learned one)."""
+    return np.clip(3.0 * obs[0:3] - 1.0 * obs[3:6], -1.0, 1.0).astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def world():
+    env, params = make_env("point-mass", num_obstacles=0)
+    return env, params
+
+
+def _in_process(env, params, act, seed, episode):
+    """The episode flown in process, as ``piezonav evaluate`` flies it: (success, steps, final position)."""
+    key = eval_episode_keys(seed, episode + 1)[episode]
+    obs, state = env.reset(key, params)
+    step = jax.jit(env.step_env)
+    for t in range(int(params.max_steps)):
+        obs, state, _, _, _, info = step(eval_step_key(key, t), state, act(np.asarray(obs)), params)
+        if bool(info["done"]):
+            return bool(info["success"]), t + 1, np.asarray(state.pos)
+    return False, int(params.max_steps), np.asarray(state.pos)
+
+
+class _Vehicle:
+    """A sitl in a thread on a fresh port."""
+
+    def __init__(self, seed=0, episode=0, dynamics="point-mass", impairment=None, num_obstacles=0):
+        self.port = next(_ports)
+        settings = SitlSettings(port=self.port, dynamics=dynamics, seed=seed, episode=episode, time_scale=TIME_SCALE,
+                                impairment=impairment or Impairment())
+        from piezonav.deploy.vehicle import SimVehicle
+        env, params = make_env(dynamics, num_obstacles=num_obstacles)
+        self.sitl = Sitl(settings, SimVehicle(env, params, seed, episode))
+        self.seen = []
+        handle = self.sitl.handle
+
+        def spy(msg, now):
+            if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
+                self.seen.append((msg.type_mask, (msg.afx, msg.afy, msg.afz), (msg.x, msg.y, msg.z)))
+            handle(msg, now)
+
+        self.sitl.handle = spy
+        self.thread = threading.Thread(target=self.sitl.run, daemon=True)
+
+    def __enter__(self):
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.sitl.stop.set()
+        self.thread.join(timeout=10)
+
+    def connect(self) -> str:
+        return f"udp:127.0.0.1:{self.port}"
+
+
+def _settings(vehicle, **kw) -> FlySettings:
+    return FlySettings(connect=vehicle.connect(), time_scale=TIME_SCALE, **{"seconds": 25.0, "land_timeout_s": 20.0, **kw})
+
+
+@pytest.mark.parametrize("episode", [0, 1])
+def test_protocol_flight_reaches_the_goal_as_the_env_does(world, episode):
+    env, params = world
+    success, steps, end = _in_process(env, params, _steer, 0, episode)
+    assert success                                   # the scripted policy reaches this goal in process
+    policy = FlightPolicy(_steer, env, params, "scripted", "test")
+    with _Vehicle(0, episode) as v:
+        result = fly(policy, _settings(v), world_goal(env, params, 0, episode))
+    assert result.outcome == "goal" and result.landed
+    # the same episode: the flight took as long by the vehicle's clock (telemetry quantisation, scheduling: a few %)
+    flown = result.flight_s / float(params.dt_s)
+    assert abs(flown - steps) <= max(3, 0.1 * steps)
+    assert np.linalg.norm(np.asarray(result.rows[-3][1:4], float) - end) < 0.5
+    assert v.seen and all(np.isfinite(acc).all() for _, acc, _ in v.seen)
+
+
+def test_killing_the_vehicle_holds_then_fails_the_landing(world):
+    env, params = world
+    policy = FlightPolicy(_steer, env, params, "scripted", "test")
+    v = _Vehicle(0, 0)
+    v.thread.start()
+    timer = threading.Timer(2.5 / TIME_SCALE + 1.0, v.sitl.stop.set)   # after take-off (≈ 1 s of set-point stream)
+    timer.start()
+    result = fly(policy, _settings(v, land_timeout_s=1.0), world_goal(env, params, 0, 0))
+    v.thread.join(timeout=10)
+    assert result.outcome == "failsafe" and "lost" in result.reason and not result.landed
+    assert result.rows[-1][-1] == "land not acknowledged"
+
+
+def test_nan_action_never_reaches_the_link(world):
+    env, params = world
+    calls = itertools.count()
+
+    def broken(obs):
+        return np.full(3, np.nan, np.float32) if next(calls) > 40 else _steer(obs)
+
+    policy = FlightPolicy(broken, env, params, "scripted", "test")
+    with _Vehicle(0, 0) as v:
+        result = fly(policy, _settings(v), world_goal(env, params, 0, 0))
+    assert result.outcome == "failsafe" and "not finite" in result.reason and result.landed
+    accel = [acc for mask, acc, _ in v.seen if mask == frames.MASK_ACCEL]
+    assert len(accel) > 40 and np.isfinite(accel).all()
+    # after the failsafe: position set-points at a finite position
+    holds = [pos for mask, _, pos in v.seen if mask == frames.MASK_POSITION]
+    assert holds and np.isfinite(holds).all()
+
+
+def test_geofence_breach_lands(world):
+    env, params = world
+    policy = FlightPolicy(lambda obs: np.array([1.0, 0.0, 0.0], np.float32), env, params, "scripted", "test")
+    with _Vehicle(0, 0) as v:
+        result = fly(policy, _settings(v, limits=Limits(fence_m=4.0)), world_goal(env, params, 0, 0))
+    assert result.outcome == "failsafe" and "geofence" in result.reason and result.landed
+
+
+def test_lost_link_at_start_is_a_refusal_not_a_flight(world):
+    env, params = world
+    policy = FlightPolicy(_steer, env, params, "scripted", "test")
+    with pytest.raises(FlightError, match="no heartbeat"):
+        fly(policy, FlySettings(connect="udp:127.0.0.1:14699", connect_timeout_s=0.3), (0.0, 0.0, 0.0))
+
+
+def test_total_packet_loss_never_takes_off(world):
+    env, params = world
+    policy = FlightPolicy(_steer, env, params, "scripted", "test")
+    with _Vehicle(0, 0, impairment=Impairment(loss=1.0)) as v, pytest.raises(FlightError):
+        fly(policy, _settings(v, connect_timeout_s=1.0), (0.0, 0.0, 0.0))
+    assert v.sitl.vehicle.t == 0 and not v.sitl.vehicle.armed
