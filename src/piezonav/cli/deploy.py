@@ -101,7 +101,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
     if args.json:
         print_json(summary)
     else:
-        end = "landed" if result.landed else "landing not confirmed"
+        end = result.ending if result.outcome != "vehicle" else "not landed by us"
         held = f"held {settings.hold_s:g} s, " if result.outcome == "failsafe" else ""
         kind = "failsafe: " if result.outcome == "failsafe" else ""
         print(f"piezonav fly: {kind}{result.reason} after {result.flight_s:.2f} s, {result.steps} set-points; "

@@ -27,6 +27,7 @@ class FlightPolicy:
     params: EnvParams
     algo: str
     source: str
+    seed: int | None = None      # the training seed of a run's policy
 
     def __post_init__(self):
         self._observe = jax.jit(self.env.observation)
@@ -66,7 +67,7 @@ def load_flight_policy(path: str, seed: int | None = None) -> FlightPolicy:
             raise ValueError(f"--seed = {seed} is invalid; allowed: one of the run's seeds {seeds}")
         policy = load_policy(rundir.policy_path(path, seed))
         env, params = _env_of(algo, env_spec)
-        return FlightPolicy(policy.act, env, params, algo, f"{path} (seed {seed}, JAX)")
+        return FlightPolicy(policy.act, env, params, algo, f"{path} (seed {seed}, JAX)", seed)
     if not path.endswith(".onnx") or not os.path.isfile(path):
         raise ValueError(f"policy = {path!r} is invalid; allowed: a run directory or an .onnx file from `piezonav export`")
     session = onnx_session(path)
@@ -80,4 +81,4 @@ def load_flight_policy(path: str, seed: int | None = None) -> FlightPolicy:
         out = session.run(None, {"obs": np.asarray(obs, np.float32).reshape(1, -1)})[0]
         return out[0]
 
-    return FlightPolicy(act, env, params, meta["algo"], f"{path} (onnxruntime)")
+    return FlightPolicy(act, env, params, meta["algo"], f"{path} (onnxruntime)", meta.get("seed"))

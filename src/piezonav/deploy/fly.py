@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -81,6 +82,7 @@ class FlightResult:
     bytes_sent: int = 0
     bytes_received: int = 0
     rows: list = field(default_factory=list)
+    sent_wall_s: list = field(default_factory=list)    # wall-clock times of the policy's set-points [s]
 
     @property
     def reached_goal(self) -> bool:
@@ -89,6 +91,11 @@ class FlightResult:
     @property
     def ok(self) -> bool:
         return self.outcome in ("goal", "time") and self.landed
+
+    @property
+    def ending(self) -> str:
+        """How the flight ended after its reason: the last event of the log (landed, or why not)."""
+        return self.rows[-1][-1] if self.rows else ""
 
 
 class Flight:
@@ -104,6 +111,7 @@ class Flight:
         self.target = (1, 1)
         self.fence_m = settings.limits.fence_m or float(policy.params.arena_half_m)
         self.rows: list = []
+        self.sent_wall_s: list = []
         self.steps = 0
         self._heartbeat_t = -math.inf
         self._acks: dict = {}
@@ -232,6 +240,7 @@ class Flight:
                 outcome, reason = "failsafe", why
                 break
             self.send_setpoint(frames.MASK_ACCEL, acc=acc)
+            self.sent_wall_s.append(time.monotonic())
             self.steps += 1
             self.log(acc)
             if self.goal_distance() <= float(self.policy.params.goal_radius_m):
@@ -243,7 +252,7 @@ class Flight:
             self.hold()
         landed = outcome != "vehicle" and self.land()
         return FlightResult(outcome, reason, self.steps, flight_s, self.goal_distance(), landed,
-                            self.link.bytes_sent, self.link.bytes_received, self.rows)
+                            self.link.bytes_sent, self.link.bytes_received, self.rows, self.sent_wall_s)
 
     def hold(self) -> None:
         """Position set-points at the last known position for ``hold_s``."""
