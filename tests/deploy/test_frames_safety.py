@@ -8,6 +8,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from scipy.spatial.transform import Rotation
 
 from piezonav.deploy import frames
+from piezonav.deploy.link import parse_connect
 from piezonav.deploy.safety import Limits, action_failure, telemetry_failure
 from piezonav.deploy.telemetry import Telemetry
 from piezonav.nav.env import SENSOR_DIRECTIONS
@@ -142,3 +143,16 @@ def test_good_actions_pass():
 def test_bad_limits_name_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         Limits(**{field: value})
+
+
+@pytest.mark.parametrize("text, want", [("udp:127.0.0.1:14540", ("udp:127.0.0.1:14540", 115200)),
+                                        ("udpout:10.0.0.2:14550", ("udpout:10.0.0.2:14550", 115200)),
+                                        ("/dev/serial0,921600", ("/dev/serial0", 921600))])
+def test_connection_strings(text, want):
+    assert parse_connect(text) == want
+
+
+@pytest.mark.parametrize("text", ["", "bogus", "udp:127.0.0.1", "udp:host:99999", "udp::14540", "/dev/ttyS0", "com3,57600"])
+def test_bad_connection_strings_name_the_field(text):
+    with pytest.raises(ValueError, match="connect"):
+        parse_connect(text)

@@ -7,7 +7,8 @@ the raw messages the simulated vehicle must produce.
 
 Connection strings are pymavlink's: ``udp:HOST:PORT`` (or ``udpin:``) listens where a vehicle sends its telemetry
 — what a companion computer or ground station does, and what ``piezonav fly`` uses — and ``udpout:HOST:PORT`` sends
-to a listener and takes its replies, what an autopilot does (``piezonav sitl``).
+to a listener and takes its replies, what an autopilot does (``piezonav sitl``); ``DEVICE,BAUD`` is a serial port
+(a Pixhawk's TELEM port on a Raspberry Pi).
 
 Every time here is simulated time [s] from :class:`Clock`: ``time_scale`` × wall time, so a test can fly a 25 s
 episode in a few wall seconds, and the impairments scale with it.
@@ -71,10 +72,9 @@ class Link:
         os.environ.setdefault("MAVLINK20", "1")           # MAVLink 2: the extension fields (sensor quaternions)
         from pymavlink import mavutil
 
-        if not connect or ":" not in connect:
-            raise ValueError(f"connect = {connect!r} is invalid; allowed: udp:HOST:PORT, udpin:HOST:PORT or udpout:HOST:PORT")
+        device, baud = parse_connect(connect)
         try:
-            self.conn = mavutil.mavlink_connection(connect, source_system=source_system,
+            self.conn = mavutil.mavlink_connection(device, baud=baud, source_system=source_system,
                                                    source_component=source_component, dialect="common")
         except OSError as exc:
             raise ValueError(f"connect = {connect!r}: {exc.strerror or exc}") from exc
@@ -158,6 +158,21 @@ class Link:
 
     def close(self) -> None:
         self.conn.close()
+
+
+def parse_connect(connect: str) -> tuple[str, int]:
+    """``(device, baud)`` of a connection string: ``udp:``/``udpin:``/``udpout:``/``tcp:HOST:PORT`` (baud unused)
+    or a serial port ``DEVICE,BAUD`` (e.g. ``/dev/serial0,921600``)."""
+    scheme, _, rest = (connect or "").partition(":")
+    if scheme in ("udp", "udpin", "udpout", "tcp") and rest.count(":") == 1:
+        host, port = rest.split(":")
+        if host and port.isdigit() and 1 <= int(port) <= 65535:
+            return connect, 115200
+    device, _, baud = (connect or "").partition(",")
+    if device.startswith("/dev/") and baud.isdigit():
+        return device, int(baud)
+    raise ValueError(f"connect = {connect!r} is invalid; allowed: udp:HOST:PORT, udpin:HOST:PORT, udpout:HOST:PORT, "
+                     f"tcp:HOST:PORT or a serial port DEVICE,BAUD")
 
 
 def time_boot_ms(sim_s: float) -> int:
