@@ -82,13 +82,13 @@ def _settings(vehicle, **kw) -> FlySettings:
     return FlySettings(connect=vehicle.connect(), time_scale=TIME_SCALE, **{"seconds": 25.0, "land_timeout_s": 20.0, **kw})
 
 
-@pytest.mark.parametrize("episode", [0, 1])
-def test_protocol_flight_reaches_the_goal_as_the_env_does(world, episode):
-    env, params = world
+@pytest.mark.parametrize("dynamics, episode", [("point-mass", 0), ("point-mass", 1), ("quadrotor", 0)])
+def test_protocol_flight_reaches_the_goal_as_the_env_does(dynamics, episode):
+    env, params = make_env(dynamics, num_obstacles=0)
     success, steps, end = _in_process(env, params, _steer, 0, episode)
     assert success                                   # the scripted policy reaches this goal in process
     policy = FlightPolicy(_steer, env, params, "scripted", "test")
-    with _Vehicle(0, episode) as v:
+    with _Vehicle(0, episode, dynamics=dynamics) as v:
         result = fly(policy, _settings(v), world_goal(env, params, 0, episode))
     assert result.outcome == "goal" and result.landed
     # the same episode: the flight took as long by the vehicle's clock (telemetry quantisation, scheduling: a few %)
@@ -150,3 +150,18 @@ def test_total_packet_loss_never_takes_off(world):
     with _Vehicle(0, 0, impairment=Impairment(loss=1.0)) as v, pytest.raises(FlightError):
         fly(policy, _settings(v, connect_timeout_s=1.0), (0.0, 0.0, 0.0))
     assert v.sitl.vehicle.t == 0 and not v.sitl.vehicle.armed
+
+
+def test_policy_that_raises_holds_and_lands(world):
+    env, params = world
+    calls = itertools.count()
+
+    def crashing(obs):
+        if next(calls) > 30:
+            raise RuntimeError("onnxruntime: bad input")
+        return _steer(obs)
+
+    policy = FlightPolicy(crashing, env, params, "scripted", "test")
+    with _Vehicle(0, 0) as v:
+        result = fly(policy, _settings(v), world_goal(env, params, 0, 0))
+    assert result.outcome == "failsafe" and "policy failed: RuntimeError" in result.reason and result.landed

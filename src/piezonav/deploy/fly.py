@@ -175,7 +175,10 @@ class Flight:
         why = telemetry_failure(self.tm, self.clock.now(), self.settings.limits, self.fence_m)
         if why:
             return None, why
-        action = self.policy.act(self.observation())
+        try:
+            action = self.policy.act(self.observation())
+        except Exception as exc:             # whatever the policy's runtime raises, the vehicle lands
+            return None, f"policy failed: {type(exc).__name__}: {exc}"
         env = self.policy.env
         why = action_failure(action, env.discrete, env.num_actions, env.action_size)
         return (None, why) if why else (self.policy.accel_enu(action), None)
@@ -226,26 +229,10 @@ class Flight:
         self.start()
         t0, outcome, reason = self.clock.now(), "time", f"{s.seconds:g} s flown"
         vehicle_t0 = self.tm.vehicle_time_s
-        last = self.clock.now()
-        while self.clock.now() - t0 < s.seconds:
-            got = self.pump(max(last + 1.5 * period - self.clock.now(), 0.0))
-            if not got and self.clock.now() - last < 1.5 * period:
-                continue
-            last = self.clock.now()
-            if self.tm.heartbeat_t > self.offboard_t and not (self.tm.armed and self.tm.offboard):
-                outcome, reason = "vehicle", f"the vehicle left offboard ({self.tm.status_text or 'no reason given'})"
-                break
-            acc, why = self.decide()
-            if why:
-                outcome, reason = "failsafe", why
-                break
-            self.send_setpoint(frames.MASK_ACCEL, acc=acc)
-            self.sent_wall_s.append(time.monotonic())
-            self.steps += 1
-            self.log(acc)
-            if self.goal_distance() <= float(self.policy.params.goal_radius_m):
-                outcome, reason = "goal", f"goal reached ({self.goal_distance():.2f} m)"
-                break
+        try:
+            outcome, reason = self._loop(t0, period) or (outcome, reason)
+        except KeyboardInterrupt:
+            outcome, reason = "failsafe", "interrupted by the user"
         flight_s = self.tm.vehicle_time_s - vehicle_t0
         self.log(None, reason)
         if outcome == "failsafe":
@@ -253,6 +240,27 @@ class Flight:
         landed = outcome != "vehicle" and self.land()
         return FlightResult(outcome, reason, self.steps, flight_s, self.goal_distance(), landed,
                             self.link.bytes_sent, self.link.bytes_received, self.rows, self.sent_wall_s)
+
+    def _loop(self, t0: float, period: float) -> tuple[str, str] | None:
+        """The policy's cycles until the time limit (None) or an outcome ``(outcome, reason)``."""
+        last = self.clock.now()
+        while self.clock.now() - t0 < self.settings.seconds:
+            got = self.pump(max(last + 1.5 * period - self.clock.now(), 0.0))
+            if not got and self.clock.now() - last < 1.5 * period:
+                continue
+            last = self.clock.now()
+            if self.tm.heartbeat_t > self.offboard_t and not (self.tm.armed and self.tm.offboard):
+                return "vehicle", f"the vehicle left offboard ({self.tm.status_text or 'no reason given'})"
+            acc, why = self.decide()
+            if why:
+                return "failsafe", why
+            self.send_setpoint(frames.MASK_ACCEL, acc=acc)
+            self.sent_wall_s.append(time.monotonic())
+            self.steps += 1
+            self.log(acc)
+            if self.goal_distance() <= float(self.policy.params.goal_radius_m):
+                return "goal", f"goal reached ({self.goal_distance():.2f} m)"
+        return None
 
     def hold(self) -> None:
         """Position set-points at the last known position for ``hold_s``."""
