@@ -247,3 +247,14 @@ def test_rayleigh_fit_exact_at_chosen_modes(modes, zeta):
     # The damping matrix is diagonal in the modal basis with 2ζ_r ω_r on the diagonal.
     modal_c = model.modes.T @ model.damping @ model.modes
     np.testing.assert_allclose(modal_c, np.diag(2 * z * model.omegas_rad_s), atol=1e-8 * modal_c.max())
+
+
+def test_assembly_refuses_a_mesh_whose_sections_do_not_match_its_elements():
+    """One section per element: a mesh with one too few must not assemble into a matrix with an empty block (a
+    singular K with a zero-frequency 'mode' at the tip)."""
+    mesh = fe.build_mesh(ArmSpec(), None, 8)
+    k, _ = fe.assemble(mesh)
+    assert np.linalg.matrix_rank(k) == k.shape[0]
+    short = fe.Mesh(mesh.nodes_m, mesh.sections[:-1], mesh.patch_elements)
+    with pytest.raises(ValueError):
+        fe.assemble(short)
