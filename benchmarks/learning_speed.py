@@ -70,7 +70,7 @@ def learning_curve(algo: str, seeds: list[int], steps: int, every: int, episodes
     batch (variants may differ only in traced settings)."""
     variants = variants or [{}]
     env, params = make_env(dynamics, discrete=algo == "dqn", **ENERGY)
-    cfgs = [make_config(algo, v, preset=preset) for v in variants]
+    cfgs = [make_config(algo, v, preset=preset, dynamics=dynamics) for v in variants]
     curve_every = every if algo != "ppo" else 2_048 * max(1, round(every / 2_048))
     snaps = tuple(range(curve_every, steps, curve_every))
     t0 = time.perf_counter()

@@ -33,3 +33,18 @@ def test_unknown_names_are_one_line_errors():
         get_algorithm("a2c")
     with pytest.raises(ValueError, match="preset = 'fast' is invalid"):
         make_config("sac", preset="fast")
+
+
+@pytest.mark.parametrize("name", sorted(ALGORITHMS))
+def test_vehicle_defaults_change_only_the_default_preset_and_yield_to_overrides(name):
+    mod = get_algorithm(name)
+    for dynamics, changes in mod.DYNAMICS_DEFAULTS.items():
+        on, off = make_config(name, dynamics=dynamics), make_config(name)
+        assert dynamics != "point-mass" and changes
+        assert {k: getattr(on, k) for k in changes} == changes
+        differ = {f for f in on.__dataclass_fields__ if getattr(on, f) != getattr(off, f)}
+        assert differ <= set(changes)
+        assert make_config(name, preset="paper", dynamics=dynamics) == make_config(name, preset="paper")
+        field, value = next(iter(changes.items()))
+        assert getattr(make_config(name, {field: getattr(off, field)}, dynamics=dynamics), field) == getattr(off, field)
+    assert make_config(name, dynamics="point-mass") == make_config(name)

@@ -96,6 +96,9 @@ PRESETS = {
     "paper": {},
     "default": {"n_step": 10, "matmul_dtype": "auto"},
 }
+#: Per vehicle, what the default preset changes: nothing (on the quadrotor the default learns: benchmarks/README.md,
+#: "The quadrotor's agents").
+DYNAMICS_DEFAULTS: dict[str, dict] = {}
 #: Precisions ``matmul_dtype = "auto"`` chooses from (:mod:`piezonav.agents.precision`): ``bfloat16``
 #: learns as well as float32 (study: 94.2 % IQM both); bf16 weight gradients did not (76.5 % against 94.5 %).
 AUTO_MATMUL_DTYPES = ("float32", "bfloat16")

@@ -81,6 +81,10 @@ PRESETS = {
     "paper": {},
     "default": {},
 }
+#: Per vehicle, what the default preset changes. The quadrotor: rewards scaled by 0.1 (the value targets of ±200
+#: goal / −100 crash returns come down to the order of the advantages) and lr 1e-3, chosen from a 5-seed study of
+#: learning rate, reward scale, action noise and envs per rollout (benchmarks/README.md, "PPO on the quadrotor").
+DYNAMICS_DEFAULTS: dict[str, dict] = {"quadrotor": {"reward_scale": 0.1, "lr": 1e-3}}
 #: PPO was only ever measured in float32, so ``matmul_dtype = "auto"`` means float32.
 AUTO_MATMUL_DTYPES = ("float32",)
 

@@ -19,6 +19,7 @@ class Algorithm(Protocol):
 
     Config: type                          # frozen dataclass of every hyperparameter, the paper's defaults
     PRESETS: dict[str, dict[str, Any]]    # "default" and "paper": overrides of Config
+    DYNAMICS_DEFAULTS: dict[str, dict[str, Any]]  # per vehicle (env ``dynamics``): overrides of the default preset
     STATIC_FIELDS: tuple[str, ...]        # the Config fields that shape the program; the rest are traced per run
     AUTO_MATMUL_DTYPES: tuple[str, ...]   # the precisions matmul_dtype = "auto" may choose from
 
@@ -33,8 +34,9 @@ class Algorithm(Protocol):
 
 
 #: What :class:`Algorithm` asks of a module, by name (checked by the tests on dqn, ppo and sac).
-ALGORITHM_MEMBERS = ("Config", "PRESETS", "STATIC_FIELDS", "AUTO_MATMUL_DTYPES", "steps_per_iteration", "hyperparams",
-                     "learning_rates", "init", "iteration", "policy_params", "actor_network", "deterministic_action")
+ALGORITHM_MEMBERS = ("Config", "PRESETS", "DYNAMICS_DEFAULTS", "STATIC_FIELDS", "AUTO_MATMUL_DTYPES", "steps_per_iteration",
+                     "hyperparams", "learning_rates", "init", "iteration", "policy_params", "actor_network",
+                     "deterministic_action")
 ALGORITHMS = {"dqn": dqn, "ppo": ppo, "sac": sac}
 
 
@@ -47,13 +49,19 @@ def get_algorithm(name: str):
     return ALGORITHMS[name]
 
 
-def make_config(algo: str, overrides: dict | None = None, preset: str = "default"):
-    """The algorithm's config: the named preset (``default``: measured best; ``paper``: Table 9), then ``overrides``."""
+def dynamics_defaults(algo: str, dynamics: str = "point-mass", preset: str = "default") -> dict:
+    """What the ``default`` preset changes on vehicle ``dynamics`` (measured there; nothing for ``paper``)."""
+    return dict(get_algorithm(algo).DYNAMICS_DEFAULTS.get(dynamics, {})) if preset == "default" else {}
+
+
+def make_config(algo: str, overrides: dict | None = None, preset: str = "default", dynamics: str = "point-mass"):
+    """The algorithm's config: the named preset (``default``: measured best; ``paper``: Table 9), the default
+    preset's changes for the vehicle ``dynamics`` (:func:`dynamics_defaults`), then ``overrides``."""
     if preset not in PRESET_NAMES:
         raise ValueError(f"preset = {preset!r} is invalid; allowed: {', '.join(PRESET_NAMES)}")
     mod = get_algorithm(algo)
-    return resolve_config(config_from_dict(mod.Config, {**mod.PRESETS[preset], **dict(overrides or {})}),
-                          mod.AUTO_MATMUL_DTYPES)
+    fields = {**mod.PRESETS[preset], **dynamics_defaults(algo, dynamics, preset), **dict(overrides or {})}
+    return resolve_config(config_from_dict(mod.Config, fields), mod.AUTO_MATMUL_DTYPES)
 
 
 def config_to_dict(cfg) -> dict:

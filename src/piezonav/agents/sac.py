@@ -106,6 +106,9 @@ PRESETS = {
     "paper": {},
     "default": {"n_step": 10, "lr": 1e-3, "autotune_alpha": True, "update_every": 2, "matmul_dtype": "auto"},
 }
+#: Per vehicle, what the default preset changes: nothing (on the quadrotor the default learns: benchmarks/README.md,
+#: "The quadrotor's agents").
+DYNAMICS_DEFAULTS: dict[str, dict] = {}
 #: Precisions ``matmul_dtype = "auto"`` chooses from (:mod:`piezonav.agents.precision`): all three learn as
 #: well as float32 (study: 5-step auto-α bfloat16 99.2 % IQM; ``bfloat16_all`` 98.5 % on 5 seeds).
 AUTO_MATMUL_DTYPES = ("float32", "bfloat16", "bfloat16_all")

@@ -180,7 +180,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     enable_cpu_devices()                 # before JAX starts: one host device per core
     from piezonav.agents import rundir
 
-    cfg = make_config(args.algo, dict(args.overrides), preset=args.preset)
+    cfg = make_config(args.algo, dict(args.overrides), preset=args.preset,
+                      dynamics=args.dynamics if args.env == "nav" else "point-mass")
     spec = _env_spec(args)
     env, params = build_env(spec, args.algo)
     workers = default_workers() if args.workers is None else args.workers

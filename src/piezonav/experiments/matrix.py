@@ -52,11 +52,11 @@ QUADROTOR_EXPERIMENTS = ("main", "ablation", "harvest")
 QUADROTOR_PREFIX = "quadrotor-"
 
 
-def agent_config(algo: str, agent: dict, preset: str):
-    """The complete agent config of a cell (the preset, then its overrides)."""
+def agent_config(algo: str, agent: dict, preset: str, dynamics: str = "point-mass"):
+    """The complete agent config of a cell (the preset with its changes for the cell's vehicle, then its overrides)."""
     from piezonav.agents.registry import make_config
 
-    return make_config(algo, agent, preset=preset)
+    return make_config(algo, agent, preset=preset, dynamics=dynamics)
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,7 @@ class Cell:
     def config_dict(self) -> dict:
         from piezonav.agents.registry import config_to_dict
 
-        return config_to_dict(agent_config(self.algo, self.agent, self.preset))
+        return config_to_dict(agent_config(self.algo, self.agent, self.preset, self.env.get("dynamics", "point-mass")))
 
     def run_keys(self) -> list[str]:
         conf = self.config_dict()
@@ -151,6 +151,10 @@ class Scale:
 ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.0), "wind_0.5": (0.0, 0.5),
               "noise_5_wind_0.3": (0.05, 0.3)}
 
+#: The full scale's quadrotor budgets: where each algorithm's 5-seed study on the quadrotor is past 80 % on every
+#: seed (SAC 200k; DQN 250k, all ≥ 85 % at 300k; PPO at its quadrotor default 80–100 % at 344k).
+FULL_QUADROTOR_STEPS = {"sac": 200_000, "dqn": 300_000, "ppo": 350_000}
+
 #: ``quick`` gives SAC and DQN the budget where every seed of a 5-seed learning-speed study has settled above
 #: 80 % success by 75 % of it (``benchmarks/learning_speed.py``): SAC (lr 1e-3, 10-step, an update every
 #: second step) 100k, DQN (10-step) 300k; PPO gets SAC's budget (it has not learned by 200k). Every cell of
@@ -163,7 +167,7 @@ ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.
 SCALE = {
     "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
                   PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,
-                  50_000, 5_000),
+                  50_000, 5_000, quadrotor_steps=FULL_QUADROTOR_STEPS),
     "quick": Scale({"sac": 100_000, "ppo": 100_000, "dqn": 300_000}, {"sac": 100_000, "ppo": 100_000, "dqn": 300_000},
                    PAPER_SEEDS[:2], PAPER_SEEDS[:1], ("clean",), PAPER_SEEDS[:1],
                    (1e-3,), (64,), (40_000,), (8,), 20, 50_000, 5_000, side_algos=("sac",),
