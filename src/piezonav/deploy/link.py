@@ -95,14 +95,18 @@ class Link:
             return None
         return max(imp.latency_s + imp.jitter_s * (2.0 * self._rng.random() - 1.0), 0.0)
 
-    def send(self, msg) -> None:
-        """Send a message built with ``link.mav.<name>_encode(...)`` (held back or dropped by the impairment)."""
-        if not self.impairment.active:
-            self._write(msg)
-            return
+    def _hold(self, queue: list, msg) -> None:
+        """Queue ``msg`` until its delay has passed, or drop it (the impairment decides)."""
         delay = self._delay()
         if delay is not None:
-            heapq.heappush(self._outgoing, (self.clock.now() + delay, next(self._order), msg))
+            heapq.heappush(queue, (self.clock.now() + delay, next(self._order), msg))
+
+    def send(self, msg) -> None:
+        """Send a message built with ``link.mav.<name>_encode(...)`` (held back or dropped by the impairment)."""
+        if self.impairment.active:
+            self._hold(self._outgoing, msg)
+        else:
+            self._write(msg)
 
     def _write(self, msg) -> None:
         try:
@@ -124,12 +128,10 @@ class Link:
             self.flush()
             out = self._due()
             for msg in self._read():
-                if not self.impairment.active:
+                if self.impairment.active:
+                    self._hold(self._incoming, msg)
+                else:
                     out.append(msg)
-                    continue
-                delay = self._delay()
-                if delay is not None:
-                    heapq.heappush(self._incoming, (self.clock.now() + delay, next(self._order), msg))
             out += self._due()
             now = self.clock.now()
             if out or now >= deadline:
