@@ -25,7 +25,7 @@ from piezonav.agents import rundir
 from piezonav.agents.evaluation import evaluate
 from piezonav.agents.policy import load_policy, measure_latency, onnx_session, to_onnx
 from piezonav.deploy.flight_policy import load_flight_policy
-from piezonav.deploy.fly import FlySettings, fly
+from piezonav.deploy.fly import FlightError, FlightResult, FlySettings, fly
 from piezonav.deploy.link import Impairment
 from piezonav.deploy.sitl import Sitl, SitlSettings
 from piezonav.deploy.vehicle import world_goal
@@ -38,7 +38,10 @@ def fly_episode(policy, seed: int, episode: int, port: int, time_scale: float, i
     thread.start()
     try:
         settings = FlySettings(connect=f"udp:127.0.0.1:{port}", time_scale=time_scale, seconds=25.0, land_timeout_s=25.0)
-        return fly(policy, settings, world_goal(policy.env, policy.params, seed, episode))
+        try:
+            return fly(policy, settings, world_goal(policy.env, policy.params, seed, episode))
+        except FlightError as exc:                    # refused before take-off: counts as not reaching the goal
+            return FlightResult("not flown", str(exc), 0, 0.0, float("inf"), False)
     finally:
         sitl.stop.set()
         thread.join(timeout=10)
@@ -71,10 +74,11 @@ def main(argv=None) -> int:
             results.append(fly_episode(policy, seed, i, port, args.time_scale, imp))
             port += 1
         got = np.array([r.reached_goal for r in results])
-        flown = sum(r.flight_s for r in results)
+        flown = max(sum(r.flight_s for r in results), 1e-9)
         row = {"latency_ms": latency_ms, "loss": loss, "success_pct": 100 * got.mean(),
                "in_process_pct": 100 * want.mean(), "same_outcome_pct": 100 * (got == want).mean(),
-               "outcomes": {k: sum(r.outcome == k for r in results) for k in ("goal", "time", "failsafe", "vehicle")},
+               "outcomes": {k: sum(r.outcome == k for r in results)
+                            for k in ("goal", "time", "failsafe", "vehicle", "not flown")},
                "bytes_per_s_up": sum(r.bytes_sent for r in results) / flown,
                "bytes_per_s_down": sum(r.bytes_received for r in results) / flown,
                "wall_s": time.perf_counter() - t0}

@@ -3,6 +3,7 @@ failure ends in a hold and a landing (or a clear refusal), never a traceback or 
 
 import itertools
 import threading
+import time
 
 import jax
 import numpy as np
@@ -165,3 +166,22 @@ def test_policy_that_raises_holds_and_lands(world):
     with _Vehicle(0, 0) as v:
         result = fly(policy, _settings(v), world_goal(env, params, 0, 0))
     assert result.outcome == "failsafe" and "policy failed: RuntimeError" in result.reason and result.landed
+
+
+def test_streams_keep_their_rate_whatever_the_loop_jitter():
+    """Every env step sends one LOCAL_POSITION_NED, stamped 50 ms after the last (the loop wakes a little late or
+    early; a stream's period counts steps, not the loop's clock)."""
+    v = _Vehicle(0, 0)
+    stamps = []
+    send = v.sitl.link.send
+
+    def spy(msg):
+        if msg.get_type() == "LOCAL_POSITION_NED":
+            stamps.append(msg.time_boot_ms)
+        send(msg)
+
+    v.sitl.link.send = spy
+    with v:
+        time.sleep(6.0 / TIME_SCALE)
+    gaps = np.diff(stamps)[5:]                        # after the start (its first sends compile)
+    assert len(gaps) >= 40 and set(gaps.tolist()) <= {49, 50, 51}

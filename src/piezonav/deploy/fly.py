@@ -116,6 +116,7 @@ class Flight:
         self._heartbeat_t = -math.inf
         self._acks: dict = {}
         self.offboard_t = math.inf
+        self._setpoint = None                # the last set-point, repeated while a command waits for its ACK
 
     # ── the link ──
     def pump(self, timeout_s: float) -> int:
@@ -148,18 +149,23 @@ class Flight:
             self.pump(0.05)
 
     def command(self, command: int, *params: float, timeout_s: float = 2.0) -> bool:
-        """Send a COMMAND_LONG (resent every 0.5 s) and wait for its ACK; True if accepted."""
+        """Send a COMMAND_LONG (resent every 0.5 s) and wait for its ACK, the set-point stream kept up meanwhile (PX4
+        leaves or refuses OFFBOARD when it pauses); True if accepted."""
         self._acks.pop(command, None)
-        end, sent = self.clock.now() + timeout_s, -math.inf
+        end, sent, streamed = self.clock.now() + timeout_s, -math.inf, self.clock.now()
         p = [*params, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0][:7]
         while command not in self._acks and self.clock.now() < end:
             if self.clock.now() - sent >= 0.5:
                 self.link.send(self.link.mav.command_long_encode(*self.target, command, 0, *p))
                 sent = self.clock.now()
+            if self._setpoint is not None and self.clock.now() - streamed >= 1.0 / self.settings.rate_hz:
+                self.send_setpoint(*self._setpoint)
+                streamed = self.clock.now()
             self.pump(0.02)
         return self._acks.get(command) == mavlink.MAV_RESULT_ACCEPTED
 
     def send_setpoint(self, mask: int, pos=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0)) -> None:
+        self._setpoint = (mask, pos, acc)
         p, a = frames.enu_to_ned(pos), frames.enu_to_ned(acc)
         self.link.send(self.link.mav.set_position_target_local_ned_encode(
             time_boot_ms(self.clock.now()), *self.target, mavlink.MAV_FRAME_LOCAL_NED, mask, *p, 0.0, 0.0, 0.0, *a,

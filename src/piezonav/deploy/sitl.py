@@ -101,9 +101,9 @@ class Sitl:
                 for msg in self.link.receive(min(max(next_tick - now, 0.0), dt)):
                     self.handle(msg, self.clock.now())
                 now = self.clock.now()
-                if now >= next_tick:
-                    self.vehicle.tick(now)
-                    self.publish(now)
+                if now >= next_tick:                     # the step's own time, not when the loop got to it: the
+                    self.vehicle.tick(next_tick)         # streams' periods count steps, whatever the loop's jitter
+                    self.publish(next_tick)
                     next_tick += dt
                     if next_tick < now - 5 * dt:        # fell behind (a slow machine): do not catch up in a burst
                         next_tick = now + dt
