@@ -21,7 +21,7 @@ from piezonav.deploy.sitl import Sitl, SitlSettings
 from piezonav.deploy.vehicle import world_goal
 
 pytestmark = pytest.mark.slow
-SEED, EPISODES, TIME_SCALE = 42, 10, 4.0
+SEED, EPISODES, TIME_SCALE = 42, 10, 2.0
 
 
 @pytest.fixture(scope="module")

@@ -87,7 +87,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
 
     policy = load_flight_policy(args.policy, args.seed)
     limits = Limits(stale_s=args.stale, min_battery_pct=args.min_battery, fence_m=args.fence)
-    settings = FlySettings(args.connect, args.goal, args.seconds, time_scale=args.time_scale, limits=limits,
+    settings = FlySettings(args.connect, args.seconds, time_scale=args.time_scale, limits=limits,
                            log=args.log)
     goal = args.goal if args.goal is not None else world_goal(policy.env, policy.params, args.world, args.episode)
     try:

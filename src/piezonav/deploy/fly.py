@@ -51,7 +51,6 @@ class FlySettings:
     """The runtime's settings (simulated seconds: a simulated vehicle may run ``time_scale`` × real time)."""
 
     connect: str = "udp:127.0.0.1:14540"
-    goal: tuple[float, float, float] | None = None
     seconds: float = 30.0
     rate_hz: float = 20.0
     prestream_s: float = 1.0
@@ -67,8 +66,6 @@ class FlySettings:
         require_range("rate_hz", self.rate_hz, 1.0, 100.0)
         for name in ("prestream_s", "hold_s", "land_timeout_s", "connect_timeout_s"):
             require_range(name, getattr(self, name), 0.0, 3_600.0)
-        if self.goal is not None and (len(self.goal) != 3 or not all(math.isfinite(g) for g in self.goal)):
-            raise ValueError(f"goal = {self.goal!r} is invalid; allowed: three finite numbers X,Y,Z in metres")
 
 
 @dataclass
@@ -104,6 +101,8 @@ class Flight:
     def __init__(self, policy: FlightPolicy, settings: FlySettings, goal, impairment: Impairment | None = None):
         self.policy, self.settings = policy, settings
         self.goal = np.asarray(goal, float)
+        if self.goal.shape != (3,) or not np.all(np.isfinite(self.goal)):
+            raise ValueError(f"goal = {goal!r} is invalid; allowed: three finite numbers X,Y,Z in metres")
         self.clock = Clock(settings.time_scale)
         self.link = Link(settings.connect, self.clock, source_system=245,
                          source_component=mavlink.MAV_COMP_ID_ONBOARD_COMPUTER, impairment=impairment)

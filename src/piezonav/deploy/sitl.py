@@ -66,8 +66,6 @@ class SitlSettings:
     def __post_init__(self):
         if not (isinstance(self.port, int) and 1 <= self.port <= 65535):
             raise ValueError(f"port = {self.port!r} is invalid; allowed: integer in [1, 65535]")
-        if not (isinstance(self.episode, int) and 0 <= self.episode < 10_000):
-            raise ValueError(f"episode = {self.episode!r} is invalid; allowed: integer in [0, 9999]")
         if self.seconds is not None and not self.seconds > 0:
             raise ValueError(f"seconds = {self.seconds!r} is invalid; allowed: > 0")
 

@@ -30,7 +30,7 @@ from piezonav.harvest.circuits.supercap import supercap_step
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.nav.env import DroneNavEnv
 from piezonav.nav.params import EnvParams
-from piezonav.util import eval_episode_keys, eval_step_key
+from piezonav.util import eval_episode_keys, eval_step_key, require_int_range
 
 #: Without a set-point for this long, offboard falls back to hold [s] (PX4's ``COM_OF_LOSS_T`` default).
 OFFBOARD_LOSS_S = 1.0
@@ -52,6 +52,7 @@ def _compiled(env: DroneNavEnv):
 
 def world_goal(env: DroneNavEnv, params: EnvParams, seed: int, episode: int) -> np.ndarray:
     """The goal [m, env frame] of evaluation ``episode`` of ``seed`` (the world ``piezonav sitl --world`` flies)."""
+    require_int_range("episode", episode, 0, 9_999)
     reset, _ = _compiled(env)
     return np.asarray(reset(eval_episode_keys(seed, episode + 1)[episode], params)[1].goal, float)
 
@@ -63,6 +64,7 @@ class SimVehicle:
                  circuit: CircuitSpec | None = None):
         if env.discrete:
             raise ValueError("the simulated vehicle takes accelerations: build it on a continuous env")
+        require_int_range("episode", episode, 0, 9_999)
         self.env, self.params = env, params
         self.circuit = CircuitSpec(kind="ltc3588") if circuit is None else circuit
         self._reset, self._step = _compiled(env)
