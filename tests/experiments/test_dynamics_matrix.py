@@ -9,7 +9,15 @@ import numpy as np
 import pytest
 
 from piezonav.experiments import dynamics_report
-from piezonav.experiments.matrix import SCALE, experiment_matrix, plan_batches, point_mass_twin
+from piezonav.experiments.matrix import (
+    QUADROTOR_RANDOMISED,
+    SCALE,
+    canonical_env,
+    experiment_matrix,
+    plan_batches,
+    point_mass_twin,
+    run_key,
+)
 from piezonav.experiments.runner import manifest_for, prepare_results_dir
 
 
@@ -22,7 +30,7 @@ def both():
 
 def test_the_quadrotor_repeats_main_ablation_and_table_10_and_leaves_the_point_mass_alone(both):
     point, quad = both
-    extra = set(quad) - set(point)
+    extra = {c for c in set(quad) - set(point) if point_mass_twin(c)}
     assert {c.split("/")[0] for c in extra} == {"quadrotor-main", "quadrotor-ablation", "quadrotor-harvest"}
     assert {point_mass_twin(c) for c in extra} == {c for c in point if c.split("/")[0] in ("main", "ablation", "harvest")}
     for name, c in point.items():                                   # the point-mass runs are the same runs
@@ -36,6 +44,22 @@ def test_the_quadrotor_repeats_main_ablation_and_table_10_and_leaves_the_point_m
         experiment_matrix("quick", dynamics="helicopter")
     with pytest.raises(ValueError, match="not a quadrotor cell"):
         point_mass_twin("main/sac")
+
+
+def test_the_quadrotor_robustness_pair_is_the_main_runs_and_their_randomised_twins(both):
+    _, quad = both
+    nominal, rand, main = (quad[f"quadrotor-{c}"] for c in ("robustness/nominal", "robustness/randomised", "main/sac"))
+    assert point_mass_twin(nominal.name) is None and point_mass_twin(rand.name) is None
+    assert nominal.run_keys() == main.run_keys()                     # no extra training for the nominal side
+    assert rand.seeds == main.seeds and rand.steps == main.steps and rand.algo == "sac"
+    assert {k: rand.env[k] for k in QUADROTOR_RANDOMISED} == QUADROTOR_RANDOMISED
+    assert not set(rand.run_keys()) & set(main.run_keys())
+    # a randomisation leaf set to 0 (off) is the same run as no leaf; an unknown key is refused
+    conf = main.config_dict()
+    assert run_key("sac", conf, {**main.env, "dr_mass": 0.0}, main.steps, 42) == run_key("sac", conf, main.env, main.steps, 42)
+    assert run_key("sac", conf, {**main.env, "dr_mass": 0.1}, main.steps, 42) != run_key("sac", conf, main.env, main.steps, 42)
+    with pytest.raises(ValueError, match="dr_mas"):
+        canonical_env({"dr_mas": 0.1})
 
 
 def test_quadrotor_runs_train_in_their_own_compiled_programs(both):
@@ -132,3 +156,30 @@ def test_the_report_sets_both_dynamics_side_by_side(tmp_path, render_results):
     # +100 J of pack energy for 4 arms × 0.1 mJ more harvest: 100 / 4e-4 = 250,000 J per joule harvested
     assert "250,000 J of pack energy" in section and "+0.4000 mJ" in section
     assert "Quadrotor (rigid body" in md.split("## Setting")[0]     # in the summary too
+    assert "- Point mass: the paper's +25.5 % is" in section and "seeds a side for 80 % power" in section
+    assert "% nominal →" in section and "% randomised (per seed" in section
+
+
+def test_the_power_analysis_asks_for_more_seeds_when_the_seeds_spread_more():
+    low, high = [0.10, 0.11, 0.09, 0.10, 0.10], [0.12, 0.13, 0.11, 0.12, 0.12]
+    tight = dynamics_report.harvest_power(_sums(low, high, low, high))
+    assert tight["gain_pct"] == pytest.approx(100 * (6.4 / 5.1 - 1))             # Table 10: 5.1 → 6.4 mJ
+    assert tight["diff_mj"] == pytest.approx(0.10 * 6.4 / 5.1 - 0.10)             # on this run's no-bonus mean
+    assert tight["sd_mj"] == pytest.approx(np.std(low, ddof=1))                   # both sides spread alike
+    assert tight["enough"] and tight["seeds_needed"] <= 5 and tight["power_of_run"] >= 0.8
+    spread = [0.10 + 4 * (v - 0.10) for v in low]                                 # 4× the spread, same mean
+    wide = dynamics_report.harvest_power(_sums(spread, spread, low, high))
+    assert wide["sd_mj"] == pytest.approx(4 * tight["sd_mj"])
+    assert not wide["enough"] and wide["seeds_needed"] > 5 > wide["power_of_run"] * 10
+    assert dynamics_report.harvest_power(_sums([0.1], [0.2], [0.1], [0.2])) is None   # one seed: no variance estimate
+    assert dynamics_report.harvest_power(_sums(low, high, [0.1] * 5, [0.2] * 5), "quadrotor-") is None   # no spread
+
+
+def test_the_robustness_pair_compares_success_with_and_without_randomisation():
+    def cell(vals):
+        return {"per_seed": [{"seed": i, "success_pct": v} for i, v in enumerate(vals)]}
+    sums = {dynamics_report.NOMINAL: cell([95, 100, 90, 95, 100]), dynamics_report.RANDOMISED: cell([60, 55, 70, 65, 50])}
+    r = dynamics_report.robustness_pair(sums)
+    assert r["success_pct"] == pytest.approx((96.0, 60.0)) and r["p"] < 1e-3
+    assert "96.0 % nominal → 60.0 % randomised" in "\n".join(dynamics_report._robustness_md(sums))
+    assert dynamics_report.robustness_pair({dynamics_report.NOMINAL: cell([95])}) is None

@@ -124,3 +124,30 @@ def test_best_of_names_a_best_group_only_when_it_is_significantly_above_every_ot
     assert stats.best_of({"SAC": [95.0, 100.0, 97.5], "PPO": [15.0, 20.0, 17.5], "DQN": [90.0, 99.0, 93.0]})["best"] is None
     one = stats.best_of({"SAC": [100.0], "DQN": [50.0, 60.0]})
     assert one["best"] is None and one["test"] is None and one["top"] == "SAC"
+
+
+@pytest.mark.parametrize("d, n", [(0.2, 394), (0.5, 64), (0.8, 26), (1.0, 17), (2.0, 6)])
+def test_seeds_for_80_percent_power_match_the_exact_t_test_tables(d, n):
+    # Two-sided α = 0.05, power 0.80, equal groups: the exact noncentral-t sample sizes (G*Power; Cohen 1988,
+    # Table 2.4.1, gives 393 / 64 / 26 / 17 from a normal approximation with a correction).
+    assert stats.runs_for_power(d, 1.0) == n
+    assert stats.runs_for_power(3.0 * d, 3.0) == n                     # only the ratio diff / sd matters
+    assert stats.t_test_power(d, 1.0, n) >= 0.8 > stats.t_test_power(d, 1.0, n - 1)
+
+
+def test_power_rises_with_seeds_and_effect_and_falls_to_alpha_without_an_effect():
+    powers = [stats.t_test_power(0.5, 1.0, n) for n in (2, 5, 10, 50, 200, 2000)]
+    assert np.all(np.diff(powers) > 0) and powers[-1] == pytest.approx(1.0)
+    assert stats.t_test_power(1e-9, 1.0, 10) == pytest.approx(0.05, abs=1e-6)
+    assert stats.t_test_power(1e-9, 1.0, 10, alpha=0.01) == pytest.approx(0.01, abs=1e-6)
+    assert stats.t_test_power(-0.5, 1.0, 30) == stats.t_test_power(0.5, 1.0, 30)      # two-sided
+    assert stats.runs_for_power(0.01, 1.0, n_max=1000) is None
+
+
+@pytest.mark.parametrize("args, field", [((0.5, 0.0, 5), "sd"), ((np.nan, 1.0, 5), "diff"), ((0.5, 1.0, 1), "n"),
+                                         ((0.5, 1.0, 5, 1.5), "alpha")])
+def test_power_refuses_bad_inputs(args, field):
+    with pytest.raises(ValueError, match=field):
+        stats.t_test_power(*args)
+    with pytest.raises(ValueError, match="power"):
+        stats.runs_for_power(0.5, 1.0, power=1.0)

@@ -66,7 +66,8 @@ def register(sub) -> None:
                    help="agents' settings: default (measured best on this env) or paper (Table 9)")
     p.add_argument("--dynamics", default="point-mass", choices=("point-mass", "quadrotor"),
                    help="point-mass (default, the paper's matrix) or quadrotor: the same matrix plus its main comparison, "
-                        "ablation and Table 10 on the quadrotor, side by side in the report")
+                        "ablation and Table 10 on the quadrotor, side by side in the report, and SAC on the "
+                        "quadrotor with and without domain randomisation and gusts")
     p.add_argument("--executor", default="local", help="local (default, in-process) | ray")
     p.add_argument("--address", default=None, help="Ray cluster address (with --executor ray; default: start locally)")
     p.add_argument("--workers", type=int, default=None, help="training processes per batch (default: one per core)")

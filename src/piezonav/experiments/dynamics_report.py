@@ -5,15 +5,18 @@ energy used (% of the battery; the quadrotor's also in J drawn from its 111,888 
 battery is the paper's per-step model, which has no joules), harvest per episode per arm, the spread of the
 four arms' harvest and the climb share. Then the paper's harvest-aware claim is tested on both: does the
 harvest bonus raise the harvest (Welch's t on per-seed means), and what does the extra harvest cost in
-pack energy. Every sentence is computed from the numbers in the table.
+pack energy, and how many seeds a side would detect the paper's claimed harvest gain (Table 10: 5.1 → 6.4 mJ)
+with 80 % power given the spread between seeds measured here. The quadrotor's robustness pair (SAC without and with
+domain randomisation and gusts) closes the section. Every sentence is computed from the numbers in the table.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from piezonav.data import paper_values
 from piezonav.experiments import stats
-from piezonav.experiments.matrix import QUADROTOR_PREFIX, point_mass_twin
+from piezonav.experiments.matrix import QUADROTOR_PREFIX, QUADROTOR_RANDOMISED, QUADROTOR_ROBUSTNESS, point_mass_twin
 from piezonav.experiments.summary import pm
 from piezonav.util import md_table
 
@@ -21,9 +24,59 @@ TITLE = "Point mass vs quadrotor"
 NO_BONUS, BONUS = "harvest/energy_no_bonus", "harvest/energy_bonus"
 
 
+POWER, ALPHA = 0.8, 0.05
+NOMINAL, RANDOMISED = (f"{QUADROTOR_PREFIX}{QUADROTOR_ROBUSTNESS}/{label}" for label in ("nominal", "randomised"))
+
+
 def quadrotor_cells(sums: dict) -> list[str]:
-    """The finished quadrotor cells, in matrix order."""
-    return [c for c in sums if c.startswith(QUADROTOR_PREFIX) and sums[c]["per_seed"]]
+    """The finished quadrotor cells that repeat a point-mass cell, in matrix order."""
+    return [c for c in sums if c.startswith(QUADROTOR_PREFIX) and sums[c]["per_seed"] and point_mass_twin(c)]
+
+
+def paper_harvest_gain() -> float:
+    """The paper's relative harvest gain of the bonus (Table 10: harvest per episode with / without − 1)."""
+    t10 = paper_values()["table10"]
+    return t10["energy_harvest"]["harvest_mj"] / t10["energy_no_harvest"]["harvest_mj"] - 1.0
+
+
+def harvest_power(sums: dict, prefix: str = "", power: float = POWER, alpha: float = ALPHA) -> dict | None:
+    """Seeds a side that a two-sample t-test needs to detect the paper's relative harvest gain on this run's
+    no-bonus mean with ``power`` at ``alpha``, given the pooled per-seed standard deviation of both sides; and
+    the power the run had with its own seeds. None below two seeds a side or without spread between seeds."""
+    a, b = _per_seed(sums, prefix + NO_BONUS, "harvest_per_arm_mj"), _per_seed(sums, prefix + BONUS, "harvest_per_arm_mj")
+    if len(a) < 2 or len(b) < 2:
+        return None
+    sd = float(np.sqrt(((len(a) - 1) * np.var(a, ddof=1) + (len(b) - 1) * np.var(b, ddof=1)) / (len(a) + len(b) - 2)))
+    diff = paper_harvest_gain() * float(np.mean(a))
+    if not sd > 0 or not diff > 0:
+        return None
+    seeds_run = min(len(a), len(b))
+    needed = stats.runs_for_power(diff, sd, power, alpha)
+    return {"gain_pct": 100 * paper_harvest_gain(), "diff_mj": diff, "sd_mj": sd, "seeds_needed": needed,
+            "seeds_run": seeds_run, "power_of_run": stats.t_test_power(diff, sd, seeds_run, alpha),
+            "enough": needed is not None and seeds_run >= needed}
+
+
+def _describe_power(name: str, pw: dict) -> str:
+    needed = "more than 1,000" if pw["seeds_needed"] is None else f"{pw['seeds_needed']:,}"
+    had = "enough" if pw["enough"] else "too few"
+    return (f"{name}: the paper's {pw['gain_pct']:+.1f} % is {pw['diff_mj']:+.4f} mJ per arm here, against a per-seed "
+            f"standard deviation of {pw['sd_mj']:.4f} mJ; Student's t at α = {ALPHA} needs {needed} seeds a side for "
+            f"{100 * POWER:.0f} % power. This run had {pw['seeds_run']} ({had}; power {100 * pw['power_of_run']:.0f} %)")
+
+
+def robustness_pair(sums: dict) -> dict | None:
+    """SAC's success on the quadrotor without and with domain randomisation and gusts, per seed and mean (%),
+    and Welch's p (None below two seeds a side or for two identical groups)."""
+    a = _per_seed(sums, NOMINAL, "success_pct")
+    b = _per_seed(sums, RANDOMISED, "success_pct")
+    if not a or not b:
+        return None
+    p = None
+    if len(a) >= 2 and len(b) >= 2:
+        r = stats.pairwise_tests({"randomised": b, "nominal": a}, equal_var=False)[0]
+        p = None if r["identical"] else r["p"]
+    return {"per_seed": (a, b), "success_pct": (float(np.mean(a)), float(np.mean(b))), "p": p}
 
 
 def _per_seed(sums: dict, cell: str, key: str) -> list[float]:
@@ -129,4 +182,19 @@ def section(sums: dict, cells_meta: dict) -> list[str]:
             cost = (f"; each extra joule harvested costs {d_e / d_h:,.0f} J of pack energy" if d_h > 0 and d_e > 0 else "")
             md.append(f"- Quadrotor pack energy per episode: {quad['energy_j'][0]:,.1f} → {quad['energy_j'][1]:,.1f} J "
                       f"({d_e:+,.1f} J) against {d_h * 1e3:+.4f} mJ more harvest on the four arms{cost}.")
-    return md + [""]
+    powers = [(name, harvest_power(sums, prefix)) for name, prefix in (("Point mass", ""), ("Quadrotor", QUADROTOR_PREFIX))]
+    if any(pw for _, pw in powers):
+        md += ["", "Power of the harvest test:", ""] + [f"- {_describe_power(name, pw)}." for name, pw in powers if pw]
+    return md + _robustness_md(sums) + [""]
+
+
+def _robustness_md(sums: dict) -> list[str]:
+    r = robustness_pair(sums)
+    if r is None:
+        return []
+    dr = ", ".join(f"{k} {v:g}" for k, v in QUADROTOR_RANDOMISED.items())
+    p = "— (too few seeds or identical groups)" if r["p"] is None else f"{r['p']:.2g}"
+    seeds = " / ".join(f"{v:.0f}" for v in r["per_seed"][1])
+    return ["", f"Robustness on the quadrotor (SAC, trained and evaluated with domain randomisation and gusts: {dr}): "
+                f"success {r['success_pct'][0]:.1f} % nominal → {r['success_pct'][1]:.1f} % randomised (per seed "
+                f"{seeds} %; Welch p = {p}, {len(r['per_seed'][0])} / {len(r['per_seed'][1])} seeds)."]

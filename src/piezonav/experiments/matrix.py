@@ -22,8 +22,9 @@ Dynamics: every cell flies the paper's point mass unless the matrix is asked for
 main comparison, the reward ablation and Table 10 are repeated on :mod:`piezonav.nav.quadrotor` as cells
 ``quadrotor-main/…``, ``quadrotor-ablation/…``, ``quadrotor-harvest/…`` (same seeds; the budgets of
 :attr:`Scale.quadrotor_steps`, where the quadrotor has learned), so the
-report sets both side by side. The dynamics is static (it changes the compiled program), so it is part of
-a batch's identity as well as a run's.
+report sets both side by side; and SAC flies a robustness pair of its own, ``quadrotor-robustness/nominal``
+(the main runs) and ``…/randomised`` (domain randomisation and gusts, :data:`QUADROTOR_RANDOMISED`). The
+dynamics is static (it changes the compiled program), so it is part of a batch's identity as well as a run's.
 
 Budgets: the paper runs Figures 4–5 (hyperparameters, obstacle density) at 50k steps, where no algorithm
 has learned this env yet; the full matrix runs them at 200k steps (3 seeds, as the paper) and also
@@ -47,8 +48,10 @@ AGENT_PRESETS = ("default", "paper")
 #: ``point-mass``: the paper's matrix; ``quadrotor``: that matrix plus its main, ablation and Table 10 cells
 #: on the quadrotor.
 MATRIX_DYNAMICS = ("point-mass", "quadrotor")
-#: The experiments repeated on the quadrotor (cell ``quadrotor-EXPERIMENT/label``).
+#: The experiments repeated on the quadrotor (cell ``quadrotor-EXPERIMENT/label``); it also has a robustness
+#: pair of its own (``quadrotor-robustness/nominal`` and ``…/randomised``, no point-mass twin).
 QUADROTOR_EXPERIMENTS = ("main", "ablation", "harvest")
+QUADROTOR_ROBUSTNESS = "robustness"
 QUADROTOR_PREFIX = "quadrotor-"
 
 
@@ -106,11 +109,22 @@ ENERGY = {"reward_mode": "full", "harvest_bonus": 0.0}
 ENV_DEFAULTS = {**ENERGY, "noise_std": 0.0, "wind_std": 0.0, "num_obstacles": 8, "dynamics": "point-mass"}
 
 
+#: The quadrotor robustness cell's domain randomisation (per-episode multipliers U(1 − f, 1 + f) of mass,
+#: inertia, thrust coefficient, motor time constant and drag) and gust peak (m/s², one (1 − cos) gust per
+#: episode). Assumptions, chosen as a moderate sim-to-real spread for a 1.2 kg F450: ±20 % mass and inertia
+#: (payload: a camera or a second battery), ±10 % thrust (propeller and motor scatter, pack sag), ±30 % motor lag
+#: and drag (ESC and airframe variants), gusts up to 3 m/s² (a third of g, a strong gust at this mass). The keys
+#: are env params (:mod:`piezonav.nav.params`); they enter a run's identity only when set to a non-zero value.
+QUADROTOR_RANDOMISED = {"dr_mass": 0.2, "dr_inertia": 0.2, "dr_thrust": 0.1, "dr_motor_lag": 0.3, "dr_drag": 0.3,
+                        "dr_gust_mps2": 3.0}
+
+
 def canonical_env(env: dict) -> dict:
-    unknown = set(env) - set(ENV_DEFAULTS)
+    unknown = set(env) - set(ENV_DEFAULTS) - set(QUADROTOR_RANDOMISED)
     if unknown:
-        raise ValueError(f"env overrides must be among {', '.join(ENV_DEFAULTS)}; got {sorted(unknown)}")
-    return {**ENV_DEFAULTS, **env}
+        raise ValueError(f"env overrides must be among {', '.join([*ENV_DEFAULTS, *QUADROTOR_RANDOMISED])}; "
+                         f"got {sorted(unknown)}")
+    return {**ENV_DEFAULTS, **{k: v for k, v in env.items() if k in ENV_DEFAULTS or v != 0}}
 
 
 def run_key(algo: str, config: dict, env: dict, steps: int, seed: int) -> str:
@@ -254,14 +268,19 @@ def experiment_matrix(scale: str = "full", agent_preset: str = "default", dynami
         cells += [Cell(QUADROTOR_PREFIX + c.experiment, c.label, c.algo, c.seeds, steps[c.algo],
                        {**c.env, "dynamics": "quadrotor"}, c.agent, c.preset)
                   for c in cells if c.experiment in QUADROTOR_EXPERIMENTS]
+        for label, dr in (("nominal", {}), ("randomised", QUADROTOR_RANDOMISED)):
+            cells.append(cell(QUADROTOR_PREFIX + QUADROTOR_ROBUSTNESS, label, "sac", s.seeds, steps["sac"],
+                              {**ENERGY, "dynamics": "quadrotor", **dr}))
     return cells
 
 
-def point_mass_twin(cell_name: str) -> str:
-    """The point-mass cell a quadrotor cell repeats (``quadrotor-main/sac`` → ``main/sac``)."""
+def point_mass_twin(cell_name: str) -> str | None:
+    """The point-mass cell a quadrotor cell repeats (``quadrotor-main/sac`` → ``main/sac``; None for the
+    quadrotor's own robustness pair)."""
     if not cell_name.startswith(QUADROTOR_PREFIX):
         raise ValueError(f"cell = {cell_name!r} is not a quadrotor cell (no {QUADROTOR_PREFIX!r} prefix)")
-    return cell_name[len(QUADROTOR_PREFIX):]
+    twin = cell_name[len(QUADROTOR_PREFIX):]
+    return None if twin.startswith(QUADROTOR_ROBUSTNESS + "/") else twin
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,8 @@
   Table 11 only with Student's test; Welch's is available with ``equal_var=False``), Bonferroni-corrected
   (α/m for m comparisons), with Cohen's d on the pooled sample standard deviation.
 - One-way ANOVA (``scipy.stats.f_oneway``).
+- The power of the two-sample t-test (noncentral t) and the number of seeds per group it needs to detect a
+  given difference (Cohen, *Statistical Power Analysis for the Behavioral Sciences*, 2nd ed. 1988, ch. 2).
 - Interquartile mean with stratified-bootstrap 95 % confidence intervals and the probability of
   improvement P(X > Y) (Agarwal et al., "Deep RL at the edge of the statistical precipice", NeurIPS 2021).
 
@@ -149,3 +151,28 @@ def off_lattice(values_pct, n_episodes: int, tol_pct: float = 0.05) -> list[floa
     """Success rates (%) that no count k/n_episodes can produce (beyond ``tol_pct`` rounding)."""
     step = 100.0 / n_episodes
     return [float(v) for v in values_pct if abs(v / step - round(v / step)) * step > tol_pct]
+
+
+def t_test_power(diff: float, sd: float, n: int, alpha: float = 0.05) -> float:
+    """Power of the two-sided two-sample Student's t-test with ``n`` runs per group to detect a true difference
+    of means ``diff`` when both groups have standard deviation ``sd`` (noncentral t, df = 2n − 2,
+    noncentrality diff / (sd·√(2/n)))."""
+    if not (np.isfinite(diff) and np.isfinite(sd) and sd > 0):
+        raise ValueError(f"sd = {sd!r} and diff = {diff!r} must be finite with sd > 0")
+    if not 0 < alpha < 1:
+        raise ValueError(f"alpha = {alpha!r} is invalid; allowed: 0 < alpha < 1")
+    if n < 2:
+        raise ValueError(f"n = {n!r} is invalid; allowed: ≥ 2 runs per group")
+    df = 2 * n - 2
+    ncp = abs(diff) / (sd * np.sqrt(2.0 / n))
+    t_crit = stats.t.ppf(1 - alpha / 2, df)
+    power = float(stats.nct.sf(t_crit, df, ncp) + stats.nct.cdf(-t_crit, df, ncp))
+    # SciPy's noncentral t returns NaN far in its tail (ncp ≳ 30), where the normal limit is exact to print precision
+    return power if np.isfinite(power) else float(stats.norm.sf(t_crit - ncp))
+
+
+def runs_for_power(diff: float, sd: float, power: float = 0.8, alpha: float = 0.05, n_max: int = 1000) -> int | None:
+    """The fewest runs per group with which :func:`t_test_power` reaches ``power`` (None if more than ``n_max``)."""
+    if not 0 < power < 1:
+        raise ValueError(f"power = {power!r} is invalid; allowed: 0 < power < 1")
+    return next((n for n in range(2, n_max + 1) if t_test_power(diff, sd, n, alpha) >= power), None)
