@@ -1,7 +1,8 @@
 """The report's "Deployment circuit" section: what the §6.5 chain (patches → LTC3588 → 0.47 F → sensors)
 makes of the harvest, and §2.12 / §4.3 recomputed through it.
 
-Everything is computed here from :mod:`piezonav.harvest.circuits.deployment`; ``render`` only formats. About a
+Everything is computed here from :mod:`piezonav.harvest.circuits.deployment`; :data:`SECTION` is the report's
+:class:`~piezonav.reporting.Section` (``compute`` → plain data, ``figures`` draws, ``markdown`` only formats). About a
 minute: three circuit optima per condition, and four 10-minute missions in the time domain.
 """
 
@@ -32,6 +33,7 @@ from piezonav.harvest.inputs.frame_spec import frame_preset
 from piezonav.harvest.inputs.presets import Study, preset
 from piezonav.harvest.inputs.rotors import RotorForcing, four_root_patches
 from piezonav.harvest.structure import frame as fr
+from piezonav.reporting import Section
 from piezonav.util import md_table, new_figure, save_figure
 
 #: (label, frame preset or None for the study's one-arm model × 4, hub, forcing) of the missions.
@@ -48,8 +50,8 @@ def _frame_flight(preset_name, hub, forcing, rpm, circuit):
 
 
 def compute(study: Study | None = None) -> dict:
-    """The circuits at the study's conditions (its default patch; ``paper``'s P3 by default) and the chain
-    over §2.12's mission."""
+    """``{"deployment": …}``: the circuits at the study's conditions (its default patch; ``paper``'s P3 by default)
+    and the chain over §2.12's mission."""
     study = preset("paper") if study is None else study
     circuit = replace(study.circuit, kind="ltc3588")
     rows = circuit_comparison(study.base, study.conditions, study.circuit)
@@ -63,12 +65,13 @@ def compute(study: Study | None = None) -> dict:
         else:
             out = _frame_flight(frame_name, hub, forcing, rpm, circuit)
         missions.append({"label": label} | {k: v for k, v in out.items() if k != "energy_j"} | {"energy_j": out["energy_j"]})
-    return {"study": study.name, "circuit": {k: getattr(circuit, k) for k in circuit.__dataclass_fields__},
-            "conditions": rows, "missions": missions, "mission_rpm": rpm[::100].tolist()}
+    return {"deployment": {"study": study.name, "circuit": {k: getattr(circuit, k) for k in circuit.__dataclass_fields__},
+                           "conditions": rows, "missions": missions, "mission_rpm": rpm[::100].tolist()}}
 
 
-def draw(res: dict, fig_dir: Path) -> str:
-    """The supercapacitor over the mission for each case, the RPM profile behind; returns ``figures/NAME``."""
+def figures(study: Study | None, results: dict, fig_dir: Path) -> dict[str, str]:
+    """``{"deployment": figures/NAME}``: the supercapacitor over the mission for each case, the RPM profile behind."""
+    res = results["deployment"]
     fig, ax = new_figure(figsize=(9, 4.0))
     for i, m in enumerate(res["missions"]):
         ax.plot(m["curve"]["t_s"], m["curve"]["supercap_v"], color=f"C{i}", label=m["label"])
@@ -82,10 +85,11 @@ def draw(res: dict, fig_dir: Path) -> str:
     a2.set_ylabel("motor speed (RPM)", color="0.5")
     fig.tight_layout()
     save_figure(fig, fig_dir / "deployment_supercap.png")
-    return "figures/deployment_supercap.png"
+    return {"deployment": "figures/deployment_supercap.png"}
 
 
-def render(res: dict, figure: str) -> list[str]:
+def markdown(study: Study | None, results: dict, figs: dict[str, str]) -> list[str]:
+    res = results["deployment"]
     c = res["circuit"]
     demand_w = N_SENSORS * VL53L1X_POWER_W
     md = ["## Deployment circuit", "",
@@ -108,7 +112,7 @@ def render(res: dict, figure: str) -> list[str]:
     if dead:
         md += [f"The chain delivers nothing at {', '.join(dead)}: the patch's open-circuit swing stays below the UVLO "
                f"threshold plus the bridge drop ({c['uvlo_rising_v'] + c['bridge_drop_v']:.2f} V), so the buck never starts."]
-    md += ["", f"![supercapacitor over the mission]({figure})", ""]
+    md += ["", f"![supercapacitor over the mission]({figs['deployment']})", ""]
     pv = paper_values()
     rows = []
     for m in res["missions"]:
@@ -136,3 +140,6 @@ def render(res: dict, figure: str) -> list[str]:
            "mission assumes all of the demand is met."]
     md.append("")
     return md
+
+
+SECTION = Section("deployment", compute, figures, markdown)

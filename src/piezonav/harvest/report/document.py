@@ -81,13 +81,9 @@ def sections(sobol_n: int = 128, frame: bool = False, circuit: bool = False) -> 
         Section("mission", _mission_results, mission_figure, mission_markdown),
     ]
     if frame:
-        out.append(Section("frame", lambda s: {"frame": frame_report.compute()},
-                           lambda s, res, d: {"frame_modes": frame_report.draw(d)},
-                           lambda s, res, figs: frame_report.render(res["frame"], figs["frame_modes"])))
+        out.append(frame_report.SECTION)
     if circuit:
-        out.append(Section("deployment", lambda s: {"deployment": deployment_report.compute(s)},
-                           lambda s, res, d: {"deployment": deployment_report.draw(res["deployment"], d)},
-                           lambda s, res, figs: deployment_report.render(res["deployment"], figs["deployment"])))
+        out.append(deployment_report.SECTION)
     return [*out, Section("audit", None, None, audit_markdown)]
 
 

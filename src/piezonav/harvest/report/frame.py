@@ -1,7 +1,8 @@
 """The report's "four-arm frame" section: modes, what reaches a root patch, and the four-arm budget.
 
 Everything is computed here from :mod:`piezonav.harvest.structure.frame` and :mod:`piezonav.harvest.coupled.frame_response`;
-``compute`` returns plain data, ``draw`` the figure, ``render`` the Markdown.
+:data:`SECTION` is the report's :class:`~piezonav.reporting.Section`: ``compute`` returns plain data, ``figures``
+draws, ``markdown`` formats. The frame's own presets are used whatever the study (the section is about the frame).
 """
 
 from __future__ import annotations
@@ -15,9 +16,11 @@ from piezonav.data import paper_values
 from piezonav.harvest.coupled import frame_response as rsp
 from piezonav.harvest.coupled.lookup import build_lookup
 from piezonav.harvest.inputs.frame_spec import BEAM_THEORIES, FramePatch, frame_preset
+from piezonav.harvest.inputs.presets import Study
 from piezonav.harvest.inputs.rotors import RotorForcing, four_root_patches
 from piezonav.harvest.structure import frame as fr
 from piezonav.harvest.studies.mission import MISSION_RPM, frame_mission, mission_budget
+from piezonav.reporting import Section
 from piezonav.util import md_table, new_figure, save_figure
 
 #: (preset, hub, forcing) of the budget table.
@@ -26,7 +29,8 @@ BUDGET_CASES = (("paper-frame", "clamped", "paper"), ("paper-frame", "free", "pa
 HOVER_RPM = 5200.0
 
 
-def compute() -> dict:
+def compute(study: Study | None = None) -> dict:
+    """``{"frame": …}``: modes of three frame cases, beam theories, the root patch's sources, the four-arm budget."""
     modes = {f"{p} / {h}": fr.modal_summary(frame_preset(p).with_hub(h), 10)
              for p, h in (("paper-frame", "clamped"), ("paper-frame", "free"), ("f450-frame", "free"))}
     f450 = frame_preset("f450-frame")
@@ -47,12 +51,12 @@ def compute() -> dict:
         m = frame_mission(table)
         budget.append({"preset": preset, "hub": hub, "forcing": forcing, "mean_j": m["mean"]["energy_total_j"],
                        "envelope_j": m["envelope"]["energy_total_j"]})
-    return {"modes": modes, "beam_theory": beam_theory, "contributions_w": contributions, "budget": budget,
-            "single_arm_times_four_j": mission_budget(build_lookup(), arms=4)["energy_total_j"]}
+    return {"frame": {"modes": modes, "beam_theory": beam_theory, "contributions_w": contributions, "budget": budget,
+                      "single_arm_times_four_j": mission_budget(build_lookup(), arms=4)["energy_total_j"]}}
 
 
-def draw(fig_dir: Path) -> str:
-    """3-D shapes of the f450 frame's first elastic modes (free hub); returns its path as ``figures/NAME``."""
+def figures(study: Study | None, res: dict, fig_dir: Path) -> dict[str, str]:
+    """``{"frame_modes": figures/NAME}``: 3-D shapes of the f450 frame's first elastic modes (free hub)."""
     frame = fr.build_frame(frame_preset("f450-frame"))
     freqs, shapes = fr.frame_mode_shapes(frame, 14)
     picks, seen = [], set()
@@ -77,10 +81,11 @@ def draw(fig_dir: Path) -> str:
         ax.title.set_fontsize(8)
     fig.suptitle("f450-frame, free hub: first elastic modes (grey: undeformed)", fontsize=9)
     save_figure(fig, fig_dir / "frame_modes.png")
-    return "figures/frame_modes.png"
+    return {"frame_modes": "figures/frame_modes.png"}
 
 
-def render(res: dict, figure: str) -> list[str]:
+def markdown(study: Study | None, results: dict, figs: dict[str, str]) -> list[str]:
+    res = results["frame"]
     md = ["## Four-arm frame", "",
           "3-D beam model of the X-frame (`piezonav harvest frame modal|response|mission`): four arms on a rigid "
           "hub, clamped (bench) or free (flight), motor masses at the tips; rotor forces per motor in their real "
@@ -98,7 +103,7 @@ def render(res: dict, figure: str) -> list[str]:
            md_table(["family", "arms", "Euler-Bernoulli (Hz)", "Timoshenko (Hz)", "Δ (%)"],
                     [[b["family"], b["arm_pattern"], f"{b['euler_bernoulli_hz']:.2f}", f"{b['timoshenko_hz']:.2f}",
                       f"{d:+.2f}"] for b, d in zip(res["beam_theory"], shift, strict=True)]), ""]
-    md += [f"![frame modes]({figure})", "", f"What reaches a root patch of arm 1 on the flying f450 frame at "
+    md += [f"![frame modes]({figs['frame_modes']})", "", f"What reaches a root patch of arm 1 on the flying f450 frame at "
            f"{HOVER_RPM:.0f} RPM (µW, all four motors, random phases), by source:", ""]
     sources = list(next(iter(res["contributions_w"].values())))
     heads = [f"{s} (force + dynamic moment)" if s == "imbalance" else s for s in sources]
@@ -115,3 +120,6 @@ def render(res: dict, figure: str) -> list[str]:
     md += ["Four-arm mission budget (a P3 patch at each arm root, 100 kΩ each, the 10-minute profile), mJ:", "",
            md_table(["model", "motors at random phases", "motors in phase"], rows), ""]
     return md
+
+
+SECTION = Section("frame", compute, figures, markdown)
