@@ -13,6 +13,7 @@ from piezonav.harvest.inputs.frame_spec import FramePatch, FrameSpec, frame_pres
 from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing, four_root_patches
 from piezonav.harvest.inputs.spec import ArmSpec
 from piezonav.harvest.structure import frame as fr
+from piezonav.harvest.structure.damping import damping_ratios, rayleigh_coefficients
 from piezonav.harvest.structure.fe import assemble, build_mesh
 from piezonav.harvest.studies.mission import MISSION_RPM, frame_mission
 
@@ -22,7 +23,7 @@ ROTORS = [Rotor(6000.0, 0.3 * i, (-1) ** i) for i in range(4)]
 
 def test_thrust_ripple_on_a_clamped_arm_gives_the_one_arm_models_response():
     frame = fr.build_frame(frame_preset("paper-frame"))
-    alpha, beta = rsp.rayleigh_coefficients(0.02, 57.68, 361.47)
+    alpha, beta = rayleigh_coefficients(0.02, 57.68, 361.47)
     tone = next(t for t in rsp.rotor_tones(frame, ROTORS) if t.motor == 0 and t.source == "thrust ripple ×1")
     shape = rsp.steady_state(frame, tone, alpha, beta)
     # 1-D: the same Hermite arm, same Rayleigh damping, the same vertical tip force
@@ -145,7 +146,7 @@ def test_wiring_identities_for_two_identical_independent_patches():
     patches = (FramePatch(arm=0, name="a"), FramePatch(arm=2, name="b"))
     frame = fr.build_frame(FrameSpec(patches=patches))
     tone = _tip_tone(frame, [0, 2])
-    ab = rsp.rayleigh_coefficients(0.02, 60.0, 380.0)
+    ab = rayleigh_coefficients(0.02, 60.0, 380.0)
     r = 50e3
     sep_2r = rsp.solve_coupled(frame, patches, tone, *ab, [2 * r, 2 * r])
     sep_half = rsp.solve_coupled(frame, patches, tone, *ab, [r / 2, r / 2])
@@ -316,3 +317,15 @@ def test_mission_grid_holds_every_steady_phase_speed_and_the_mission_converges_o
     fine = frame_mission(rsp.power_table(frame, spec.patches, np.arange(4400.0, 9201.0, 25.0), paper))
     # only the landing ramp (5,200 → 4,600 RPM, 10 s) is interpolated
     assert coarse["mean"]["energy_total_j"] == pytest.approx(fine["mean"]["energy_total_j"], rel=1e-4)
+
+
+@pytest.mark.parametrize("f1, f2", [(57.68, 361.47), (60.0, 60.0), (10.0, 1000.0)])
+def test_the_rayleigh_fit_meets_zeta_at_both_frequencies_and_stays_below_it_between(f1, f2):
+    alpha, beta = rayleigh_coefficients(0.02, f1, f2)
+    w = 2 * math.pi * np.array([f1, f2, math.sqrt(f1 * f2), 0.5 * f1, 2 * f2])
+    z = damping_ratios(alpha, beta, w)
+    assert z[:2] == pytest.approx([0.02, 0.02], rel=1e-12)
+    if f1 != f2:
+        assert z[2] < 0.02 and z[3] > 0.02 and z[4] > 0.02             # ζ(ω) is convex with its minimum between
+    with pytest.raises(ValueError, match="damping.zeta"):
+        rayleigh_coefficients(1.0, f1, f2)

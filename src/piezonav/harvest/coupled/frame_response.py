@@ -31,8 +31,9 @@ import numpy as np
 
 from piezonav.harvest.inputs.frame_spec import FramePatch
 from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing
+from piezonav.harvest.structure.damping import rayleigh_coefficients
 from piezonav.harvest.structure.frame import DOFS_PER_NODE, RIGID_BODY_HZ, Frame, local_axes, natural_frequencies_hz
-from piezonav.util import require_positive, require_range
+from piezonav.util import require_positive
 
 
 @dataclass(frozen=True)
@@ -73,13 +74,6 @@ def rotor_tones(frame: Frame, rotors: list[Rotor], forcing: RotorForcing = Rotor
             load[tip, 2] = c * thrust * np.exp(1j * k * forcing.n_blades * rotor.phase_rad)
             tones.append(Tone(k * f_bp, i, f"thrust ripple ×{k}", load))
     return tones
-
-
-def rayleigh_coefficients(zeta: float, f1_hz: float, f2_hz: float) -> tuple[float, float]:
-    """(α [1/s], β [s]) giving damping ratio ``zeta`` at f1 and f2 (equal f: the single-mode fit)."""
-    require_range("damping.zeta", zeta, 0.0, 1.0, closed=False)
-    w1, w2 = 2 * math.pi * f1_hz, 2 * math.pi * f2_hz
-    return 2 * zeta * w1 * w2 / (w1 + w2), 2 * zeta / (w1 + w2)
 
 
 def default_damping(frame: Frame, zeta: float = 0.02) -> tuple[float, float]:

@@ -13,14 +13,8 @@ import scipy.linalg
 
 from piezonav.harvest.coupled.piezo import capacitance_f, coupling_vector
 from piezonav.harvest.inputs.spec import HarvesterSpec
+from piezonav.harvest.structure.damping import damping_ratios, rayleigh_coefficients
 from piezonav.harvest.structure.fe import Mesh, assemble, build_mesh
-
-
-def rayleigh_coefficients(omega_i: float, omega_j: float, zeta: float) -> tuple[float, float]:
-    """(α [1/s], β [s]) of C = αM + βK giving damping ratio ζ at ω_i and ω_j [rad/s]."""
-    alpha = 2.0 * zeta * omega_i * omega_j / (omega_i + omega_j)
-    beta = 2.0 * zeta / (omega_i + omega_j)
-    return alpha, beta
 
 
 @dataclass(frozen=True)
@@ -49,7 +43,7 @@ class HarvesterModel:
 
     @property
     def zetas(self) -> np.ndarray:
-        return self.alpha / (2 * self.omegas_rad_s) + self.beta * self.omegas_rad_s / 2
+        return damping_ratios(self.alpha, self.beta, self.omegas_rad_s)
 
     @property
     def damping(self) -> np.ndarray:
@@ -77,7 +71,7 @@ def build_model(spec: HarvesterSpec) -> HarvesterModel:
     eigvals, modes = scipy.linalg.eigh(k, m)
     omegas = np.sqrt(np.clip(eigvals, 0.0, None))
     i, j = (mode - 1 for mode in spec.damping.modes)
-    alpha, beta = rayleigh_coefficients(omegas[i], omegas[j], spec.damping.zeta)
+    alpha, beta = rayleigh_coefficients(spec.damping.zeta, omegas[i] / (2 * np.pi), omegas[j] / (2 * np.pi))
     if spec.patch is None:
         theta, cp = np.zeros(mesh.n_free_dofs), float("nan")
     else:
