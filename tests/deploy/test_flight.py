@@ -39,11 +39,11 @@ def _in_process(env, params, act, seed, episode):
     key = eval_episode_keys(seed, episode + 1)[episode]
     obs, state = env.reset(key, params)
     step = jax.jit(env.step_env)
-    for t in range(int(params.max_steps)):
+    for t in range(int(params.world.max_steps)):
         obs, state, _, _, _, info = step(eval_step_key(key, t), state, act(np.asarray(obs)), params)
         if bool(info["done"]):
             return bool(info["success"]), t + 1, np.asarray(state.pos)
-    return False, int(params.max_steps), np.asarray(state.pos)
+    return False, int(params.world.max_steps), np.asarray(state.pos)
 
 
 class _Vehicle:
@@ -95,7 +95,7 @@ def test_protocol_flight_reaches_the_goal_as_the_env_does(dynamics, episode):
     assert result.outcome == "goal" and result.landed
     # the same episode: the flight took as long by the vehicle's clock (telemetry quantisation, a late set-point
     # repeating the last one: a few %; measured 0–3 steps of 55–123 on an idle machine)
-    flown = result.flight_s / float(params.dt_s)
+    flown = result.flight_s / float(params.world.dt_s)
     assert abs(flown - steps) <= max(3, 0.15 * steps)
     assert np.linalg.norm(np.asarray(result.rows[-3][1:4], float) - end) < 0.5
     assert v.seen and all(np.isfinite(acc).all() for _, acc, _ in v.seen)

@@ -38,7 +38,7 @@ def test_offboard_acceleration_is_the_env_step_with_that_action(point_mass):
     rng = np.random.default_rng(0)
     for t in range(40):
         a = rng.uniform(-1, 1, 3).astype(np.float32)
-        v.set_target({"acc": a.astype(float) * float(params.max_accel_mps2)}, 0.01 * t)
+        v.set_target({"acc": a.astype(float) * float(params.dynamics.max_accel_mps2)}, 0.01 * t)
         v.tick(0.01 * t)
         obs, state, *_ = step(eval_step_key(key, t), state, a, params)
         np.testing.assert_array_equal(v.pos, np.asarray(state.pos, float))
@@ -84,9 +84,9 @@ def test_land_descends_at_land_speed_and_disarms_on_the_floor():
         if v.mode == "landed":
             break
     assert v.mode == "landed" and not v.armed
-    assert v.pos[2] == pytest.approx(-float(params.arena_half_m) + 0.1, abs=0.05)
+    assert v.pos[2] == pytest.approx(-float(params.world.arena_half_m) + 0.1, abs=0.05)
     assert len(z) > 100                              # several seconds of descent: the speed has settled
-    assert -np.diff(z)[-3] / float(params.dt_s) == pytest.approx(LAND_SPEED_MPS, rel=0.02)
+    assert -np.diff(z)[-3] / float(params.world.dt_s) == pytest.approx(LAND_SPEED_MPS, rel=0.02)
     assert not v.set_mode("offboard", 1e9) and v.arm(False)
 
 

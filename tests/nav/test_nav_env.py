@@ -62,13 +62,13 @@ def test_make_params_rejects_unknown_and_bad_tables():
 
 def test_make_params_modes_and_table_resampling():
     for i, name in enumerate(REWARD_MODES):
-        assert int(mk(reward_mode=name).reward_mode) == i == int(mk(reward_mode=i).reward_mode)
+        assert int(mk(reward_mode=name).reward.reward_mode) == i == int(mk(reward_mode=i).reward.reward_mode)
     p = mk()
-    assert p.harvest_rpm.shape == p.harvest_power_w.shape == (P.HARVEST_TABLE_SIZE,)
-    np.testing.assert_allclose(np.diff(np.asarray(p.harvest_rpm)), 3800 / 63, rtol=1e-4)
+    assert p.battery.harvest_rpm.shape == p.battery.harvest_power_w.shape == (P.HARVEST_TABLE_SIZE,)
+    np.testing.assert_allclose(np.diff(np.asarray(p.battery.harvest_rpm)), 3800 / 63, rtol=1e-4)
     # a 3-point table is resampled onto the uniform grid by linear interpolation
     np.testing.assert_allclose(
-        p.harvest_power_w, np.interp(np.asarray(p.harvest_rpm), P.PAPER_P3_RPM, P.PAPER_P3_POWER_W), rtol=1e-5
+        p.battery.harvest_power_w, np.interp(np.asarray(p.battery.harvest_rpm), P.PAPER_P3_RPM, P.PAPER_P3_POWER_W), rtol=1e-5
     )
     d = P.params_to_dict(mk(reward_mode="standard"))
     assert d["reward_mode"] == "standard" and d["num_obstacles"] == 8
@@ -81,7 +81,7 @@ def test_env_needs_no_harvest_model(monkeypatch):
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "piezonav.harvest", None)        # importing it now fails
     p = make_params()
-    assert float(np.max(p.harvest_power_w)) > 0.0
+    assert float(np.max(p.battery.harvest_power_w)) > 0.0
     obs, _ = DroneNavEnv().reset(KEY, p)
     assert np.all(np.isfinite(np.asarray(obs)))
 
@@ -219,7 +219,7 @@ def _hand_step(pos, vel, goal, battery, a_unit, p, mode, bonus):
     a = 2.0 * np.clip(a_unit, -1, 1)
     an = np.linalg.norm(a)
     rpm = 5200 + min(an / 3.46, 1.0) * 3800
-    pw = np.interp(rpm, np.asarray(p.harvest_rpm), np.asarray(p.harvest_power_w))  # the resampled table
+    pw = np.interp(rpm, np.asarray(p.battery.harvest_rpm), np.asarray(p.battery.harvest_power_w))  # the resampled table
     db = 0.10 + 0.05 * an - 1.5e-8 * pw * 1e3
     v = (vel + a * 0.05) * 0.95
     s = np.linalg.norm(v)
@@ -394,7 +394,7 @@ def test_info_keys(env, params):
     }
     assert set(info) == expected == {*episode_info.SCALARS, *episode_info.PER_STEP}    # the one list consumers read
     _, _, _, _, _, at_rest = env.step(KEY, env.reset(KEY, params)[1], jnp.zeros(3), params)
-    assert float(at_rest["rpm"]) == pytest.approx(float(params.rpm_hover))      # no thrust command: hover RPM
+    assert float(at_rest["rpm"]) == pytest.approx(float(params.battery.rpm_hover))      # no thrust command: hover RPM
 
 
 # ── vmap over params ──────────────────────────────────────────────────────────────────────────────────

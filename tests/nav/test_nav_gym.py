@@ -37,7 +37,7 @@ def test_registered_and_passes_env_checker(genv, denv):
 
 def test_kwargs_become_params_and_bad_params_fail_at_construction():
     env = gym.make(ENV_ID, num_obstacles=12, reward_mode="standard", **TABLE)
-    assert int(env.unwrapped.params.num_obstacles) == 12 and int(env.unwrapped.params.reward_mode) == 3
+    assert int(env.unwrapped.params.world.num_obstacles) == 12 and int(env.unwrapped.params.reward.reward_mode) == 3
     with pytest.raises(ValueError, match="num_obstacles"):
         gym.make(ENV_ID, num_obstacles=40, **TABLE)
     with pytest.raises(ValueError, match="unknown EnvParams field"):

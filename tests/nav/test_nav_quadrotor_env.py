@@ -81,7 +81,7 @@ def test_only_the_instrumented_arms_harvest():
 
 def test_default_params_cover_the_quadrotors_motor_range():
     p = QUAD.default_params()
-    assert float(p.harvest_rpm[0]) <= 4000.0 and float(p.harvest_rpm[-1]) >= 10_000.0
+    assert float(p.battery.harvest_rpm[0]) <= 4000.0 and float(p.battery.harvest_rpm[-1]) >= 10_000.0
 
 
 def test_vmapped_quadrotor_envs():
@@ -137,15 +137,15 @@ def test_climb_share_means_the_same_command_on_both_dynamics():
     # climb speed = the mean motor speed that accelerates the airframe upward at the point mass's climb
     # threshold: a vertical 1.73 m/s² command at rest (no drag yet) settles the mean RPM just at it
     pm = default_params()
-    a = ((float(pm.climb_rpm) - float(pm.rpm_hover)) / (float(pm.rpm_max) - float(pm.rpm_hover))
-         * float(pm.full_throttle_accel_mps2))
+    a = ((float(pm.battery.climb_rpm) - float(pm.battery.rpm_hover)) / (float(pm.battery.rpm_max) - float(pm.battery.rpm_hover))
+         * float(pm.battery.full_throttle_accel_mps2))
     assert a == pytest.approx(1.73, abs=0.01)
-    assert PARAMS.harvest_arms == 4
+    assert PARAMS.battery.harvest_arms == 4
     hover = float(qd.hover_omega(QUAD.quad_params)) * qd.RPM_PER_RAD_S
-    assert float(PARAMS.climb_rpm) == pytest.approx(hover * np.sqrt(1 + a / qd.G), rel=1e-6)
+    assert float(PARAMS.battery.climb_rpm) == pytest.approx(hover * np.sqrt(1 + a / qd.G), rel=1e-6)
     for cmd, climbing in ((1.0 * a, True), (0.8 * a, False)):
-        _, infos = _fly(QUAD, [0.0, 0.0, cmd / float(PARAMS.max_accel_mps2)], 6)
-        assert (np.mean(np.asarray(infos[-1]["motor_rpm"])) >= float(PARAMS.climb_rpm) - 5) == climbing
+        _, infos = _fly(QUAD, [0.0, 0.0, cmd / float(PARAMS.dynamics.max_accel_mps2)], 6)
+        assert (np.mean(np.asarray(infos[-1]["motor_rpm"])) >= float(PARAMS.battery.climb_rpm) - 5) == climbing
 
 
 def _linear_table(n_patches=4, n_motors=4):
@@ -171,9 +171,10 @@ def test_a_frame_table_gives_each_patch_the_sum_over_motors():
                                table.harvest_w(np.clip(np.asarray(ends), 4000.0, 10_000.0)), rtol=1e-5)
     # the default is the one-arm table at each arm's own motor: the diagonal
     own = np.asarray(arm_power_w(rpm, PARAMS))
-    np.testing.assert_allclose(own, [np.interp(r, PARAMS.harvest_rpm, PARAMS.harvest_power_w) for r in rpm], rtol=1e-5)
+    np.testing.assert_allclose(own, [np.interp(r, PARAMS.battery.harvest_rpm, PARAMS.battery.harvest_power_w)
+                                     for r in rpm], rtol=1e-5)
     two = QUAD.default_params(**frame_table_overrides(_linear_table(n_patches=2)))
-    assert int(two.harvest_arms) == 2 and np.all(np.asarray(arm_power_w(rpm, two))[2:] == 0)
+    assert int(two.battery.harvest_arms) == 2 and np.all(np.asarray(arm_power_w(rpm, two))[2:] == 0)
 
 
 def test_bad_frame_tables_are_refused_naming_the_field():
@@ -200,7 +201,7 @@ def test_train_takes_a_frame_table_from_the_cli(tmp_path, capsys):
                                       "--frame-table", str(path)])
     env, params = build_env(json.loads(json.dumps(_env_spec(args))), "sac")          # as config.json holds it
     assert env.dynamics == "quadrotor"
-    np.testing.assert_allclose(np.asarray(params.harvest_frame_w)[3, 3, -1], 1.6e-9 * 7000.0, rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(params.battery.harvest_frame_w)[3, 3, -1], 1.6e-9 * 7000.0, rtol=1e-5)
     assert main(["train", "--algo", "sac", "--frame-table", str(path), "--out", str(tmp_path / "r")]) == 2
     assert "--frame-table needs --dynamics quadrotor" in capsys.readouterr().err
     (tmp_path / "bad.json").write_text('{"format": "other"}')
@@ -219,7 +220,7 @@ def test_a_gust_is_one_horizontal_one_minus_cosine_push_per_episode():
     g = np.asarray(on.vehicle.gust)
     peak = np.linalg.norm(g[:, :3], axis=1)
     assert np.all(g[:, 2] == 0) and np.all(peak <= 3.0) and peak.std() > 0.3      # horizontal, U(0, 3)
-    assert np.all((g[:, 3] >= 0) & (g[:, 3] <= float(gusty.max_steps) * 0.05 - GUST_S))
+    assert np.all((g[:, 3] >= 0) & (g[:, 3] <= float(gusty.world.max_steps) * 0.05 - GUST_S))
     # hovering through it: the drift is along the gust, and the gust has ended by start + GUST_S
     state = jax.tree.map(lambda x: x[0], on)
     state = state.replace(vehicle=state.vehicle.replace(gust=jnp.array([3.0, 0.0, 0.0, 0.5])))

@@ -198,6 +198,17 @@ def policy_path(run_dir: str, seed: int) -> str:
     return os.path.join(run_dir, POLICIES, f"seed_{int(seed)}.npz")
 
 
+def run_seed(conf: dict, seed: int | None) -> int:
+    """``seed`` if it is one of the seeds of the run whose config is ``conf`` (None: its first seed); else a
+    one-line ``ValueError`` naming them."""
+    seeds = list(conf["seeds"])
+    if seed is None:
+        return seeds[0]
+    if seed not in seeds:
+        raise ValueError(f"--seed = {seed} is invalid; allowed: one of the run's seeds {seeds}")
+    return seed
+
+
 def evaluate_result(result: TrainResult, env, env_params, *, episodes: int = 40,
                     seed_offset: int = EVAL_SEED_OFFSET) -> dict:
     stats = evaluate(result.algo, result.config, env, result.policy_params(), env_params,

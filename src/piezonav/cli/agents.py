@@ -226,10 +226,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     from piezonav.agents.policy import export_onnx, load_policy
 
     conf = rundir.read_config(args.run_dir)
-    seeds = list(conf["seeds"])
-    seed = seeds[0] if args.seed is None else args.seed
-    if seed not in seeds:
-        raise ValueError(f"--seed = {seed} is invalid; allowed: one of the run's seeds {seeds}")
+    seed = rundir.run_seed(conf, args.seed)
     if not args.out.endswith(".onnx"):
         raise ValueError(f"--out = {args.out!r} is invalid; allowed: a path ending in .onnx")
     policy = load_policy(rundir.policy_path(args.run_dir, seed))
@@ -249,10 +246,7 @@ def _write_episode_rpm(args, conf: dict) -> dict:
 
     if conf["env"].get("name") != "nav":
         raise ValueError(f"--rpm-csv needs a navigation run (env nav), this one is {conf['env'].get('name')!r}")
-    seeds = list(conf["seeds"])
-    seed = seeds[0] if args.seed is None else args.seed
-    if seed not in seeds:
-        raise ValueError(f"--seed must be one of the run's seeds {seeds}, got {seed}")
+    seed = rundir.run_seed(conf, args.seed)
     if not 0 <= args.episode < args.episodes:
         raise ValueError(f"--episode must be in 0 … {args.episodes - 1}, got {args.episode}")
     settings = {**conf["env"].get("params", {}), "dynamics": conf["env"].get("dynamics", "point-mass")}

@@ -44,9 +44,9 @@ class FlightPolicy:
         return np.asarray(self._accel(action, self.params), float)
 
 
-def run_env_spec(run_dir: str) -> tuple[str, dict]:
-    """``(algo, env spec)`` of a navigation run directory."""
-    conf = rundir.read_config(run_dir)
+def run_env_spec(run_dir: str, conf: dict | None = None) -> tuple[str, dict]:
+    """``(algo, env spec)`` of a navigation run directory (``conf``: its config, if already read)."""
+    conf = rundir.read_config(run_dir) if conf is None else conf
     if conf["env"].get("name") != "nav":
         raise ValueError(f"run {run_dir!r} trained on env {conf['env'].get('name')!r}; only nav policies fly")
     return conf["algo"], conf["env"]
@@ -60,11 +60,9 @@ def load_flight_policy(path: str, seed: int | None = None) -> FlightPolicy:
     """The policy of ``path``: a run directory (its ``seed``'s policy, default the first seed) or an ``.onnx`` file
     written by ``piezonav export`` (its metadata names the env)."""
     if os.path.isdir(path):
-        algo, env_spec = run_env_spec(path)
-        seeds = list(rundir.read_config(path)["seeds"])
-        seed = seeds[0] if seed is None else seed
-        if seed not in seeds:
-            raise ValueError(f"--seed = {seed} is invalid; allowed: one of the run's seeds {seeds}")
+        conf = rundir.read_config(path)
+        algo, env_spec = run_env_spec(path, conf)
+        seed = rundir.run_seed(conf, seed)
         policy = load_policy(rundir.policy_path(path, seed))
         env, params = _env_of(algo, env_spec)
         return FlightPolicy(policy.act, env, params, algo, f"{path} (seed {seed}, JAX)", seed)

@@ -108,7 +108,7 @@ class Flight:
                          source_component=mavlink.MAV_COMP_ID_ONBOARD_COMPUTER, impairment=impairment)
         self.tm = Telemetry()
         self.target = (1, 1)
-        self.fence_m = settings.limits.fence_m or float(policy.params.arena_half_m)
+        self.fence_m = settings.limits.fence_m or float(policy.params.world.arena_half_m)
         self.rows: list = []
         self.sent_wall_s: list = []
         self.steps = 0
@@ -263,7 +263,7 @@ class Flight:
             self.sent_wall_s.append(time.monotonic())
             self.steps += 1
             self.log(acc)
-            if self.goal_distance() <= float(self.policy.params.goal_radius_m):
+            if self.goal_distance() <= float(self.policy.params.world.goal_radius_m):
                 return "goal", f"goal reached ({self.goal_distance():.2f} m)"
         return None
 

@@ -89,7 +89,7 @@ class Sitl:
         self._state_sent = (False, "parked")
 
     def run(self) -> None:
-        dt = float(self.vehicle.params.dt_s)
+        dt = float(self.vehicle.params.world.dt_s)
         next_tick = self.clock.now()
         try:
             while not self.stop.is_set():

@@ -80,8 +80,8 @@ class SimVehicle:
         self.hold_pos = np.asarray(self.state.pos, float)
         self.supercap_v = 0.0
         self.event = ""                         # the last thing that happened, for STATUSTEXT
-        self.max_accel = float(params.max_accel_mps2)
-        self.floor_z = -float(params.arena_half_m) + LAND_CLEARANCE_M
+        self.max_accel = float(params.dynamics.max_accel_mps2)
+        self.floor_z = -float(params.world.arena_half_m) + LAND_CLEARANCE_M
         self.rotation = self._rotation()
         self.rates = np.zeros(3)
         self._step(eval_step_key(self.key, 0), self.state, np.zeros(3, np.float32), params)   # compile now, not in flight
@@ -144,7 +144,7 @@ class SimVehicle:
             a += target["acc"]
         if "vel" in target:
             err = np.asarray(target["vel"]) - self.vel
-            self.vel_integral += err * float(self.params.dt_s)
+            self.vel_integral += err * float(self.params.world.dt_s)
             a += KV * err + KI * self.vel_integral
         if "pos" in target:
             a += KP * (np.asarray(target["pos"]) - self.pos)
@@ -160,7 +160,7 @@ class SimVehicle:
         self.obs, self.state, self.t = np.asarray(obs), state, self.t + 1
         self.rotation = self._rotation()
         skew = prev_rot.T @ self.rotation
-        dt = float(self.params.dt_s)
+        dt = float(self.params.world.dt_s)
         self.rates = np.array([skew[2, 1] - skew[1, 2], skew[0, 2] - skew[2, 0], skew[1, 0] - skew[0, 1]]) / (2 * dt)
         self.supercap_v = supercap_step(self.supercap_v, float(state.power_w), dt, self.circuit)
         for flag, why in (("crash", "crashed into an obstacle"), ("out_of_bounds", "left the arena"),
@@ -174,7 +174,7 @@ class SimVehicle:
     # ── what the sensors say ──
     def ranges_m(self) -> np.ndarray:
         """The eight proximity readings [m] as the env's observation has them (noise included)."""
-        return self.obs[8:16].astype(float) * float(self.params.sensor_range_m)
+        return self.obs[8:16].astype(float) * float(self.params.world.sensor_range_m)
 
     @property
     def battery_pct(self) -> float:

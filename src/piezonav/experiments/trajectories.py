@@ -26,7 +26,7 @@ def record_episode(policy_path: str, env_settings: dict, seed: int, episode: int
     env, params = make_env(settings.pop("dynamics", "point-mass"), discrete=policy.spec.discrete, **settings)
     key = eval_episode_keys(seed, episode + 1)[episode]
     obs, state = env.reset(key, params)
-    n = int(params.max_steps)
+    n = int(params.world.max_steps)
 
     def body(carry, t):
         obs, st, done = carry
@@ -42,6 +42,6 @@ def record_episode(policy_path: str, env_settings: dict, seed: int, episode: int
     end = int(np.argmax(done)) + 1 if done.any() else n
     path = np.concatenate([np.asarray(state.pos)[None], np.asarray(pos)[:end]])
     mask = np.asarray(state.obstacle_mask)
-    return {"positions_m": path, "rpm": np.asarray(rpm)[:end], "dt_s": float(params.dt_s),
+    return {"positions_m": path, "rpm": np.asarray(rpm)[:end], "dt_s": float(params.world.dt_s),
             "goal_m": np.asarray(state.goal), "obstacles_m": np.asarray(state.obstacles).T[mask],
-            "obstacle_radius_m": float(params.obstacle_radius_m), "success": bool(success[:end].any())}
+            "obstacle_radius_m": float(params.world.obstacle_radius_m), "success": bool(success[:end].any())}

@@ -245,9 +245,9 @@ def _controller(config: AStarPIDConfig, params: EnvParams, max_accel: jax.Array)
         speed = jnp.minimum(cfg.cruise_speed_mps, jnp.sqrt(v_corner**2 + 2.0 * cfg.brake_accel_mps2 * dist))
         v_des = direction * speed
         err = v_des - state.vel
-        integ = jnp.clip(integ + err * params.dt_s, -cfg.integral_limit, cfg.integral_limit)
-        deriv = (err - prev_err) / params.dt_s
-        feed_forward = v_des * params.drag / ((1.0 - params.drag) * params.dt_s)
+        integ = jnp.clip(integ + err * params.world.dt_s, -cfg.integral_limit, cfg.integral_limit)
+        deriv = (err - prev_err) / params.world.dt_s
+        feed_forward = v_des * params.dynamics.drag / ((1.0 - params.dynamics.drag) * params.world.dt_s)
         a_cmd = feed_forward + cfg.kp * err + cfg.ki * integ + cfg.kd * deriv
         # saturate by scaling the whole vector (a per-axis clip would bend the flight direction)
         a_unit = a_cmd / max_accel
@@ -274,7 +274,7 @@ def rollout_episode(
     if env.discrete:
         raise ValueError("the A*+PID baseline needs the continuous-action env (discrete=False)")
     _, state = env.reset(key, params)
-    act = _controller(config, params, params.max_accel_mps2)
+    act = _controller(config, params, params.dynamics.max_accel_mps2)
     ctrl0 = (jnp.int32(1), jnp.zeros(3), jnp.zeros(3))
     info = jax.eval_shape(env.step_env, key, state, jnp.zeros(3, jnp.float32), params)[5]
     kept = [k for k in (*episode_info.SCALARS, *episode_info.QUADROTOR) if k in info]   # what this vehicle reports
@@ -313,9 +313,9 @@ def evaluate_seed(
     goals = np.asarray(states.goal)
     obstacles = np.swapaxes(np.asarray(states.obstacles), 1, 2)  # (episodes, max_obstacles, 3)
     masks = np.asarray(states.obstacle_mask)
-    radius = float(params.obstacle_radius_m)
-    half = float(params.arena_half_m)
-    drone_r = float(params.drone_radius_m)
+    radius = float(params.world.obstacle_radius_m)
+    half = float(params.world.arena_half_m)
+    drone_r = float(params.world.drone_radius_m)
     wps, nwp, found = [], [], []
     for i in range(episodes):
         wp, ok = plan_path(pos0[i], goals[i], obstacles[i][masks[i]], radius, half, config, drone_r)
@@ -323,7 +323,7 @@ def evaluate_seed(
         wps.append(padded)
         nwp.append(k)
         found.append(ok)
-    num_steps = int(params.max_steps)
+    num_steps = int(params.world.max_steps)
     metrics, traj = _batched_rollout(env, config, num_steps)(
         params, keys, jnp.asarray(np.stack(wps), jnp.float32), jnp.asarray(nwp, jnp.int32)
     )

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from piezonav.nav import quadrotor as quad
-from piezonav.nav.params import DR_FIELDS, EnvParams, paper_default
+from piezonav.nav.params import DR_FIELDS, EnvParams, leaf, paper_default
 from piezonav.nav.power import accel_to_rpm, arm_power_w, harvested_power_w
 from piezonav.util import pytree_dataclass
 
@@ -62,7 +62,7 @@ class Dynamics(Protocol):
 
     def step(self, state: Any, pos: jax.Array, vel: jax.Array, accel_cmd: jax.Array, wind_mps2: jax.Array,
              time: jax.Array, params: EnvParams) -> tuple[Any, Flight]:
-        """One env step of ``params.dt_s`` under the commanded acceleration and the wind (m/s², per axis) at
+        """One env step of ``params.world.dt_s`` under the commanded acceleration and the wind (m/s², per axis) at
         step ``time`` of the episode, from position ``pos`` and velocity ``vel``."""
 
     def max_power_w(self, params: EnvParams) -> jax.Array:
@@ -97,15 +97,16 @@ class PointMass:
         a_norm = jnp.linalg.norm(accel_cmd)
         rpm = accel_to_rpm(a_norm, params)
         p_w = harvested_power_w(rpm, params)
-        drain = params.b_hover_pct + params.k_thrust_pct_per_mps2 * a_norm - params.k_harvest_pct_per_mw * p_w * 1e3
-        v = (vel + (accel_cmd + wind_mps2) * params.dt_s) * (1.0 - params.drag)
+        bat, dt = params.battery, params.world.dt_s
+        drain = bat.b_hover_pct + bat.k_thrust_pct_per_mps2 * a_norm - bat.k_harvest_pct_per_mw * p_w * 1e3
+        v = (vel + (accel_cmd + wind_mps2) * dt) * (1.0 - params.dynamics.drag)
         speed = jnp.linalg.norm(v)
-        v = v * jnp.minimum(1.0, params.v_max_mps / jnp.maximum(speed, 1e-12))
-        arms = jnp.arange(4) < params.harvest_arms
-        return (), Flight(pos + v * params.dt_s, v, rpm, jnp.full(4, rpm), arms * p_w / params.harvest_arms, p_w, drain)
+        v = v * jnp.minimum(1.0, params.dynamics.v_max_mps / jnp.maximum(speed, 1e-12))
+        arms = jnp.arange(4) < bat.harvest_arms
+        return (), Flight(pos + v * dt, v, rpm, jnp.full(4, rpm), arms * p_w / bat.harvest_arms, p_w, drain)
 
     def max_power_w(self, params: EnvParams) -> jax.Array:
-        return params.harvest_arms * jnp.max(params.harvest_power_w)
+        return params.battery.harvest_arms * jnp.max(params.battery.harvest_power_w)
 
     def rotation(self, state: tuple) -> None:
         return None
@@ -154,35 +155,35 @@ class Quadrotor:
         """At rest at ``pos``; with a ``key``, this episode's airframe multipliers U(1 − f, 1 + f) for the ``dr_*``
         fractions f (exactly 1 where f = 0) and its gust: peak U(0, dr_gust_mps2) in a uniformly random horizontal
         direction, starting at U(0, episode − GUST_S)."""
-        frac = jnp.stack([getattr(params, f) for f in DR_FIELDS])
+        frac = jnp.stack([leaf(params, f) for f in DR_FIELDS])
         u = jnp.zeros(len(DR_FIELDS)) if key is None else jax.random.uniform(key, (len(DR_FIELDS),), minval=-1.0)
         scale = (1.0 + frac * u).astype(jnp.float32)
         g = jnp.zeros(3) if key is None else jax.random.uniform(jax.random.fold_in(key, 1), (3,))
-        heading, start = 2.0 * math.pi * g[0], g[2] * jnp.maximum(params.max_steps * params.dt_s - GUST_S, 0.0)
-        peak = params.dr_gust_mps2 * g[1] * jnp.stack([jnp.cos(heading), jnp.sin(heading), 0.0])
+        heading, start = 2.0 * math.pi * g[0], g[2] * jnp.maximum(params.world.max_steps * params.world.dt_s - GUST_S, 0.0)
+        peak = params.dynamics.dr_gust_mps2 * g[1] * jnp.stack([jnp.cos(heading), jnp.sin(heading), 0.0])
         return QuadrotorState(quad.rest_state(pos, quad.randomised(self.params, scale)), jnp.zeros(4, jnp.float32),
                               jnp.float32(0.0), scale, jnp.concatenate([peak, start[None]]).astype(jnp.float32))
 
     def step(self, state: QuadrotorState, pos: jax.Array, vel: jax.Array, accel_cmd: jax.Array, wind_mps2: jax.Array,
              time: jax.Array, params: EnvParams) -> tuple[QuadrotorState, Flight]:
         qp = quad.randomised(self.params, state.scale)         # what flies; the controller keeps the nominal airframe
-        phase = (time * params.dt_s - state.gust[3]) / GUST_S
+        phase = (time * params.world.dt_s - state.gust[3]) / GUST_S
         gust = jnp.where((phase >= 0) & (phase <= 1), 0.5 * (1.0 - jnp.cos(2.0 * math.pi * phase)), 0.0)
         wind = wind_mps2 + gust * state.gust[:3]
-        body, energy_j, omega = quad.agent_step(state.body, accel_cmd, qp.mass_kg * wind, params.dt_s, qp,
+        body, energy_j, omega = quad.agent_step(state.body, accel_cmd, qp.mass_kg * wind, params.world.dt_s, qp,
                                                 p_ctrl=self.params)
         motor_rpm = omega * quad.RPM_PER_RAD_S
         arm_w = arm_power_w(motor_rpm, params)
         p_w = jnp.sum(arm_w)
-        drain = 100.0 * (energy_j - p_w * params.dt_s) / PACK_J      # the harvest credit, in joules
-        new = QuadrotorState(body, state.arm_harvested_j + arm_w * params.dt_s, state.energy_used_j + energy_j,
+        drain = 100.0 * (energy_j - p_w * params.world.dt_s) / PACK_J      # the harvest credit, in joules
+        new = QuadrotorState(body, state.arm_harvested_j + arm_w * params.world.dt_s, state.energy_used_j + energy_j,
                              state.scale, state.gust)
         return new, Flight(body.pos, body.vel, jnp.mean(motor_rpm), motor_rpm, arm_w, p_w, drain)
 
     def max_power_w(self, params: EnvParams) -> jax.Array:
         """Every motor at one speed: the frame table's largest total."""
-        on = (jnp.arange(4) < params.harvest_arms)[:, None, None]
-        return jnp.max(jnp.sum(params.harvest_frame_w * on, axis=(0, 1)))
+        on = (jnp.arange(4) < params.battery.harvest_arms)[:, None, None]
+        return jnp.max(jnp.sum(params.battery.harvest_frame_w * on, axis=(0, 1)))
 
     def rotation(self, state: QuadrotorState) -> jax.Array:
         return quad.rotation(state.body.quat)

@@ -169,7 +169,7 @@ class DroneNavEnv:
 
     def check_params(self, params: EnvParams) -> None:
         """Concrete (non-traced) checks that depend on this env's static configuration."""
-        n = np.asarray(params.num_obstacles)
+        n = np.asarray(params.world.num_obstacles)
         if np.any(n > self.max_obstacles):
             raise ValueError(
                 f"EnvParams.num_obstacles = {n.tolist()} is invalid; allowed: ≤ max_obstacles = {self.max_obstacles} of this env"
@@ -189,16 +189,16 @@ class DroneNavEnv:
             self.sensor_directions(state),
             state.obstacles,
             state.obstacle_mask,
-            params.obstacle_radius_m,
-            params.arena_half_m,
-            params.sensor_range_m,
+            params.world.obstacle_radius_m,
+            params.world.arena_half_m,
+            params.world.sensor_range_m,
         )
 
     def get_obs(self, state: EnvState, params: EnvParams, noise: jax.Array | None = None) -> jax.Array:
         """17-dim observation; ``noise`` is a standard-normal (8,) draw scaled by ``noise_std``."""
-        sens = self.sensor_distances_m(state, params) / params.sensor_range_m
+        sens = self.sensor_distances_m(state, params) / params.world.sensor_range_m
         if noise is not None:
-            sens = sens + params.noise_std * noise
+            sens = sens + params.world.noise_std * noise
         return self.observation(state.goal, state.pos, state.vel, state.battery, sens, state.power_w, params)
 
     def observation(self, goal, pos, vel, battery_pct, sensors, power_w, params: EnvParams) -> jax.Array:
@@ -207,9 +207,9 @@ class DroneNavEnv:
         harvested power (W). Every part is clipped to its bound. The in-process step and the MAVLink runtime
         (:mod:`piezonav.deploy`, which has these parts from telemetry) both build it here."""
         goal, pos, vel = (jnp.asarray(x, jnp.float32) for x in (goal, pos, vel))
-        side = 2.0 * params.arena_half_m
+        side = 2.0 * params.world.arena_half_m
         disp = jnp.clip((goal - pos) / side, -1.0, 1.0)
-        v = jnp.clip(vel / params.v_max_mps, -1.0, 1.0)
+        v = jnp.clip(vel / params.dynamics.v_max_mps, -1.0, 1.0)
         bat = jnp.clip(jnp.asarray(battery_pct, jnp.float32) / 100.0, 0.0, 1.0)
         dist = jnp.clip(jnp.linalg.norm(goal - pos) / (side * math.sqrt(3.0)), 0.0, 1.0)
         sens = jnp.clip(jnp.asarray(sensors, jnp.float32), 0.0, 1.0)
@@ -222,7 +222,7 @@ class DroneNavEnv:
         params = default_params() if params is None else params
         k_u, k_n = jax.random.split(key)
         start, goal, centers, mask = sample_world(k_u, params, self.max_obstacles)
-        state = self._start(params, start, jnp.zeros(3, jnp.float32), goal, centers, mask, params.battery_init_pct,
+        state = self._start(params, start, jnp.zeros(3, jnp.float32), goal, centers, mask, params.battery.battery_init_pct,
                             jax.random.fold_in(key, 7))
         return self.get_obs(state, params, step_noise(k_n, NUM_SENSORS, params)), state
 
@@ -244,7 +244,7 @@ class DroneNavEnv:
         centers = np.zeros((3, self.max_obstacles), np.float32)
         centers[:, : len(c)] = c.T
         mask = np.arange(self.max_obstacles) < len(c)
-        battery = params.battery_init_pct if battery_pct is None else battery_pct
+        battery = params.battery.battery_init_pct if battery_pct is None else battery_pct
         return self._start(params, jnp.asarray(pos, jnp.float32), jnp.asarray(vel, jnp.float32),
                            jnp.asarray(goal, jnp.float32), jnp.asarray(centers), jnp.asarray(mask),
                            jnp.asarray(battery, jnp.float32), None)
@@ -252,7 +252,7 @@ class DroneNavEnv:
     def _start(self, params: EnvParams, pos, vel, goal, centers, mask, battery, key) -> EnvState:
         f0 = jnp.float32(0.0)
         return EnvState(pos=pos, vel=vel, goal=goal, obstacles=centers, obstacle_mask=mask, battery=battery,
-                        power_w=harvested_power_w(params.rpm_hover, params), time=jnp.int32(0), harvested_j=f0,
+                        power_w=harvested_power_w(params.battery.rpm_hover, params), time=jnp.int32(0), harvested_j=f0,
                         climb_steps=jnp.int32(0), path_length_m=f0, episode_return=f0,
                         vehicle=self.vehicle.init(pos, params, key))
 
@@ -264,7 +264,7 @@ class DroneNavEnv:
             a = (jnp.stack([i // 9, (i // 3) % 3, i % 3]) - 1).astype(jnp.float32)
         else:
             a = jnp.clip(jnp.asarray(action, jnp.float32).reshape(3), -1.0, 1.0)
-        return a * params.max_accel_mps2
+        return a * params.dynamics.max_accel_mps2
 
     def step_env(
         self, key: jax.Array, state: EnvState, action: jax.Array, params: EnvParams
@@ -272,7 +272,7 @@ class DroneNavEnv:
         """One step without auto-reset (after termination the caller must reset)."""
         z = step_noise(key, 3 + NUM_SENSORS, params)
         acc = self.accel_from_action(action, params)
-        vehicle, flight = self.vehicle.step(state.vehicle, state.pos, state.vel, acc, params.wind_std * z[:3],
+        vehicle, flight = self.vehicle.step(state.vehicle, state.pos, state.vel, acc, params.world.wind_std * z[:3],
                                             state.time, params)
         pos = flight.pos
         b_raw = state.battery - flight.drain_pct
@@ -282,13 +282,13 @@ class DroneNavEnv:
         d = jnp.linalg.norm(state.goal - pos)
         o = state.obstacles
         d_obs = jnp.sqrt((o[0] - pos[0]) ** 2 + (o[1] - pos[1]) ** 2 + (o[2] - pos[2]) ** 2)
-        crash = jnp.any(state.obstacle_mask & (d_obs <= params.obstacle_radius_m + params.drone_radius_m))
-        oob = jnp.any(jnp.abs(pos) > params.arena_half_m) & ~crash
-        success = (d <= params.goal_radius_m) & ~crash & ~oob
+        crash = jnp.any(state.obstacle_mask & (d_obs <= params.world.obstacle_radius_m + params.world.drone_radius_m))
+        oob = jnp.any(jnp.abs(pos) > params.world.arena_half_m) & ~crash
+        success = (d <= params.world.goal_radius_m) & ~crash & ~oob
         depleted = (b_raw <= 0.0) & ~crash & ~oob & ~success
         terminated = crash | oob | success | depleted
         time = state.time + 1
-        truncated = (time >= params.max_steps) & ~terminated
+        truncated = (time >= params.world.max_steps) & ~terminated
         reward = step_reward(params, d_prev, d, flight.drain_pct, flight.power_w * 1e3, battery, success, crash, oob,
                              depleted)
 
@@ -301,8 +301,8 @@ class DroneNavEnv:
             battery=battery,
             power_w=flight.power_w,
             time=time,
-            harvested_j=state.harvested_j + flight.power_w * params.dt_s,
-            climb_steps=state.climb_steps + (flight.rpm >= params.climb_rpm).astype(jnp.int32),
+            harvested_j=state.harvested_j + flight.power_w * params.world.dt_s,
+            climb_steps=state.climb_steps + (flight.rpm >= params.battery.climb_rpm).astype(jnp.int32),
             path_length_m=state.path_length_m + jnp.linalg.norm(pos - state.pos),
             episode_return=state.episode_return + reward,
             vehicle=vehicle,
@@ -316,7 +316,7 @@ class DroneNavEnv:
     def _episode_stats(new: EnvState, success, crash, oob, depleted, params: EnvParams) -> dict[str, jax.Array]:
         """The statistics every vehicle reports, in the order of :data:`piezonav.episode_info.SCALARS`."""
         values = {"success": success, "crash": crash, "out_of_bounds": oob, "depleted": depleted,
-                  "battery_used_pct": params.battery_init_pct - new.battery, "harvested_energy_j": new.harvested_j,
+                  "battery_used_pct": params.battery.battery_init_pct - new.battery, "harvested_energy_j": new.harvested_j,
                   "climb_fraction": new.climb_steps / new.time.astype(jnp.float32), "path_length_m": new.path_length_m,
                   "steps": new.time, "episode_return": new.episode_return}
         return {k: values[k] for k in episode_info.SCALARS}

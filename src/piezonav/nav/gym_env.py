@@ -82,7 +82,7 @@ class DroneNavGymEnv(gym.Env):
             raise ValueError("pass either params= or parameter keywords, not both")
         self.core = DroneNavEnv(discrete=discrete, max_obstacles=max_obstacles, dynamics=dynamics)
         self.params = params if params is not None else self.core.default_params(**param_overrides)
-        if np.ndim(self.params.num_obstacles) != 0:
+        if np.ndim(self.params.world.num_obstacles) != 0:
             raise ValueError("params must be a single (unbatched) EnvParams")
         self.core.check_params(self.params)
         self.render_mode = render_mode
@@ -166,9 +166,9 @@ def render_rgb(
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle
 
-    half = float(params.arena_half_m)
-    radius = float(params.obstacle_radius_m)
-    goal_r = float(params.goal_radius_m)
+    half = float(params.world.arena_half_m)
+    radius = float(params.world.obstacle_radius_m)
+    goal_r = float(params.world.goal_radius_m)
     centers = np.asarray(state.obstacles).T[np.asarray(state.obstacle_mask)]
     traj = np.asarray(trajectory if trajectory is not None else np.asarray(state.pos)[None])
     goal = np.asarray(state.goal)

@@ -7,6 +7,7 @@ as package data (:func:`piezonav.data.harvest_table`): the env receives harvest 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -28,13 +29,9 @@ PAPER_P3_POWER_W = np.array([0.0342, 0.0064, 0.1393]) * 1e-3
 
 
 @pytree_dataclass
-class EnvParams:
-    """Traced environment parameters (every leaf a JAX array; vmap over a stacked batch of them).
+class WorldParams:
+    """The episode and its world: arena, obstacles, goal, sensors, noise and wind, time step."""
 
-    Build with :func:`make_params` (validates); stack several with :func:`stack_params`.
-    """
-
-    # episode / world
     max_steps: jax.Array
     arena_half_m: jax.Array
     spawn_margin_m: jax.Array
@@ -47,12 +44,28 @@ class EnvParams:
     sensor_range_m: jax.Array
     noise_std: jax.Array
     wind_std: jax.Array
-    # dynamics
     dt_s: jax.Array
+
+
+@pytree_dataclass
+class DynamicsParams:
+    """The vehicle's motion: the point mass's drag and limits, the quadrotor's domain randomisation and gust."""
+
     drag: jax.Array
     v_max_mps: jax.Array
     max_accel_mps2: jax.Array
-    # battery and harvest
+    dr_mass: jax.Array
+    dr_inertia: jax.Array
+    dr_thrust: jax.Array
+    dr_motor_lag: jax.Array
+    dr_drag: jax.Array
+    dr_gust_mps2: jax.Array
+
+
+@pytree_dataclass
+class BatteryParams:
+    """Energy: the battery model, the motor speeds it reads, and the harvest tables (package data by default)."""
+
     battery_init_pct: jax.Array
     b_hover_pct: jax.Array
     k_thrust_pct_per_mps2: jax.Array
@@ -65,7 +78,12 @@ class EnvParams:
     harvest_power_w: jax.Array
     harvest_frame_w: jax.Array   # (4 patches, 4 motors, table) W: the quadrotor's P_ij(rpm_j), see make_params
     harvest_arms: jax.Array
-    # reward
+
+
+@pytree_dataclass
+class RewardParams:
+    """The paper's reward (§3.3): its mode, the harvest bonus switch and the weights."""
+
     reward_mode: jax.Array
     harvest_bonus: jax.Array
     w_step: jax.Array
@@ -76,13 +94,30 @@ class EnvParams:
     goal_battery_scale: jax.Array
     crash_penalty: jax.Array
     depletion_penalty: jax.Array
-    dr_mass: jax.Array
-    dr_inertia: jax.Array
-    dr_thrust: jax.Array
-    dr_motor_lag: jax.Array
-    dr_drag: jax.Array
-    dr_gust_mps2: jax.Array
 
+
+@pytree_dataclass
+class EnvParams:
+    """Traced environment parameters in four groups (every leaf a JAX array; vmap over a stacked batch of them).
+
+    Build with :func:`make_params` (validates; it takes the leaves by their flat names, e.g. ``noise_std``);
+    stack several with :func:`stack_params`; :func:`leaf` reads one by its flat name.
+    """
+
+    world: WorldParams
+    dynamics: DynamicsParams
+    battery: BatteryParams
+    reward: RewardParams
+
+
+#: Group → its class; a leaf's group is :data:`GROUP_OF`.
+GROUP_CLASSES = {"world": WorldParams, "dynamics": DynamicsParams, "battery": BatteryParams, "reward": RewardParams}
+GROUP_OF = {f.name: group for group, cls in GROUP_CLASSES.items() for f in dataclasses.fields(cls)}
+
+
+def leaf(params: EnvParams, name: str) -> jax.Array:
+    """The leaf ``name`` (a flat name such as ``noise_std``) of ``params``."""
+    return getattr(getattr(params, GROUP_OF[name]), name)
 
 
 _INF = math.inf
@@ -293,7 +328,8 @@ def make_params(**overrides: Any) -> EnvParams:
     out["harvest_rpm"] = jnp.asarray(rpm, dtype=jnp.float32)
     out["harvest_power_w"] = jnp.asarray(power, dtype=jnp.float32)
     out["harvest_frame_w"] = jnp.asarray(frame, dtype=jnp.float32)
-    return EnvParams(**out)
+    return EnvParams(**{group: cls(**{f.name: out[f.name] for f in dataclasses.fields(cls)})
+                        for group, cls in GROUP_CLASSES.items()})
 
 
 def default_params() -> EnvParams:
@@ -310,7 +346,7 @@ def params_to_dict(params: EnvParams) -> dict[str, Any]:
     """Plain-Python view of unbatched params (reward_mode as its name), e.g. for run configs."""
     d: dict[str, Any] = {}
     for name in FIELDS:
-        v = np.asarray(getattr(params, name))
+        v = np.asarray(leaf(params, name))
         d[name] = v.tolist()
     d["reward_mode"] = REWARD_MODES[int(d["reward_mode"])]
     return d

@@ -9,11 +9,11 @@ from piezonav.nav.params import EnvParams
 
 
 def reward_flags(params: EnvParams) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """(energy_on, battery_scale_on, harvest_on) as floats for ``params.reward_mode``."""
-    m = params.reward_mode
+    """(energy_on, battery_scale_on, harvest_on) as floats for ``params.reward.reward_mode``."""
+    m = params.reward.reward_mode
     energy_on = ((m == 0) | (m == 2)).astype(jnp.float32)
     bat_scale_on = ((m == 0) | (m == 1)).astype(jnp.float32)
-    harvest_on = params.harvest_bonus * (m != 3).astype(jnp.float32)
+    harvest_on = params.reward.harvest_bonus * (m != 3).astype(jnp.float32)
     return energy_on, bat_scale_on, harvest_on
 
 
@@ -24,14 +24,14 @@ def step_reward(params: EnvParams, d_prev: jax.Array, d: jax.Array, drain_pct: j
     """Table 8's reward of one step: step cost, progress (goal distance ``d_prev`` → ``d``, m), energy (the net
     battery drain ``drain_pct``, before clipping), harvest bonus (``power_mw``), the goal bonus scaled by the
     battery after the step, and the crash / out-of-bounds and depletion penalties; terms on or off by
-    ``params.reward_mode`` and ``params.harvest_bonus`` (:func:`reward_flags`)."""
+    ``params.reward.reward_mode`` and ``params.reward.harvest_bonus`` (:func:`reward_flags`)."""
     energy_on, bat_scale_on, harvest_on = reward_flags(params)
     return (
-        params.w_step
-        + params.w_progress_per_m * (d_prev - d)
-        + energy_on * params.w_energy_per_pct * drain_pct
-        + harvest_on * params.w_harvest_per_mw * power_mw
-        + success * params.goal_bonus * (1.0 + bat_scale_on * params.goal_battery_scale * battery_pct / 100.0)
-        + (crash | out_of_bounds) * params.crash_penalty
-        + depleted * params.depletion_penalty
+        params.reward.w_step
+        + params.reward.w_progress_per_m * (d_prev - d)
+        + energy_on * params.reward.w_energy_per_pct * drain_pct
+        + harvest_on * params.reward.w_harvest_per_mw * power_mw
+        + success * params.reward.goal_bonus * (1.0 + bat_scale_on * params.reward.goal_battery_scale * battery_pct / 100.0)
+        + (crash | out_of_bounds) * params.reward.crash_penalty
+        + depleted * params.reward.depletion_penalty
     )

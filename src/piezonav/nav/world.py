@@ -25,17 +25,17 @@ def sample_world(key: jax.Array, params: EnvParams, max_obstacles: int) -> tuple
     worlds).
     """
     m, g, k = max_obstacles, GOAL_CANDIDATES, OBSTACLE_CANDIDATES
-    half = params.arena_half_m - params.spawn_margin_m
+    half = params.world.arena_half_m - params.world.spawn_margin_m
     u = (2.0 * hashed_uniform(key, 3 + 3 * g + 3 * m * k, bits=16) - 1.0) * half
     start = u[:3]
     # structure-of-arrays, squared distances and one-hot selections: vmapped gathers, norms over
     # 3-vectors and cumsums are all slow on CPU, and the auto-reset runs this every step
     gx, gy, gz = u[3 : 3 + 3 * g].reshape(3, g)
     dg2 = (gx - start[0]) ** 2 + (gy - start[1]) ** 2 + (gz - start[2]) ** 2
-    ok = dg2 >= params.min_start_goal_dist_m**2
+    ok = dg2 >= params.world.min_start_goal_dist_m**2
     pick = _first_true(jnp.where(jnp.any(ok), ok, dg2 >= jnp.max(dg2))).astype(jnp.float32)
     goal = jnp.stack([jnp.sum(gx * pick), jnp.sum(gy * pick), jnp.sum(gz * pick)])
-    need2 = (params.obstacle_radius_m + params.obstacle_clearance_m) ** 2
+    need2 = (params.world.obstacle_radius_m + params.world.obstacle_clearance_m) ** 2
     cand = u[3 + 3 * g :].reshape(k, 3, m)  # candidate j: rows x, y, z over the m slots
 
     def valid(c: jax.Array) -> jax.Array:
@@ -49,7 +49,7 @@ def sample_world(key: jax.Array, params: EnvParams, max_obstacles: int) -> tuple
         c = jnp.where(ok_c, c, cand[j])
         ok_c = valid(c)
     centers = c
-    mask = ok_c & (jnp.arange(m) < params.num_obstacles)
+    mask = ok_c & (jnp.arange(m) < params.world.num_obstacles)
     return start, goal, centers, mask
 
 
@@ -133,7 +133,7 @@ def step_noise(key: jax.Array, n: int, params: EnvParams) -> jax.Array:
     Under ``vmap`` over params the condition is batched and both branches run; otherwise the
     noise-free default pays nothing for the draw.
     """
-    need = (params.noise_std > 0.0) | (params.wind_std > 0.0)
+    need = (params.world.noise_std > 0.0) | (params.world.wind_std > 0.0)
     return jax.lax.cond(need, lambda k: hashed_normal(k, n), lambda k: jnp.zeros(n, jnp.float32), key)
 
 
