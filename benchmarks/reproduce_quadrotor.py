@@ -18,6 +18,7 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
 from piezonav.agents.runner import enable_cpu_devices
 
@@ -27,6 +28,7 @@ def main() -> int:
     ap.add_argument("--out", required=True, help="results directory (resumable; the same as reproduce's --out)")
     ap.add_argument("--json", help="write timings, per-seed results and the analyses here")
     args = ap.parse_args()
+    out = Path(args.out)
     enable_cpu_devices()
     from piezonav.cli.agents import _progress_printer
     from piezonav.experiments import dynamics_report
@@ -37,20 +39,20 @@ def main() -> int:
 
     cells = experiment_matrix("full", dynamics="quadrotor")
     batches = plan_batches(cells)
-    prepare_results_dir(args.out, manifest_for("full", cells, batches, dynamics="quadrotor"))
+    prepare_results_dir(out, manifest_for("full", cells, batches, dynamics="quadrotor"))
     s = SCALE["full"]
     timings = {}
     for b in (b for b in batches if b.dynamics == "quadrotor"):
         t0 = time.perf_counter()
-        status = run_batch(args.out, b, s.eval_episodes, s.curve_every, _progress_printer(b.describe()),
+        status = run_batch(out, b, s.eval_episodes, s.curve_every, _progress_printer(b.describe()),
                            checkpoint_every=s.checkpoint_every, snapshot_steps=(s.paper_budget_steps,))
         timings[b.key] = {"batch": b.describe(), "status": status, "seconds": time.perf_counter() - t0}
         print(f"{b.describe()}: {status} in {timings[b.key]['seconds']:.0f} s", file=sys.stderr)
     t0 = time.perf_counter()
-    run_astar(args.out, s.seeds, s.eval_episodes, "quadrotor")
+    run_astar(out, s.seeds, s.eval_episodes, "quadrotor")
     timings["astar_quadrotor"] = {"seconds": time.perf_counter() - t0}
 
-    results = load_results(args.out)
+    results = load_results(out)
     sums = summaries(results)
     table = {c: v for c, v in cell_table(results).items() if c.startswith("quadrotor-") or c == "astar_quadrotor"}
     for c, v in table.items():
@@ -58,12 +60,12 @@ def main() -> int:
         print(f"{c:40s} success per seed {seeds} %")
     print("\n".join(dynamics_report.section(sums, results["manifest"]["cells"])))
     if args.json:
-        out = {"timings": timings, "cells": table,
-               "harvest_effect": dynamics_report.harvest_effect(sums, "quadrotor-"),
-               "harvest_power": dynamics_report.harvest_power(sums, "quadrotor-"),
-               "robustness": dynamics_report.robustness_pair(sums)}
+        summary = {"timings": timings, "cells": table,
+                   "harvest_effect": dynamics_report.harvest_effect(sums, "quadrotor-"),
+                   "harvest_power": dynamics_report.harvest_power(sums, "quadrotor-"),
+                   "robustness": dynamics_report.robustness_pair(sums)}
         with open(args.json, "w") as f:
-            json.dump(jsonable(out), f, indent=1)
+            json.dump(jsonable(summary), f, indent=1)
     return 0
 
 
