@@ -46,7 +46,7 @@ def harvest_power(sums: dict, prefix: str = "", power: float = POWER, alpha: flo
     a, b = _per_seed(sums, prefix + NO_BONUS, "harvest_per_arm_mj"), _per_seed(sums, prefix + BONUS, "harvest_per_arm_mj")
     if len(a) < 2 or len(b) < 2:
         return None
-    sd = float(np.sqrt(((len(a) - 1) * np.var(a, ddof=1) + (len(b) - 1) * np.var(b, ddof=1)) / (len(a) + len(b) - 2)))
+    sd = stats.pooled_sd(a, b)
     diff = paper_harvest_gain() * float(np.mean(a))
     if not sd > 0 or not diff > 0:
         return None
@@ -72,11 +72,15 @@ def robustness_pair(sums: dict) -> dict | None:
     b = _per_seed(sums, RANDOMISED, "success_pct")
     if not a or not b:
         return None
-    p = None
-    if len(a) >= 2 and len(b) >= 2:
-        r = stats.pairwise_tests({"randomised": b, "nominal": a}, equal_var=False)[0]
-        p = None if r["identical"] else r["p"]
-    return {"per_seed": (a, b), "success_pct": (float(np.mean(a)), float(np.mean(b))), "p": p}
+    return {"per_seed": (a, b), "success_pct": (float(np.mean(a)), float(np.mean(b))), "p": _welch_p(a, b)}
+
+
+def _welch_p(a: list[float], b: list[float]) -> float | None:
+    """Welch's two-sided p of two groups; None below two values a side or for two identical constant groups."""
+    if len(a) < 2 or len(b) < 2:
+        return None
+    r = stats.pairwise_tests({"b": b, "a": a}, equal_var=False)[0]
+    return None if r["identical"] else r["p"]
 
 
 def _per_seed(sums: dict, cell: str, key: str) -> list[float]:
@@ -90,11 +94,7 @@ def harvest_effect(sums: dict, prefix: str = "") -> dict | None:
     a, b = _per_seed(sums, prefix + NO_BONUS, "harvest_per_arm_mj"), _per_seed(sums, prefix + BONUS, "harvest_per_arm_mj")
     if not a or not b:
         return None
-    p = None
-    if len(a) >= 2 and len(b) >= 2:
-        r = stats.pairwise_tests({"bonus": b, "no bonus": a}, equal_var=False)[0]
-        p = None if r["identical"] else r["p"]
-    out = {"harvest_mj": (float(np.mean(a)), float(np.mean(b))), "p": p, "seeds": (len(a), len(b)),
+    out = {"harvest_mj": (float(np.mean(a)), float(np.mean(b))), "p": _welch_p(a, b), "seeds": (len(a), len(b)),
            "change_pct": 100 * (np.mean(b) - np.mean(a)) / np.mean(a) if np.mean(a) > 0 else float("nan"),
            "climb_pct": (float(np.mean(_per_seed(sums, prefix + NO_BONUS, "climb_pct"))),
                          float(np.mean(_per_seed(sums, prefix + BONUS, "climb_pct"))))}

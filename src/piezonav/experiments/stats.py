@@ -29,11 +29,17 @@ def _as_runs(x) -> np.ndarray:
     return a
 
 
+def pooled_sd(x, y) -> float:
+    """Pooled sample standard deviation of two groups (each of ≥ 2 values)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    nx, ny = len(x), len(y)
+    return float(np.sqrt(((nx - 1) * x.var(ddof=1) + (ny - 1) * y.var(ddof=1)) / (nx + ny - 2)))
+
+
 def cohens_d(x, y) -> float:
     """(mean x − mean y) / pooled sample standard deviation."""
     x, y = np.asarray(x, float), np.asarray(y, float)
-    nx, ny = len(x), len(y)
-    pooled = np.sqrt(((nx - 1) * x.var(ddof=1) + (ny - 1) * y.var(ddof=1)) / (nx + ny - 2))
+    pooled = pooled_sd(x, y)
     diff = float(x.mean() - y.mean())
     if pooled > 0:
         return diff / pooled
