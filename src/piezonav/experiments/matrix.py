@@ -113,10 +113,12 @@ ENV_DEFAULTS = {**ENERGY, "noise_std": 0.0, "wind_std": 0.0, "num_obstacles": 8,
 #: inertia, thrust coefficient, motor time constant and drag) and gust peak (m/s², one (1 − cos) gust per
 #: episode). Assumptions, chosen as a moderate sim-to-real spread for a 1.2 kg F450: ±20 % mass and inertia
 #: (payload: a camera or a second battery), ±10 % thrust (propeller and motor scatter, pack sag), ±30 % motor lag
-#: and drag (ESC and airframe variants), gusts up to 3 m/s² (a third of g, a strong gust at this mass). The keys
-#: are env params (:mod:`piezonav.nav.params`); they enter a run's identity only when set to a non-zero value.
+#: and drag (ESC and airframe variants), gusts up to 1 m/s² — half the action's 2 m/s² authority
+#: (``max_accel_mps2``), so a policy can reject one (at 3 m/s² no command can: benchmarks/README.md, "The
+#: quadrotor half of the full matrix"). The keys are env params (:mod:`piezonav.nav.params`); they enter a run's
+#: identity only when set to a non-zero value.
 QUADROTOR_RANDOMISED = {"dr_mass": 0.2, "dr_inertia": 0.2, "dr_thrust": 0.1, "dr_motor_lag": 0.3, "dr_drag": 0.3,
-                        "dr_gust_mps2": 3.0}
+                        "dr_gust_mps2": 1.0}
 
 
 def canonical_env(env: dict) -> dict:
