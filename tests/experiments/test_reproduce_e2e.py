@@ -27,10 +27,14 @@ def test_tiny_reproduce_resumes_and_skips(tmp_path, monkeypatch):
     assert len(list((out / "astar-quadrotor").glob("*.json"))) == 1
     again = reproduce(out, scale="quick", log=lambda m: None, dynamics="quadrotor")
     assert all(v["status"] == "skipped" for k, v in again.items() if not k.startswith("astar"))
-    victim = next(p for p in (out / "runs").iterdir())
+    victim = next(p for p in (out / "runs").iterdir() if '"sac"' in (p / "run.json").read_text())
     (victim / "eval.json").unlink()
+    kept = {p.name: (p / "eval.json").stat().st_mtime_ns for p in (out / "runs").iterdir() if p != victim}
     third = reproduce(out, scale="quick", log=lambda m: None, dynamics="quadrotor")
     assert sorted(v["status"] for k, v in third.items() if not k.startswith("astar")).count("done") == 1
+    # only the lost run trains again; its batch mates (SAC's batch has several) keep their files
+    assert {p.name: (p / "eval.json").stat().st_mtime_ns for p in (out / "runs").iterdir() if p != victim} == kept
+    assert (victim / "eval.json").exists()
     snap = list((out / "runs").glob("*/eval_at_2048.json"))
     assert len(snap) == len(list((out / "runs").iterdir()))       # every run also evaluated at the paper's budget
     report = write_report(out, third, sobol_n=16)

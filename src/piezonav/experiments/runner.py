@@ -20,6 +20,7 @@ scale is refused with a ``ValueError``, never reused or overwritten.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import time
@@ -94,6 +95,16 @@ def _env_and_params(algo: str, run_env: dict):
     return make_env(run_env.get("dynamics", "point-mass"), discrete=(algo == "dqn"), **overrides)
 
 
+def _runs_to_train(out: Path, batch: Batch) -> tuple:
+    """The runs of ``batch`` to train: those of an interrupted attempt when its checkpoint is there (it holds
+    exactly them), else the unfinished ones."""
+    started = out / "batches" / batch.key
+    if (started / "checkpoint.npz").exists():
+        keys = set(read_json(started / "batch.json", "batch")["runs"])
+        return tuple(r for r in batch.runs if r.key in keys)
+    return tuple(r for r in batch.runs if not run_is_done(out, r.key))
+
+
 def snapshot_eval_name(steps: int) -> str:
     return f"eval_at_{int(steps)}.json"
 
@@ -101,7 +112,8 @@ def snapshot_eval_name(steps: int) -> str:
 def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: int,
               progress: Callable[[dict], None] | None = None, checkpoint_every: int = 20_000,
               snapshot_steps: tuple[int, ...] = (), workers: int | None = None) -> str:
-    """Train, evaluate and write every unfinished run of ``batch``; returns "done" or "skipped".
+    """Train, evaluate and write every unfinished run of ``batch`` (the finished ones are left as they are);
+    returns "done" or "skipped".
 
     ``snapshot_steps``: also evaluate each run's policy at these step counts (``eval_at_STEPS.json``).
     """
@@ -111,8 +123,10 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
     from piezonav.agents.policy import EnvSpec, Policy, save_policy
 
     out = Path(out)
-    if all(run_is_done(out, r.key) for r in batch.runs):
+    todo = _runs_to_train(out, batch)
+    if not todo:
         return "skipped"
+    batch = dataclasses.replace(batch, runs=todo)
     mod = get_algorithm(batch.algo)
     env, _ = _env_and_params(batch.algo, {"dynamics": batch.dynamics})
     params = [_env_and_params(batch.algo, r.env)[1] for r in batch.runs]
