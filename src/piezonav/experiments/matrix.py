@@ -111,13 +111,13 @@ ENV_DEFAULTS = {**ENERGY, "noise_std": 0.0, "wind_std": 0.0, "num_obstacles": 8,
 
 #: The quadrotor robustness cell's domain randomisation (per-episode multipliers U(1 − f, 1 + f) of mass,
 #: inertia, thrust coefficient, motor time constant and drag) and gust peak (m/s², one (1 − cos) gust per
-#: episode). Assumptions, chosen as a moderate sim-to-real spread for a 1.2 kg F450: ±20 % mass and inertia
-#: (payload: a camera or a second battery), ±10 % thrust (propeller and motor scatter, pack sag), ±30 % motor lag
-#: and drag (ESC and airframe variants), gusts up to 1 m/s² — half the action's 2 m/s² authority
-#: (``max_accel_mps2``), so a policy can reject one (at 3 m/s² no command can: benchmarks/README.md, "The
-#: quadrotor half of the full matrix"). The keys are env params (:mod:`piezonav.nav.params`); they enter a run's
-#: identity only when set to a non-zero value.
-QUADROTOR_RANDOMISED = {"dr_mass": 0.2, "dr_inertia": 0.2, "dr_thrust": 0.1, "dr_motor_lag": 0.3, "dr_drag": 0.3,
+#: episode). Assumptions, kept inside what the action can reject: the cascade has no thrust integrator, so a
+#: heavier, weaker vehicle sinks with g·(1 − (1 − f_T)/(1 + f_m)) that the policy's 2 m/s² (``max_accel_mps2``)
+#: must cancel — ±5 % mass and thrust leave at most 0.93 m/s² (±20 % / ±10 % left 2.45 m/s², beyond it: 17.5 %
+#: success; benchmarks/README.md, "The quadrotor half of the full matrix"); ±20 % inertia and ±30 % motor lag and
+#: drag (ESC and airframe variants) change the response, not the trim; gusts up to 1 m/s², half the authority. The
+#: keys are env params (:mod:`piezonav.nav.params`); they enter a run's identity only when set to a non-zero value.
+QUADROTOR_RANDOMISED = {"dr_mass": 0.05, "dr_inertia": 0.2, "dr_thrust": 0.05, "dr_motor_lag": 0.3, "dr_drag": 0.3,
                         "dr_gust_mps2": 1.0}
 
 
