@@ -194,7 +194,7 @@ def _robustness_md(sums: dict) -> list[str]:
         return []
     dr = ", ".join(f"{k} {v:g}" for k, v in QUADROTOR_RANDOMISED.items())
     p = "— (too few seeds or identical groups)" if r["p"] is None else f"{r['p']:.2g}"
-    seeds = " / ".join(f"{v:.0f}" for v in r["per_seed"][1])
+    seeds = " / ".join(f"{v:g}" for v in r["per_seed"][1])
     return ["", f"Robustness on the quadrotor (SAC, trained and evaluated with domain randomisation and gusts: {dr}): "
                 f"success {r['success_pct'][0]:.1f} % nominal → {r['success_pct'][1]:.1f} % randomised (per seed "
                 f"{seeds} %; Welch p = {p}, {len(r['per_seed'][0])} / {len(r['per_seed'][1])} seeds)."]
