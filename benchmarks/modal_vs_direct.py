@@ -12,12 +12,12 @@ relative difference in patch voltage between the two, the residual each leaves i
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import replace
 
 import numpy as np
 import scipy.linalg
 
+from bench_harvest import best_of  # the benchmarks folder is on the path when a script runs
 from piezonav.harvest.coupled import frame_response as rsp
 from piezonav.harvest.coupled.model import build_model
 from piezonav.harvest.coupled.solvers import solve_harmonic, tip_load_vectors
@@ -66,16 +66,6 @@ def compare(name, k, m, alpha, beta, theta, cp, loads, tones):
     print(f"{name:38s} {k.shape[0]:5d} DOFs  |ΔV|/|V| {dv:8.1e}  residual direct {r_d:8.1e}  modal {r_m:8.1e}")
 
 
-def _best(fn, repeats: int = 5) -> float:
-    """Best wall time of ``repeats`` calls [s]."""
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
 def main() -> None:
     spec = preset("paper").spec_for("P3")
     model = build_model(spec)
@@ -85,9 +75,9 @@ def main() -> None:
     tones = [(2 * math.pi * f, loads_f[i]) for i, f in enumerate(freqs.ravel())]
     compare("arm + P3 (paper preset)", model.stiffness, model.mass, model.alpha, model.beta, model.theta[:, None],
             np.array([model.capacitance_f]), np.array([spec.load_ohm]), tones[::50])
-    t_modal = _best(lambda: solve_harmonic(model, freqs.ravel(), loads_f))
+    t_modal = best_of(lambda: solve_harmonic(model, freqs.ravel(), loads_f))
     c = model.damping
-    t_direct = _best(lambda: [_direct(model.stiffness, model.mass, c, model.theta[:, None], np.array([model.capacitance_f]),
+    t_direct = best_of(lambda: [_direct(model.stiffness, model.mass, c, model.theta[:, None], np.array([model.capacitance_f]),
                                       np.array([spec.load_ohm]), w, force) for w, force in tones])
     print(f"arm, {len(tones)} speeds, best of 5: modal (vectorised) {t_modal * 1e3:.1f} ms, direct (one solve per speed) "
           f"{t_direct * 1e3:.1f} ms ({t_direct / t_modal:.0f}×)")
