@@ -73,7 +73,9 @@ def differences(actual, expected, rtol: float, path: str = "") -> list[str]:
 
 
 def markdown_differences(actual: str, expected: str) -> list[str]:
-    """Lines of two reports that differ in text, or in a number by more than one unit of its last printed digit."""
+    """Lines of two reports that differ in text, or in a number by more than one unit of its last printed digit
+    (numbers both within ``ATOL`` of zero, such as energy-balance residuals at round-off, count as equal, as in
+    the JSON comparison)."""
     a_lines, e_lines = actual.splitlines(), expected.splitlines()
     if len(a_lines) != len(e_lines):
         return [f"{len(a_lines)} lines != {len(e_lines)} lines"]
@@ -91,6 +93,8 @@ def markdown_differences(actual: str, expected: str) -> list[str]:
 def _within_last_digit(a: str, b: str) -> bool:
     def value(s):
         return float(s.replace("−", "-").replace(",", ""))
+    if abs(value(a)) <= ATOL and abs(value(b)) <= ATOL:
+        return True
     decimals = len(b.split(".")[1].split("e")[0].split("E")[0]) if "." in b else 0
     scale = 10.0 ** int(b.lower().split("e")[1]) if "e" in b.lower() else 1.0
     return abs(value(a) - value(b)) <= 1.000001 * 10.0 ** (-decimals) * scale

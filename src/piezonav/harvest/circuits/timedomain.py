@@ -1,6 +1,6 @@
 """Time-domain simulation of the harvester and its conditioning circuit along an RPM history.
 
-The structure enters as a :class:`~piezonav.harvest.circuits.reduced_model.ReducedModel` (its lowest elastic
+The structure enters as a :class:`~piezonav.harvest.coupled.system.ReducedModel` (its lowest elastic
 modes coupled to the patch voltages, the rest as a static correction).
 
 **Stepping.** The linear part (modes + patch capacitances, and the resistor of the ``ac`` circuit) is
@@ -38,7 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.linalg
 
-from piezonav.harvest.circuits.reduced_model import ReducedModel
+from piezonav.harvest.coupled.system import ReducedModel
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.util import require_int_range, require_positive
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from piezonav.harvest.coupled.system import CoupledSystem
 from piezonav.harvest.inputs.frame_spec import FramePatch
 from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing
 from piezonav.harvest.structure.damping import rayleigh_coefficients
@@ -167,8 +168,6 @@ def strain_operator(frame: Frame, arm: int, start_m: float, end_m: float, offset
 
 # ── patches: two-way electromechanical coupling and their circuits ────────────────────────────────────
 
-CIRCUITS = ("separate", "parallel", "series")
-
 
 def patch_coupling(frame: Frame, patch: FramePatch, neutral_axis: bool = False) -> tuple[np.ndarray, float]:
     """(Θ on every node's six DOFs [N/V], C_p [F]) of a bonded patch.
@@ -216,6 +215,16 @@ class CoupledResult:
         return abs(residual) / max(abs(self.input_power_w), np.finfo(float).tiny)
 
 
+def frame_system(frame: Frame, patches: tuple[FramePatch, ...], alpha: float, beta: float,
+                 neutral_axis: bool = False) -> CoupledSystem:
+    """The frame with ``patches`` bonded, as a :class:`CoupledSystem` on its independent DOFs."""
+    if not patches:
+        raise ValueError("the coupled frame needs at least one patch")
+    pairs = [patch_coupling(frame, p, neutral_axis) for p in patches]
+    theta = np.stack([frame.transform.T @ th for th, _ in pairs], axis=1)       # (n_dof, n_p)
+    return CoupledSystem(frame.stiffness, frame.mass, alpha, beta, theta, np.array([c for _, c in pairs]))
+
+
 def solve_coupled(frame: Frame, patches: tuple[FramePatch, ...], tone: Tone, alpha: float, beta: float,
                   loads_ohm, circuit: str = "separate", neutral_axis: bool = False) -> CoupledResult:
     """Two-way coupled steady state of ``tone`` with ``patches`` connected to resistive loads.
@@ -224,63 +233,18 @@ def solve_coupled(frame: Frame, patches: tuple[FramePatch, ...], tone: Tone, alp
     patches wired together into one load (``loads_ohm`` one value). Per patch p, with I_p its current
     into the circuit: jωΘ_pᵀq + jωC_p V_p + I_p = 0; the structure: (K − ω²M + jωC)q − Σ Θ_p V_p = F.
     """
-    return solve_coupled_tones(frame, patches, [tone], alpha, beta, loads_ohm, circuit, neutral_axis)[0]
+    return solve_tones(frame, frame_system(frame, patches, alpha, beta, neutral_axis), [tone], loads_ohm, circuit)[0]
 
 
-def solve_coupled_tones(frame: Frame, patches: tuple[FramePatch, ...], tones: list[Tone], alpha: float, beta: float,
-                        loads_ohm, circuit: str = "separate", neutral_axis: bool = False) -> list[CoupledResult]:
-    """:func:`solve_coupled` for several tones of one frequency (one factorisation, one solve per load)."""
-    if circuit not in CIRCUITS:
-        raise ValueError(f"circuit must be one of {', '.join(CIRCUITS)}, got {circuit!r}")
-    if not patches:
-        raise ValueError("solve_coupled needs at least one patch")
+def solve_tones(frame: Frame, system: CoupledSystem, tones: list[Tone], loads_ohm,
+                circuit: str = "separate") -> list[CoupledResult]:
+    """:func:`solve_coupled` on a built ``system`` for several tones of one frequency (one factorisation)."""
     if any(abs(t.freq_hz - tones[0].freq_hz) > 1e-9 * tones[0].freq_hz for t in tones):
-        raise ValueError("solve_coupled_tones needs tones of one frequency")
-    loads = np.atleast_1d(np.asarray(loads_ohm, float))
-    if len(loads) != (len(patches) if circuit == "separate" else 1) or np.any(~(loads > 0)):
-        raise ValueError(f"loads_ohm must give one load > 0 {'per patch' if circuit == 'separate' else 'for the circuit'}, "
-                         f"got {loads.tolist()}")
-    w = 2 * math.pi * tones[0].freq_hz
-    damping = alpha * frame.mass + beta * frame.stiffness
-    dyn = frame.stiffness - w**2 * frame.mass + 1j * w * damping
-    pairs = [patch_coupling(frame, p, neutral_axis) for p in patches]
-    theta = np.stack([frame.transform.T @ th for th, _ in pairs], axis=1)       # (n_dof, n_p)
-    cp = np.array([c for _, c in pairs])
-    n, n_p = dyn.shape[0], len(patches)
-    extra = 1 if circuit == "series" else 0
-    a = np.zeros((n + n_p + extra, n + n_p + extra), complex)
-    rhs = np.zeros((n + n_p + extra, len(tones)), complex)
-    a[:n, :n], a[:n, n:n + n_p] = dyn, -theta
-    rhs[:n] = frame.transform.T @ np.stack([t.load.reshape(-1) for t in tones], axis=1)
-    a[n:n + n_p, :n] = 1j * w * theta.T
-    a[n:n + n_p, n:n + n_p] = np.diag(1j * w * cp)
-    if circuit == "separate":
-        a[n:n + n_p, n:n + n_p] += np.diag(1.0 / loads)
-    elif circuit == "series":                         # one current I through every patch; Σ V_p = R·I
-        a[n:n + n_p, -1] = 1.0
-        a[-1, n:n + n_p], a[-1, -1] = 1.0, -loads[0]
-    else:                                             # parallel: V_p = V_0 for all, Σ I_p = V_0 / R
-        a[n + 1:n + n_p, :] = 0.0
-        for p in range(1, n_p):
-            a[n + p, n], a[n + p, n + p] = 1.0, -1.0
-        a[n, :n] = 1j * w * theta.sum(axis=1)
-        a[n, n:n + n_p] = 1j * w * cp
-        a[n, n] += 1.0 / loads[0]
-    xs = np.linalg.solve(a, rhs)
-    out = []
-    for k, tone in enumerate(tones):
-        x = xs[:, k]
-        q, v = x[:n], x[n:n + n_p]
-        if circuit == "separate":
-            power = np.abs(v) ** 2 / (2 * loads)
-        elif circuit == "series":
-            power = np.array([0.5 * loads[0] * abs(x[-1]) ** 2])
-        else:
-            power = np.array([abs(v[0]) ** 2 / (2 * loads[0])])
-        p_in = 0.5 * float(np.real(np.conj(rhs[:n, k]) @ (1j * w * q)))
-        p_damp = 0.5 * w**2 * float(np.real(np.conj(q) @ damping @ q))
-        out.append(CoupledResult(tone.freq_hz, frame.full(q), v, power, p_in, p_damp))
-    return out
+        raise ValueError("solve_tones needs tones of one frequency")
+    forces = frame.transform.T @ np.stack([t.load.reshape(-1) for t in tones], axis=1)
+    sol = system.solve_direct(tones[0].freq_hz, forces, loads_ohm, circuit)
+    return [CoupledResult(tone.freq_hz, frame.full(sol.q[k]), sol.voltages_v[k], sol.load_power_w[k],
+                          float(sol.input_power_w[k]), float(sol.damping_power_w[k])) for k, tone in enumerate(tones)]
 
 
 # ── the per-patch × per-motor power table and the four-arm mission ───────────────────────────────────
@@ -366,6 +330,7 @@ def power_table(frame: Frame, patches: tuple[FramePatch, ...], rpm, forcing: Rot
     for v in loads:
         require_positive("loads_ohm", float(v))
     alpha, beta = default_damping(frame, zeta) if damping is None else damping
+    system = frame_system(frame, patches, alpha, beta, neutral_axis)
     n_arms = frame.n_arms
     first = rotor_tones(frame, [Rotor(float(rpm[0]), 0.0, F450_SPINS[a % 4]) for a in range(n_arms)], forcing)
     names = tuple(dict.fromkeys(t.source for t in first))
@@ -376,8 +341,7 @@ def power_table(frame: Frame, patches: tuple[FramePatch, ...], rpm, forcing: Rot
         for tone in rotor_tones(frame, rotors, forcing):
             by_freq[round(tone.freq_hz, 9)].append(tone)
         for tones in by_freq.values():
-            for tone, res in zip(tones, solve_coupled_tones(frame, patches, tones, alpha, beta, loads, "separate",
-                                                            neutral_axis), strict=True):
+            for tone, res in zip(tones, solve_tones(frame, system, tones, loads), strict=True):
                 if res.energy_balance_error > 1e-6:
                     raise RuntimeError(f"energy balance violated ({res.energy_balance_error:.1e}) at {tone.freq_hz:.1f} Hz")
                 out[:, tone.motor, names.index(tone.source), r] = res.load_power_w

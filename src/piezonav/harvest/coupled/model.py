@@ -1,4 +1,4 @@
-"""The assembled harvester model: FE matrices, modal basis, Rayleigh damping, coupling, load.
+"""The one-arm harvester model: FE mesh → coupled system (K, M, Rayleigh damping, Θ, C_p, modal basis).
 
 Build once with :func:`build_model`; solvers in :mod:`piezonav.harvest.coupled.solvers` reuse its modal basis, so
 frequency sweeps cost O(n_freq · n_modes) after one eigen-decomposition.
@@ -9,9 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from piezonav.harvest.coupled.piezo import capacitance_f, coupling_vector
+from piezonav.harvest.coupled.system import CoupledSystem, modal_basis
 from piezonav.harvest.inputs.spec import HarvesterSpec
 from piezonav.harvest.structure.damping import damping_ratios, rayleigh_coefficients
 from piezonav.harvest.structure.fe import Mesh, assemble, build_mesh
@@ -19,7 +19,8 @@ from piezonav.harvest.structure.fe import Mesh, assemble, build_mesh
 
 @dataclass(frozen=True)
 class HarvesterModel:
-    """Assembled model of one arm (+ optional patch).
+    """One arm (+ optional patch): its mesh and the :class:`~piezonav.harvest.coupled.system.CoupledSystem` it
+    assembles to (one patch, or none), with the arm's names for the system's parts.
 
     ``omegas_rad_s`` short-circuit natural frequencies; ``modes`` mass-normalised (Φᵀ M Φ = I);
     ``zetas`` modal damping ratios implied by the Rayleigh fit; ``theta`` coupling vector [N/V] (zero
@@ -28,14 +29,39 @@ class HarvesterModel:
 
     spec: HarvesterSpec
     mesh: Mesh
-    stiffness: np.ndarray
-    mass: np.ndarray
-    omegas_rad_s: np.ndarray
-    modes: np.ndarray
-    alpha: float
-    beta: float
-    theta: np.ndarray
-    capacitance_f: float
+    system: CoupledSystem
+
+    @property
+    def stiffness(self) -> np.ndarray:
+        return self.system.stiffness
+
+    @property
+    def mass(self) -> np.ndarray:
+        return self.system.mass
+
+    @property
+    def omegas_rad_s(self) -> np.ndarray:
+        return self.system.modal[0]
+
+    @property
+    def modes(self) -> np.ndarray:
+        return self.system.modal[1]
+
+    @property
+    def alpha(self) -> float:
+        return self.system.alpha
+
+    @property
+    def beta(self) -> float:
+        return self.system.beta
+
+    @property
+    def theta(self) -> np.ndarray:
+        return self.system.theta[:, 0] if self.has_patch else np.zeros(self.mesh.n_free_dofs)
+
+    @property
+    def capacitance_f(self) -> float:
+        return float(self.system.capacitance_f[0]) if self.has_patch else float("nan")
 
     @property
     def freqs_hz(self) -> np.ndarray:
@@ -48,7 +74,7 @@ class HarvesterModel:
     @property
     def damping(self) -> np.ndarray:
         """Rayleigh damping matrix C = αM + βK [N·s/m]."""
-        return self.alpha * self.mass + self.beta * self.stiffness
+        return self.system.damping
 
     @property
     def has_patch(self) -> bool:
@@ -68,12 +94,11 @@ def build_model(spec: HarvesterSpec) -> HarvesterModel:
             f"damping.modes {spec.damping.modes} exceed the {k.shape[0]} modes of a "
             f"{mesh.n_elements}-element mesh; allowed modes ≤ {k.shape[0]}"
         )
-    eigvals, modes = scipy.linalg.eigh(k, m)
-    omegas = np.sqrt(np.clip(eigvals, 0.0, None))
+    omegas, modes = modal_basis(k, m)
     i, j = (mode - 1 for mode in spec.damping.modes)
     alpha, beta = rayleigh_coefficients(spec.damping.zeta, omegas[i] / (2 * np.pi), omegas[j] / (2 * np.pi))
     if spec.patch is None:
-        theta, cp = np.zeros(mesh.n_free_dofs), float("nan")
+        theta, cp = np.zeros((mesh.n_free_dofs, 0)), np.zeros(0)
     else:
-        theta, cp = coupling_vector(mesh, spec.patch), capacitance_f(spec.patch)
-    return HarvesterModel(spec, mesh, k, m, omegas, modes, alpha, beta, theta, cp)
+        theta, cp = coupling_vector(mesh, spec.patch)[:, None], np.array([capacitance_f(spec.patch)])
+    return HarvesterModel(spec, mesh, CoupledSystem(k, m, alpha, beta, theta, cp, basis=(omegas, modes)))

@@ -1,13 +1,7 @@
-"""Solvers on an assembled :class:`~piezonav.harvest.coupled.model.HarvesterModel`.
-
-The coupled harmonic solve uses the full mass-normalised modal basis, which is exact for Rayleigh
-damping (ΦᵀCΦ = αI + βΩ² is diagonal). Eliminating the voltage gives, per frequency,
-
-    V = −jω ΘᵀHF / (Y + jω ΘᵀHΘ),   U = H (F + ΘV),   H = Φ diag(1/d_r) Φᵀ,
-    d_r = ω_r² − ω² + jω(α + βω_r²),   Y = jωC_p + 1/R_L,
-
-so a sweep is O(n_freq · n_modes) after one eigen-decomposition. Every result carries its energy balance:
-½·Re(jω Fᴴ U) = ½ω² Uᴴ C U + |V|²/(2R_L).
+"""Solvers on an assembled :class:`~piezonav.harvest.coupled.model.HarvesterModel`: the arm's loads, its coupled
+response (the :class:`~piezonav.harvest.coupled.system.CoupledSystem`'s modal solve, O(n_freq · n_modes) after one
+eigen-decomposition), fields along the arm, open-circuit frequencies and power against load. Every result carries
+its energy balance: ½·Re(jω Fᴴ U) = ½ω² Uᴴ C U + |V|²/(2R_L).
 """
 
 from __future__ import annotations
@@ -61,33 +55,16 @@ class HarmonicResult:
 
 
 def solve_harmonic(model: HarvesterModel, freqs_hz: np.ndarray, force: np.ndarray) -> HarmonicResult:
-    """Coupled steady-state response.
+    """Coupled steady-state response (the system's modal solve, the patch on ``spec.load_ohm``).
 
     ``force``: (n_dof,) amplitude vector used at every frequency, or (n_freq, n_dof) one per frequency.
     """
     freqs = np.atleast_1d(np.asarray(freqs_hz, float))
-    if np.any(~np.isfinite(freqs)) or np.any(freqs <= 0):
-        raise ValueError("freqs_hz must be finite and > 0")
     f = np.broadcast_to(np.asarray(force, float), (len(freqs), model.mesh.n_free_dofs))
-    w = 2 * np.pi * freqs[:, None]
-    phi, wr = model.modes, model.omegas_rad_s
-    modal_damping = model.alpha + model.beta * wr**2
-    d = wr**2 - w**2 + 1j * w * modal_damping
-    f_r = f @ phi
-    if model.has_patch:
-        th_r = model.theta @ phi
-        admittance = 1j * w[:, 0] * model.capacitance_f + 1.0 / model.spec.load_ohm
-        a = np.sum(th_r * f_r / d, axis=1)
-        g = np.sum(th_r**2 / d, axis=1)
-        v = -1j * w[:, 0] * a / (admittance + 1j * w[:, 0] * g)
-        q = (f_r + th_r * v[:, None]) / d
-    else:
-        v = np.zeros(len(freqs), complex)
-        q = f_r / d
-    u = q @ phi.T
-    p_in = 0.5 * np.real(1j * w[:, 0] * np.sum(f * u, axis=1))
-    p_damp = 0.5 * w[:, 0] ** 2 * np.sum(np.abs(q) ** 2 * modal_damping, axis=1)
-    return HarmonicResult(freqs, u, v, np.array(f), model.spec.load_ohm, p_in, p_damp)
+    sol = model.system.solve_modal(freqs, f, model.spec.load_ohm)
+    v = sol.voltages_v[:, 0] if model.has_patch else np.zeros(len(freqs), complex)
+    return HarmonicResult(sol.freqs_hz, sol.displacement, v, np.array(f), model.spec.load_ohm, sol.input_power_w,
+                          sol.damping_power_w)
 
 
 def tip_force_vector(model: HarvesterModel, amplitude_n: float = 1.0) -> np.ndarray:
@@ -155,11 +132,9 @@ def power_vs_load(model: HarvesterModel, freqs_hz: np.ndarray, force: np.ndarray
         raise ValueError("loads_ohm must be finite and > 0")
     freqs = np.atleast_1d(np.asarray(freqs_hz, float))
     f = np.broadcast_to(np.asarray(force, float), (len(freqs), model.mesh.n_free_dofs))
-    w = 2 * np.pi * freqs[:, None]
-    phi, wr = model.modes, model.omegas_rad_s
-    d = wr**2 - w**2 + 1j * w * (model.alpha + model.beta * wr**2)
-    th_r = model.theta @ phi
-    a = np.sum(th_r * (f @ phi) / d, axis=1)[:, None]
-    g = np.sum(th_r**2 / d, axis=1)[:, None]
+    w, d, th_r, f_r = model.system.modal_terms(freqs, f)
+    th = th_r[:, 0]
+    a = np.sum(th * f_r / d, axis=1)[:, None]                     # Θ_rᵀ D⁻¹ f_r
+    g = np.sum(th**2 / d, axis=1)[:, None]                        # Θ_rᵀ D⁻¹ Θ_r
     v = -1j * w * a / (1j * w * model.capacitance_f + 1.0 / loads[None, :] + 1j * w * g)
     return np.abs(v) ** 2 / (2 * loads[None, :])
