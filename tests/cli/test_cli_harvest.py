@@ -207,7 +207,7 @@ def test_frame_config_bad_input_one_line_exit_2(capsys, tmp_path, text, field):
 
 
 def test_frame_table_export_is_the_envs_per_patch_per_motor_table(capsys, tmp_path):
-    from piezonav.harvest.coupled.frame_response import PowerTable
+    from piezonav.harvest.coupled.power_table import PowerTable
 
     out = tmp_path / "pij.json"
     code, stdout, _ = run(capsys, "harvest", "frame", "table", "--hub", "free", "--elements", "6", "--points", "7",

@@ -20,7 +20,7 @@ def model_table() -> dict:
     t = build_lookup()
     return {"source": "piezonav.harvest.get_harvested_power: coupled FE, paper preset, P3 patch, one arm, "
                       "100 kΩ; written by tests/harvest/test_env_harvest_table.py",
-            "patch": t.patch, "study": t.study, "arms": 1, "rpm": t.rpm.tolist(), "power_w": t.power_w.tolist()}
+            "patch": t.patches[0], "study": t.source, "arms": 1, "rpm": t.rpm.tolist(), "power_w": t(t.rpm).tolist()}
 
 
 def test_packaged_table_is_the_models():

@@ -79,3 +79,39 @@ def test_bad_phase(kwargs, field):
     args = {"name": "x", "duration_s": 10.0, "rpm": 5000.0} | kwargs
     with pytest.raises(ValueError, match=field):
         FlightPhase(**args)
+
+
+def test_the_arm_table_is_a_power_table_with_one_tone_per_harmonic():
+    study = preset("f450")                                        # the physical convention: several harmonics
+    spec = study.spec_for(study.patches[0].name)
+    table = build_lookup(study, spec.patch.name, rpm_grid=RpmGrid(5000, 6000, 11))
+    exact = speed_response(build_model(spec), table.rpm)
+    assert table.power_w.shape == (1, 1, exact.power_per_harmonic_w.shape[1], 11)
+    assert table.tones[0] == "imbalance" and table.tones[1] == "thrust ripple ×1"
+    np.testing.assert_array_equal(table.power_w[0, 0].T, exact.power_per_harmonic_w)
+    np.testing.assert_allclose(table(table.rpm), exact.power_w, rtol=1e-14)
+
+
+def test_arms_are_independent_patches_each_on_its_own_motor(lookup):
+    four = build_lookup(preset("paper"), "P3", arms=4)
+    per_motor = four.per_motor()
+    assert np.all(per_motor[~np.eye(4, dtype=bool)] == 0.0)        # no arm feels another's motor
+    speeds = np.array([5000.0, 6000.0, 7000.0, 8000.0])
+    np.testing.assert_allclose(four.harvest_w(speeds), [lookup(s) for s in speeds], rtol=1e-12)
+    # one motor per patch: all in phase is the same as independent phases
+    np.testing.assert_allclose(four.in_phase().power_w.sum(axis=(1, 2)), four.common_speed()["mean"], rtol=1e-12)
+    assert four.patch("P3 arm 2")(6000.0) == pytest.approx(lookup(6000.0))
+    with pytest.raises(ValueError, match="patch"):
+        four.patch("P9")
+
+
+def test_in_phase_motors_add_amplitudes_independent_ones_add_powers():
+    from piezonav.harvest.coupled.power_table import PowerTable
+
+    p = np.zeros((1, 2, 1, 2))
+    p[0, :, 0, :] = [[1.0, 4.0], [4.0, 9.0]]                      # two motors on one patch, W
+    table = PowerTable(np.array([1000.0, 2000.0]), p, ("a",), ("shaft",))
+    np.testing.assert_allclose(table.common_speed()["mean"][0], [5.0, 13.0])
+    np.testing.assert_allclose(table.common_speed()["envelope"][0], [9.0, 25.0])   # (√1 + √4)², (√4 + √9)²
+    assert table(1500.0) == pytest.approx(9.0)
+    np.testing.assert_allclose(table.harvest_w([1000.0, 2000.0]), [1.0 + 9.0])

@@ -150,7 +150,7 @@ def test_climb_share_means_the_same_command_on_both_dynamics():
 
 def _linear_table(n_patches=4, n_motors=4):
     """A frame power table linear in rpm (resampling it is exact): P_ij(rpm) = c_ij·(rpm − 3,000)."""
-    from piezonav.harvest.coupled.frame_response import PowerTable
+    from piezonav.harvest.coupled.power_table import PowerTable
     rpm = np.linspace(4000.0, 10_000.0, 31)
     c = 1e-10 * (1.0 + np.arange(n_patches * n_motors).reshape(n_patches, n_motors))
     power = (c[:, :, None] * (rpm - 3000.0))[:, :, None, :]           # one tone

@@ -131,7 +131,7 @@ def _env_spec(args) -> dict:
     if args.frame_table:
         if args.dynamics != "quadrotor":
             raise ValueError("--frame-table needs --dynamics quadrotor (the point mass has one speed for all motors)")
-        from piezonav.harvest.coupled.frame_response import PowerTable
+        from piezonav.harvest.coupled.power_table import PowerTable
         from piezonav.nav.params import frame_table_overrides
         from piezonav.util import read_json
         table = PowerTable.from_json(read_json(args.frame_table, "frame table"), args.frame_table)

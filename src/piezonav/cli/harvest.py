@@ -223,7 +223,7 @@ def cmd_mission(args) -> int:
     if args.json:
         print_json(res)
         return 0
-    print(f"Mission energy budget, {res['duration_s']:.0f} s, patch {lookup.patch} — §2.12")
+    print(f"Mission energy budget, {res['duration_s']:.0f} s, patch {lookup.patches[0]} — §2.12")
     print(
         format_table(
             ["phase", "duration (s)", "RPM", "energy/patch (mJ)"],

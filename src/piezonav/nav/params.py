@@ -272,7 +272,7 @@ def _check_frame_table(frame: Any, given_rpm: Any, grid: np.ndarray) -> np.ndarr
 
 
 def frame_table_overrides(table) -> dict[str, Any]:
-    """``make_params`` overrides that put a four-arm frame's :class:`~piezonav.harvest.coupled.frame_response.PowerTable`
+    """``make_params`` overrides that put a four-arm frame's :class:`~piezonav.harvest.coupled.power_table.PowerTable`
     (``piezonav harvest frame table --out pij.json``; one to four patches, one per arm, four motors) into the
     quadrotor env: ``harvest_frame_w`` = its P_ij, ``harvest_power_w`` = the mean patch's own-motor table
     (what the observation's power scale and the point mass read), ``harvest_arms`` = its patch count."""

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from piezonav.harvest.coupled.power_table import PowerTable
 from piezonav.harvest.coupled.system import CoupledSystem
 from piezonav.harvest.inputs.frame_spec import FramePatch
 from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing
@@ -247,78 +248,7 @@ def solve_tones(frame: Frame, system: CoupledSystem, tones: list[Tone], loads_oh
                           float(sol.input_power_w[k]), float(sol.damping_power_w[k])) for k, tone in enumerate(tones)]
 
 
-# ── the per-patch × per-motor power table and the four-arm mission ───────────────────────────────────
-
-#: F450 spin pattern: diagonal motors turn the same way, neighbours opposite (arms in angle order).
-@dataclass(frozen=True)
-class PowerTable:
-    """``power_w[i, j, k, r]``: time-mean power [W] into patch i's own load from motor j's tone k alone at
-    ``rpm[r]`` (each motor's tones are at distinct frequencies, so a motor's powers add over k).
-
-    With the four motors at four different speeds every tone has its own frequency and patch i harvests
-    Σ_j Σ_k P_ijk(rpm_j) exactly. At one common speed the motors share frequencies: :meth:`common_speed`
-    gives the mean over independent random phases (the same sum) and the envelope (all in phase).
-    """
-
-    rpm: np.ndarray
-    power_w: np.ndarray
-    patches: tuple[str, ...]
-    tones: tuple[str, ...]
-
-    def per_motor(self) -> np.ndarray:
-        """P_ij(rpm) [W], shape (n_patches, n_motors, n_rpm): the env's table."""
-        return self.power_w.sum(axis=2)
-
-    def common_speed(self) -> dict[str, np.ndarray]:
-        """Per patch (n_patches, n_rpm) with every motor at the same speed: ``mean`` and ``envelope``."""
-        amp = np.sqrt(self.power_w)
-        return {"mean": self.power_w.sum(axis=(1, 2)), "envelope": (amp.sum(axis=1) ** 2).sum(axis=1)}
-
-    def harvest_w(self, motor_rpm) -> np.ndarray:
-        """Power [W] into each patch, shape (…, n_patches), with motor j at ``motor_rpm[…, j]`` [RPM]:
-        Σ_j P_ij(rpm_j), linear in the table between grid speeds (exact where the speeds differ; where
-        two motors share a speed, the mean over random phases). Speeds off the grid are an error."""
-        r = np.asarray(motor_rpm, float)
-        n_motors = self.power_w.shape[1]
-        if r.ndim == 0 or r.shape[-1] != n_motors:
-            raise ValueError(f"motor_rpm must end in one speed per motor ({n_motors}), got shape {r.shape}")
-        lo, hi = self.rpm[0], self.rpm[-1]
-        if not np.all(np.isfinite(r)) or r.min() < lo or r.max() > hi:
-            raise ValueError(f"motor_rpm must be in the tabulated range [{lo:g}, {hi:g}], got {r.min():g}–{r.max():g}")
-        per_motor = self.per_motor()
-        out = np.zeros(r.shape[:-1] + (per_motor.shape[0],))
-        for i in range(per_motor.shape[0]):
-            for j in range(n_motors):
-                out[..., i] += np.interp(r[..., j], self.rpm, per_motor[i, j])
-        return out
-
-    def to_json(self, **about) -> dict:
-        """The table as JSON-ready data (``power_w`` nested patch × motor × tone × rpm), plus ``about``."""
-        return {"format": TABLE_FORMAT, **about, "rpm": self.rpm.tolist(), "patches": list(self.patches),
-                "tones": list(self.tones), "power_w": self.power_w.tolist()}
-
-    @classmethod
-    def from_json(cls, data: dict, where: str = "power table") -> PowerTable:
-        """Inverse of :meth:`to_json`; a foreign or damaged file is a ``ValueError`` naming what is wrong."""
-        if not isinstance(data, dict) or data.get("format") != TABLE_FORMAT:
-            raise ValueError(f"{where}: not a piezonav frame power table (format must be {TABLE_FORMAT!r})")
-        try:
-            rpm, power = np.asarray(data["rpm"], float), np.asarray(data["power_w"], float)
-            patches, tones = tuple(map(str, data["patches"])), tuple(map(str, data["tones"]))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"{where}: missing or malformed field ({exc})") from None
-        if rpm.ndim != 1 or len(rpm) < 2 or np.any(np.diff(rpm) <= 0):
-            raise ValueError(f"{where}: rpm must be ≥ 2 increasing speeds")
-        if power.shape[:1] + power.shape[2:] != (len(patches), len(tones), len(rpm)) or power.ndim != 4:
-            raise ValueError(f"{where}: power_w must be patches × motors × tones × rpm, got shape {power.shape}")
-        if not np.all(np.isfinite(power)) or power.min() < 0:
-            raise ValueError(f"{where}: power_w must be finite and ≥ 0")
-        return cls(rpm, power, patches, tones)
-
-
-#: Format tag of an exported :class:`PowerTable` (``piezonav harvest frame table``).
-TABLE_FORMAT = "piezonav.frame_power_table/1"
-
+# ── the per-patch × per-motor power table ──
 
 def power_table(frame: Frame, patches: tuple[FramePatch, ...], rpm, forcing: RotorForcing = RotorForcing(),
                 zeta: float = 0.02, loads_ohm=100e3, neutral_axis: bool = False,

@@ -30,9 +30,14 @@ class SpeedResponse:
         return a.reshape(self.harmonic_freqs_hz.shape)
 
     @property
+    def power_per_harmonic_w(self) -> np.ndarray:
+        """Time-averaged power into the load of each harmonic [W], shape (n, n_harmonics)."""
+        return self._per_rpm(self.harmonic.power_w)
+
+    @property
     def power_w(self) -> np.ndarray:
         """Time-averaged power into the load, summed over harmonics [W]."""
-        return self._per_rpm(self.harmonic.power_w).sum(axis=1)
+        return self.power_per_harmonic_w.sum(axis=1)
 
     @property
     def voltage_amplitude_v(self) -> np.ndarray:

@@ -32,6 +32,13 @@ def check_rpm(rpm: np.ndarray) -> np.ndarray:
     return r
 
 
+def harmonic_names(spec: ExcitationSpec) -> tuple[str, ...]:
+    """The names of :func:`harmonics`' columns, as the frame's rotor tones name them."""
+    if spec.convention == "paper":
+        return ("paper imbalance (vertical, blade pass)",)
+    return ("imbalance", *(f"thrust ripple ×{k}" for k in range(1, len(spec.blade_pass_coefficients) + 1)))
+
+
 def harmonics(spec: ExcitationSpec, rpm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Frequencies [Hz], vertical tip-force amplitudes [N] and tip bending-moment amplitudes [N·m] of every
     harmonic, each shape (n_rpm, n_harmonics)."""

@@ -50,7 +50,7 @@ from piezonav.util import atomic_write_text, jsonable
 
 def _mission_results(study: Study) -> dict:
     lookup = build_lookup(study, "P3" if "P3" in [p.name for p in study.patches] else None)
-    return {"mission": mission_budget(lookup), "lookup_patch": lookup.patch}
+    return {"mission": mission_budget(lookup), "lookup_patch": lookup.patches[0]}
 
 
 def _table7_results(study: Study) -> dict:

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from piezonav.harvest.coupled.frame_response import PowerTable
-from piezonav.harvest.coupled.lookup import HarvestLookup
+from piezonav.harvest.coupled.power_table import PowerTable
 from piezonav.harvest.inputs.mission_profile import SENSOR_LOAD_W, FlightPhase, default_mission
 from piezonav.util import require_int_range, require_positive
 
@@ -22,9 +21,10 @@ PACK_J = 11.1 * 2.8 * 3600.0
 
 
 def mission_budget(
-    lookup: HarvestLookup, phases: tuple[FlightPhase, ...] | None = None, arms: int = 4, dt_s: float = 0.1
+    lookup: PowerTable, phases: tuple[FlightPhase, ...] | None = None, arms: int = 4, dt_s: float = 0.1
 ) -> dict:
-    """Energy per patch and for ``arms`` arms, the paper's equivalents, and the power timeline."""
+    """Energy per patch and for ``arms`` arms, the paper's equivalents, and the power timeline; ``lookup(rpm)`` is
+    the power [W] of what counts as one patch (a one-arm table, or a frame's patches summed, ``arms=1``)."""
     require_int_range("arms", arms, 1, 16)
     require_positive("dt_s", dt_s)
     phases = default_mission() if phases is None else tuple(phases)
@@ -82,11 +82,8 @@ def frame_mission(table: PowerTable, phases=None) -> dict:
     upper bound). Each is :func:`piezonav.harvest.studies.mission.mission_budget` of the patches' summed power
     (``energy_total_j`` = all patches); ``per_patch_j`` splits the mean by patch.
     """
-    cs = table.common_speed()
+    def budget(t: PowerTable):
+        return mission_budget(t, phases, arms=1)
 
-    def budget(power_w, name):
-        return mission_budget(HarvestLookup(table.rpm, power_w, name, "frame"), phases, arms=1)
-
-    return {"mean": budget(cs["mean"].sum(axis=0), "all patches"),
-            "envelope": budget(cs["envelope"].sum(axis=0), "all patches"),
-            "per_patch_j": {p: budget(cs["mean"][i], p)["energy_total_j"] for i, p in enumerate(table.patches)}}
+    return {"mean": budget(table), "envelope": budget(table.in_phase()),
+            "per_patch_j": {p: budget(table.patch(p))["energy_total_j"] for p in table.patches}}
