@@ -48,3 +48,15 @@ def test_vehicle_defaults_change_only_the_default_preset_and_yield_to_overrides(
         field, value = next(iter(changes.items()))
         assert getattr(make_config(name, {field: getattr(off, field)}, dynamics=dynamics), field) == getattr(off, field)
     assert make_config(name, dynamics="point-mass") == make_config(name)
+
+
+@pytest.mark.parametrize("name", sorted(ALGORITHMS))
+def test_default_budgets_are_the_papers_on_the_point_mass_and_whole_iterations_within_300k_on_the_quadrotor(name):
+    from piezonav.agents.registry import PAPER_STEPS, default_steps
+
+    mod = get_algorithm(name)
+    assert default_steps(name) == PAPER_STEPS == 200_000
+    assert default_steps(name, "quadrotor", preset="paper") == PAPER_STEPS
+    quad = default_steps(name, "quadrotor")
+    assert PAPER_STEPS <= quad <= 300_000                       # issue 20's budget for the quadrotor
+    assert quad % mod.steps_per_iteration(make_config(name, dynamics="quadrotor")) == 0

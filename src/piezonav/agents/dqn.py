@@ -99,6 +99,10 @@ PRESETS = {
 #: Per vehicle, what the default preset changes: nothing (on the quadrotor the default learns: benchmarks/README.md,
 #: "The quadrotor's agents").
 DYNAMICS_DEFAULTS: dict[str, dict] = {}
+#: Env steps per run the default preset trains when none are given, per vehicle: the paper's 200k on the point
+#: mass; on the quadrotor 300k, where every seed of the 5-seed study is at ≥ 85 % (80 % mean at 200k;
+#: benchmarks/README.md, "DQN and PPO on the quadrotor").
+DEFAULT_STEPS: dict[str, int] = {"point-mass": 200_000, "quadrotor": 300_000}
 #: Precisions ``matmul_dtype = "auto"`` chooses from (:mod:`piezonav.agents.precision`): ``bfloat16``
 #: learns as well as float32 (study: 94.2 % IQM both); bf16 weight gradients did not (76.5 % against 94.5 %).
 AUTO_MATMUL_DTYPES = ("float32", "bfloat16")

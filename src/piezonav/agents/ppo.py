@@ -85,6 +85,10 @@ PRESETS = {
 #: goal / −100 crash returns come down to the order of the advantages) and lr 1e-3, chosen from a 5-seed study of
 #: learning rate, reward scale, action noise and envs per rollout (benchmarks/README.md, "PPO on the quadrotor").
 DYNAMICS_DEFAULTS: dict[str, dict] = {"quadrotor": {"reward_scale": 0.1, "lr": 1e-3}}
+#: Env steps per run the default preset trains when none are given, per vehicle: the paper's 200k on the point
+#: mass; on the quadrotor 144 rollouts of 2,048 (294,912 ≤ 300k), where the 5-seed study measured it
+#: (benchmarks/README.md, "PPO on the quadrotor").
+DEFAULT_STEPS: dict[str, int] = {"point-mass": 200_000, "quadrotor": 294_912}
 #: PPO was only ever measured in float32, so ``matmul_dtype = "auto"`` means float32.
 AUTO_MATMUL_DTYPES = ("float32",)
 

@@ -20,6 +20,7 @@ class Algorithm(Protocol):
     Config: type                          # frozen dataclass of every hyperparameter, the paper's defaults
     PRESETS: dict[str, dict[str, Any]]    # "default" and "paper": overrides of Config
     DYNAMICS_DEFAULTS: dict[str, dict[str, Any]]  # per vehicle (env ``dynamics``): overrides of the default preset
+    DEFAULT_STEPS: dict[str, int]         # per vehicle: env steps per run of the default preset when none are given
     STATIC_FIELDS: tuple[str, ...]        # the Config fields that shape the program; the rest are traced per run
     AUTO_MATMUL_DTYPES: tuple[str, ...]   # the precisions matmul_dtype = "auto" may choose from
 
@@ -34,9 +35,9 @@ class Algorithm(Protocol):
 
 
 #: What :class:`Algorithm` asks of a module, by name (checked by the tests on dqn, ppo and sac).
-ALGORITHM_MEMBERS = ("Config", "PRESETS", "DYNAMICS_DEFAULTS", "STATIC_FIELDS", "AUTO_MATMUL_DTYPES", "steps_per_iteration",
-                     "hyperparams", "learning_rates", "init", "iteration", "policy_params", "actor_network",
-                     "deterministic_action")
+ALGORITHM_MEMBERS = ("Config", "PRESETS", "DYNAMICS_DEFAULTS", "DEFAULT_STEPS", "STATIC_FIELDS", "AUTO_MATMUL_DTYPES",
+                     "steps_per_iteration", "hyperparams", "learning_rates", "init", "iteration", "policy_params",
+                     "actor_network", "deterministic_action")
 ALGORITHMS = {"dqn": dqn, "ppo": ppo, "sac": sac}
 
 
@@ -52,6 +53,16 @@ def get_algorithm(name: str):
 def dynamics_defaults(algo: str, dynamics: str = "point-mass", preset: str = "default") -> dict:
     """What the ``default`` preset changes on vehicle ``dynamics`` (measured there; nothing for ``paper``)."""
     return dict(get_algorithm(algo).DYNAMICS_DEFAULTS.get(dynamics, {})) if preset == "default" else {}
+
+
+#: The paper's training budget (Table 9), every algorithm: what the ``paper`` preset trains.
+PAPER_STEPS = 200_000
+
+
+def default_steps(algo: str, dynamics: str = "point-mass", preset: str = "default") -> int:
+    """Env steps per run when none are given: the paper's 200k for ``paper``; for ``default`` the algorithm's
+    measured budget on vehicle ``dynamics``."""
+    return get_algorithm(algo).DEFAULT_STEPS.get(dynamics, PAPER_STEPS) if preset == "default" else PAPER_STEPS
 
 
 def make_config(algo: str, overrides: dict | None = None, preset: str = "default", dynamics: str = "point-mass"):

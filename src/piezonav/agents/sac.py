@@ -109,6 +109,9 @@ PRESETS = {
 #: Per vehicle, what the default preset changes: nothing (on the quadrotor the default learns: benchmarks/README.md,
 #: "The quadrotor's agents").
 DYNAMICS_DEFAULTS: dict[str, dict] = {}
+#: Env steps per run the default preset trains when none are given, per vehicle: 200k (the paper's) on both; on the
+#: quadrotor every seed has taken off by then (benchmarks/README.md, "Learning speed").
+DEFAULT_STEPS: dict[str, int] = {"point-mass": 200_000, "quadrotor": 200_000}
 #: Precisions ``matmul_dtype = "auto"`` chooses from (:mod:`piezonav.agents.precision`): all three learn as
 #: well as float32 (study: 5-step auto-α bfloat16 99.2 % IQM; ``bfloat16_all`` 98.5 % on 5 seeds).
 AUTO_MATMUL_DTYPES = ("float32", "bfloat16", "bfloat16_all")

@@ -15,7 +15,7 @@ import sys
 import time
 
 from piezonav.agents.parallel import default_workers
-from piezonav.agents.registry import make_config
+from piezonav.agents.registry import default_steps, make_config
 from piezonav.cli.output import format_table, print_json
 
 ENV_NAMES = ("nav", "pendulum", "cartpole")
@@ -53,7 +53,9 @@ def register(subparsers) -> None:
                    help="default: the configuration measured best on this env (benchmarks/README.md); "
                         "paper: the paper's Table 9 exactly")
     t.add_argument("--seeds", type=_seeds, default=[42, 123, 456, 789, 1011], help="comma-separated seeds")
-    t.add_argument("--steps", type=int, default=200_000, help="env steps per seed (default 200000)")
+    t.add_argument("--steps", type=int, default=None,
+                   help="env steps per seed (default: 200000, the paper's; with the default preset on the quadrotor "
+                        "the algorithm's measured budget there: SAC 200000, DQN 300000, PPO 294912)")
     t.add_argument("--reward-mode", default="full", choices=("full", "no_energy", "no_bat_scale", "standard"))
     t.add_argument("--harvest-bonus", action=argparse.BooleanOptionalAction, default=True,
                    help="include the harvest bonus in the reward (default on, as the env)")
@@ -180,13 +182,14 @@ def cmd_train(args: argparse.Namespace) -> int:
     enable_cpu_devices()                 # before JAX starts: one host device per core
     from piezonav.agents import rundir
 
-    cfg = make_config(args.algo, dict(args.overrides), preset=args.preset,
-                      dynamics=args.dynamics if args.env == "nav" else "point-mass")
+    dynamics = args.dynamics if args.env == "nav" else "point-mass"
+    cfg = make_config(args.algo, dict(args.overrides), preset=args.preset, dynamics=dynamics)
     spec = _env_spec(args)
     env, params = build_env(spec, args.algo)
     workers = default_workers() if args.workers is None else args.workers
+    steps = args.steps if args.steps is not None else default_steps(args.algo, dynamics, args.preset)
     t0 = time.perf_counter()
-    out = rundir.train_run(args.out, args.algo, env, params, args.seeds, args.steps, cfg, preset=args.preset,
+    out = rundir.train_run(args.out, args.algo, env, params, args.seeds, steps, cfg, preset=args.preset,
                            env_spec=spec, curve_every=args.curve_every, checkpoint_every=args.checkpoint_every,
                            eval_episodes=args.episodes, progress=_progress_printer(args.algo), workers=workers)
     if out["status"] == "done":
