@@ -1,6 +1,7 @@
 """Speed before and after a change, back to back on one machine: the harvest model (model build, a 601-speed
-response, the whole ``harvest report``), the env benchmark (both dynamics) and one short SAC training, each run
-alternately in a worktree of ``REV`` and in this checkout, through the interfaces both share.
+response, the whole ``harvest report``, a 61-speed frame power table), the env benchmark (both dynamics) and one
+short SAC training, each run alternately in a worktree of ``REV`` and in this checkout, through the interfaces both
+share.
 
 Run: ``python benchmarks/before_after.py REV [--rounds 2] [--sac-steps 20000] [--only harvest,env,sac] [--json OUT]``
 (a clean worktree of REV is made under a temporary directory; each measurement is the best of ``--rounds``). Prints one table of
@@ -58,6 +59,9 @@ def measure(tree: Path, sac_steps: int, tmp: Path, groups=GROUPS) -> dict[str, f
         out |= {f"harvest {k}": v for k, v in _run(tree, ["-c", HARVEST]).items()}
         report_dir = str(tmp / f"report-{time.time_ns()}")
         out["harvest report wall s"] = _run(tree, ["-m", "piezonav", "harvest", "report", "--out", report_dir], out_json=False)
+        table = str(tmp / f"table-{time.time_ns()}.json")
+        out["harvest frame table (61 speeds) wall s"] = _run(tree, ["-m", "piezonav", "harvest", "frame", "table", "--out", table,
+                                                                   "--points", "61"], out_json=False)
     for dyn in ("point-mass", "quadrotor") if "env" in groups else ():
         env = _run(tree, ["benchmarks/bench_env.py", "--json", "--dynamics", dyn, "--repeats", "3"])
         out[f"env {dyn} vmapped steps/s"] = env["vmapped_steps_per_s"]
