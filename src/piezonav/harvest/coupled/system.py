@@ -139,8 +139,13 @@ class CoupledSystem:
         w, d, th_r, f_r = self.modal_terms(freqs, f)
         if self.n_patches:
             y = 1j * w * self.capacitance_f + 1.0 / loads                                 # (n_f, p)
-            lhs = 1j * w[:, :, None] * np.einsum("rp,fr,rs->fps", th_r, 1.0 / d, th_r) + y[:, :, None] * np.eye(self.n_patches)
-            v = np.linalg.solve(lhs, (-1j * w * ((f_r / d) @ th_r))[:, :, None])[:, :, 0]
+            rhs = -1j * w * ((f_r / d) @ th_r)                                           # −jω Θ_rᵀ D⁻¹ f_r
+            if self.n_patches == 1:                                                      # the arm: a division
+                v = rhs / (y + 1j * w * ((1.0 / d) @ th_r**2))
+            else:
+                g = np.einsum("rp,fr,rs->fps", th_r, 1.0 / d, th_r)                      # Θ_rᵀ D⁻¹ Θ_r
+                lhs = 1j * w[:, :, None] * g + y[:, :, None] * np.eye(self.n_patches)
+                v = np.linalg.solve(lhs, rhs[:, :, None])[:, :, 0]
             q = (f_r + v @ th_r.T) / d
         else:
             v = np.zeros((len(freqs), 0), complex)
