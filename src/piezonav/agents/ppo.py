@@ -8,8 +8,7 @@ transitions per rollout, 10 epochs, 32 minibatches of 64 (Stable-Baselines3's de
 coefficient 0.5, global-norm gradient clipping 0.5, per-minibatch advantage normalisation, separate
 actor and critic MLPs (paper) trained with one Adam.
 
-* Policy: Gaussian with mean tanh(MLP(s)) (paper) and a fixed, state-independent log σ = −0.5 (paper),
-  optionally lowered linearly over training (``log_std_decay`` over ``log_std_decay_steps``; default 0: fixed);
+* Policy: Gaussian with mean tanh(MLP(s)) (paper) and a fixed, state-independent log σ = −0.5 (paper);
   the env receives the sample clipped to [−1, 1], the log-probability is that of the unclipped
   sample. With σ fixed the entropy bonus (coefficient 0.01) is a constant and has no gradient; it is
   kept in the loss for fidelity and becomes active if ``learn_log_std`` is set.
@@ -53,8 +52,6 @@ class PPOConfig:
     gae_lambda: float = 0.95
     clip_eps: float = 0.2
     log_std: float = -0.5          # fixed (paper); initial value if learn_log_std
-    log_std_decay: float = 0.0     # fixed σ only: log σ falls by this much, linearly over log_std_decay_steps
-    log_std_decay_steps: float = 300_000.0
     ent_coef: float = 0.01
     vf_coef: float = 0.5
     reward_scale: float = 1.0
@@ -69,9 +66,6 @@ class PPOConfig:
         check((self.num_envs * self.num_steps) % self.num_minibatches == 0, "num_minibatches",
               self.num_minibatches, "a divisor of num_envs*num_steps")
         check(self.max_grad_norm >= 0, "max_grad_norm", self.max_grad_norm, ">= 0")
-        check(self.log_std_decay >= 0 and not (self.learn_log_std and self.log_std_decay), "log_std_decay",
-              self.log_std_decay, ">= 0, and 0 with learn_log_std")
-        check(self.log_std_decay_steps > 0, "log_std_decay_steps", self.log_std_decay_steps, "> 0")
         check(self.matmul_dtype in (*MATMUL_DTYPES, "auto"), "matmul_dtype", self.matmul_dtype,
               ", ".join((*MATMUL_DTYPES, "auto")))
 
@@ -177,19 +171,15 @@ def init(cfg: PPOConfig, env, key, env_params, hp: dict, lrs: dict) -> PPOState:
                     obs=obs, key=key)
 
 
-def _log_std(cfg, params, hp, t):
-    """log σ at env step ``t``: learned, or fixed and lowered by ``log_std_decay`` over ``log_std_decay_steps``."""
-    if cfg.learn_log_std:
-        return params["log_std"]
-    progress = jnp.minimum(1.0, jnp.asarray(t, jnp.float32) / hp["log_std_decay_steps"])
-    return jax.lax.stop_gradient(params["log_std"]) - hp["log_std_decay"] * progress
+def _log_std(cfg, params):
+    return params["log_std"] if cfg.learn_log_std else jax.lax.stop_gradient(params["log_std"])
 
 
 def iteration(cfg, env, s: PPOState, env_params, t):
     """One rollout of ``num_envs × num_steps`` transitions (from env step ``t``) and the PPO update."""
     critic = _critic(cfg)
     hp = s.hp
-    log_std = _log_std(cfg, s.params, hp, t)          # one σ for the rollout and its update
+    log_std = s.params["log_std"]
 
     def env_step(carry, _):
         env_state, obs, key = carry
@@ -219,7 +209,7 @@ def iteration(cfg, env, s: PPOState, env_params, t):
 
     def loss_fn(params, mb):
         mean = _mean(cfg, env, params["actor"], mb["obs"])
-        ls = _log_std(cfg, params, hp, t)
+        ls = _log_std(cfg, params)
         logp = gaussian_log_prob(mb["action"], mean, ls)
         ratio = jnp.exp(logp - mb["logp"])
         a = mb["adv"]
