@@ -66,7 +66,8 @@ class PowerTable:
         the mean over independent phases."""
         r = np.asarray(rpm, float)
         self._check_range(r, "rpm")
-        out = np.interp(r.ravel(), self.rpm, self.common_speed()["mean"].sum(axis=0)).reshape(r.shape)
+        total = self.power_w.sum(axis=(1, 2)).sum(axis=0)                # common_speed()["mean"], all patches
+        out = np.interp(r.ravel(), self.rpm, total).reshape(r.shape)
         return out if out.ndim else float(out)
 
     def harvest_w(self, motor_rpm) -> np.ndarray:
