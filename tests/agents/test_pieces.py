@@ -169,6 +169,49 @@ def test_gae_batched_over_envs():
         np.testing.assert_allclose(np.asarray(adv[:, n]), np.asarray(a1), rtol=1e-6)
 
 
+# ── PPO: correlated exploration noise ─────────────────────────────────────────────────────────
+
+def _autocorrelation(x, lag):
+    x = x - x.mean(axis=0)
+    return float(np.sum(x[lag:] * x[:-lag]) / np.sum(x * x))
+
+
+@pytest.mark.parametrize("rho", [0.5, 0.9])
+def test_correlated_noise_is_a_unit_variance_ar1_process(rho):
+    """Started stationary, ε_t = ρ·ε_{t−1} + √(1 − ρ²)·ξ_t keeps variance 1 and has autocorrelation ρ^k at lag k."""
+    white = jax.random.normal(jax.random.PRNGKey(3), (100_000, 4))
+    eps0 = jax.random.normal(jax.random.PRNGKey(4), (4,))
+    _, eps = jax.lax.scan(lambda e, w: (ppo.correlated_noise(e, w, rho),) * 2, eps0, white)
+    eps = np.asarray(eps)
+    assert eps.var(axis=0) == pytest.approx(np.ones(4), abs=0.05)
+    for lag in (1, 2, 5):
+        assert _autocorrelation(eps, lag) == pytest.approx(rho**lag, abs=0.02)
+
+
+def test_uncorrelated_noise_is_the_white_draw_exactly():
+    white = jax.random.normal(jax.random.PRNGKey(5), (64, 3))
+    prev = jax.random.normal(jax.random.PRNGKey(6), (64, 3))
+    np.testing.assert_array_equal(np.asarray(ppo.correlated_noise(prev, white, 0.0)), np.asarray(white))
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.8])
+def test_ppo_rollout_explores_with_the_configured_correlation(rho):
+    """The rollout's actions deviate from the policy mean by σ·ε with ε of unit variance and lag-1 correlation ρ,
+    and the logged log-probability is that of the marginal N(mean, σ²)."""
+    env = Pendulum()
+    p = env.default_params()
+    cfg = dataclasses.replace(ppo.PPOConfig(hidden=(8,), num_envs=32, num_steps=1024, num_minibatches=8),
+                              noise_correlation=rho)
+    s = init_run("ppo", cfg, env, jax.random.PRNGKey(2), p)
+    _, traj = ppo.rollout(static_config(ppo, cfg), env, s, p)
+    mean = np.asarray(ppo._mean(cfg, env, s.params["actor"], traj["obs"]))
+    sigma = np.exp(cfg.log_std)
+    eps = (np.asarray(traj["action"]) - mean) / sigma                   # (T, envs, actions)
+    assert eps[100:].var() == pytest.approx(1.0, abs=0.1)
+    assert _autocorrelation(eps[100:].reshape(len(eps) - 100, -1), 1) == pytest.approx(rho, abs=0.05)
+    np.testing.assert_allclose(np.asarray(traj["logp"]), norm.logpdf(eps * sigma, scale=sigma).sum(-1), rtol=1e-4)
+
+
 # ── DQN: ε schedule, target copies, TD target ──────────────────────────────────────────────────
 
 def test_epsilon_schedule_paper_values():
@@ -399,6 +442,9 @@ def test_config_validation_names_field():
         sac.SACConfig(tau=0.0)
     with pytest.raises(ValueError, match="num_minibatches"):
         ppo.PPOConfig(num_envs=3, num_steps=5, num_minibatches=4)
+    for rho in (-0.1, 1.0, float("nan")):
+        with pytest.raises(ValueError, match=r"noise_correlation .*\[0, 1\)"):
+            ppo.PPOConfig(noise_correlation=rho)
     with pytest.raises(ValueError, match="eps"):
         dqn.DQNConfig(eps_end=0.5, eps_start=0.1)
     for cls in (sac.SACConfig, dqn.DQNConfig):

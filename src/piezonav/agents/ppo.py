@@ -12,6 +12,12 @@ actor and critic MLPs (paper) trained with one Adam.
   the env receives the sample clipped to [−1, 1], the log-probability is that of the unclipped
   sample. With σ fixed the entropy bonus (coefficient 0.01) is a constant and has no gradient; it is
   kept in the loss for fidelity and becomes active if ``learn_log_std`` is set.
+* Exploration noise: u_t = mean(s_t) + σ·ε_t with ε_t per env an AR(1) process of unit variance,
+  ε_t = ρ·ε_{t−1} + √(1 − ρ²)·ξ_t, ξ_t ~ N(0, I) (``noise_correlation`` ρ; 0 = white noise, the paper's
+  and the usual PPO's). Each action's marginal is still N(mean(s_t), σ²), whose log-probability the
+  ratio uses, as in colored-noise PPO (Hollenstein, Martius & Piater, AAAI 2024, arXiv:2312.11091) and
+  Stable-Baselines3's gSDE (Raffin et al. 2022). ε starts at 0 for a run, so its variance is
+  1 − ρ^(2(t+1)) over its first steps, and carries over episode ends and rollouts.
 * GAE(λ): δ_t = r_t + γ·(1 − terminated_t)·V(s′_t) − V(s_t), with s′_t = ``info["final_obs"]`` at an
   episode end (a time-limit truncation bootstraps from the true last state), and
   Â_t = δ_t + γλ·(1 − done_t)·Â_{t+1}; returns R_t = Â_t + V(s_t).
@@ -55,10 +61,12 @@ class PPOConfig:
     ent_coef: float = 0.01
     vf_coef: float = 0.5
     reward_scale: float = 1.0
+    noise_correlation: float = 0.0 # ρ of the AR(1) exploration noise per env step; 0 = white (paper)
 
     def __post_init__(self):
         check_common(self)
         check(0.0 <= self.gae_lambda <= 1.0, "gae_lambda", self.gae_lambda, "[0, 1]")
+        check(0.0 <= self.noise_correlation < 1.0, "noise_correlation", self.noise_correlation, "[0, 1)")
         check(self.clip_eps > 0, "clip_eps", self.clip_eps, "> 0")
         for name in ("num_envs", "num_steps", "update_epochs", "num_minibatches"):
             check(isinstance(getattr(self, name), int) and getattr(self, name) >= 1, name, getattr(self, name),
@@ -82,12 +90,15 @@ PRESETS = {
     "default": {},
 }
 #: Per vehicle, what the default preset changes. The quadrotor: rewards scaled by 0.1 (the value targets of ±200
-#: goal / −100 crash returns come down to the order of the advantages) and lr 1e-3, chosen from a 5-seed study of
-#: learning rate, reward scale, action noise and envs per rollout (benchmarks/README.md, "PPO on the quadrotor").
-DYNAMICS_DEFAULTS: dict[str, dict] = {"quadrotor": {"reward_scale": 0.1, "lr": 1e-3}}
+#: goal / −100 crash returns come down to the order of the advantages), lr 1e-3, GAE λ 0.9 and exploration noise
+#: correlated over ρ = 0.9 per step (a correlation time of 0.47 s: the cascade low-passes white 20 Hz noise, so
+#: the vehicle hardly follows it), chosen from 5-seed studies of 30 settings (benchmarks/README.md, "PPO on the
+#: quadrotor"): every seed ≥ 80 % by 197k steps, where white noise left seeds below 80 % at 295k.
+DYNAMICS_DEFAULTS: dict[str, dict] = {"quadrotor": {"reward_scale": 0.1, "lr": 1e-3, "gae_lambda": 0.9,
+                                                    "noise_correlation": 0.9}}
 #: Env steps per run the default preset trains when none are given, per vehicle: the paper's 200k on the point
-#: mass; on the quadrotor 144 rollouts of 2,048 (294,912 ≤ 300k), where the 5-seed study measured it
-#: (benchmarks/README.md, "PPO on the quadrotor").
+#: mass; on the quadrotor 144 rollouts of 2,048 (294,912 ≤ 300k): by the 5-seed study every seed has passed 80 %
+#: by 197k, within 75 % of it (benchmarks/README.md, "PPO on the quadrotor").
 DEFAULT_STEPS: dict[str, int] = {"point-mass": 200_000, "quadrotor": 294_912}
 #: PPO was only ever measured in float32, so ``matmul_dtype = "auto"`` means float32.
 AUTO_MATMUL_DTYPES = ("float32",)
@@ -101,6 +112,7 @@ class PPOState:
     env_state: object         # batched over num_envs
     obs: jnp.ndarray          # (num_envs, obs_size)
     key: jnp.ndarray
+    noise: jnp.ndarray        # (num_envs, action_size): the AR(1) exploration noise ε of the last step
 
 
 def steps_per_iteration(cfg) -> int:
@@ -139,6 +151,11 @@ def policy_params(state: PPOState):
     return state.params["actor"]
 
 
+def correlated_noise(previous, white, rho):
+    """One step of the unit-variance AR(1) exploration noise: ρ·ε_{t−1} + √(1 − ρ²)·ξ_t (ρ = 0: ξ_t exactly)."""
+    return rho * previous + jnp.sqrt(1.0 - rho * rho) * white
+
+
 def gae(rewards, values, next_values, terminated, dones, gamma: float, lam: float):
     """Generalised advantage estimates and returns for time-major arrays ``(T, ...)``.
 
@@ -168,24 +185,26 @@ def init(cfg: PPOConfig, env, key, env_params, hp: dict, lrs: dict) -> PPOState:
               "critic": _critic(cfg).init(k_c, obs[0]),
               "log_std": jnp.full((env.action_size,), hp["log_std"], jnp.float32)}
     return PPOState(params=params, opt_state=_optimizer(lrs["lr"], cfg).init(params), hp=hp, env_state=env_state,
-                    obs=obs, key=key)
+                    obs=obs, key=key, noise=jnp.zeros((cfg.num_envs, env.action_size), jnp.float32))
 
 
 def _log_std(cfg, params):
     return params["log_std"] if cfg.learn_log_std else jax.lax.stop_gradient(params["log_std"])
 
 
-def iteration(cfg, env, s: PPOState, env_params, t):
-    """One rollout of ``num_envs × num_steps`` transitions (from env step ``t``) and the PPO update."""
-    critic = _critic(cfg)
+def rollout(cfg, env, s: PPOState, env_params):
+    """``num_steps`` steps of the ``num_envs`` envs with the current policy: the state after them and the
+    time-major trajectory (obs, unclipped action, its log-probability, scaled reward, terminated, done, the
+    true next obs, episode log)."""
     hp = s.hp
     log_std = s.params["log_std"]
 
     def env_step(carry, _):
-        env_state, obs, key = carry
+        env_state, obs, key, noise = carry
         key, k_act, k_env = jax.random.split(key, 3)
         mean = _mean(cfg, env, s.params["actor"], obs)
-        u = mean + jnp.exp(log_std) * jax.random.normal(k_act, mean.shape)
+        noise = correlated_noise(noise, jax.random.normal(k_act, mean.shape), hp["noise_correlation"])
+        u = mean + jnp.exp(log_std) * noise
         logp = gaussian_log_prob(u, mean, log_std)
         obs2, env_state, reward, terminated, truncated, info = jax.vmap(
             env.step, in_axes=(0, 0, 0, None))(jax.random.split(k_env, cfg.num_envs), env_state,
@@ -193,9 +212,18 @@ def iteration(cfg, env, s: PPOState, env_params, t):
         real_next = jnp.where(info["done"][:, None], info["final_obs"], obs2)
         out = dict(obs=obs, action=u, logp=logp, reward=jnp.asarray(reward, jnp.float32) * hp["reward_scale"],
                    terminated=terminated, done=info["done"], next_obs=real_next, log=episode_log(info))
-        return (env_state, obs2, key), out
+        return (env_state, obs2, key, noise), out
 
-    (env_state, obs, key), traj = jax.lax.scan(env_step, (s.env_state, s.obs, s.key), None, cfg.num_steps)
+    (env_state, obs, key, noise), traj = jax.lax.scan(env_step, (s.env_state, s.obs, s.key, s.noise), None,
+                                                      cfg.num_steps)
+    return s.replace(env_state=env_state, obs=obs, key=key, noise=noise), traj
+
+
+def iteration(cfg, env, s: PPOState, env_params, t):
+    """One rollout of ``num_envs × num_steps`` transitions (from env step ``t``) and the PPO update."""
+    critic = _critic(cfg)
+    hp = s.hp
+    s, traj = rollout(cfg, env, s, env_params)
     values = critic.apply(s.params["critic"], traj["obs"])[..., 0]
     next_values = critic.apply(s.params["critic"], traj["next_obs"])[..., 0]
     adv, returns = gae(traj["reward"], values, next_values, traj["terminated"], traj["done"],
@@ -236,6 +264,6 @@ def iteration(cfg, env, s: PPOState, env_params, t):
         (params, opt_state), _ = jax.lax.scan(minibatch, (params, opt_state), mbs)
         return (params, opt_state, key), None
 
-    (params, opt_state, key), _ = jax.lax.scan(epoch, (s.params, s.opt_state, key), None, cfg.update_epochs)
+    (params, opt_state, key), _ = jax.lax.scan(epoch, (s.params, s.opt_state, s.key), None, cfg.update_epochs)
     log = jax.tree.map(jnp.sum, traj["log"])
-    return s.replace(params=params, opt_state=opt_state, env_state=env_state, obs=obs, key=key), log
+    return s.replace(params=params, opt_state=opt_state, key=key), log

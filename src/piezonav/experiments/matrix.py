@@ -167,9 +167,10 @@ class Scale:
 ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.0), "wind_0.5": (0.0, 0.5),
               "noise_5_wind_0.3": (0.05, 0.3)}
 
-#: The full scale's quadrotor budgets: where each algorithm's 5-seed study on the quadrotor is past 80 % on every
-#: seed (SAC 200k; DQN 250k, all ≥ 85 % at 300k; PPO at its quadrotor default 80–100 % at 344k).
-FULL_QUADROTOR_STEPS = {"sac": 200_000, "dqn": 300_000, "ppo": 350_000}
+#: The full scale's quadrotor budgets, each algorithm's ``DEFAULT_STEPS`` there: where its 5-seed study on the
+#: quadrotor is past 80 % on every seed (SAC 200k; DQN 250k, all ≥ 85 % at 300k; PPO, with correlated exploration
+#: noise, by 197k, 90–100 % at 144 rollouts = 294,912 steps).
+FULL_QUADROTOR_STEPS = {"sac": 200_000, "dqn": 300_000, "ppo": 294_912}
 
 #: ``quick`` gives SAC and DQN the budget where every seed of a 5-seed learning-speed study has settled above
 #: 80 % success by 75 % of it (``benchmarks/learning_speed.py``): SAC (lr 1e-3, 10-step, an update every
