@@ -16,7 +16,7 @@ actor and critic MLPs (paper) trained with one Adam.
   ε_t = ρ·ε_{t−1} + √(1 − ρ²)·ξ_t, ξ_t ~ N(0, I) (``noise_correlation`` ρ; 0 = white noise, the paper's
   and the usual PPO's). Each action's marginal is still N(mean(s_t), σ²), whose log-probability the
   ratio uses, as in colored-noise PPO (Hollenstein, Martius & Piater, AAAI 2024, arXiv:2312.11091) and
-  Stable-Baselines3's gSDE (Raffin et al. 2022). ε starts at 0 for a run, so its variance is
+  Stable-Baselines3's gSDE (Raffin, Kober & Stulp, CoRL 2021). ε starts at 0 for a run, so its variance is
   1 − ρ^(2(t+1)) over its first steps, and carries over episode ends and rollouts.
 * GAE(λ): δ_t = r_t + γ·(1 − terminated_t)·V(s′_t) − V(s_t), with s′_t = ``info["final_obs"]`` at an
   episode end (a time-limit truncation bootstraps from the true last state), and
@@ -61,7 +61,7 @@ class PPOConfig:
     ent_coef: float = 0.01
     vf_coef: float = 0.5
     reward_scale: float = 1.0
-    noise_correlation: float = 0.0 # ρ of the AR(1) exploration noise per env step; 0 = white (paper)
+    noise_correlation: float = 0.0  # ρ of the AR(1) exploration noise per env step; 0 = white (paper)
 
     def __post_init__(self):
         check_common(self)
