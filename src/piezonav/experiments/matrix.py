@@ -174,7 +174,8 @@ FULL_QUADROTOR_STEPS = {"sac": 200_000, "dqn": 300_000, "ppo": 294_912}
 
 #: ``quick`` gives SAC and DQN the budget where every seed of a 5-seed learning-speed study has settled above
 #: 80 % success by 75 % of it (``benchmarks/learning_speed.py``): SAC (lr 1e-3, 10-step, an update every
-#: second step) 100k, DQN (10-step) 300k; PPO gets SAC's budget (it has not learned by 200k). Every cell of
+#: second step) 100k, DQN (10-step) 300k; PPO gets SAC's budget (its default is still taking off there: 72 % mean at
+#: 102k in its 5-seed study, every seed ≥ 80 % from 164k). Every cell of
 #: an algorithm trains at that budget, so each algorithm is one compiled program. SAC's cells are cut to the
 #: main comparison and the harvest bonus (2 seeds each) and one standard-reward seed (the ablation and Table
 #: 10's standard row); the other side cells share those runs. Chunks of 10k steps let the runs of an uneven
