@@ -104,6 +104,7 @@ def bench_sb3(algo: str, n_steps: int, train_freq: int = 1) -> dict:
     from stable_baselines3 import DQN, PPO, SAC
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.logger import Logger
 
     import piezonav.nav  # noqa: F401  (registers piezonav/DroneNav-v0)
 
@@ -136,6 +137,7 @@ def bench_sb3(algo: str, n_steps: int, train_freq: int = 1) -> dict:
                     gamma=0.99, gae_lambda=0.95, clip_range=0.2, ent_coef=0.01, vf_coef=0.5, max_grad_norm=0.5,
                     policy_kwargs=dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-0.5, **relu),
                     seed=0, device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))   # SB3's default logger makes a /tmp/SB3-* directory per run
     clock = Clock()
     t0 = time.perf_counter()
     model.learn(total_timesteps=warm + n_steps, callback=clock)
