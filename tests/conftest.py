@@ -10,11 +10,17 @@ test imports JAX.
 Under mutmut's stats run (``benchmarks/mutation.py``) every test traces its jitted functions afresh: mutmut
 picks the tests for a mutant from the tests that called the mutated function, and a jitted function's
 Python body runs only when it is traced, so without this only the first test through a jit cache would count.
+
+``PIEZONAV_TEST_ROUND_OFF=1e-12``: every named harvest preset comes out with its inputs perturbed by that relative
+amount (``tests/_machines.py``), to play a machine whose BLAS rounds differently; ``.ci/run`` runs the harvest
+tests and the goldens so.
 """
 
 from __future__ import annotations
 
 import os
+import sys
+from pathlib import Path
 
 import pytest
 from threadpoolctl import threadpool_limits
@@ -27,6 +33,19 @@ configure_xla_cpu()     # what the ``piezonav`` command does before JAX starts
 @pytest.fixture(autouse=True, scope="session")
 def _single_threaded_blas():
     with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _inputs_at_round_off():
+    rel = os.environ.get("PIEZONAV_TEST_ROUND_OFF")
+    if not rel:
+        yield
+        return
+    sys.path.insert(0, str(Path(__file__).parent))
+    import _machines
+
+    with _machines.harvest_inputs(_machines.round_off(float(rel))):
         yield
 
 

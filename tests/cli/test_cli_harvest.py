@@ -119,14 +119,22 @@ def test_missing_config_file(capsys, tmp_path):
 def test_frame_modal_json_matches_the_one_arm_model(capsys):
     code, out, _ = run(capsys, "harvest", "frame", "modal", "--preset", "paper-frame", "--hub", "clamped", "--json")
     assert code == 0
-    frame_first = json.loads(out)["modes"][0]["freq_hz"]
+    first = json.loads(out)["clusters"][0]
+    assert first["modes"] == [1, 4] and first["multiplicity"] == 4 and first["arm_pattern"] == "each arm independently"
     code, out, _ = run(capsys, "harvest", "modal", "--json")
-    assert abs(frame_first / json.loads(out)["modes"][0]["fe_hz"] - 1) < 1e-4
+    assert abs(first["freq_hz"] / json.loads(out)["modes"][0]["fe_hz"] - 1) < 1e-4
     code, out, _ = run(capsys, "harvest", "frame", "modal", "--hub", "free", "--json")
-    modes = json.loads(out)["modes"]
-    assert sum(m["freq_hz"] < 1.0 for m in modes) == 6
+    payload = json.loads(out)
+    assert sum(f < 1.0 for f in payload["freq_hz"]) == 6 and payload["clusters"][0]["family"] == "rigid body"
     code, _, err = run(capsys, "harvest", "frame", "modal", "--elements", "0")
     assert code == 2 and "frame.n_elements" in err and len(err.strip().splitlines()) == 1
+
+
+def test_frame_modal_table_prints_one_row_per_repeated_frequency(capsys):
+    code, out, _ = run(capsys, "harvest", "frame", "modal", "--modes", "5")
+    rows = [line.split() for line in out.splitlines() if line.strip()[:1].isdigit()]
+    assert code == 0 and [r[0] for r in rows] == ["1–4", "5–8"]       # mode 5's cluster is completed
+    assert all("independently" in r for r in rows)
 
 
 def test_frame_response_and_mission(capsys):
@@ -171,12 +179,12 @@ def test_frame_config_file_sets_the_frame_patches_forcing_and_load(capsys, tmp_p
                             '[arm]\nlength_m = 0.245\n', "same.toml")
     _, ref, _ = run(capsys, "harvest", "frame", "modal", "--json")
     code, out, _ = run(capsys, "harvest", "frame", "modal", "--config", same, "--json")
-    assert code == 0 and json.loads(out)["modes"] == json.loads(ref)["modes"]
+    assert code == 0 and json.loads(out)["clusters"] == json.loads(ref)["clusters"]
     # heavier motors and Timoshenko beams both lower the first frequency
     heavy = _write(tmp_path, 'motor_mass_kg = 0.05\nbeam = "timoshenko"\n', "heavy.toml")
     _, out, _ = run(capsys, "harvest", "frame", "modal", "--config", heavy, "--json")
     heavy_modes = json.loads(out)
-    assert heavy_modes["modes"][0]["freq_hz"] < json.loads(ref)["modes"][0]["freq_hz"] and heavy_modes["beam"] == "timoshenko"
+    assert heavy_modes["freq_hz"][0] < json.loads(ref)["freq_hz"][0] and heavy_modes["beam"] == "timoshenko"
     # patches on two arms, their own load, a stronger thrust ripple: clamped, each patch hears only its motor
     two = _write(tmp_path, 'load_ohm = 47e3\n[forcing]\nconvention = "physical"\nthrust_ripple = [0.04]\n'
                            '[[patches]]\nname = "a"\narm = 0\ncenter_fraction = 0.15\n'

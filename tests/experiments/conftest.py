@@ -25,3 +25,26 @@ def render_results():
         return md, sums, results
 
     return run
+
+
+#: Timings (µs) under which ``matmul_dtype = "auto"`` picks each precision for SAC (DQN, never given bf16 weight
+#: gradients, gets float32, bfloat16, bfloat16).
+AUTO_TIMES = {"float32": {"float32": 100.0, "bfloat16": 121.0, "bfloat16_all": 143.0},
+              "bfloat16": {"float32": 100.0, "bfloat16": 61.0, "bfloat16_all": 60.0},
+              "bfloat16_all": {"float32": 100.0, "bfloat16": 70.0, "bfloat16_all": 60.0}}
+
+
+@pytest.fixture
+def auto_picks(monkeypatch, tmp_path):
+    """``pick(dtype)``: from then on ``auto`` resolves as on a machine where SAC's pick is ``dtype`` (fake timings,
+    a cache of its own)."""
+    from piezonav.agents import precision
+    from piezonav.agents.registry import make_config
+
+    def pick(dtype: str) -> None:
+        monkeypatch.setenv("PIEZONAV_CACHE_DIR", str(tmp_path / f"cache-{dtype}"))
+        monkeypatch.setattr(precision, "_memo", {})
+        monkeypatch.setattr(precision, "measure_in_fresh_process", lambda *_, **__: dict(AUTO_TIMES[dtype]))
+        assert make_config("sac").matmul_dtype == dtype
+
+    return pick

@@ -45,7 +45,7 @@ def test_shared_configurations_share_runs(full):
     assert set(cells["harvest/energy_no_bonus"].run_keys()) == main
     assert set(cells["robustness/clean"].run_keys()) < main
     # an override equal to the default is the same run as no override
-    default_lr = make_config("sac").lr
+    default_lr = make_config("sac", resolve=False).lr
     assert set(cells["density/sac/8"].run_keys()) == set(cells[f"hyperparameters/sac/lr={default_lr:g}"].run_keys())
     assert set(cells["density/sac/8"].run_keys()) < main
     assert set(cells["harvest/energy_bonus"].run_keys()) == set(cells["main/sac_harvest"].run_keys())
@@ -72,7 +72,7 @@ def test_cells_use_the_default_preset_unless_asked(full):
     cells, _ = full
     for algo in ("sac", "ppo", "dqn"):
         from piezonav.agents.registry import config_to_dict
-        assert cells[f"main/{algo}"].config_dict() == config_to_dict(make_config(algo))
+        assert cells[f"main/{algo}"].config_dict() == config_to_dict(make_config(algo, resolve=False))
     paper = {c.name: c for c in experiment_matrix("full", agent_preset="paper")}
     assert paper["main/sac"].config_dict()["n_step"] == 1 and paper["main/dqn"].config_dict()["n_step"] == 1
     for lr in (1e-4, 3e-4, 1e-3):       # each point of the sweep trains its own rate, the preset's one included
@@ -232,10 +232,78 @@ def test_report_markdown_is_unchanged(tmp_path, render_results):
     if os.environ.get("PIEZONAV_GOLDEN_WRITE") == "1":
         g.save("reproduction_report", {"markdown": md})
     expected = g.load("reproduction_report")["markdown"]
-    if g.rtol_or(1.0) == 0.0:                # on the recording machine: identical text
+    if os.environ.get("PIEZONAV_GOLDEN_RTOL") == "0":     # on the recording machine: identical text
         assert md == expected
     diffs = g.markdown_differences(md, expected)
     assert not diffs, "; ".join(diffs[:5])
+
+
+PRECISIONS = ("float32", "bfloat16", "bfloat16_all")
+
+
+def test_run_and_batch_keys_are_the_same_whatever_auto_picks(auto_picks):
+    """The plan hashes the requested ``"auto"``: a results directory, or a Ray cluster, may mix machines."""
+    plans = {}
+    for dtype in PRECISIONS:
+        auto_picks(dtype)
+        plans[dtype] = []
+        for scale, preset, dynamics in (("quick", "default", "quadrotor"), ("full", "default", "point-mass")):
+            cells = experiment_matrix(scale, preset, dynamics)
+            batches = plan_batches(cells)
+            plans[dtype].append(([c.run_keys() for c in cells], [b.key for b in batches],
+                                 json.dumps(manifest_for(scale, cells, batches, preset, dynamics), sort_keys=True)))
+    assert plans["float32"] == plans["bfloat16"] == plans["bfloat16_all"]
+    manifest = json.loads(plans["float32"][0][2])
+    assert manifest["cells"]["main/sac"]["config"]["matmul_dtype"] == "auto"
+    assert manifest["cells"]["main/dqn"]["config"]["matmul_dtype"] == "auto"
+
+
+def test_the_report_is_the_same_whatever_auto_picks(tmp_path, auto_picks, render_results):
+    reports = []
+    for dtype in PRECISIONS:
+        auto_picks(dtype)
+        reports.append(render_results(_fake_results(tmp_path / dtype))[0])
+    assert reports[0] == reports[1] == reports[2]
+    settings = next(x for x in reports[0].splitlines() if "settings that differ from Table 9" in x)
+    assert 'SAC `{"autotune_alpha": true, "lr": 0.001, "matmul_dtype": "auto"' in settings     # what the preset asks
+    assert "SAC not recorded (all 12 cells); PPO float32 (all 3 cells)" in reports[0]   # synthetic runs: no record
+
+
+def test_the_report_names_the_precision_each_cell_trained_with():
+    from piezonav.experiments.report import _precision_md, trained_precision
+
+    def run(agent_dtype, recorded=None):
+        return {"run": {"agent": {"matmul_dtype": agent_dtype}, **({"matmul_dtype": recorded} if recorded else {})}}
+
+    runs = {"s1": run("auto", "bfloat16_all"), "s2": run("auto", "bfloat16_all"), "s3": run("auto", "float32"),
+            "p1": run("float32"), "d1": run("auto")}
+    cells = {"main/sac": {"algo": "sac", "runs": ["s1", "s2"]}, "robustness/clean": {"algo": "sac", "runs": ["s1", "s3"]},
+             "density/sac/16": {"algo": "sac", "runs": ["s3", "lost"]}, "main/ppo": {"algo": "ppo", "runs": ["p1"]},
+             "main/dqn": {"algo": "dqn", "runs": ["d1"]}, "hyperparameters/dqn/lr=0.001": {"algo": "dqn", "runs": []}}
+    line = _precision_md({"manifest": {"cells": cells}, "runs": runs})
+    assert line.endswith(": SAC bfloat16_all (1 of 3 cells; robustness/clean: bfloat16_all / float32; density/sac/16: "
+                         "float32); PPO float32 (its one cell); DQN not recorded (its one cell).")
+    assert trained_precision({"agent": {"matmul_dtype": "auto"}, "matmul_dtype": "bfloat16"}) == "bfloat16"
+    assert trained_precision({"agent": {}}) == trained_precision({}) == "not recorded"
+
+
+def test_report_golden_fails_when_one_runs_evaluation_changes(tmp_path, render_results):
+    """The report golden's strength: one SAC main run with one more successful episode (10 pp on its seed)
+    changes the report."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parents[1] / "golden"))
+    import _golden as g
+
+    out = _fake_results(tmp_path)
+    key = json.loads((out / "manifest.json").read_text())["cells"]["main/sac"]["runs"][0]
+    path = out / "runs" / key / "eval.json"
+    ev = json.loads(path.read_text())
+    ev["success"][ev["success"].index(0.0)] = 1.0
+    path.write_text(json.dumps(ev))
+    md, _, _ = render_results(out)
+    assert g.markdown_differences(md, g.load("reproduction_report")["markdown"])
 
 
 def test_figures_place_labels_without_pyplot():

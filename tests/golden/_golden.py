@@ -1,13 +1,22 @@
-"""Golden outputs: what the restructuring of issue 19 must not change.
+"""Golden outputs: what a restructuring must not change, compared at tolerances each quantity's conditioning justifies.
 
 Each golden is produced by one function here (the CLI command or library call a user runs), reduced to a
 *fingerprint* — numbers kept, every numeric array summarised by its length, sum, sum of |x|, min, max,
 first and last element — so that a fixture stays a few kilobytes and still moves when any element does.
 ``record.py`` writes the fixtures; ``tests/test_golden.py`` recomputes and compares them.
 
-Tolerances: the harvest model is NumPy/SciPy in float64 (``HARVEST_RTOL``); the env is JAX in float32 over
-short rollouts (``ENV_RTOL``). On the machine that recorded them the outputs come out identical
-(``PIEZONAV_GOLDEN_RTOL=0`` checks that); on another CPU BLAS and XLA round differently, hence the tolerances.
+Tolerances (:data:`RULES`): every number is compared by the first rule whose pattern its path matches. A rule
+says what the quantity *is*: an eigenvalue, a linear response, a fraction, a difference of nearly equal
+numbers (compared by an absolute bound that follows from the tolerance of the values it is the difference
+of), a residual at round-off (checked to be small, never equal), a time-domain optimum (as exact as its
+sampling). Each tolerance sits between two measured columns of ``benchmarks/goldens/conditioning.py``
+(``benchmarks/goldens/README.md``): how far the quantity moves when every harvest input is perturbed by a
+relative 1e-12 (what another BLAS kernel, thread count or instruction set does) and how far it moves when the
+arm's Young's modulus is 1 % higher (a physics change it must catch). ``tests/test_golden.py`` checks both
+ends: the goldens hold with the inputs at round-off and fail on the 1 % change.
+
+On the machine that recorded them the outputs come out identical (``PIEZONAV_GOLDEN_RTOL=0`` compares every
+number exactly, a check for that machine only).
 """
 
 from __future__ import annotations
@@ -18,15 +27,79 @@ import json
 import math
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 HERE = Path(__file__).parent
-HARVEST_RTOL = 1e-7
-ENV_RTOL = 1e-4
 ATOL = 1e-12
 _NUMBER = re.compile(r"[-+−]?\d+(?:[.,]\d+)*(?:[eE][-+]?\d+)?")
+
+
+@dataclass(frozen=True)
+class Tol:
+    """How one kind of quantity is compared: ``rel`` |a − e| ≤ value·|e| (for an array's sum: ·Σ|e|); ``abs``
+    |a − e| ≤ value (for an array's sum and Σ|·|: ·n); ``small`` |a| ≤ value (a residual: its value is round-off,
+    only its size is physics); ``exact`` a == e (counts, shapes, labels)."""
+
+    kind: str
+    value: float = 0.0
+
+
+#: Natural frequencies [Hz]: round-off moves them ≤ 2e-11 (the paper arm), ≤ 3e-9 (the convergence study's
+#: finest meshes), ≤ 1.4e-9 (the paper frame, whose 1e-12-perturbed arm angles split its clusters of repeated
+#: modes) and ≤ 9.4e-8 (the f450 frame's lowest modes, between LAPACK drivers; their round-off bound
+#: ε·(f_max/f)² is 6e-7); a 1 % Young's modulus moves them 5e-3 (√E).
+EIGEN = Tol("rel", 1e-6)
+#: Linear frequency-domain responses (power, voltage, displacement, force, load, energy): round-off moves them
+#: ≤ 2.4e-7 (a patch near a strain node, whose voltage is a difference of modal contributions); 1 % E ≥ 8.6e-3.
+RESPONSE = Tol("rel", 1e-5)
+#: Inputs echoed (rpm, grids, patch spans, loads): round-off moves them ≤ 1e-12; they are compared as responses
+#: are, since a grid point is also where a response is read.
+INPUT = RESPONSE
+#: Percent differences of two frequencies (FE vs closed form, convergence): Δ(100·(a/b − 1)) ≤ 100·2·EIGEN
+#: (round-off moves them ≤ 3.4e-7 points; they are ratios of discretisations, so a change of E hardly does).
+FREQ_ERROR_PCT = Tol("abs", 200 * EIGEN.value)
+#: Percent changes of a response (one-at-a-time sensitivity): Δ ≤ 100·2·RESPONSE·(1 + change), changes ≤ 100 %.
+RESPONSE_CHANGE_PCT = Tol("abs", 400 * RESPONSE.value)
+#: Fractions in [0, 1] (energy shares, Sobol indices): absolute. A share that is 0 in exact arithmetic comes
+#: out at 1e-25–1e-21; Sobol estimates are products of responses, so they move as RESPONSE does (on values ≤ 1).
+FRACTION = Tol("abs", 1e-6)
+#: Energy-balance defects: a relative residual at round-off (≤ 6e-16 measured), checked small, not equal.
+BALANCE = Tol("small", 1e-10)
+#: Time-domain optima (rectifier, SSHI, LTC3588 chain): 20 samples per period and a bounded search to 0.5 % of
+#: the storage voltage resolve them to ~0.4 % (round-off moves them ≤ 4.1e-3); a 1 % E moves the powers ≥ 3.5e-2.
+TIME_DOMAIN = Tol("rel", 1.5e-2)
+EXACT = Tol("exact")
+#: The env is JAX in float32 over 60-step rollouts: XLA's instruction set changes its rounding (≈ 1e-7 per step).
+ENV = Tol("rel", 1e-4)
+
+_COUNTS = (r"/(n|non_finite|shape(\[\d+\])?|mode|modes|n_modes|n_elements|n_elements_per_arm|n_arms|arms|"
+           r"n_evaluations|multiplicity)$", EXACT)
+#: Per golden: (regular expression searched in a number's path, Tol); the first match wins, the last is the default.
+RULES: dict[str, list[tuple[str, Tol]]] = {
+    "harvest": [
+        _COUNTS,
+        (r"energy_balance_error", BALANCE),
+        (r"error_pct", FREQ_ERROR_PCT),
+        (r"change_pct", RESPONSE_CHANGE_PCT),
+        (r"energy_share|/sobol/rows\[\d+\]/S", FRACTION),
+        (r"/circuit/rows\[\d+\]/(dc|dc_ideal|sshi|ltc3588)_(power_w|storage_v|over_ac)", TIME_DOMAIN),
+        (r"_hz\b|natural_freqs", EIGEN),
+        (r"", RESPONSE),
+    ],
+    "env": [_COUNTS, (r"", ENV)],
+    "exact": [(r"", EXACT)],
+}
+
+
+def rule_for(rules: list[tuple[str, Tol]], path: str) -> Tol:
+    """The first rule of ``rules`` whose pattern is found in ``path`` (``PIEZONAV_GOLDEN_RTOL`` overrides every
+    comparison with one relative tolerance, 0 for identical)."""
+    if "PIEZONAV_GOLDEN_RTOL" in os.environ:
+        return Tol("rel", float(os.environ["PIEZONAV_GOLDEN_RTOL"]))
+    return next(tol for pattern, tol in rules if re.search(pattern, path))
 
 
 def fingerprint(obj):
@@ -51,25 +124,47 @@ def fingerprint(obj):
     return obj
 
 
-def differences(actual, expected, rtol: float, path: str = "") -> list[str]:
-    """Paths where ``actual`` and ``expected`` fingerprints differ (numbers: beyond ``rtol``·|expected| + ATOL)."""
+def differences(actual, expected, rules: list[tuple[str, Tol]], path: str = "") -> list[str]:
+    """Paths where the fingerprints ``actual`` and ``expected`` differ, each number compared by its rule."""
     if isinstance(expected, dict):
         if not isinstance(actual, dict) or set(actual) != set(expected):
             extra = sorted(set(actual) ^ set(expected)) if isinstance(actual, dict) else type(actual).__name__
             return [f"{path}: keys differ ({extra})"]
-        return [d for k in expected for d in differences(actual[k], expected[k], rtol, f"{path}/{k}")]
+        summary = expected if {"n", "abs_sum"} <= set(expected) else None
+        return [d for k in expected for d in (_number_differs(actual[k], expected[k], rules, f"{path}/{k}", summary)
+                                              if summary else differences(actual[k], expected[k], rules, f"{path}/{k}"))]
     if isinstance(expected, list):
         if not isinstance(actual, list) or len(actual) != len(expected):
             return [f"{path}: list differs"]
-        return [d for i, (a, e) in enumerate(zip(actual, expected, strict=True)) for d in differences(a, e, rtol, f"{path}[{i}]")]
-    if isinstance(expected, bool) or not isinstance(expected, (int, float)):
+        pairs = enumerate(zip(actual, expected, strict=True))
+        return [d for i, (a, e) in pairs for d in differences(a, e, rules, f"{path}[{i}]")]
+    return _number_differs(actual, expected, rules, path)
+
+
+def _number_differs(actual, expected, rules, path: str, summary: dict | None = None) -> list[str]:
+    """[] if ``actual`` matches ``expected`` under the rule for ``path``; else one line saying how not. In an
+    array's ``summary`` a sum is compared against Σ|e| (a signed sum may cancel) and absolute bounds grow with n."""
+    if isinstance(expected, list):
+        return differences(actual, expected, rules, path)
+    if isinstance(expected, bool) or not isinstance(expected, (int, float)) or expected is None:
         return [] if actual == expected else [f"{path}: {actual!r} != {expected!r}"]
-    if not isinstance(actual, (int, float)):
+    if not isinstance(actual, (int, float)) or isinstance(actual, bool):
         return [f"{path}: {actual!r} is not a number"]
-    if math.isnan(expected):
-        return [] if math.isnan(actual) else [f"{path}: {actual} != nan"]
-    tol = rtol * abs(expected) + ATOL
-    return [] if abs(actual - expected) <= tol else [f"{path}: {actual!r} != {expected!r} (rtol {rtol:g})"]
+    if math.isnan(expected) or math.isnan(actual):
+        return [] if math.isnan(actual) and math.isnan(expected) else [f"{path}: {actual} != {expected}"]
+    tol = rule_for(rules, path)
+    key = path.rsplit("/", 1)[-1]
+    n = summary["n"] if summary and key in ("sum", "abs_sum") else 1
+    if tol.kind == "exact":
+        ok = actual == expected
+    elif tol.kind == "small":
+        ok = abs(actual) <= tol.value * n
+    elif tol.kind == "abs":
+        ok = abs(actual - expected) <= tol.value * n
+    else:
+        scale = summary["abs_sum"] if summary and key == "sum" else expected
+        ok = abs(actual - expected) <= tol.value * abs(scale) + (ATOL if tol.value else 0.0)
+    return [] if ok else [f"{path}: {actual!r} != {expected!r} ({tol.kind} {tol.value:g})"]
 
 
 def markdown_differences(actual: str, expected: str) -> list[str]:
@@ -98,11 +193,6 @@ def _within_last_digit(a: str, b: str) -> bool:
     decimals = len(b.split(".")[1].split("e")[0].split("E")[0]) if "." in b else 0
     scale = 10.0 ** int(b.lower().split("e")[1]) if "e" in b.lower() else 1.0
     return abs(value(a) - value(b)) <= 1.000001 * 10.0 ** (-decimals) * scale
-
-
-def rtol_or(default: float) -> float:
-    """``default``, or ``PIEZONAV_GOLDEN_RTOL`` when set (0: identical, for a check on the recording machine)."""
-    return float(os.environ.get("PIEZONAV_GOLDEN_RTOL", default))
 
 
 def load(name: str):
@@ -151,9 +241,10 @@ def harvest_commands(tmp: Path) -> dict:
 ROLLOUT_STEPS = 60
 
 
-def env_rollouts() -> dict:
+def env_rollouts(**overrides) -> dict:
     """Both dynamics, continuous and discrete actions, with noise and wind: ``ROLLOUT_STEPS`` auto-resetting
-    steps from fixed keys and a fixed pseudo-random action sequence; the observations, rewards and info."""
+    steps from fixed keys and a fixed pseudo-random action sequence; the observations, rewards and info.
+    ``overrides``: env params changed from the golden's (a physics change the golden must catch)."""
     import jax
     import jax.numpy as jnp
 
@@ -162,7 +253,7 @@ def env_rollouts() -> dict:
     out = {}
     for dynamics in ("point-mass", "quadrotor"):
         for discrete in (False, True):
-            env, params = make_env(dynamics, discrete=discrete, noise_std=0.05, wind_std=0.5)
+            env, params = make_env(dynamics, discrete=discrete, **{"noise_std": 0.05, "wind_std": 0.5, **overrides})
             rng = np.random.default_rng(7)
             actions = (rng.integers(0, env.num_actions, ROLLOUT_STEPS) if discrete
                        else rng.uniform(-1, 1, (ROLLOUT_STEPS, env.action_size)).astype(np.float32))

@@ -51,7 +51,7 @@ def test_record_round_trip_and_header(tmp_path):
     rec = synthetic_record(preset("paper"), (6000.0, 6000.0), 0.5, sample_rate_hz=5000.0)
     write_record(rec, tmp_path / "r.csv")
     back = read_record(tmp_path / "r.csv")
-    assert back["load_ohm"] == rec["load_ohm"] and back["sample_rate_hz"] == pytest.approx(5000.0)
+    assert back["load_ohm"] == pytest.approx(rec["load_ohm"], rel=1e-9) and back["sample_rate_hz"] == pytest.approx(5000.0)
     assert back["voltage_v"] == pytest.approx(rec["voltage_v"], rel=1e-8, abs=1e-9)
 
 

@@ -25,8 +25,10 @@ def model_table() -> dict:
 
 def test_packaged_table_is_the_models():
     data, model = harvest_table(), model_table()
-    np.testing.assert_array_equal(data["rpm"], model["rpm"])
-    np.testing.assert_allclose(data["power_w"], model["power_w"], rtol=1e-9, atol=0)   # BLAS rounding across CPUs
+    # the tolerances of tests/golden/_golden.py: a grid at round-off, a response at 1e-5 (round-off moves a
+    # patch's power by ≤ 2.4e-7, a 1 % stiffer arm by ≥ 1e-2)
+    np.testing.assert_allclose(data["rpm"], model["rpm"], rtol=1e-9, atol=0)
+    np.testing.assert_allclose(data["power_w"], model["power_w"], rtol=1e-5, atol=0)
     assert (data["patch"], data["study"], data["arms"]) == ("P3", "paper", 1)
 
 

@@ -25,18 +25,17 @@ def _one_d_hz(arm: ArmSpec, n_elements: int, n_modes: int) -> np.ndarray:
 
 
 def test_clamped_frame_without_masses_has_each_arms_cantilever_modes():
-    modes = fr.frame_modes(fr.build_frame(frame_preset("paper-frame")), 16)
-    f = np.array([m.freq_hz for m in modes])
-    out = f[[m.family == "out-of-plane bending" for m in modes]]
+    clusters = fr.frame_clusters(fr.build_frame(frame_preset("paper-frame")), 16)
+    assert [c.multiplicity for c in clusters] == [4, 4, 4, 4]             # four identical arms, each mode ×4
+    out = [c.freq_hz for c in clusters if c.family == "out-of-plane bending"]
     one_d = _one_d_hz(ARM, 10, 2)
-    np.testing.assert_allclose(out[:4], one_d[0], rtol=1e-4)          # four identical arms, < 0.01 %
-    np.testing.assert_allclose(out[4:8], one_d[1], rtol=1e-4)
+    np.testing.assert_allclose(out, one_d, rtol=1e-4)                     # < 0.01 %
     closed = cantilever_frequencies_hz(ARM.flexural_rigidity_n_m2, ARM.mass_per_length_kg_m, ARM.length_m, 1)
     assert abs(out[0] / closed[0] - 1) < 1e-4
     # in plane the section is b/h stiffer-per-mass: frequencies scale by b/h exactly
-    inplane = f[[m.family == "in-plane bending" for m in modes]]
-    np.testing.assert_allclose(inplane[:4], one_d[0] * ARM.width_m / ARM.thickness_m, rtol=1e-4)
-    assert {m.arm_pattern for m in modes} == {"single arm"}                # uncoupled arms
+    inplane = [c.freq_hz for c in clusters if c.family == "in-plane bending"]
+    assert inplane[0] == pytest.approx(one_d[0] * ARM.width_m / ARM.thickness_m, rel=1e-4)
+    assert {c.arm_pattern for c in clusters} == {"each arm independently"}   # uncoupled arms
 
 
 def test_free_free_beam_matches_the_closed_form_in_both_planes():
@@ -86,33 +85,36 @@ def test_maxwell_betti_reciprocity_between_arbitrary_points_and_directions():
 
 
 def test_frequencies_converge_from_above_with_mesh_refinement():
-    f = [fr.frame_modes(fr.build_frame(FrameSpec(hub="free", n_elements=n)), 10)[6:10] for n in (2, 4, 8, 16)]
-    f = np.array([[m.freq_hz for m in row] for row in f])
+    f = np.array([fr.natural_frequencies_hz(fr.build_frame(FrameSpec(hub="free", n_elements=n)), 10)[6:10]
+                  for n in (2, 4, 8, 16)])
     assert np.all(np.diff(f, axis=0) <= 1e-9 * f[1:])                    # consistent mass: upper bounds
     d = np.abs(np.diff(f, axis=0))
     assert np.all(d[2] < d[1] / 8)                                         # ≈ h⁴ convergence
 
 
 def test_free_hub_has_six_rigid_body_modes_and_symmetric_arm_patterns():
-    modes = fr.frame_modes(fr.build_frame(frame_preset("f450-frame")), 14)
-    f = np.array([m.freq_hz for m in modes])
-    assert sum(m.family == "rigid body" for m in modes) == 6 and np.all(f[:6] < fr.RIGID_BODY_HZ) and f[6] > 10
-    elastic = modes[6:]
+    frame = fr.build_frame(frame_preset("f450-frame"))
+    f = fr.natural_frequencies_hz(frame, 14)
+    assert np.all(f[:6] < fr.RIGID_BODY_HZ) and f[6] > 10
+    clusters = fr.frame_clusters(frame, 14)
+    rigid, elastic = clusters[0], clusters[1:]
+    assert rigid.family == "rigid body" and rigid.modes == (1, 6)
     # the alternating out-of-plane mode leaves the hub still, so it equals the clamped frame's first mode
-    clamped = fr.frame_modes(fr.build_frame(frame_preset("f450-frame").with_hub("clamped")), 1)[0]
+    clamped = fr.frame_clusters(fr.build_frame(frame_preset("f450-frame").with_hub("clamped")), 1)[0]
     assert elastic[0].arm_pattern == "alternating" and elastic[0].freq_hz == pytest.approx(clamped.freq_hz, rel=1e-6)
-    # a collective mode moves the hub: higher; antisymmetric modes come in degenerate pairs
+    # a collective mode moves the hub: higher; the antisymmetric (pitch/roll-like) motions are degenerate pairs
     assert elastic[1].arm_pattern == "collective" and elastic[1].freq_hz > elastic[0].freq_hz
-    anti = [m.freq_hz for m in elastic if m.arm_pattern == "antisymmetric"]
-    assert len(anti) >= 2 and anti[0] == pytest.approx(anti[1], rel=1e-6)
-    for m in elastic:
-        assert sum(m.energy_share.values()) == pytest.approx(1.0) and sum(m.arm_energy_share) == pytest.approx(1.0)
+    anti = [c for c in elastic if c.arm_pattern == "antisymmetric"]
+    assert len(anti) >= 2 and {c.multiplicity for c in anti} == {2}
+    for c in elastic:      # each cluster is invariant under the frame's 90° symmetry: equal energy in every arm
+        assert sum(c.energy_share.values()) == pytest.approx(1.0)
+        np.testing.assert_allclose(c.arm_energy_share, 0.25, atol=1e-6)   # to the f450 eigenpairs' round-off (~1e-7)
 
 
 def test_motor_mass_lowers_the_frequencies():
     base = FrameSpec(n_elements=8)
-    f0 = fr.frame_modes(fr.build_frame(base), 1)[0].freq_hz
-    f1 = fr.frame_modes(fr.build_frame(replace(base, motor_mass_kg=0.05)), 1)[0].freq_hz
+    f0 = fr.natural_frequencies_hz(fr.build_frame(base), 1)[0]
+    f1 = fr.natural_frequencies_hz(fr.build_frame(replace(base, motor_mass_kg=0.05)), 1)[0]
     assert f1 < f0
     # Rayleigh estimate with the cantilever's effective tip mass 33/140·ρAL
     k = 3 * ARM.flexural_rigidity_n_m2 / ARM.length_m**3
@@ -141,12 +143,12 @@ def _timoshenko_cantilever_hz(sec: fr.BeamSection, length: float, ei: float, rho
 
 
 def test_timoshenko_frame_converges_to_the_exact_timoshenko_cantilever_in_both_planes():
-    modes = fr.frame_modes(fr.build_frame(FrameSpec(arm=STUBBY, arm_angles_deg=(0.0,), beam="timoshenko",
-                                                      n_elements=40)), 8)
+    clusters = fr.frame_clusters(fr.build_frame(FrameSpec(arm=STUBBY, arm_angles_deg=(0.0,), beam="timoshenko",
+                                                          n_elements=40)), 8)
     sec = fr.BeamSection.of_arm(STUBBY, 0.35)
     for family, ei, rho_i in (("out-of-plane bending", sec.ei_out_n_m2, sec.rho_i_out_kg_m),
                               ("in-plane bending", sec.ei_in_n_m2, sec.rho_i_in_kg_m)):
-        fe = np.array([m.freq_hz for m in modes if m.family == family][:2])
+        fe = np.array([c.freq_hz for c in clusters if c.family == family][:2])
         exact = _timoshenko_cantilever_hz(sec, STUBBY.length_m, ei, rho_i, 2)
         np.testing.assert_allclose(fe, exact, rtol=1e-3)
         euler = cantilever_frequencies_hz(ei, sec.rho_a_kg_m, STUBBY.length_m, 2)
@@ -237,12 +239,12 @@ def test_elastic_hub_lowers_every_mode_of_the_flying_frame():
     rigid = frame_preset("f450-frame")
     members = replace(rigid, hub_model="members")
     f_rigid = fr.natural_frequencies_hz(fr.build_frame(rigid), 20)
-    modes = fr.frame_modes(fr.build_frame(members), 20)
-    f_members = np.array([m.freq_hz for m in modes])
-    assert sum(m.family == "rigid body" for m in modes) == 6 and np.all(f_members[:6] < fr.RIGID_BODY_HZ)
+    f_members = fr.natural_frequencies_hz(fr.build_frame(members), 20)
+    clusters = fr.frame_clusters(fr.build_frame(members), 20)
+    assert clusters[0].family == "rigid body" and clusters[0].modes == (1, 6) and np.all(f_members[:6] < fr.RIGID_BODY_HZ)
     assert np.all(f_members[6:] <= f_rigid[6:] * (1 + 1e-9)) and f_members[6] < 0.99 * f_rigid[6]
-    for m in modes[6:]:
-        assert sum(m.energy_share.values()) == pytest.approx(1.0)
+    for c in clusters[1:]:
+        assert sum(c.energy_share.values()) == pytest.approx(1.0)
 
 
 def test_rectangle_torsion_constant_limits():

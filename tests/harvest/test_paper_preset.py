@@ -20,9 +20,9 @@ TABLE5 = {
 def test_paper_preset_is_as_specified(paper_study):
     base = paper_study.base
     assert base.n_elements == 10
-    assert base.damping.zeta == 0.02 and tuple(base.damping.modes) == (1, 2)
+    assert base.damping.zeta == pytest.approx(0.02, rel=1e-9) and tuple(base.damping.modes) == (1, 2)
     assert base.excitation.convention == "paper"
-    assert paper_study.conditions == {"hover": 5200.0, "climb": 7100.0, "max_throttle": 9000.0}
+    assert paper_study.conditions == pytest.approx({"hover": 5200.0, "climb": 7100.0, "max_throttle": 9000.0}, rel=1e-9)
 
 
 def test_table4_fe_frequencies(paper_study):

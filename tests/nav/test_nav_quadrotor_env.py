@@ -231,3 +231,14 @@ def test_a_gust_is_one_horizontal_one_minus_cosine_push_per_episode():
     assert v[0] > 0.3 and abs(v[1]) < 0.1 * v[0]
     with pytest.raises(ValueError, match="dr_gust_mps2"):
         make_params(dr_gust_mps2=-1.0)
+
+
+def test_reset_without_params_uses_the_quadrotors_own_defaults():
+    """``reset_env(key)`` on a quadrotor env starts from the quadrotor's params (its hover speed, four harvesting
+    arms), not the point mass's: the same episode as ``reset_env(key, QUAD.default_params())``."""
+    key = jax.random.PRNGKey(11)
+    obs, state = QUAD.reset_env(key)
+    obs_q, state_q = QUAD.reset_env(key, QUAD.default_params())
+    _, state_p = QUAD.reset_env(key, default_params())
+    assert np.array_equal(obs, obs_q) and float(state.power_w) == float(state_q.power_w)
+    assert float(state_q.power_w) != float(state_p.power_w)          # 4 arms at 4,000 RPM vs 1 arm at 5,200

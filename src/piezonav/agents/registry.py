@@ -65,14 +65,21 @@ def default_steps(algo: str, dynamics: str = "point-mass", preset: str = "defaul
     return get_algorithm(algo).DEFAULT_STEPS.get(dynamics, PAPER_STEPS) if preset == "default" else PAPER_STEPS
 
 
-def make_config(algo: str, overrides: dict | None = None, preset: str = "default", dynamics: str = "point-mass"):
+def make_config(algo: str, overrides: dict | None = None, preset: str = "default", dynamics: str = "point-mass",
+                resolve: bool = True):
     """The algorithm's config: the named preset (``default``: measured best; ``paper``: Table 9), the default
-    preset's changes for the vehicle ``dynamics`` (:func:`dynamics_defaults`), then ``overrides``."""
+    preset's changes for the vehicle ``dynamics`` (:func:`dynamics_defaults`), then ``overrides``.
+
+    ``resolve``: replace ``matmul_dtype = "auto"`` by this machine's pick (:func:`~piezonav.agents.precision.
+    resolve_config`), the config to train with here; False keeps the request, what identifies a run on any machine
+    (the experiment matrix's run keys) and what a run trained elsewhere or resumed resolves for itself.
+    """
     if preset not in PRESET_NAMES:
         raise ValueError(f"preset = {preset!r} is invalid; allowed: {', '.join(PRESET_NAMES)}")
     mod = get_algorithm(algo)
     fields = {**mod.PRESETS[preset], **dynamics_defaults(algo, dynamics, preset), **dict(overrides or {})}
-    return resolve_config(config_from_dict(mod.Config, fields), mod.AUTO_MATMUL_DTYPES)
+    cfg = config_from_dict(mod.Config, fields)
+    return resolve_config(cfg, mod.AUTO_MATMUL_DTYPES) if resolve else cfg
 
 
 def config_to_dict(cfg) -> dict:

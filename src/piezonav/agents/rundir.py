@@ -21,6 +21,10 @@ chunk that produced the point, resumed sessions added).
 Running the same training again resumes from ``checkpoint.npz`` and skips a finished run; a directory
 that is not a run (no or foreign ``config.json``), or whose config differs from the request, is refused
 with a ``ValueError`` that says what is wrong.
+
+``config.json`` holds the agent config a run trains with: ``matmul_dtype = "auto"`` resolved to this machine's
+pick (:mod:`piezonav.agents.precision`) when the run starts, and to the recorded precision when it resumes, so a
+checkpoint continues in the precision it was trained in even on a machine whose ``auto`` picks another.
 """
 
 from __future__ import annotations
@@ -41,6 +45,7 @@ from piezonav.agents.checkpoint import load_checkpoint
 from piezonav.agents.common import config_from_dict
 from piezonav.agents.evaluation import evaluate, summarize_evaluation
 from piezonav.agents.policy import EnvSpec, Policy, save_policy
+from piezonav.agents.precision import resolve_config
 from piezonav.agents.registry import config_to_dict, get_algorithm, make_config
 from piezonav.util import EVAL_SEED_OFFSET, atomic_write_json, atomic_write_text, jsonable, read_json
 
@@ -72,6 +77,16 @@ def read_config(run_dir: str) -> dict:
         raise ValueError(f"{path}: not a piezonav agents run config (format "
                          f"{conf.get('format') if isinstance(conf, dict) else None!r}, expected {RUN_FORMAT!r})")
     return conf
+
+
+def _recorded_precision(run_dir: str, candidates: tuple[str, ...]) -> str | None:
+    """The precision an existing run in ``run_dir`` trains with, if ``"auto"`` could have picked it (one of
+    ``candidates``); None for a new run or another precision (:func:`_prepare` then names the difference)."""
+    if not os.path.exists(os.path.join(run_dir, CONFIG)):
+        return None
+    agent = read_config(run_dir).get("agent_config")
+    recorded = agent.get("matmul_dtype") if isinstance(agent, dict) else None
+    return recorded if recorded in candidates else None
 
 
 def _prepare(run_dir: str, conf: dict) -> None:
@@ -161,10 +176,13 @@ def train_run(run_dir: str, algo: str, env, env_params, seeds: Sequence[int], to
               progress: Callable | None = None, max_chunks: int | None = None, workers: int = 1) -> dict:
     """Train (or resume, or skip if done) into ``run_dir``; returns ``{"status", "steps_done", "metrics"}``.
 
-    ``config`` defaults to the preset's; ``env_spec`` is recorded in config.json so that the env can be
-    rebuilt (CLI: name + params).
+    ``config`` defaults to the preset's; ``matmul_dtype = "auto"`` in it is resolved here, to the run's
+    recorded precision when it resumes (module docstring). ``env_spec`` is recorded in config.json so that the
+    env can be rebuilt (CLI: name + params).
     """
-    cfg = config if config is not None else make_config(algo, preset=preset)
+    candidates = get_algorithm(algo).AUTO_MATMUL_DTYPES
+    cfg = config if config is not None else make_config(algo, preset=preset, resolve=False)
+    cfg = resolve_config(cfg, candidates, _recorded_precision(run_dir, candidates))
     conf = run_config(algo, preset, cfg, env_spec or {}, seeds, total_steps, curve_every, checkpoint_every)
     _prepare(run_dir, conf)
     metrics_path = os.path.join(run_dir, METRICS)

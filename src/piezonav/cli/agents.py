@@ -183,7 +183,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     from piezonav.agents import rundir
 
     dynamics = args.dynamics if args.env == "nav" else "point-mass"
-    cfg = make_config(args.algo, dict(args.overrides), preset=args.preset, dynamics=dynamics)
+    # "auto" stays a request here: train_run resolves it, to the recorded precision when the run resumes
+    cfg = make_config(args.algo, dict(args.overrides), preset=args.preset, dynamics=dynamics, resolve=False)
     spec = _env_spec(args)
     env, params = build_env(spec, args.algo)
     workers = default_workers() if args.workers is None else args.workers

@@ -354,15 +354,16 @@ def cmd_frame_table(args) -> int:
 
 
 def cmd_frame_modal(args) -> int:
-    from piezonav.harvest.structure.frame import modal_summary
+    from piezonav.harvest.structure.frame import modal_summary, mode_numbers
 
     setup = _frame_setup(args, with_patches=False)
     spec = setup.spec
     payload = {"preset": setup.name, "config": args.config, **modal_summary(spec, args.modes)}
-    return _emit(args, payload, ["mode", "f (Hz)", "family", "arms", "energy share (out / in / torsion / axial)"],
-                 [[m["mode"], f"{m['freq_hz']:.2f}", m["family"], m["arm_pattern"],
-                   " / ".join(f"{v:.2f}" for v in m["energy_share"].values())] for m in payload["modes"]],
-                 f"Modes of the {setup.name} X-frame, hub {spec.hub}, {spec.beam}, {spec.n_elements} elements per arm")
+    return _emit(args, payload, ["modes", "f (Hz)", "family", "arms", "energy share (out / in / torsion / axial)"],
+                 [[mode_numbers(c["modes"]), f"{c['freq_hz']:.2f}", c["family"], c["arm_pattern"],
+                   " / ".join(f"{v:.2f}" for v in c["energy_share"].values())] for c in payload["clusters"]],
+                 f"Modes of the {setup.name} X-frame, hub {spec.hub}, {spec.beam}, {spec.n_elements} elements per arm "
+                 f"(a repeated frequency's modes as one row: energy summed over them, the arm motions they span)")
 
 
 def _register_frame(hs) -> None:
@@ -385,9 +386,9 @@ def _register_frame(hs) -> None:
                                 "blade-pass force (default: paper for paper-frame, physical for f450-frame)")
             p.add_argument("--load", type=float, help="load per patch, ohm (default: the file's, else 100k)")
 
-    p = fs.add_parser("modal", help="modes of the frame, each classified (family, how the arms move together)")
+    p = fs.add_parser("modal", help="modes of the frame, each frequency classified (family, how the arms move together)")
     frame_common(p, patches=False)
-    p.add_argument("--modes", type=int, default=16)
+    p.add_argument("--modes", type=int, default=16, help="at least this many modes (a repeated frequency is completed)")
     p.set_defaults(handler=cmd_frame_modal)
     p = fs.add_parser("response", help="power of a P3 patch at each arm root, per motor, mean and envelope")
     frame_common(p, patches=True)

@@ -5,11 +5,13 @@ and env overrides, seeds, training steps. A **run** is one seed of one such conf
 ask for the same configuration share runs (the main SAC runs serve the main comparison, the ablation's
 ``full`` mode, Table 10's energy-aware row and the robustness ``clean`` condition). A run is identified by
 its *complete* agent config, env settings, steps and seed, so an override equal to the default is the
-same run as no override. A **batch** is every run with the same algorithm, *static* agent config (array
-shapes, program structure; :func:`piezonav.agents.registry.static_config`) and step count: they share one
-compiled program and train together under ``vmap``, with their env params (reward mode, harvest bonus,
-noise, wind, obstacle count) and traced agent settings (learning rate, n-step, …) as per-run values. So
-e.g. the learning-rate sweep of Figure 4 trains inside the main SAC batch.
+same run as no override. It is the config as requested, ``matmul_dtype = "auto"`` unresolved, so that the
+plan is the same on every machine (the precision a run trained with is recorded in its ``run.json``). A
+**batch** is every run with the same algorithm, *static* agent config (array shapes, program structure;
+:func:`piezonav.agents.registry.static_config`) and step count: they share one compiled program and train
+together under ``vmap``, with their env params (reward mode, harvest bonus, noise, wind, obstacle count) and
+traced agent settings (learning rate, n-step, …) as per-run values. So e.g. the learning-rate sweep of
+Figure 4 trains inside the main SAC batch.
 
 Reward settings: the paper's "energy-aware" SAC is reward mode ``full`` without the harvest bonus; "+
 harvest bonus" switches it on; the ablation modes run without the bonus.
@@ -56,10 +58,12 @@ QUADROTOR_PREFIX = "quadrotor-"
 
 
 def agent_config(algo: str, agent: dict, preset: str, dynamics: str = "point-mass"):
-    """The complete agent config of a cell (the preset with its changes for the cell's vehicle, then its overrides)."""
+    """The complete agent config of a cell (the preset with its changes for the cell's vehicle, then its overrides),
+    as requested: ``matmul_dtype = "auto"`` stays ``"auto"``, so the run and batch keys, and the manifest, are the
+    same on every machine; the machine that trains a batch resolves it (:func:`piezonav.experiments.runner.run_batch`)."""
     from piezonav.agents.registry import make_config
 
-    return make_config(algo, agent, preset=preset, dynamics=dynamics)
+    return make_config(algo, agent, preset=preset, dynamics=dynamics, resolve=False)
 
 
 @dataclass(frozen=True)

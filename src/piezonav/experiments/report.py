@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import json
 import re
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from piezonav.agents.precision import AUTO
 from piezonav.data import paper_values
 from piezonav.experiments import dynamics_report, stats
 from piezonav.experiments.audit import appendix_findings, section45_findings
@@ -191,6 +193,7 @@ def _setting_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
               "(the paper's Table 9)") + ". Main-comparison settings that differ from Table 9: "
            + "; ".join(f"{ALGO_NAMES[a]} `{json.dumps(_vs_paper(a, m['cells'][f'main/{a}']['config']), sort_keys=True)}`"
                        for a in ("sac", "ppo", "dqn") if f"main/{a}" in m["cells"]) + ".", ""]
+    md += [_precision_md(results), ""]
     if m["reduced"]:
         md += ["**This is a reduced matrix** (same code paths, every table and figure). What it cuts:", ""]
         md += [f"- {r}" for r in m["reduced"]]
@@ -422,11 +425,47 @@ def _eval_episodes(results: dict) -> int:
 
 
 def _vs_paper(algo: str, config: dict) -> dict:
-    """The entries of ``config`` that differ from the paper's Table 9 preset."""
+    """The entries of ``config`` that differ from the paper's Table 9 preset, both as requested (``"auto"`` is what
+    the default preset asks for on every machine; the precision each cell used is :func:`_precision_md`'s)."""
     from piezonav.agents.registry import config_to_dict, make_config
 
-    paper = config_to_dict(make_config(algo, preset="paper"))
+    paper = config_to_dict(make_config(algo, preset="paper", resolve=False))
     return {k: v for k, v in config.items() if paper.get(k) != v}
+
+
+#: What the report says of a run whose precision is not known (``"auto"`` requested, nothing recorded).
+NOT_RECORDED = "not recorded"
+
+
+def trained_precision(run: dict) -> str:
+    """The matrix-product precision a finished run trained with, from its ``run.json``: the recorded
+    ``matmul_dtype``; else the requested one where that was concrete (it is what ran); else — ``"auto"`` in results
+    written before the record was kept — :data:`NOT_RECORDED`."""
+    if run.get("matmul_dtype"):
+        return run["matmul_dtype"]
+    asked = (run.get("agent") or {}).get("matmul_dtype")
+    return asked if asked not in (None, AUTO) else NOT_RECORDED
+
+
+def _precision_md(results: dict) -> str:
+    """Per algorithm, the precision its cells trained with (:func:`trained_precision` of their finished runs): the
+    most common one, and the cells that differ (runs trained on machines whose ``auto`` picks differ)."""
+    from piezonav.experiments.runner import cell_runs
+
+    by_algo: dict[str, dict[str, str]] = {}
+    for name, cell in results["manifest"]["cells"].items():
+        used = sorted({trained_precision(r["run"]) for r in cell_runs(results, name)})
+        if used:
+            by_algo.setdefault(cell["algo"], {})[name] = " / ".join(used)
+    parts = []
+    for algo, cells in sorted(by_algo.items(), key=lambda kv: ("sac", "ppo", "dqn").index(kv[0])):
+        common = Counter(cells.values()).most_common(1)[0][0]
+        others = {c: used for c, used in cells.items() if used != common}
+        share = (f"{len(cells) - len(others)} of {len(cells)} cells; " + "; ".join(f"{c}: {u}" for c, u in others.items())
+                 if others else f"all {len(cells)} cells" if len(cells) > 1 else "its one cell")
+        parts.append(f"{ALGO_NAMES[algo]} {common} ({share})")
+    return ("Matrix-product precision in training (`matmul_dtype`, as each run's `run.json` records it; `auto` is "
+            "resolved by the machine that trains): " + "; ".join(parts) + ".")
 
 
 def _budget_gap(budget_sums: dict, sums: dict, cells: list[str]) -> str:

@@ -4,8 +4,10 @@ Layout (every file written atomically: temp file + rename)::
 
     results/
       manifest.json                 format tag, scale, cells (name → run keys), batches (key → run keys)
+      batches/KEY/batch.json        while it trains: algo, steps, the runs of this attempt, matmul_dtype
       batches/KEY/checkpoint.npz    the batch's full training state while it trains (deleted when done)
-      runs/KEY/run.json             algo, agent overrides, env settings, steps, seed
+      runs/KEY/run.json             algo, agent config (as requested), matmul_dtype (the precision it trained
+                                    with), env settings, steps, seed, batch
       runs/KEY/curves.json          learning curve of this run (env_steps, return, success, battery, …)
       runs/KEY/eval.json            per-episode evaluation (40 episodes, env keys from seed + 9999)
       runs/KEY/eval_at_50000.json   the same for the policy after the paper's 50k steps (a snapshot of the run)
@@ -16,6 +18,13 @@ Layout (every file written atomically: temp file + rename)::
 Running again skips finished runs (their ``eval.json`` exists) and resumes a batch from its
 checkpoint. A results directory whose manifest is missing, unreadable, of another format or of another
 scale is refused with a ``ValueError``, never reused or overwritten.
+
+Precision: the plan, and so the manifest and every key, holds the agent configs as requested, with
+``matmul_dtype = "auto"`` unresolved (:mod:`piezonav.experiments.matrix`): the same ``reproduce`` command
+plans the same keys on any CPU, and a results directory can move between machines. ``auto`` is resolved when a
+batch starts training, by the machine that trains it (under Ray the worker, not the driver), and recorded in
+its ``batch.json`` and each run's ``run.json``; a batch resumed from its checkpoint continues in the recorded
+precision, whatever the machine that resumes it would pick.
 """
 
 from __future__ import annotations
@@ -33,11 +42,16 @@ from piezonav.agents.batch import make_schedule
 from piezonav.agents.common import config_from_dict
 from piezonav.agents.evaluation import evaluate
 from piezonav.agents.parallel import default_workers
+from piezonav.agents.precision import resolve_config
 from piezonav.agents.registry import get_algorithm
 from piezonav.experiments.matrix import SCALE, Batch, Cell, experiment_matrix, plan_batches
 from piezonav.util import atomic_write_json as _write_json
 from piezonav.util import read_json, require_choice
 
+#: The layout's version. Keeping ``"auto"`` unresolved in the keys left it as it was: a directory planned while the
+#: keys hashed the resolved precision differs only in its default-preset SAC and DQN keys, so
+#: :func:`prepare_results_dir` refuses to resume it (its manifest differs), while it stays readable for a report
+#: (its ``run.json`` configs name the precision they trained with) and paper-preset directories keep every key.
 MANIFEST_FORMAT = "piezonav-reproduce/2"
 EXECUTORS = ("local", "ray")
 
@@ -95,14 +109,28 @@ def _env_and_params(algo: str, run_env: dict):
     return make_env(run_env.get("dynamics", "point-mass"), discrete=(algo == "dqn"), **overrides)
 
 
-def _runs_to_train(out: Path, batch: Batch) -> tuple:
-    """The runs of ``batch`` to train: those of an interrupted attempt when its checkpoint is there (it holds
-    exactly them), else the unfinished ones."""
+def _interrupted_attempt(out: Path, batch: Batch) -> dict | None:
+    """The ``batch.json`` of an interrupted attempt at ``batch`` (its checkpoint is there), else None."""
     started = out / "batches" / batch.key
-    if (started / "checkpoint.npz").exists():
-        keys = set(read_json(started / "batch.json", "batch")["runs"])
+    return read_json(started / "batch.json", "batch") if (started / "checkpoint.npz").exists() else None
+
+
+def _runs_to_train(out: Path, batch: Batch, attempt: dict | None) -> tuple:
+    """The runs of ``batch`` to train: those of the interrupted ``attempt`` (its checkpoint holds exactly them),
+    else the unfinished ones."""
+    if attempt is not None:
+        keys = set(attempt["runs"])
         return tuple(r for r in batch.runs if r.key in keys)
     return tuple(r for r in batch.runs if not run_is_done(out, r.key))
+
+
+def _configs_to_train(mod, runs: tuple, attempt: dict | None) -> list:
+    """The runs' agent configs with ``matmul_dtype = "auto"`` resolved: to the precision the interrupted
+    ``attempt`` recorded (its checkpoint was trained in it), else to this machine's pick. An attempt without the
+    record (started before it was kept) is resolved afresh; the checkpoint's own config check then refuses a
+    precision it was not trained in."""
+    recorded = attempt.get("matmul_dtype") if attempt is not None else None
+    return [resolve_config(config_from_dict(mod.Config, r.agent), mod.AUTO_MATMUL_DTYPES, recorded) for r in runs]
 
 
 def snapshot_eval_name(steps: int) -> str:
@@ -123,7 +151,8 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
     from piezonav.agents.policy import EnvSpec, Policy, save_policy
 
     out = Path(out)
-    todo = _runs_to_train(out, batch)
+    attempt = _interrupted_attempt(out, batch)
+    todo = _runs_to_train(out, batch, attempt)
     if not todo:
         return "skipped"
     batch = dataclasses.replace(batch, runs=todo)
@@ -131,7 +160,7 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
     env, _ = _env_and_params(batch.algo, {"dynamics": batch.dynamics})
     params = [_env_and_params(batch.algo, r.env)[1] for r in batch.runs]
     seeds = [r.seed for r in batch.runs]
-    cfgs = [config_from_dict(mod.Config, r.agent) for r in batch.runs]
+    cfgs = _configs_to_train(mod, batch.runs, attempt)
     # a snapshot sits on a curve-window boundary: the requested step count, or the last boundary before it
     # (PPO's windows are whole 2,048-step rollouts: 49,152 for 50,000)
     window = make_schedule(mod, cfgs[0], batch.steps, curve_every, checkpoint_every).window_steps
@@ -139,7 +168,7 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
     snaps = tuple(sorted(set(snap_at.values())))
     ckpt = out / "batches" / batch.key / "checkpoint.npz"
     _write_json(ckpt.parent / "batch.json", {"algo": batch.algo, "steps": batch.steps,
-                                              "runs": [r.key for r in batch.runs]})
+                                              "runs": [r.key for r in batch.runs], "matmul_dtype": cfgs[0].matmul_dtype})
     result = runner.train(batch.algo, env, params, seeds, batch.steps, cfgs, curve_every=curve_every,
                           checkpoint_every=checkpoint_every, checkpoint_path=str(ckpt), progress=progress,
                           workers=default_workers() if workers is None else workers, snapshot_steps=snaps)
@@ -153,8 +182,8 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
     policy = result.policy_params()
     for i, r in enumerate(batch.runs):
         d = out / "runs" / r.key
-        _write_json(d / "run.json", {"algo": r.algo, "agent": r.agent, "env": r.env, "steps": r.steps,
-                                     "seed": r.seed, "batch": batch.key})
+        _write_json(d / "run.json", {"algo": r.algo, "agent": r.agent, "matmul_dtype": cfgs[i].matmul_dtype,
+                                     "env": r.env, "steps": r.steps, "seed": r.seed, "batch": batch.key})
         _write_json(d / "curves.json", {k: np.asarray(v)[i] if np.ndim(v) == 2 else v for k, v in curves.items()})
         save_policy(str(d / "policy.npz"), Policy(r.algo, cfgs[i], EnvSpec.of(env),
                                                   jax.tree.map(lambda x, i=i: np.asarray(x[i]), policy)))

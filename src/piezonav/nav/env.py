@@ -21,7 +21,7 @@ import numpy as np
 from piezonav import episode_info
 from piezonav.nav import quadrotor as quad
 from piezonav.nav.dynamics import Dynamics, make_dynamics
-from piezonav.nav.params import MAX_OBSTACLES, EnvParams, default_params, make_params
+from piezonav.nav.params import MAX_OBSTACLES, EnvParams, make_params
 from piezonav.nav.power import harvested_power_w
 from piezonav.nav.reward import step_reward
 from piezonav.nav.world import ray_distances, sample_world, step_noise
@@ -218,8 +218,8 @@ class DroneNavEnv:
 
     # ── reset ──
     def reset_env(self, key: jax.Array, params: EnvParams | None = None) -> tuple[jax.Array, EnvState]:
-        """Start an episode: ``(obs, state)``. ``params=None`` uses :func:`default_params`."""
-        params = default_params() if params is None else params
+        """Start an episode: ``(obs, state)``. ``params=None`` uses this env's vehicle's :meth:`default_params`."""
+        params = self.default_params() if params is None else params
         k_u, k_n = jax.random.split(key)
         start, goal, centers, mask = sample_world(k_u, params, self.max_obstacles)
         state = self._start(params, start, jnp.zeros(3, jnp.float32), goal, centers, mask, params.battery.battery_init_pct,

@@ -18,7 +18,7 @@ from piezonav.harvest.coupled.system import ReducedModel
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.frame_spec import FramePatch
 from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing
-from piezonav.harvest.structure.frame import RIGID_BODY_HZ, Frame
+from piezonav.harvest.structure.frame import Frame, rigid_below_hz
 
 
 def reduce_arm(model: HarvesterModel) -> ReducedModel:
@@ -49,4 +49,4 @@ def reduce_frame(frame: Frame, patches: tuple[FramePatch, ...], forcing: RotorFo
     observe = np.zeros(frame.transform.shape[0])
     observe[6 * frame.arm_nodes[0][-1] + 2] = 1.0
     return system.reduced(loads, [t.motor for t in tones], [t.freq_hz * 60.0 for t in tones], frame.n_arms,
-                          frame.transform.T @ observe, RIGID_BODY_HZ if frame.free_hub else 0.0)
+                          frame.transform.T @ observe, rigid_below_hz(frame))

@@ -40,6 +40,7 @@ import scipy.linalg
 
 from piezonav.harvest.coupled.system import ReducedModel
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
+from piezonav.harvest.structure.frame import cluster_bounds
 from piezonav.util import require_int_range, require_positive
 
 #: Default resolution: samples per period of the highest excitation tone (the issue's minimum is 20).
@@ -52,9 +53,10 @@ KEEP_BELOW_STEP_RATE = 0.25
 #: harmonics a rectifier's clamping adds (3rd, 5th) are below resonance (with 3×, a bridge's power at
 #: 5,200 RPM moved by 2 %: the 5th harmonic, 867 Hz, nears the arm's third mode, 1.0 kHz).
 KEEP_ABOVE_TONE = 6.0
-#: At most this many modes are integrated (a state pair each; the step's cost grows with their square). The
-#: flying f450-frame at 7,800–9,000 RPM (tones to 600 Hz): 12 modes −12 %, 24 modes +0.5 %, 36 modes
-#: +0.3 % against the frequency domain; a 10-minute mission with 24 modes runs in ≈ 20 s.
+#: At most this many modes are integrated, and the rest of a repeated frequency it cuts (a state pair each; the
+#: step's cost grows with their square). The flying f450-frame at 7,800–9,000 RPM (tones to 600 Hz): 12 modes
+#: −12 %, 24 modes +0.5 %, 36 modes +0.3 % against the frequency domain; a 10-minute mission with 24 modes runs
+#: in ≈ 20 s.
 MAX_MODES = 24
 
 
@@ -263,8 +265,8 @@ def simulate(red: ReducedModel, circuit: CircuitSpec, rpm: np.ndarray, interval_
              samples_per_period: int = SAMPLES_PER_PERIOD, phases_rad=None, max_modes: int = MAX_MODES) -> TimeResult:
     """Run ``red`` with ``circuit`` along ``rpm`` (n_points, n_motors) [RPM] sampled every ``interval_s``
     (linear in between), at ≥ ``samples_per_period`` steps per period of the highest tone. The modes below
-    a quarter of the step rate and below 6 × the highest tone (the lowest ``max_modes`` of them) are
-    integrated; the rest enter the static correction.
+    a quarter of the step rate and below 6 × the highest tone (the lowest ``max_modes`` of them, and the rest of
+    a repeated frequency that count ends in) are integrated; the rest enter the static correction.
 
     ``phases_rad`` (n_motors,) starts each shaft at that angle (default 0). Records at each sample after
     the first (``t_s`` = interval, 2·interval, …).
@@ -284,8 +286,11 @@ def simulate(red: ReducedModel, circuit: CircuitSpec, rpm: np.ndarray, interval_
     f_modes = red.omega_rad_s / (2 * math.pi)
     limit = min(KEEP_BELOW_STEP_RATE / dt, KEEP_ABOVE_TONE * f_max)
     order = np.argsort(f_modes)
+    count = max(1, min(max_modes, int(np.sum(f_modes < limit))))
+    # a repeated frequency is kept whole: which of its modes a cut keeps would depend on the eigenvector basis
+    count = next(stop for _, stop in cluster_bounds(f_modes[order]) if stop >= count)
     keep = np.zeros(red.n_modes, bool)
-    keep[order[:max(1, min(max_modes, int(np.sum(f_modes < limit))))]] = True
+    keep[order[:count]] = True
     red = red.truncated(keep)
     ad, bd = _discretise(red, dt, circuit.load_ohm if circuit.kind == "ac" else None)
     phase0 = np.zeros(red.n_motors) if phases_rad is None else np.asarray(phases_rad, float)

@@ -34,7 +34,14 @@ from piezonav.harvest.coupled.system import CoupledSystem
 from piezonav.harvest.inputs.frame_spec import FramePatch
 from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing
 from piezonav.harvest.structure.damping import rayleigh_coefficients
-from piezonav.harvest.structure.frame import DOFS_PER_NODE, RIGID_BODY_HZ, Frame, local_axes, natural_frequencies_hz
+from piezonav.harvest.structure.frame import (
+    DOFS_PER_NODE,
+    Frame,
+    cluster_bounds,
+    local_axes,
+    natural_frequencies_hz,
+    rigid_below_hz,
+)
 from piezonav.util import require_positive
 
 
@@ -79,10 +86,12 @@ def rotor_tones(frame: Frame, rotors: list[Rotor], forcing: RotorForcing = Rotor
 
 
 def default_damping(frame: Frame, zeta: float = 0.02) -> tuple[float, float]:
-    """Rayleigh fit at the frame's first two distinct elastic frequencies (rigid-body modes skipped)."""
-    f = sorted({round(x, 6) for x in natural_frequencies_hz(frame, min(24, frame.stiffness.shape[0]))
-                if not (frame.free_hub and x < RIGID_BODY_HZ)})
-    return rayleigh_coefficients(zeta, f[0], f[1] if len(f) > 1 else f[0])
+    """Rayleigh fit at the frame's first two distinct elastic frequencies (rigid-body modes skipped; a repeated
+    frequency, a cluster of :func:`~piezonav.harvest.structure.frame.cluster_bounds`, counts once, at its mean)."""
+    f = natural_frequencies_hz(frame, min(24, frame.stiffness.shape[0]))
+    rigid = rigid_below_hz(frame)
+    distinct = [float(np.mean(f[a:b])) for a, b in cluster_bounds(f, rigid) if f[a] >= rigid]
+    return rayleigh_coefficients(zeta, distinct[0], distinct[1] if len(distinct) > 1 else distinct[0])
 
 
 def steady_state(frame: Frame, tone: Tone, alpha: float, beta: float) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy as np
 from piezonav.data import paper_values
 from piezonav.harvest.coupled import frame_response as rsp
 from piezonav.harvest.coupled.lookup import build_lookup
-from piezonav.harvest.inputs.frame_spec import BEAM_THEORIES, FramePatch, frame_preset
+from piezonav.harvest.inputs.frame_spec import BEAM_THEORIES, FramePatch, FrameSpec, frame_preset
 from piezonav.harvest.inputs.presets import Study
 from piezonav.harvest.inputs.rotors import RotorForcing, four_root_patches
 from piezonav.harvest.structure import frame as fr
@@ -30,14 +30,12 @@ HOVER_RPM = 5200.0
 
 
 def compute(study: Study | None = None) -> dict:
-    """``{"frame": …}``: modes of three frame cases, beam theories, the root patch's sources, the four-arm budget."""
+    """``{"frame": …}``: mode clusters of three frame cases, beam theories, the root patch's sources, the four-arm
+    budget."""
     modes = {f"{p} / {h}": fr.modal_summary(frame_preset(p).with_hub(h), 10)
              for p, h in (("paper-frame", "clamped"), ("paper-frame", "free"), ("f450-frame", "free"))}
     f450 = frame_preset("f450-frame")
-    theories = {beam: [m for m in fr.frame_modes(fr.build_frame(replace(f450, beam=beam)), 18) if m.family != "rigid body"]
-                for beam in BEAM_THEORIES}
-    beam_theory = [{"family": e.family, "arm_pattern": e.arm_pattern, "euler_bernoulli_hz": e.freq_hz,
-                    "timoshenko_hz": t.freq_hz} for e, t in zip(*theories.values(), strict=True)]
+    beam_theory = beam_theory_clusters(f450, 18)
     contributions = {}
     for label, patch in (("centred P3", FramePatch(name="root1")),
                          ("6 mm patch offset 5 mm", FramePatch(name="root1", width_m=0.006, offset_m=0.005))):
@@ -55,28 +53,47 @@ def compute(study: Study | None = None) -> dict:
                       "single_arm_times_four_j": mission_budget(build_lookup(), arms=4)["energy_total_j"]}}
 
 
+def beam_theory_clusters(spec: FrameSpec, n_modes: int) -> list[dict]:
+    """The elastic clusters of ``spec``'s lowest ``n_modes`` modes (completed) under both beam theories, paired in
+    order: the same family, arm pattern and multiplicity, or a ValueError (the pairing would compare unlike
+    clusters)."""
+    theories = [[c for c in fr.frame_clusters(fr.build_frame(replace(spec, beam=beam)), n_modes) if c.family != "rigid body"]
+                for beam in BEAM_THEORIES]
+    rows = []
+    for e, t in zip(*theories, strict=True):
+        if (e.family, e.arm_pattern, e.multiplicity) != (t.family, t.arm_pattern, t.multiplicity):
+            raise ValueError(f"modes {fr.mode_numbers(e.modes)}: Euler-Bernoulli's {e.family}, {e.arm_pattern} ×"
+                             f"{e.multiplicity} against Timoshenko's {t.family}, {t.arm_pattern} ×{t.multiplicity}")
+        rows.append({"modes": list(e.modes), "multiplicity": e.multiplicity, "family": e.family,
+                     "arm_pattern": e.arm_pattern, "euler_bernoulli_hz": e.freq_hz, "timoshenko_hz": t.freq_hz})
+    return rows
+
+
 def figures(study: Study | None, res: dict, fig_dir: Path) -> dict[str, str]:
-    """``{"frame_modes": figures/NAME}``: 3-D shapes of the f450 frame's first elastic modes (free hub)."""
+    """``{"frame_modes": figures/NAME}``: 3-D shapes of the f450 frame's first elastic clusters (free hub), one per
+    family and arm pattern; a repeated frequency drawn as the shape of its eigenspace that a tip load on arm 1
+    excites (:func:`~piezonav.harvest.structure.frame.cluster_shape`), which no choice of eigenvectors changes."""
     frame = fr.build_frame(frame_preset("f450-frame"))
-    freqs, shapes = fr.frame_mode_shapes(frame, 14)
+    freqs, shapes = fr.complete_mode_shapes(frame, 14)
     picks, seen = [], set()
-    for i, mode in enumerate(fr.frame_modes(frame, 14)):
-        if mode.family != "rigid body" and (mode.family, mode.arm_pattern) not in seen:
-            seen.add((mode.family, mode.arm_pattern))
-            picks.append((mode, i))
+    for c in fr.clusters_from_shapes(frame, freqs, shapes):
+        if c.family != "rigid body" and (c.family, c.arm_pattern) not in seen:
+            seen.add((c.family, c.arm_pattern))
+            picks.append(c)
     picks = picks[:4]
     fig, _ = new_figure(0, figsize=(14, 3.8))
     x = frame.nodes_m
-    for k, (mode, i) in enumerate(picks):
+    for k, c in enumerate(picks):
         ax = fig.add_subplot(1, len(picks), k + 1, projection="3d")
-        u = shapes[i][:, :3]
+        u = fr.cluster_shape(frame, shapes[c.indices], c.family)[:, :3]
         scale = 0.04 / np.abs(u).max()
         for ids in frame.arm_nodes:
             line = [0, *ids]
             ax.plot(x[line, 0], x[line, 1], x[line, 2], color="0.7", lw=1)
             d = x[line] + scale * u[line]
             ax.plot(d[:, 0], d[:, 1], d[:, 2], color="C0", lw=2)
-        ax.set(title=f"{freqs[i]:.1f} Hz: {mode.family}\n{mode.arm_pattern}", xlabel="x (m)", ylabel="y (m)")
+        repeated = f" (×{c.multiplicity}: as a tip load on arm 1 excites it)" if c.multiplicity > 1 else ""
+        ax.set(title=f"{c.freq_hz:.1f} Hz: {c.family}\n{c.arm_pattern}{repeated}", xlabel="x (m)", ylabel="y (m)")
         ax.set_zlim(-0.05, 0.05)
         ax.title.set_fontsize(8)
     fig.suptitle("f450-frame, free hub: first elastic modes (grey: undeformed)", fontsize=9)
@@ -92,17 +109,23 @@ def markdown(study: Study | None, results: dict, figs: dict[str, str]) -> list[s
           "directions (`physical`: the imbalance as a force rotating in the rotor plane at the shaft frequency, "
           "a dynamic-imbalance moment, thrust ripple at the blade-pass harmonics) or as the paper applies them "
           "(`paper`: a vertical tip force at the blade pass).", ""]
+    md += ["Identical arms repeat frequencies; the modes of one frequency are reported together, by what their "
+           "eigenspace fixes whatever eigenvectors the solver picks: its summed strain energy (family) and the arm "
+           "motions it spans (`each arm independently`: any arm can move alone; `antisymmetric`: the pitch/roll-like "
+           "pair).", ""]
     for case, summary in res["modes"].items():
-        md += [f"Modes, {case}:", "", md_table(["mode", "f (Hz)", "family", "arms"],
-               [[m["mode"], f"{m['freq_hz']:.2f}", m["family"], m["arm_pattern"]] for m in summary["modes"]]), ""]
-    shift = [100 * (b["timoshenko_hz"] / b["euler_bernoulli_hz"] - 1) for b in res["beam_theory"]]
+        md += [f"Modes, {case}:", "", md_table(["modes", "f (Hz)", "family", "arms"],
+               [[fr.mode_numbers(c["modes"]), f"{c['freq_hz']:.2f}", c["family"], c["arm_pattern"]]
+                for c in summary["clusters"]]), ""]
+    theory = res["beam_theory"]
+    shift = [100 * (b["timoshenko_hz"] / b["euler_bernoulli_hz"] - 1) for b in theory]
     worst = int(np.argmax(np.abs(shift)))
-    md += [f"Beam theory (f450-frame, free hub, first 12 elastic modes): shear deformation and rotary inertia "
-           f"(`--beam timoshenko`) change them by at most {abs(shift[worst]):.2f} % (a "
-           f"{res['beam_theory'][worst]['family']} mode), so Euler-Bernoulli is the default:", "",
-           md_table(["family", "arms", "Euler-Bernoulli (Hz)", "Timoshenko (Hz)", "Δ (%)"],
-                    [[b["family"], b["arm_pattern"], f"{b['euler_bernoulli_hz']:.2f}", f"{b['timoshenko_hz']:.2f}",
-                      f"{d:+.2f}"] for b, d in zip(res["beam_theory"], shift, strict=True)]), ""]
+    md += [f"Beam theory (f450-frame, free hub, first {sum(b['multiplicity'] for b in theory)} elastic modes): shear "
+           f"deformation and rotary inertia (`--beam timoshenko`) change them by at most {abs(shift[worst]):.2f} % (a "
+           f"{theory[worst]['family']} mode), so Euler-Bernoulli is the default:", "",
+           md_table(["modes", "family", "arms", "Euler-Bernoulli (Hz)", "Timoshenko (Hz)", "Δ (%)"],
+                    [[fr.mode_numbers(b["modes"]), b["family"], b["arm_pattern"], f"{b['euler_bernoulli_hz']:.2f}",
+                      f"{b['timoshenko_hz']:.2f}", f"{d:+.2f}"] for b, d in zip(theory, shift, strict=True)]), ""]
     md += [f"![frame modes]({figs['frame_modes']})", "", f"What reaches a root patch of arm 1 on the flying f450 frame at "
            f"{HOVER_RPM:.0f} RPM (µW, all four motors, random phases), by source:", ""]
     sources = list(next(iter(res["contributions_w"].values())))

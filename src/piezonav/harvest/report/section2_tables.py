@@ -69,16 +69,21 @@ def table4_markdown(study: Study, res: dict, figs: dict[str, str]) -> list[str]:
             ],
         )
     )
-    md += ["", "Mesh convergence (error % of modes 1–4; FE converges to the closed form from above):", ""]
     conv = res["convergence"]
-    md.append(
-        md_table(
-            ["elements", *[f"mode {i + 1}" for i in range(conv["n_modes"])]],
-            [[r["n_elements"], *[f"{e:.2e}" for e in r["error_pct"]]] for r in conv["rows"]],
-        )
-    )
+    md += ["", "Mesh convergence (error % of modes 1–4; FE converges to the closed form from above, as h⁴; "
+           f"'{ROUND_OFF}': within {RESOLVED_ABOVE:g}× of the eigen solve's round-off bound ε·λ_max/2λ_r, so not "
+           "the mesh's error):", ""]
+    rows = [[r["n_elements"], *[f"{e:.2e}" if e > RESOLVED_ABOVE * b else ROUND_OFF
+                                for e, b in zip(r["error_pct"], r["round_off_pct"], strict=True)]] for r in conv["rows"]]
+    md.append(md_table(["elements", *[f"mode {i + 1}" for i in range(conv["n_modes"])]], rows))
     md += ["", f"![mode shapes]({figs['mode_shapes']})", ""]
     return md
+
+
+#: A convergence error is printed only above this multiple of its round-off bound (the bound is a worst case,
+#: ≈ 10× the spread a 1e-12 change of the inputs gives; benchmarks/goldens/README.md).
+RESOLVED_ABOVE = 10.0
+ROUND_OFF = "round-off"
 
 
 def table5_markdown(study: Study, res: dict, figs: dict[str, str]) -> list[str]:

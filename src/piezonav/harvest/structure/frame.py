@@ -292,33 +292,90 @@ def build_frame(spec: FrameSpec) -> Frame:
     return assemble_frame(nodes_m, members, sections, lumped, t, arm_nodes, free_hub, spec.beam == "timoshenko")
 
 
+#: Consecutive modes whose frequencies differ by at most this fraction form one cluster (:func:`cluster_bounds`).
+#: Measured on ``paper-frame`` and ``f450-frame``, hub clamped and free, Euler-Bernoulli and Timoshenko, first 60
+#: modes: a repeated eigenvalue's computed frequencies spread by ≤ 3.1e-9 (f450-frame clamped, Timoshenko; the
+#: paper frame's ≤ 8e-11); another LAPACK driver (all eigenvalues instead of a subset; gv, gvd, gvx) moves a
+#: frequency by ≤ 8e-8 and a relative 1e-12 on E by ≤ 1.6e-8 (an eigenvalue's round-off grows as ε·(f_max/f)²,
+#: ≤ 6.1e-7 at f450-frame's 29 Hz mode, f_max = 1.5 MHz its stiffest mesh mode); distinct modes are ≥ 9.6e-5
+#: apart (f450-frame free, modes 48/49 at 3.6 kHz; ≥ 4.6e-4 below 1 kHz). 1e-5 sits 16× above that round-off
+#: bound and 10× below the smallest gap. Far above any rotor tone (f450-frame free past mode 82, 14.7 kHz;
+#: paper-frame free past mode 217, 98 kHz) the hub couples some arm modes so weakly that they split by less than
+#: 1e-5: they are reported as one cluster of 3–4 modes, still basis-invariant (merging is the safe side;
+#: splitting a repeated eigenvalue is not).
+CLUSTER_RTOL = 1e-5
+#: Directions of a cluster's arm amplitudes weaker than this fraction of its strongest are not in its span (a
+#: direction that symmetry excludes comes out at round-off, ~1e-12 of the others).
+SPAN_RTOL = 1e-3
+#: Motion patterns of four arms (in the order of ``arm_angles_deg`` around the hub), each an orthonormal basis
+#: of its subspace of arm amplitudes; together they span all four arms' motions (the X-frame's symmetry types).
+ARM_PATTERNS = {"collective": np.array([[1.0, 1.0, 1.0, 1.0]]) / 2,
+                "alternating": np.array([[1.0, -1.0, 1.0, -1.0]]) / 2,
+                "antisymmetric": np.array([[1.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, -1.0]]) / math.sqrt(2)}
+
+
 @dataclass(frozen=True)
-class FrameMode:
-    """One mode: frequency [Hz], its family, the share of strain energy per family, and the arm pattern."""
+class ModeCluster:
+    """Consecutive modes at one frequency (within :data:`CLUSTER_RTOL`): a single mode, or the eigenspace of a
+    repeated eigenvalue (``n_arms`` identical uncoupled arms repeat each cantilever frequency ``n_arms`` times).
 
-    freq_hz: float
-    family: str                 # one of FAMILIES, or "rigid body"
-    energy_share: dict          # family → fraction of the mode's strain energy
-    arm_pattern: str            # how the arms move together (see :func:`arm_pattern`)
-    arm_energy_share: tuple[float, ...]
+    In a repeated eigenspace every orthonormal rotation of the eigenvectors is as correct as another, and which
+    one LAPACK returns differs between CPUs; so only what the subspace fixes is kept: the frequencies, and the
+    strain energies summed over the cluster's M-orthonormal shapes, Σ_k φ_kᵀK_eφ_k = tr(ΦᵀK_eΦ), which
+    Φ → ΦQ (Q orthogonal) leaves unchanged. A single mode's values are its own.
+    """
+
+    modes: tuple[int, int]              # first and last mode number (1-based, inclusive)
+    freq_hz: float                      # mean frequency [Hz]; 0 for rigid-body modes
+    freq_range_hz: tuple[float, float]  # lowest and highest frequency [Hz] (a repeated one's spread is round-off)
+    family: str                         # one of FAMILIES by the summed strain energy, or "rigid body"
+    energy_share: dict                  # family → fraction of the cluster's strain energy
+    arm_pattern: str                    # how the arms move in the cluster's subspace (:func:`subspace_pattern`)
+    arm_energy_share: tuple[float, ...]  # arm → fraction of the cluster's strain energy
+
+    @property
+    def multiplicity(self) -> int:
+        return self.modes[1] - self.modes[0] + 1
+
+    @property
+    def indices(self) -> slice:
+        """The cluster's rows of a (modes, …) array (0-based)."""
+        return slice(self.modes[0] - 1, self.modes[1])
+
+    def to_json(self) -> dict:
+        return {"modes": list(self.modes), "multiplicity": self.multiplicity, "freq_hz": self.freq_hz,
+                "freq_range_hz": list(self.freq_range_hz), "family": self.family, "arm_pattern": self.arm_pattern,
+                "energy_share": self.energy_share, "arm_energy_share": list(self.arm_energy_share)}
 
 
-def member_energies(frame: Frame, shape_full: np.ndarray) -> np.ndarray:
-    """Strain energy per arm and family (n_arms × 4, FAMILIES order) of a full-DOF shape (n_nodes, 6), from
-    each family's diagonal block (a composite section's small coupling energy is left out of the split;
-    an elastic hub's members are not an arm's and are left out too)."""
-    out = np.zeros((frame.n_arms, len(FAMILIES)))
+def mode_numbers(modes) -> str:
+    """``"7"`` or ``"1–4"``: a cluster's (first, last) mode numbers as printed in tables."""
+    return f"{modes[0]}" if modes[0] == modes[1] else f"{modes[0]}–{modes[1]}"
+
+
+def member_energies(frame: Frame, shapes: np.ndarray) -> np.ndarray:
+    """Strain energy per arm and family (n_arms × 4, FAMILIES order) of a full-DOF shape (n_nodes, 6), summed
+    over the shapes of a stack (m, n_nodes, 6), from each family's diagonal block (a composite section's small
+    coupling energy is left out of the split; an elastic hub's members are not an arm's and are left out too).
+    Each block's energy is a quadratic form, so the sum over M-orthonormal shapes is a trace, the same for
+    every orthonormal basis of their span."""
+    return _shape_energies(frame, shapes[None] if np.ndim(shapes) == 2 else np.asarray(shapes)).sum(axis=0)
+
+
+def _shape_energies(frame: Frame, stack: np.ndarray) -> np.ndarray:
+    """:func:`member_energies` of each shape of ``stack`` (m, n_nodes, 6) → (m, n_arms, 4); one shape of a
+    repeated frequency is basis-dependent, only sums over its cluster are reported."""
+    out = np.zeros((len(stack), frame.n_arms, len(FAMILIES)))
     groups = {"out-of-plane bending": [2, 4, 8, 10], "in-plane bending": [1, 5, 7, 11], "torsion": [3, 9], "axial": [0, 6]}
     for i, j, arm, sec in frame.members:
         if arm == HUB_MEMBER:
             continue
-        axes = local_axes(frame.nodes_m[i], frame.nodes_m[j])
-        q = _rotation12(axes) @ np.r_[shape_full[i], shape_full[j]]
+        q = stack[:, [i, j]].reshape(len(stack), 12) @ _rotation12(local_axes(frame.nodes_m[i], frame.nodes_m[j])).T
         ke, _ = element_matrices(frame.sections[sec], float(np.linalg.norm(frame.nodes_m[j] - frame.nodes_m[i])),
                                  frame.timoshenko)
         for f, name in enumerate(FAMILIES):
             idx = groups[name]
-            out[arm, f] += 0.5 * q[idx] @ ke[np.ix_(idx, idx)] @ q[idx]
+            out[:, arm, f] += 0.5 * np.sum((q[:, idx] @ ke[np.ix_(idx, idx)]) * q[:, idx], axis=1)
     return out
 
 
@@ -326,20 +383,80 @@ def arm_pattern(amplitudes: np.ndarray, energy_share: np.ndarray) -> str:
     """How four arms move together from one signed amplitude per arm (e.g. tip deflection).
 
     ``collective`` (all in phase), ``alternating`` (+ − + −), ``antisymmetric`` (one diagonal pair in
-    opposition, + 0 − 0: the pitch/roll-like pair), ``single arm`` (one arm holds ≥ 90 % of the energy,
-    which the degenerate modes of identical uncoupled arms are free to do), or ``mixed``.
+    opposition, + 0 − 0: the pitch/roll-like pair), ``single arm`` (one arm holds ≥ 90 % of the energy), or
+    ``mixed``.
     """
     if energy_share.max() >= 0.9:
         return "single arm"
     if len(amplitudes) != 4:
         return "mixed"
     a = amplitudes / (np.linalg.norm(amplitudes) or 1.0)
-    patterns = {"collective": np.array([1, 1, 1, 1]) / 2, "alternating": np.array([1, -1, 1, -1]) / 2}
-    scores = {name: abs(a @ p) for name, p in patterns.items()}
-    pair = np.array([[1, 0, -1, 0], [0, 1, 0, -1]]) / math.sqrt(2)
-    scores["antisymmetric"] = float(np.linalg.norm(pair @ a))
+    scores = {name: float(np.linalg.norm(p @ a)) for name, p in ARM_PATTERNS.items()}
     best = max(scores, key=scores.get)
     return best if scores[best] ** 2 >= 0.8 else "mixed"
+
+
+def subspace_pattern(amplitudes: np.ndarray, energy_share: np.ndarray) -> str:
+    """How the arms move in a cluster, from its arm amplitudes (n_arms, m) (:func:`arm_amplitudes`) and the
+    summed energy share per arm. Φ → ΦQ maps the amplitudes A to AQ, so it is their span that is named.
+
+    Span of one direction (a single mode): :func:`arm_pattern`. All n_arms directions: ``each arm
+    independently`` (identical uncoupled arms: any one can move alone). Otherwise the :data:`ARM_PATTERNS`
+    subspaces it is made of, each ≥ 80 % inside the span and their dimensions adding up to its own (e.g.
+    ``antisymmetric``, the pitch/roll-like pair, or ``collective + alternating``); or ``arms 1, 3
+    independently`` when single arms span it; else ``mixed``.
+    """
+    u, s, _ = np.linalg.svd(amplitudes, full_matrices=False)
+    rank = int(np.sum(s > SPAN_RTOL * s[0])) if s.size and s[0] > 0 else 0
+    if rank <= 1:
+        return arm_pattern(amplitudes[:, 0] if amplitudes.shape[1] == 1 else u[:, 0] * s[0], energy_share)
+    n_arms = len(amplitudes)
+    if rank == n_arms:
+        return "each arm independently"
+    span = u[:, :rank]
+    if n_arms == 4:
+        held = [name for name, p in ARM_PATTERNS.items() if np.sum((p @ span) ** 2) >= 0.8 * len(p)]
+        if sum(len(ARM_PATTERNS[name]) for name in held) == rank:
+            return " + ".join(held)
+    alone = [a for a in range(n_arms) if np.sum(span[a] ** 2) >= 0.8]
+    if len(alone) == rank:
+        return f"arms {', '.join(str(a + 1) for a in alone)} independently"
+    return "mixed"
+
+
+def _tip_direction(axes: np.ndarray, family: str) -> tuple[slice, np.ndarray]:
+    """(translations or rotations, unit direction) of the tip motion that stands for ``family``."""
+    if family == "torsion":
+        return slice(3, 6), axes[0]
+    if family in ("in-plane bending", "axial"):
+        return slice(0, 3), axes[1 if family == "in-plane bending" else 0]
+    return slice(0, 3), np.array([0.0, 0.0, 1.0])          # out of plane (and rigid body)
+
+
+def arm_amplitudes(frame: Frame, shapes: np.ndarray, family: str) -> np.ndarray:
+    """Signed tip amplitude of each arm in each shape of ``shapes`` (m, n_nodes, 6) → (n_arms, m): the deflection
+    out of the plane (global z) for out-of-plane bending, across the arm in the plane (ŷ) for in-plane bending,
+    along it (x̂) for axial, the twist about x̂ for torsion [m or rad]. Row a is also Φᵀf for a unit tip load
+    of that kind on arm a (:func:`cluster_shape`)."""
+    rows = []
+    for ids in frame.arm_nodes:
+        block, direction = _tip_direction(local_axes(frame.nodes_m[ids[0]], frame.nodes_m[ids[-1]]), family)
+        rows.append(shapes[:, ids[-1], block] @ direction)
+    return np.array(rows)
+
+
+def cluster_shape(frame: Frame, shapes: np.ndarray, family: str) -> np.ndarray:
+    """One shape (n_nodes, 6) that a cluster's subspace alone fixes, from its M-orthonormal ``shapes`` (m, n_nodes,
+    6): the part Φ·Φᵀf of the subspace that a unit tip load f of the family's kind (:func:`arm_amplitudes`) on
+    arm 1 excites, M-normalised (÷ ‖Φᵀf‖), so that tip moving positively. ΦΦᵀ is the same for every orthonormal
+    basis Φ of the subspace; a single mode comes back as itself, its sign fixed. When arm 1's tip stays still
+    in the cluster the first arm whose tip moves (≥ :data:`SPAN_RTOL` of the most) carries the load instead."""
+    amps = arm_amplitudes(frame, shapes, family)
+    norms = np.linalg.norm(amps, axis=1)
+    if norms.max() == 0.0:
+        raise ValueError(f"no arm tip moves in this {family} cluster")
+    c = amps[int(np.argmax(norms >= SPAN_RTOL * norms.max()))]
+    return np.tensordot(c, shapes, axes=1) / np.linalg.norm(c)
 
 
 def natural_frequencies_hz(frame: Frame, n_modes: int = 12) -> np.ndarray:
@@ -350,40 +467,78 @@ def natural_frequencies_hz(frame: Frame, n_modes: int = 12) -> np.ndarray:
 
 
 def frame_mode_shapes(frame: Frame, n_modes: int = 12) -> tuple[np.ndarray, np.ndarray]:
-    """(frequencies [Hz] (n,), mass-normalised shapes on every node's six DOFs (n, n_nodes, 6))."""
+    """(frequencies [Hz] (n,), mass-normalised shapes on every node's six DOFs (n, n_nodes, 6)). Inside a
+    repeated frequency the shapes are one arbitrary basis of its eigenspace: classify them with
+    :func:`clusters_from_shapes`, draw them with :func:`cluster_shape`."""
     require_int_range("n_modes", n_modes, 1, frame.stiffness.shape[0])
     w2, vecs = scipy.linalg.eigh(frame.stiffness, frame.mass, subset_by_index=(0, n_modes - 1))
     return np.sqrt(np.clip(w2, 0.0, None)) / (2 * math.pi), np.stack([frame.full(v) for v in vecs.T])
 
 
-def frame_modes(frame: Frame, n_modes: int = 12) -> list[FrameMode]:
-    """The lowest ``n_modes`` modes (rigid-body modes first when the hub is free), each classified."""
-    freqs, shapes = frame_mode_shapes(frame, n_modes)
-    out = []
-    for f, shape in zip(freqs.tolist(), shapes, strict=True):
-        energy = member_energies(frame, shape)
-        total = energy.sum()
-        share = energy.sum(axis=0) / total if total > 0 else np.zeros(len(FAMILIES))
-        arm_share = energy.sum(axis=1) / total if total > 0 else np.zeros(frame.n_arms)
-        if frame.free_hub and f < RIGID_BODY_HZ:        # no strain energy to share out
-            out.append(FrameMode(f, "rigid body", dict.fromkeys(FAMILIES, 0.0), "rigid", (0.0,) * frame.n_arms))
-            continue
-        family = FAMILIES[int(np.argmax(share))]
-        comp = {"out-of-plane bending": 2, "in-plane bending": None, "torsion": 3, "axial": None}[family]
-        tips = [ids[-1] for ids in frame.arm_nodes]
-        if comp is None:        # in-plane / axial: tip displacement in the rotor plane, across / along the arm
-            amps = []
-            for a, tip in enumerate(tips):
-                axes = local_axes(frame.nodes_m[frame.arm_nodes[a][0]], frame.nodes_m[tip])
-                amps.append(axes[1 if family == "in-plane bending" else 0] @ shape[tip, :3])
-            amps = np.array(amps)
-        else:
-            amps = shape[tips, comp] if family != "torsion" else np.array(
-                [local_axes(frame.nodes_m[frame.arm_nodes[a][0]], frame.nodes_m[t])[0] @ shape[t, 3:]
-                 for a, t in enumerate(tips)])
-        out.append(FrameMode(f, family, dict(zip(FAMILIES, share.tolist(), strict=True)),
-                             arm_pattern(amps, arm_share), tuple(arm_share.tolist())))
-    return out
+def rigid_below_hz(frame: Frame) -> float:
+    """Modes below this are rigid-body modes [Hz]: :data:`RIGID_BODY_HZ` for a free hub, else 0."""
+    return RIGID_BODY_HZ if frame.free_hub else 0.0
+
+
+def cluster_bounds(freqs_hz: np.ndarray, rigid_hz: float = 0.0, rtol: float = CLUSTER_RTOL) -> list[tuple[int, int]]:
+    """[start, stop) indices of the clusters of ascending ``freqs_hz`` [Hz]: mode i joins mode i − 1's cluster
+    when f_i − f_{i−1} ≤ rtol·f_i (a chain, so a cluster's spread may exceed rtol when many modes crowd);
+    the modes below ``rigid_hz`` (a free frame's rigid-body modes, round-off of 0 Hz) form one cluster."""
+    f = np.asarray(freqs_hz, float)
+    bounds, start = [], 0
+    for i in range(1, len(f)):
+        rigid = f[i - 1] < rigid_hz
+        if (f[i] >= rigid_hz) if rigid else (f[i] - f[i - 1] > rtol * f[i]):
+            bounds.append((start, i))
+            start = i
+    return bounds + [(start, len(f))] if len(f) else []
+
+
+def complete_mode_shapes(frame: Frame, n_modes: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`frame_mode_shapes` for at least ``n_modes`` modes, ending on a cluster's boundary: when mode
+    ``n_modes`` is not its cluster's last, the cluster is completed (part of an eigenspace would depend on the
+    basis LAPACK picked), so up to multiplicity − 1 more modes come back."""
+    n_dof = frame.stiffness.shape[0]
+    require_int_range("n_modes", n_modes, 1, n_dof)
+    pad = max(frame.n_arms, DOFS_PER_NODE) + 1     # room for the largest multiplicity expected, and one mode past it
+    count = n_modes
+    while True:
+        count = min(n_dof, count + pad)
+        freqs, shapes = frame_mode_shapes(frame, count)
+        stop = next(b for _, b in cluster_bounds(freqs, rigid_below_hz(frame)) if b >= n_modes)
+        if stop < count or count == n_dof:
+            return freqs[:stop], shapes[:stop]
+
+
+def _describe_cluster(frame: Frame, freqs_hz: np.ndarray, shapes: np.ndarray, modes: tuple[int, int],
+                      energy: np.ndarray) -> ModeCluster:
+    """The :class:`ModeCluster` of modes ``modes`` (first, last; 1-based) from their frequencies [Hz] (m,),
+    M-orthonormal shapes (m, n_nodes, 6) and strain energy summed over them (:func:`member_energies`, n_arms × 4)."""
+    if freqs_hz.max() < rigid_below_hz(frame):        # rigid-body modes: no strain energy to share out
+        return ModeCluster(modes, 0.0, (0.0, 0.0), "rigid body", dict.fromkeys(FAMILIES, 0.0), "rigid",
+                           (0.0,) * frame.n_arms)
+    total = energy.sum()
+    share = energy.sum(axis=0) / total if total > 0 else np.zeros(len(FAMILIES))
+    arm_share = energy.sum(axis=1) / total if total > 0 else np.zeros(frame.n_arms)
+    family = FAMILIES[int(np.argmax(share))]
+    return ModeCluster(modes, float(np.mean(freqs_hz)), (float(freqs_hz.min()), float(freqs_hz.max())), family,
+                       dict(zip(FAMILIES, share.tolist(), strict=True)),
+                       subspace_pattern(arm_amplitudes(frame, shapes, family), arm_share), tuple(arm_share.tolist()))
+
+
+def clusters_from_shapes(frame: Frame, freqs_hz: np.ndarray, shapes: np.ndarray) -> list[ModeCluster]:
+    """The clusters (:func:`cluster_bounds`) of modes with ascending frequencies [Hz] (n,) and M-orthonormal
+    shapes (n, n_nodes, 6): frequency, family and arm shares from the strain energy summed over each; a cluster
+    cut by the end of the list is described as given (:func:`complete_mode_shapes` avoids that)."""
+    energies = _shape_energies(frame, shapes)
+    return [_describe_cluster(frame, freqs_hz[a:b], shapes[a:b], (a + 1, b), energies[a:b].sum(axis=0))
+            for a, b in cluster_bounds(freqs_hz, rigid_below_hz(frame))]
+
+
+def frame_clusters(frame: Frame, n_modes: int = 12) -> list[ModeCluster]:
+    """The clusters of the lowest ``n_modes`` modes, the last one completed (rigid-body modes first when the
+    hub is free)."""
+    return clusters_from_shapes(frame, *complete_mode_shapes(frame, n_modes))
 
 
 def static_deflection(frame: Frame, node: int, force_n: np.ndarray) -> np.ndarray:
@@ -400,9 +555,13 @@ def static_deflection(frame: Frame, node: int, force_n: np.ndarray) -> np.ndarra
 
 
 def modal_summary(spec: FrameSpec, n_modes: int = 16) -> dict:
-    """JSON-ready modal analysis of ``spec``: frequencies, families, arm patterns, energy shares."""
-    modes = frame_modes(build_frame(spec), n_modes)
+    """JSON-ready modal analysis of ``spec``: each mode's frequency [Hz] (a free frame's rigid-body modes at
+    their exact 0 Hz; the computed ones are round-off, 0–0.02 Hz) and each cluster's (:class:`ModeCluster`)
+    frequency, family, arm pattern and energy shares, for at least ``n_modes`` modes: the cluster that mode
+    ``n_modes`` falls in is completed (:func:`complete_mode_shapes`)."""
+    frame = build_frame(spec)
+    freqs, shapes = complete_mode_shapes(frame, n_modes)
     return {"hub": spec.hub, "beam": spec.beam, "n_arms": spec.n_arms, "n_elements_per_arm": spec.n_elements,
-            "modes": [{"mode": i + 1, "freq_hz": m.freq_hz, "family": m.family, "arm_pattern": m.arm_pattern,
-                       "energy_share": m.energy_share, "arm_energy_share": list(m.arm_energy_share)}
-                      for i, m in enumerate(modes)]}
+            "n_modes_requested": n_modes,
+            "freq_hz": np.where(freqs < rigid_below_hz(frame), 0.0, freqs).tolist(),
+            "clusters": [c.to_json() for c in clusters_from_shapes(frame, freqs, shapes)]}

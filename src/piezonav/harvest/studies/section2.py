@@ -43,11 +43,17 @@ def modal_table(study: Study, n_elements: int | None = None, n_modes: int = 6) -
 
 
 def convergence_study(study: Study, element_counts=(1, 2, 4, 8, 16, 32, 64), n_modes: int = 4) -> dict:
-    """Relative error of the first ``n_modes`` FE frequencies vs the closed form for each mesh."""
+    """Relative error of the first ``n_modes`` FE frequencies vs the closed form for each mesh, beside the
+    round-off bound of each FE frequency, ``round_off_pct`` = 100·ε·λ_max/(2λ_r) (a symmetric eigen solve
+    resolves λ_r to ε·‖K‖·‖M⁻¹‖ ≈ ε·λ_max; the frequency to half that, relatively). A fine mesh's stiffest mode
+    grows as n⁴, so below some error the table shows round-off, not the mesh: on the paper arm mode 1 at 32
+    elements (9.6e-7 % against a bound of 3.4e-6 %), which a 1e-12 change of the inputs moves by 30 %."""
     rows = []
     for n in element_counts:
         table = modal_table(study, n_elements=int(n), n_modes=min(n_modes, 2 * int(n)))
-        rows.append({"n_elements": int(n), "error_pct": [row["error_pct"] for row in table]})
+        w = build_model(replace(study.base.with_patch(None), n_elements=int(n))).omegas_rad_s
+        bound = [50.0 * np.finfo(float).eps * (w[-1] / w[r]) ** 2 for r in range(len(table))]
+        rows.append({"n_elements": int(n), "error_pct": [row["error_pct"] for row in table], "round_off_pct": bound})
     return {"n_modes": n_modes, "rows": rows}
 
 
