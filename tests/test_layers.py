@@ -1,15 +1,18 @@
-"""The import order of the package (``DESIGN.md``): a module imports only from lower ranks or its own folder, and
-siblings of one rank do not import each other. The same inside ``harvest/``, whose subpackages are ranked in the
-order its data flows. Every import counts, also those inside functions."""
+"""The import order of the package (``ARCHITECTURE.md``): a module imports only from lower ranks or its own folder,
+and siblings of one rank do not import each other. The same inside ``harvest/``, whose subpackages are ranked in
+the order its data flows. Every import counts, also those inside functions. The map's rank tables are the ones
+enforced here, and name every top-level module and package."""
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "piezonav"
+ARCHITECTURE = Path(__file__).resolve().parents[1] / "ARCHITECTURE.md"
 #: Top-level ranks: shared helpers and data 0, the harvest model 1, the env and the agents 2 (siblings),
 #: experiments and the flight link 3, the command line 4; ``python -m piezonav`` and the package root above.
 RANKS = {"util": 0, "data": 0, "xla": 0, "episode_info": 0, "reporting": 0, "harvest": 1, "nav": 2, "agents": 2,
@@ -105,3 +108,23 @@ def test_harvest_is_in_subpackages_of_known_rank():
 ])
 def test_the_rule_itself(importer, imported, bad):
     assert (violation(importer, imported) is not None) == bad
+
+
+def _map_ranks(heading_column: str) -> dict[str, int]:
+    """The rank table of ``ARCHITECTURE.md`` whose second column is headed ``heading_column``."""
+    text = ARCHITECTURE.read_text()
+    table = text[text.index(f"| rank | {heading_column} |"):].split("\n\n", 1)[0]
+    return {m.group(2): int(m.group(1)) for m in re.finditer(r"^\| (\d+) \| `([\w]+)` \|", table, re.M)}
+
+
+def test_the_architecture_map_states_the_ranks_enforced_here():
+    assert _map_ranks("top level") == RANKS
+    assert _map_ranks("harvest/") == HARVEST_RANKS
+
+
+def test_the_architecture_map_names_every_top_level_module_and_package():
+    top = {p.stem for p in SRC.glob("*.py")} | {p.name for p in SRC.iterdir() if (p / "__init__.py").exists()}
+    top |= {p.name for p in SRC.iterdir() if p.is_dir() and any(p.glob("*.py"))}
+    assert top == set(RANKS), sorted(top ^ set(RANKS))
+    subpackages = {p.name for p in (SRC / "harvest").iterdir() if p.is_dir() and any(p.glob("*.py"))}
+    assert subpackages == set(HARVEST_RANKS), sorted(subpackages ^ set(HARVEST_RANKS))

@@ -30,6 +30,5 @@ SCALARS = (*OUTCOMES, "battery_used_pct", "harvested_energy_j", "climb_fraction"
 QUADROTOR_SCALARS = ("energy_used_j",)
 QUADROTOR_VECTORS = ("arm_harvested_energy_j",)
 QUADROTOR = (*QUADROTOR_SCALARS, *QUADROTOR_VECTORS)
-#: Per-step (not per-episode) info of every vehicle, and what the quadrotor adds.
+#: Per-step (not per-episode) info of every vehicle.
 PER_STEP = ("done", "final_obs", "rpm")
-QUADROTOR_PER_STEP = ("motor_rpm",)

@@ -60,5 +60,6 @@ def test_default_budgets_are_the_papers_on_the_point_mass_and_whole_iterations_w
     quad = default_steps(name, "quadrotor")
     assert PAPER_STEPS <= quad <= 300_000                       # issue 20's budget for the quadrotor
     assert quad % mod.steps_per_iteration(make_config(name, dynamics="quadrotor")) == 0
-    from piezonav.experiments.matrix import FULL_QUADROTOR_STEPS
-    assert FULL_QUADROTOR_STEPS[name] == quad                   # the full matrix trains what `train` does
+    from piezonav.experiments.matrix import experiment_matrix
+    cells = {c.name: c for c in experiment_matrix("full", dynamics="quadrotor")}
+    assert cells[f"quadrotor-main/{name}"].steps == quad       # the full matrix trains what `train` does

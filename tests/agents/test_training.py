@@ -167,7 +167,9 @@ def test_an_idle_worker_takes_half_the_runs_of_a_slowed_one_and_results_do_not_c
     env, cfg = _env("ppo"), make_config("ppo", TINY["ppo"])
     seeds, kw = [3, 7, 9], dict(curve_every=32, checkpoint_every=32)
     core0 = sorted(os.sched_getaffinity(0))[0]
-    monkeypatch.setenv("PIEZONAV_WORKER_CHUNK_DELAY", f"{core0}:0.4")
+    # 1 s per chunk on the first core: its 12 chunks take ≥ 12 s, so the second worker finishes its one run well
+    # before even when the test suite's other process shares its core (at 0.4 s it sometimes did not, in CI)
+    monkeypatch.setenv("PIEZONAV_WORKER_CHUNK_DELAY", f"{core0}:1.0")
     monkeypatch.setattr(parallel, "STEAL_MIN_S", 0.5)
     started = []
     real_start = start_worker

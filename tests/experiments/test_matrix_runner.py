@@ -287,6 +287,12 @@ def test_the_report_names_the_precision_each_cell_trained_with():
     assert trained_precision({"agent": {}}) == trained_precision({}) == "not recorded"
 
 
+def test_the_matrix_seeds_are_the_papers_table_11_seeds():
+    from piezonav.data import paper_seeds
+
+    assert paper_seeds() == (42, 123, 456, 789, 1011) == PAPER_SEEDS     # Table 11's seed column
+
+
 def test_report_golden_fails_when_one_runs_evaluation_changes(tmp_path, render_results):
     """The report golden's strength: one SAC main run with one more successful episode (10 pp on its seed)
     changes the report."""

@@ -20,7 +20,7 @@ the same compiled per-step computation, a resumed run ends bit-identical to an u
 With ``workers > 1`` the runs train in pinned worker processes (:mod:`piezonav.agents.parallel`). A run's
 numbers do not depend on which runs it is batched with, up to float rounding of the batched kernels. The
 pieces: :mod:`~piezonav.agents.registry` (algorithms and configs), :mod:`~piezonav.agents.batch` (schedule,
-result, placement), :mod:`~piezonav.agents.checkpoint`, :mod:`~piezonav.agents.evaluate`.
+result, placement), :mod:`~piezonav.agents.checkpoint`, :mod:`~piezonav.agents.evaluation`.
 
 The total step count is rounded up to a whole number of curve windows.
 """

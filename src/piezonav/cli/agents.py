@@ -15,8 +15,9 @@ import sys
 import time
 
 from piezonav.agents.parallel import default_workers
-from piezonav.agents.registry import default_steps, make_config
+from piezonav.agents.registry import ALGORITHMS, PAPER_STEPS, default_steps, make_config
 from piezonav.cli.output import format_table, print_json
+from piezonav.data import paper_seeds
 
 ENV_NAMES = ("nav", "pendulum", "cartpole")
 
@@ -52,10 +53,11 @@ def register(subparsers) -> None:
     t.add_argument("--preset", default="default", choices=("default", "paper"),
                    help="default: the configuration measured best on this env (benchmarks/README.md); "
                         "paper: the paper's Table 9 exactly")
-    t.add_argument("--seeds", type=_seeds, default=[42, 123, 456, 789, 1011], help="comma-separated seeds")
+    t.add_argument("--seeds", type=_seeds, default=list(paper_seeds()), help="comma-separated seeds (default: Table 11's)")
+    quad = ", ".join(f"{a.upper()} {default_steps(a, 'quadrotor')}" for a in ALGORITHMS)
     t.add_argument("--steps", type=int, default=None,
-                   help="env steps per seed (default: 200000, the paper's; with the default preset on the quadrotor "
-                        "the algorithm's measured budget there: SAC 200000, DQN 300000, PPO 294912)")
+                   help=f"env steps per seed (default: {PAPER_STEPS}, the paper's; with the default preset on the "
+                        f"quadrotor the algorithm's measured budget there: {quad})")
     t.add_argument("--reward-mode", default="full", choices=("full", "no_energy", "no_bat_scale", "standard"))
     t.add_argument("--harvest-bonus", action=argparse.BooleanOptionalAction, default=True,
                    help="include the harvest bonus in the reward (default on, as the env)")

@@ -7,6 +7,7 @@ import sys
 import time
 
 from piezonav.cli.output import format_table, print_json
+from piezonav.data import paper_seeds
 
 
 def _seeds(text: str) -> list[int]:
@@ -31,7 +32,7 @@ def register(subparsers) -> None:
         ),
     )
     a.add_argument("--episodes", type=int, default=40, help="evaluation episodes per seed (default 40)")
-    a.add_argument("--seeds", type=_seeds, default=[42, 123, 456, 789, 1011], help="comma-separated seeds")
+    a.add_argument("--seeds", type=_seeds, default=list(paper_seeds()), help="comma-separated seeds (default: Table 11's)")
     a.add_argument("--num-obstacles", type=int, default=None, help="obstacles per episode (default 8, ≤ 16)")
     a.add_argument("--noise-std", type=float, default=None, help="sensor noise std (fraction of range)")
     a.add_argument("--wind-std", type=float, default=None, help="wind acceleration std, m/s²")

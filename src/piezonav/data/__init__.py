@@ -12,6 +12,11 @@ def paper_values() -> dict:
     return json.loads(resources.files(__package__).joinpath("paper_values.json").read_text())
 
 
+def paper_seeds() -> tuple[int, ...]:
+    """The seeds of the paper's Table 11 (every experiment's seeds; the side experiments use the first three)."""
+    return tuple(int(s) for s in paper_values()["table11"]["seeds"])
+
+
 def harvest_table() -> dict:
     """The harvest model's power table for the navigation env (``harvest_table.json``): ``rpm`` [RPM] and
     ``power_w`` [W] (read-only arrays), one P3 patch on one arm of the paper preset, as

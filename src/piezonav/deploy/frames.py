@@ -51,11 +51,10 @@ _IGNORE_ACC = (mavlink.POSITION_TARGET_TYPEMASK_AX_IGNORE | mavlink.POSITION_TAR
                | mavlink.POSITION_TARGET_TYPEMASK_AZ_IGNORE)
 _IGNORE_YAW_RATE = mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
 #: SET_POSITION_TARGET_LOCAL_NED type masks (bits set = fields ignored): an acceleration set-point with a yaw (what
-#: the policy sends; PX4 offboard and ArduPilot guided take it when position and velocity are ignored), a
-#: position hold, a velocity set-point.
+#: the policy sends; PX4 offboard and ArduPilot guided take it when position and velocity are ignored), and a
+#: position hold.
 MASK_ACCEL = _IGNORE_POS | _IGNORE_VEL | _IGNORE_YAW_RATE
 MASK_POSITION = _IGNORE_VEL | _IGNORE_ACC | _IGNORE_YAW_RATE
-MASK_VELOCITY = _IGNORE_POS | _IGNORE_ACC | _IGNORE_YAW_RATE
 
 
 def enu_to_ned(v) -> np.ndarray:

@@ -41,9 +41,10 @@ import hashlib
 import json
 from dataclasses import dataclass, field
 
+from piezonav.data import paper_seeds
 from piezonav.util import require_choice
 
-PAPER_SEEDS = (42, 123, 456, 789, 1011)
+PAPER_SEEDS = paper_seeds()
 ALGOS = ("sac", "ppo", "dqn")
 SCALES = ("full", "quick")
 AGENT_PRESETS = ("default", "paper")
@@ -162,7 +163,9 @@ class Scale:
     side_algos: tuple[str, ...] = ALGOS  # algorithms swept in Figures 4–5 (the others: default values only)
     ablation_modes: tuple[str, ...] = ("full", "no_energy", "no_bat_scale", "standard")   # Figure 2
     reduced: tuple[str, ...] = ()        # what this scale cuts compared to the paper (for the report)
-    quadrotor_steps: dict[str, int] | None = None   # per algorithm, the quadrotor cells (None: main_steps)
+    #: per algorithm, the quadrotor cells; None: each algorithm's measured default budget on the quadrotor
+    #: (its ``DEFAULT_STEPS``, :func:`piezonav.agents.registry.default_steps`), what ``piezonav train`` trains
+    quadrotor_steps: dict[str, int] | None = None
     standard_seeds: tuple[int, ...] | None = None   # Table 10's standard-reward row (None: seeds)
     checkpoint_every: int = 20_000       # env steps per chunk: a checkpoint, and where runs may move between cores
 
@@ -170,11 +173,6 @@ class Scale:
 #: Robustness conditions (Figure 3b): label → (sensor noise std, wind std m/s²).
 ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.0), "wind_0.5": (0.0, 0.5),
               "noise_5_wind_0.3": (0.05, 0.3)}
-
-#: The full scale's quadrotor budgets, each algorithm's ``DEFAULT_STEPS`` there: where its 5-seed study on the
-#: quadrotor is past 80 % on every seed (SAC 200k; DQN 250k, all ≥ 85 % at 300k; PPO, with correlated exploration
-#: noise, by 197k, 90–100 % at 144 rollouts = 294,912 steps).
-FULL_QUADROTOR_STEPS = {"sac": 200_000, "dqn": 300_000, "ppo": 294_912}
 
 #: ``quick`` gives SAC and DQN the budget where every seed of a 5-seed learning-speed study has settled above
 #: 80 % success by 75 % of it (``benchmarks/learning_speed.py``): SAC (lr 1e-3, 10-step, an update every
@@ -189,7 +187,7 @@ FULL_QUADROTOR_STEPS = {"sac": 200_000, "dqn": 300_000, "ppo": 294_912}
 SCALE = {
     "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
                   PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,
-                  50_000, 5_000, quadrotor_steps=FULL_QUADROTOR_STEPS),
+                  50_000, 5_000),
     "quick": Scale({"sac": 100_000, "ppo": 100_000, "dqn": 300_000}, {"sac": 100_000, "ppo": 100_000, "dqn": 300_000},
                    PAPER_SEEDS[:2], PAPER_SEEDS[:1], ("clean",), PAPER_SEEDS[:1],
                    (1e-3,), (64,), (40_000,), (8,), 20, 50_000, 5_000, side_algos=("sac",),
@@ -205,6 +203,14 @@ SCALE = {
                             "20 evaluation episodes per seed (paper: 40)"),
                    quadrotor_steps=same_steps(200_000)),
 }
+
+
+def quadrotor_default_steps() -> dict[str, int]:
+    """Each algorithm's measured default budget on the quadrotor (its ``DEFAULT_STEPS``): where its 5-seed study
+    there is past 80 % success on every seed (``benchmarks/README.md``, "Learning speed")."""
+    from piezonav.agents.registry import default_steps
+
+    return {a: default_steps(a, "quadrotor") for a in ALGOS}
 
 
 def _agent_override(algo: str, name: str, value) -> dict | None:
@@ -272,7 +278,7 @@ def experiment_matrix(scale: str = "full", agent_preset: str = "default", dynami
                 continue
             cells.append(cell("density", f"{algo}/{n}", algo, s.side_seeds, s.side_steps[algo], {**ENERGY, "num_obstacles": n}))
     if dynamics == "quadrotor":
-        steps = s.quadrotor_steps or s.main_steps
+        steps = s.quadrotor_steps or quadrotor_default_steps()
         cells += [Cell(QUADROTOR_PREFIX + c.experiment, c.label, c.algo, c.seeds, steps[c.algo],
                        {**c.env, "dynamics": "quadrotor"}, c.agent, c.preset)
                   for c in cells if c.experiment in QUADROTOR_EXPERIMENTS]

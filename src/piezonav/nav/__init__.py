@@ -14,10 +14,8 @@ from __future__ import annotations
 import gymnasium as _gym
 
 from piezonav.nav.env import DISC_ACTIONS, DroneNavEnv, EnvState
+from piezonav.nav.gym_env import ENV_ID, QUAD_ENV_ID
 from piezonav.nav.params import REWARD_MODES, EnvParams, default_params, make_params, stack_params
-
-ENV_ID = "piezonav/DroneNav-v0"
-QUAD_ENV_ID = "piezonav/DroneNavQuad-v0"
 
 if ENV_ID not in _gym.registry:
     _gym.register(id=ENV_ID, entry_point="piezonav.nav.gym_env:DroneNavGymEnv")

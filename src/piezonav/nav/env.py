@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Mapping
 from typing import Any
 
 import jax
@@ -336,11 +335,6 @@ class DroneNavEnv:
         state = jax.tree.map(lambda r, s: jnp.where(done, r, s), st_re, st)
         obs = jnp.where(done, obs_re, obs_st)
         return obs, state, reward, terminated, truncated, info
-
-
-def as_numpy_info(info: Mapping[str, Any]) -> dict[str, Any]:
-    """Info dict with NumPy values (helper for host-side code)."""
-    return {k: np.asarray(v) for k, v in info.items()}
 
 
 def make_env(dynamics: str = "point-mass", discrete: bool = False, **overrides) -> tuple[DroneNavEnv, EnvParams]:
