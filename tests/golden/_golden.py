@@ -49,15 +49,12 @@ class Tol:
 
 #: Natural frequencies [Hz]: round-off moves them ≤ 2e-11 (the paper arm), ≤ 3e-9 (the convergence study's
 #: finest meshes), ≤ 1.4e-9 (the paper frame, whose 1e-12-perturbed arm angles split its clusters of repeated
-#: modes) and ≤ 9.4e-8 (the f450 frame's lowest modes, between LAPACK drivers; their round-off bound
-#: ε·(f_max/f)² is 6e-7); a 1 % Young's modulus moves them 5e-3 (√E).
+#: modes) and ≤ 9.4e-8 (the f450 frame's lowest modes, between LAPACK drivers and subset sizes; their round-off
+#: bound ε·(f_max/f)²/2 is 3.1e-7, benchmarks/goldens/frame_clusters.py); a 1 % Young's modulus moves them 5e-3.
 EIGEN = Tol("rel", 1e-6)
 #: Linear frequency-domain responses (power, voltage, displacement, force, load, energy): round-off moves them
 #: ≤ 2.4e-7 (a patch near a strain node, whose voltage is a difference of modal contributions); 1 % E ≥ 8.6e-3.
 RESPONSE = Tol("rel", 1e-5)
-#: Inputs echoed (rpm, grids, patch spans, loads): round-off moves them ≤ 1e-12; they are compared as responses
-#: are, since a grid point is also where a response is read.
-INPUT = RESPONSE
 #: Percent differences of two frequencies (FE vs closed form, convergence): Δ(100·(a/b − 1)) ≤ 100·2·EIGEN
 #: (round-off moves them ≤ 3.4e-7 points; they are ratios of discretisations, so a change of E hardly does).
 FREQ_ERROR_PCT = Tol("abs", 200 * EIGEN.value)
@@ -71,6 +68,9 @@ BALANCE = Tol("small", 1e-10)
 #: Time-domain optima (rectifier, SSHI, LTC3588 chain): 20 samples per period and a bounded search to 0.5 % of
 #: the storage voltage resolve them to ~0.4 % (round-off moves them ≤ 4.1e-3); a 1 % E moves the powers ≥ 3.5e-2.
 TIME_DOMAIN = Tol("rel", 1.5e-2)
+#: Missions flown through the LTC3588 chain (fixed-step time domain, no search): round-off moves them ≤ 8.2e-6
+#: (the input capacitor's voltage curve); a 1 % E moves them ≥ 2.4e-2.
+MISSION_TIME_DOMAIN = Tol("rel", 1e-3)
 EXACT = Tol("exact")
 #: The env is JAX in float32 over 60-step rollouts: XLA's instruction set changes its rounding (≈ 1e-7 per step).
 ENV = Tol("rel", 1e-4)
@@ -85,7 +85,9 @@ RULES: dict[str, list[tuple[str, Tol]]] = {
         (r"error_pct", FREQ_ERROR_PCT),
         (r"change_pct", RESPONSE_CHANGE_PCT),
         (r"energy_share|/sobol/rows\[\d+\]/S", FRACTION),
-        (r"/circuit/rows\[\d+\]/(dc|dc_ideal|sshi|ltc3588)_(power_w|storage_v|over_ac)", TIME_DOMAIN),
+        (r"/(circuit/rows|deployment/conditions)\[\d+\]/(dc|dc_ideal|sshi|ltc3588)_(power_w|storage_v|over_ac)",
+         TIME_DOMAIN),
+        (r"/deployment/missions\[\d+\]/", MISSION_TIME_DOMAIN),
         (r"_hz\b|natural_freqs", EIGEN),
         (r"", RESPONSE),
     ],
