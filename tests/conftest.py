@@ -7,7 +7,7 @@ the CLI does. JAX does not use this BLAS.
 XLA gets the flags the ``piezonav`` command gives it (:func:`piezonav.xla.configure_xla_cpu`), before any
 test imports JAX.
 
-Under mutmut's stats run (``benchmarks/mutation.py``) every test traces its jitted functions afresh: mutmut
+Under mutmut's stats run (``benchmarks/quality/mutation.py``) every test traces its jitted functions afresh: mutmut
 picks the tests for a mutant from the tests that called the mutated function, and a jitted function's
 Python body runs only when it is traced, so without this only the first test through a jit cache would count.
 

@@ -88,23 +88,22 @@ Config = DQNConfig
 STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_grad_norm", "double_q",
                  "update_every", "max_n_step", "matmul_dtype")
 
-#: ``paper``: Table 9 exactly. ``default``: the best configuration measured on the navigation env by
-#: ``benchmarks/study_agents.py`` (5 seeds × 200k, table in ``benchmarks/README.md``): 10-step targets reach
-#: an IQM success of 94.2 % [86.7, 96.7] where the paper's one-step targets reach 3.3 % [0.8, 6.7] (double
-#: DQN does not help: 3.3 % one-step, 80.8 % five-step); bfloat16 products learn as well (94.2 % [86.7, 100]).
+#: ``paper``: Table 9 exactly. ``default``: 10-step targets, the best DQN of the agent-settings study
+#: (``benchmarks/studies/study_agents.py``; figures in ``benchmarks/studies/README.md``, "Agent settings").
 PRESETS = {
     "paper": {},
     "default": {"n_step": 10, "matmul_dtype": "auto"},
 }
-#: Per vehicle, what the default preset changes: nothing (on the quadrotor the default learns: benchmarks/README.md,
-#: "The quadrotor's agents").
+#: Per vehicle, what the default preset changes: nothing (on the quadrotor the default learns: study
+#: ``benchmarks/studies/learning_speed.py``, ``benchmarks/studies/README.md``, "DQN and PPO on the quadrotor").
 DYNAMICS_DEFAULTS: dict[str, dict] = {}
 #: Env steps per run the default preset trains when none are given, per vehicle: the paper's 200k on the point
-#: mass; on the quadrotor 300k, where every seed of the 5-seed study is at ≥ 85 % (80 % mean at 200k;
-#: benchmarks/README.md, "DQN and PPO on the quadrotor").
+#: mass; 300k on the quadrotor (study ``benchmarks/studies/learning_speed.py``, ``benchmarks/studies/README.md``,
+#: "DQN and PPO on the quadrotor").
 DEFAULT_STEPS: dict[str, int] = {"point-mass": 200_000, "quadrotor": 300_000}
-#: Precisions ``matmul_dtype = "auto"`` chooses from (:mod:`piezonav.agents.precision`): ``bfloat16``
-#: learns as well as float32 (study: 94.2 % IQM both); bf16 weight gradients did not (76.5 % against 94.5 %).
+#: Precisions ``matmul_dtype = "auto"`` chooses from (:mod:`piezonav.agents.precision`): those DQN learns with as
+#: well as float32, so not ``bfloat16_all`` (studies: ``benchmarks/studies/study_agents.py``, "Agent settings";
+#: ``benchmarks/peers/bench_agents.py``, ``benchmarks/peers/README.md``, "bf16 weight gradients").
 AUTO_MATMUL_DTYPES = ("float32", "bfloat16")
 
 

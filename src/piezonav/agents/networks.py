@@ -10,12 +10,10 @@ and the ONNX exporter read.
 inputs with float32 accumulation in the forward and input-gradient products and a float32 weight
 gradient; or ``"bfloat16_all"``, the weight gradient in bf16 too. Weights, biases, activations between
 layers and the optimiser stay float32 (mixed precision as on TPUs, whose default matmul precision this
-is). ``benchmarks/study_agents.py`` measures that ``"bfloat16"`` learns as well as float32; on the AVX-512
-development machine it made SAC's update ≈ 1.4× faster and ``"bfloat16_all"`` another ≈ 1.1×, on an AVX2
-CPU (no native bf16 products) they are 1.5× and 1.9× *slower* (``benchmarks/README.md``), so the presets ask
-for ``"auto"`` (:mod:`piezonav.agents.precision`). SAC learns as well with ``"bfloat16_all"`` (5 seeds:
-98.5 % evaluation success, as with ``"bfloat16"``), DQN did not (76.5 % against 94.5 %, one seed at 20 %), so
-``"auto"`` never gives it to DQN.
+is). Which precision is faster depends on the CPU (study: ``benchmarks/agents/bench_dtype_auto.py``,
+``benchmarks/agents/README.md``), so the presets ask for ``"auto"`` (:mod:`piezonav.agents.precision`); which ones
+an agent learns with is each algorithm's ``AUTO_MATMUL_DTYPES`` (studies: ``benchmarks/studies/study_agents.py``,
+``benchmarks/peers/bench_agents.py``): ``"auto"`` never gives ``"bfloat16_all"`` to DQN.
 
 Random draws: each call of a ``jax.random`` sampler is a loop of its own in the compiled program,
 which XLA:CPU compiles in ≈ 0.35 s and runs at a fixed cost, so the agents draw what one step needs in
@@ -82,13 +80,13 @@ def _weight_grad_bf16(x, ct):
 
     XLA:CPU runs a bf16 product on its fast (XNNPACK) kernels only when the contraction is the left
     operand's last axis; here it is the batch, the first axis of both, and the product would fall back
-    to a generic float32 dot, ≈ 6× slower than the forward's (``benchmarks/bench_matmul_forms.py``). So
+    to a generic float32 dot, several times slower than the forward's (``benchmarks/agents/bench_matmul_forms.py``). So
     ``xᵀ`` is made first, as a product with the identity — exact in bf16, one nonzero term per output, and
     itself in the fast form (a plain transpose is folded back into the product's dimension numbers by
     XLA) — and the weight gradient becomes a fast product. The identity is given the batch axes of ``x``
-    under ``vmap`` (measured faster than an unbatched one: 1,184 against 1,230 µs per 3-run SAC iteration).
-    Layers narrower than :data:`BF16_WEIGHT_GRAD_MIN_WIDTH` (the output layers) keep the float32 product,
-    which is faster there (1,184 against 1,233 µs).
+    under ``vmap`` (faster than an unbatched one), and layers narrower than :data:`BF16_WEIGHT_GRAD_MIN_WIDTH`
+    (the output layers) keep the float32 product, which is faster there (study: ``benchmarks/agents/profile_sac.py``,
+    ``benchmarks/agents/README.md``, "bf16 weight gradients").
     """
     n_in, n_out = x.shape[-1], ct.shape[-1]
     if min(n_in, n_out) < BF16_WEIGHT_GRAD_MIN_WIDTH:

@@ -2,7 +2,7 @@
 
 XLA:CPU runs all host devices of one process on one shared thread pool, and a run's work then migrates between
 cores (and their L2 caches); two pinned processes train faster than two host devices in one process
-(``benchmarks/README.md``). The runs are split into contiguous groups, each trained by its own spawned process
+(not recorded by a study in ``benchmarks/``). The runs are split into contiguous groups, each trained by its own spawned process
 (:mod:`piezonav.agents.worker`); the parent merges their chunks, writes the single checkpoint and reports
 progress. When the runs do not split evenly (5 seeds on 2 cores) a run of a busier core moves to another core
 halfway, so every core trains the same share (:func:`plan_jobs`), and an idle worker takes runs of a slow one
@@ -41,13 +41,14 @@ def default_workers() -> int:
 #: Fewest chunks left at which an uneven split of the runs over the workers moves a run halfway (see
 #: :func:`plan_jobs`); only agents that iterate one env step at a time (SAC, DQN) move runs. Each move starts
 #: two more worker processes, which the better balance repays for SAC but not for PPO, whose update comes
-#: once per rollout (measured in benchmarks/README.md, "Agents").
+#: once per rollout (study: ``benchmarks/peers/bench_agents.py``, ``benchmarks/peers/README.md``, "Moving a run").
 MIGRATE_MIN_CHUNKS = 6
 
 
 #: An idle worker takes runs from a busy one only if the busy one's estimated remaining time (its seconds
 #: per chunk so far × chunks left) is at least this: a hand-over restarts two worker processes (start-up
-#: and compile), which a short remainder does not repay (benchmarks/README.md, "Work stealing").
+#: and compile), which a short remainder does not repay (study: ``benchmarks/agents/bench_work_stealing.py``,
+#: ``benchmarks/agents/README.md``, "Work stealing").
 STEAL_MIN_S = 120.0
 
 

@@ -85,20 +85,19 @@ STATIC_FIELDS = ("hidden", "learn_log_std", "num_envs", "num_steps", "update_epo
 #: ``paper``: Table 9 where it states a value. ``default``: GAE λ 0.9 and exploration noise correlated over
 #: ρ = 0.9 per step (a correlation time of 0.47 s): with white noise a policy can stall short of the goal, since
 #: a fresh draw every 50 ms moves a vehicle with inertia (and on the quadrotor, the cascade behind the
-#: set-point) little. Measured by 5-seed learning-speed studies (benchmarks/README.md, "PPO on the quadrotor"
-#: and "PPO on the point mass"): on the point mass 91 % mean at 205k with every seed ≥ 85 % (white: 75 %, seeds
-#: at 40 and 60 %); on the quadrotor every seed ≥ 80 % by 197k (white: seeds below 80 % at 295k).
+#: set-point) little. Study: ``benchmarks/studies/learning_speed.py`` (``benchmarks/studies/README.md``, "PPO on
+#: the point mass" and "PPO on the quadrotor").
 PRESETS = {
     "paper": {},
     "default": {"gae_lambda": 0.9, "noise_correlation": 0.9},
 }
 #: Per vehicle, what the default preset changes besides. The quadrotor: rewards scaled by 0.1 (the value targets
-#: of ±200 goal / −100 crash returns come down to the order of the advantages) and lr 1e-3, from 5-seed studies
-#: of 30 settings there (benchmarks/README.md, "PPO on the quadrotor").
+#: of ±200 goal / −100 crash returns come down to the order of the advantages) and lr 1e-3. Study:
+#: ``benchmarks/studies/learning_speed.py`` (``benchmarks/studies/README.md``, "PPO on the quadrotor").
 DYNAMICS_DEFAULTS: dict[str, dict] = {"quadrotor": {"reward_scale": 0.1, "lr": 1e-3}}
 #: Env steps per run the default preset trains when none are given, per vehicle: the paper's 200k on the point
-#: mass; on the quadrotor 144 rollouts of 2,048 (294,912 ≤ 300k): by the 5-seed study every seed has passed 80 %
-#: by 197k, within 75 % of it (benchmarks/README.md, "PPO on the quadrotor").
+#: mass; on the quadrotor 144 rollouts of 2,048 (294,912 ≤ 300k). Study: ``benchmarks/studies/learning_speed.py``
+#: (``benchmarks/studies/README.md``, "PPO on the quadrotor").
 DEFAULT_STEPS: dict[str, int] = {"point-mass": 200_000, "quadrotor": 294_912}
 #: PPO was only ever measured in float32, so ``matmul_dtype = "auto"`` means float32.
 AUTO_MATMUL_DTYPES = ("float32",)

@@ -2,14 +2,14 @@
 
 Which precision is fastest depends on the CPU, not on the agent: on a CPU with native bf16 products
 (AMX, AVX-512 BF16) XLA:CPU runs bf16 products several times faster than float32, while on an AVX2-only
-CPU it converts bf16 to float32 around every product and bf16 is the slow choice
-(``benchmarks/bench_dtype_auto.py``; table in ``benchmarks/README.md``: on an AVX2 AMD EPYC
-``"bfloat16_all"`` costs 1.6× float32's time per SAC training step). So ``"auto"`` times the products of one
-training update — value and gradient of a critic-shaped MLP (19 → 128 → 128 → 1, batch 64, six vmapped
-lanes: 3 runs × 2 critics) — in each precision on the first use on a machine, and picks among the
+CPU it converts bf16 to float32 around every product and bf16 is the slow choice (study:
+``benchmarks/agents/bench_dtype_auto.py``, ``benchmarks/agents/README.md``, "Precision per machine"). So
+``"auto"`` times the products of one training update — value and gradient of a critic-shaped MLP (19 → 128 →
+128 → 1, batch 64, six vmapped lanes: 3 runs × 2 critics) — in each precision on the first use on a machine,
+and picks among the
 precisions the algorithm is known to learn with (each algorithm's ``AUTO_MATMUL_DTYPES``, from
-``benchmarks/study_agents.py`` and ``benchmarks/bench_agents.py``: DQN loses success with bf16 weight gradients,
-PPO was never measured with bf16).
+``benchmarks/studies/study_agents.py`` and ``benchmarks/peers/bench_agents.py``: DQN loses success with bf16
+weight gradients, PPO was never measured with bf16).
 
 The pick must come out the same every time it is measured, or two machines of one kind (or one machine after
 its cache is deleted) would train differently. Two defences against timing noise:
@@ -54,14 +54,14 @@ AUTO = "auto"
 PREFERENCE = ("float32", "bfloat16", "bfloat16_all")
 #: A less exact precision is chosen only if it saves at least this share of the time of every more exact
 #: candidate (time ratio ≤ 1 − gain): twice the scatter of the bfloat16 / float32 time ratio over repeated
-#: fresh-process measurements on a busy machine (``benchmarks/bench_dtype_auto.py --repeats --load``,
-#: ``benchmarks/results_dtype_auto_rule_avx2.json``), so noise does not tip a near-tie; a precision that saves
-#: less is not worth giving up exactness for.
+#: fresh-process measurements on a busy machine, so noise does not tip a near-tie; a precision that saves less is
+#: not worth giving up exactness for. Study: ``benchmarks/agents/bench_dtype_auto.py --repeats --load``
+#: (``benchmarks/agents/README.md``, "The tie rule").
 MIN_GAIN = 0.10
 #: Interleaved rounds of the measurement (best of) and update steps per round: many short rounds rather than a
 #: few long ones, so that each precision gets rounds no other process interrupts, each still long enough that the
-#: fixed cost of a call does not blur the precisions' differences (``benchmarks/bench_dtype_auto.py --repeats
-#: --load``, ``benchmarks/results_dtype_auto_rule_avx2.json``).
+#: fixed cost of a call does not blur the precisions' differences (study: ``benchmarks/agents/bench_dtype_auto.py
+#: --repeats --load``, ``benchmarks/agents/README.md``, "The tie rule").
 ROUNDS = 40
 STEPS = 5
 #: How the cached times were measured; part of the cache key, so that times measured another way (before the

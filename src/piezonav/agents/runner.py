@@ -132,8 +132,8 @@ def init_state_in_groups(algo: str, cfgs: list, env, env_params_batched, seeds: 
 
 
 #: Runs one compiled chunk program trains at once on a core. More runs per program amortise nothing
-#: (the cost is per run) but no longer fit the core's cache: measured per-run cost per env step on the
-#: 2-core machine in benchmarks/README.md ("Runs per program").
+#: (the cost is per run) but no longer fit the core's cache (study: ``benchmarks/agents/bench_group_size.py``,
+#: ``benchmarks/agents/README.md``, "Runs per program").
 GROUP_SIZE = 6
 
 

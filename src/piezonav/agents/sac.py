@@ -96,24 +96,23 @@ STATIC_FIELDS = ("hidden", "buffer_size", "batch_size", "warmup_steps", "max_gra
                  "max_n_step", "matmul_dtype")
 
 #: Named configurations. ``paper``: Table 9 exactly. ``default``: the configuration that learns the navigation
-#: env soonest and surely: n-step targets with α tuned towards the target entropy −|A| learn where the paper's
-#: one-step, fixed-α targets do not, and lr 1e-3 with 10-step targets settles every seed soonest; one update
-#: every second env step learns almost as fast per env step for half the update work (every third settles
-#: much later) (``benchmarks/study_agents.py``, ``benchmarks/learning_speed.py``; the figures in
-#: ``benchmarks/README.md``, "Agent settings" and "Learning speed"). ``matmul_dtype = "auto"``: the fastest
-#: precision on this CPU (:mod:`piezonav.agents.precision`).
+#: env soonest and surely: n-step targets with α tuned towards the target entropy −|A|, lr 1e-3 with 10-step
+#: targets, one update every second env step. Studies: ``benchmarks/studies/study_agents.py`` and
+#: ``benchmarks/studies/learning_speed.py`` (``benchmarks/studies/README.md``, "Agent settings" and "SAC").
+#: ``matmul_dtype = "auto"``: the fastest precision on this CPU (:mod:`piezonav.agents.precision`).
 PRESETS = {
     "paper": {},
     "default": {"n_step": 10, "lr": 1e-3, "autotune_alpha": True, "update_every": 2, "matmul_dtype": "auto"},
 }
-#: Per vehicle, what the default preset changes: nothing (on the quadrotor the default learns: benchmarks/README.md,
-#: "The quadrotor's agents").
+#: Per vehicle, what the default preset changes: nothing (on the quadrotor the default learns: study
+#: ``benchmarks/studies/learning_speed.py``, ``benchmarks/studies/README.md``, "SAC on the quadrotor").
 DYNAMICS_DEFAULTS: dict[str, dict] = {}
 #: Env steps per run the default preset trains when none are given, per vehicle: 200k (the paper's) on both; on the
-#: quadrotor every seed has taken off by then (benchmarks/README.md, "Learning speed").
+#: quadrotor, study ``benchmarks/studies/learning_speed.py`` (``benchmarks/studies/README.md``, "SAC on the quadrotor").
 DEFAULT_STEPS: dict[str, int] = {"point-mass": 200_000, "quadrotor": 200_000}
 #: Precisions ``matmul_dtype = "auto"`` chooses from (:mod:`piezonav.agents.precision`): all three learn as
-#: well as float32 (study: 5-step auto-α bfloat16 99.2 % IQM; ``bfloat16_all`` 98.5 % on 5 seeds).
+#: well as float32 (studies: ``benchmarks/studies/study_agents.py``, "Agent settings"; ``benchmarks/peers/bench_agents.py``,
+#: ``benchmarks/peers/README.md``, "bf16 weight gradients").
 AUTO_MATMUL_DTYPES = ("float32", "bfloat16", "bfloat16_all")
 
 

@@ -17,7 +17,7 @@ Reward settings: the paper's "energy-aware" SAC is reward mode ``full`` without 
 harvest bonus" switches it on; the ablation modes run without the bonus.
 
 Agent settings: every cell starts from the agents' ``default`` preset (the configuration measured best on
-this env, ``benchmarks/study_agents.py``) or, with ``agent_preset="paper"``, from the paper's Table 9.
+this env, ``benchmarks/studies/study_agents.py``) or, with ``agent_preset="paper"``, from the paper's Table 9.
 
 Dynamics: every cell flies the paper's point mass unless the matrix is asked for the quadrotor too
 (``experiment_matrix(..., dynamics="quadrotor")``, ``piezonav reproduce --dynamics quadrotor``): then the
@@ -118,8 +118,9 @@ ENV_DEFAULTS = {**ENERGY, "noise_std": 0.0, "wind_std": 0.0, "num_obstacles": 8,
 #: inertia, thrust coefficient, motor time constant and drag) and gust peak (m/s², one (1 − cos) gust per
 #: episode). Assumptions, kept inside what the action can reject: the cascade has no thrust integrator, so a
 #: heavier, weaker vehicle sinks with g·(1 − (1 − f_T)/(1 + f_m)) that the policy's 2 m/s² (``max_accel_mps2``)
-#: must cancel — ±5 % mass and thrust leave at most 0.93 m/s² (±20 % / ±10 % left 2.45 m/s², beyond it: 17.5 %
-#: success; benchmarks/README.md, "The quadrotor half of the full matrix"); ±20 % inertia and ±30 % motor lag and
+#: must cancel — ±5 % mass and thrust leave at most 0.93 m/s² (±20 % / ±10 % left 2.45 m/s², beyond it; study:
+#: ``benchmarks/reproduce/reproduce_quadrotor.py``, ``benchmarks/reproduce/README.md``, "Robustness on the
+#: quadrotor"); ±20 % inertia and ±30 % motor lag and
 #: drag (ESC and airframe variants) change the response, not the trim; gusts up to 1 m/s², half the authority. The
 #: keys are env params (:mod:`piezonav.nav.params`); they enter a run's identity only when set to a non-zero value.
 QUADROTOR_RANDOMISED = {"dr_mass": 0.05, "dr_inertia": 0.2, "dr_thrust": 0.05, "dr_motor_lag": 0.3, "dr_drag": 0.3,
@@ -175,15 +176,15 @@ ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.
               "noise_5_wind_0.3": (0.05, 0.3)}
 
 #: ``quick`` gives SAC and DQN the budget where every seed of a 5-seed learning-speed study has settled above
-#: 80 % success by 75 % of it (``benchmarks/learning_speed.py``): SAC (lr 1e-3, 10-step, an update every
-#: second step) 100k, DQN (10-step) 300k; PPO gets SAC's budget (its default is still taking off there: 72 % mean at
-#: 102k in its 5-seed study, every seed ≥ 80 % from 164k). Every cell of
+#: 80 % success by 75 % of it: SAC 100k, DQN 300k; PPO gets SAC's budget (its default is still taking off there).
+#: Study: ``benchmarks/studies/learning_speed.py`` (``benchmarks/studies/README.md``, "SAC", "DQN", "PPO on the
+#: point mass"). Every cell of
 #: an algorithm trains at that budget, so each algorithm is one compiled program. SAC's cells are cut to the
 #: main comparison and the harvest bonus (2 seeds each) and one standard-reward seed (the ablation and Table
 #: 10's standard row); the other side cells share those runs. Chunks of 10k steps let the runs of an uneven
 #: split move between the cores. Its quadrotor cells (``--dynamics quadrotor``) train 200k steps, where SAC
-#: on the quadrotor has taken off. Timings and the learning curves behind these budgets:
-#: ``benchmarks/README.md`` ("Learning speed", "Full reproduction").
+#: on the quadrotor has taken off ("SAC on the quadrotor"). Timings: ``benchmarks/reproduce/bench_reproduce.py``
+#: (``benchmarks/reproduce/README.md``).
 SCALE = {
     "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
                   PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,
@@ -207,7 +208,7 @@ SCALE = {
 
 def quadrotor_default_steps() -> dict[str, int]:
     """Each algorithm's measured default budget on the quadrotor (its ``DEFAULT_STEPS``): where its 5-seed study
-    there is past 80 % success on every seed (``benchmarks/README.md``, "Learning speed")."""
+    there is past 80 % success on every seed (``benchmarks/studies/README.md``)."""
     from piezonav.agents.registry import default_steps
 
     return {a: default_steps(a, "quadrotor") for a in ALGOS}

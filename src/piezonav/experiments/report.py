@@ -187,8 +187,8 @@ def _setting_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
            f"episodes ({_eval_episodes(results)} per seed), then mean ± sample std (ddof 1) across seeds. \"Energy-aware\" = "
            "reward mode `full` without the harvest bonus.", ""]
     md += [f"Agents: the `{m['agent_preset']}` preset "
-           + ("(the configuration measured best on this env by the 5-seed studies of `benchmarks/study_agents.py` and "
-              "`benchmarks/learning_speed.py`, tables in `benchmarks/README.md`; `piezonav reproduce "
+           + ("(the configuration measured best on this env by the 5-seed studies of `benchmarks/studies/study_agents.py` "
+              "and `benchmarks/studies/learning_speed.py`, tables in `benchmarks/studies/README.md`; `piezonav reproduce "
               "--agent-preset paper` uses the paper's Table 9 instead)" if m["agent_preset"] == "default" else
               "(the paper's Table 9)") + ". Main-comparison settings that differ from Table 9: "
            + "; ".join(f"{ALGO_NAMES[a]} `{json.dumps(_vs_paper(a, m['cells'][f'main/{a}']['config']), sort_keys=True)}`"

@@ -19,7 +19,7 @@ Two harmonic solves of the same equations, and one modal reduction:
       q_r = (f_r + Θ_r V) / d_r,          Y_p = jωC_p + 1/R_p.
 
   It is exact where the eigen-decomposition is; a free hub's rigid-body modes make that basis too coarse for the
-  frame (``benchmarks/README.md``, "One coupled core?"), which therefore solves directly.
+  frame (study: ``benchmarks/harvest/modal_vs_direct.py``, ``benchmarks/harvest/README.md``), which therefore solves directly.
 * :meth:`CoupledSystem.reduced` keeps the elastic modes for the time domain (:class:`ReducedModel`).
 
 Every solve returns its energy balance: ½·Re(jω Fᴴ q) = ½ω² qᴴ C q + Σ loads.

@@ -1,6 +1,6 @@
 """Wall time of ``piezonav reproduce`` and its breakdown per batch and per experiment.
 
-    python benchmarks/bench_reproduce.py [--scale full|quick] [--out DIR] [--json PATH]
+    python benchmarks/reproduce/bench_reproduce.py [--scale full|quick] [--out DIR] [--json PATH]
 
 Runs the real command, ``piezonav reproduce --out DIR --json`` (``--quick`` for the quick scale), in a
 fresh interpreter, so import, compile, training, evaluation, A*+PID and the report are all counted,

@@ -1,7 +1,7 @@
 """Mutation testing of the physics core with mutmut: how many deliberate bugs the tests catch, per file.
 
-    python benchmarks/mutation.py [--only fe,closed_form,piezo,section,circuits,quadrotor] [--max-children 2]
-                                  [--json out.json]
+    python benchmarks/quality/mutation.py [--only fe,closed_form,piezo,section,circuits,quadrotor] [--max-children 2]
+                                          [--json out.json]
 
 mutmut (``pip install mutmut``; its configuration is ``[tool.mutmut]`` in ``pyproject.toml``: the six physics
 modules and the tests that cover them) rewrites one operator, constant or argument at a time and runs the
@@ -26,7 +26,7 @@ from pathlib import Path
 
 from piezonav.util import atomic_write_json
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 #: the quadrotor's dynamics and controller (its parameter sets and checks are tested against their sources
 #: and bounds directly, and each of their mutants costs a jit compile of every quadrotor test)
 QUAD_DYNAMICS = ("hover_omega", "rotation", "mixer", "motor_commands", "_vee", "desired_force", "desired_attitude",

@@ -1,7 +1,7 @@
 """The quadrotor half of the full matrix (issue 20 item 5): every quadrotor batch of ``piezonav reproduce
 --dynamics quadrotor`` at full scale, trained into a results directory that the command itself then finishes.
 
-    python benchmarks/reproduce_quadrotor.py --out results_full_quad [--json quad.json]
+    python benchmarks/reproduce/reproduce_quadrotor.py --out results_full_quad [--json quad.json]
     piezonav reproduce --dynamics quadrotor --out results_full_quad     # later: the point-mass half + the report
 
 Trains the quadrotor cells (main comparison, reward ablation, Table 10, and SAC's robustness pair without / with

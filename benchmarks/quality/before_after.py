@@ -3,7 +3,7 @@ response, the whole ``harvest report``, a 61-speed frame power table), the env b
 short SAC training, each run alternately in a worktree of ``REV`` and in this checkout, through the interfaces both
 share.
 
-Run: ``python benchmarks/before_after.py REV [--rounds 2] [--sac-steps 20000] [--only harvest,env,sac] [--json OUT]``
+Run: ``python benchmarks/quality/before_after.py REV [--rounds 2] [--sac-steps 20000] [--only harvest,env,sac] [--json OUT]``
 (a clean worktree of REV is made under a temporary directory; each measurement is the best of ``--rounds``). Prints one table of
 before, after and the ratio (after / before; > 1 is faster for rates, slower for times).
 """
@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _run(tree: Path, args: list[str], out_json: bool = True):
@@ -52,6 +52,12 @@ with threadpool_limits(1, "blas"):
 GROUPS = ("harvest", "env", "sac")
 
 
+def _bench_env(tree: Path) -> str:
+    """The env benchmark in ``tree``: ``benchmarks/env/bench_env.py``, or ``benchmarks/bench_env.py`` in revisions
+    from before the benchmarks were sorted by topic."""
+    return next(p for p in ("benchmarks/env/bench_env.py", "benchmarks/bench_env.py") if (tree / p).exists())
+
+
 def measure(tree: Path, sac_steps: int, tmp: Path, groups=GROUPS) -> dict[str, float]:
     """One round of the measurements of ``groups`` in ``tree``."""
     out = {}
@@ -63,7 +69,7 @@ def measure(tree: Path, sac_steps: int, tmp: Path, groups=GROUPS) -> dict[str, f
         out["harvest frame table (61 speeds) wall s"] = _run(tree, ["-m", "piezonav", "harvest", "frame", "table", "--out", table,
                                                                    "--points", "61"], out_json=False)
     for dyn in ("point-mass", "quadrotor") if "env" in groups else ():
-        env = _run(tree, ["benchmarks/bench_env.py", "--json", "--dynamics", dyn, "--repeats", "3"])
+        env = _run(tree, [_bench_env(tree), "--json", "--dynamics", dyn, "--repeats", "3"])
         out[f"env {dyn} vmapped steps/s"] = env["vmapped_steps_per_s"]
         out[f"env {dyn} single steps/s"] = env["single_steps_per_s"]
     if "sac" in groups:

@@ -1,6 +1,6 @@
 """Env steps per second of the jitted navigation env (piezonav.nav.env), single and vmapped.
 
-    python benchmarks/bench_env.py [--envs 1024] [--steps 1000] [--repeats 3] [--json]
+    python benchmarks/env/bench_env.py [--envs 1024] [--steps 1000] [--repeats 3] [--json]
 
 Each measurement is one jitted ``lax.scan`` of ``--steps`` auto-resetting ``env.step`` calls with uniform
 random actions drawn inside the scan (as a rollout does), over 1 env and over ``--envs`` envs

@@ -1,6 +1,6 @@
 """rejax's vmapped SAC on the nav env beside ours, in one run: the strongest JAX peer (issue 18).
 
-    python benchmarks/bench_rejax.py [--seeds 42,123,456,789,1011] [--steps 20000] [--json out.json]
+    python benchmarks/peers/bench_rejax.py [--seeds 42,123,456,789,1011] [--steps 20000] [--json out.json]
 
 Needs ``pip install rejax`` (it brings flax, gymnax and distrax; install it in its own virtual environment
 with ``--system-site-packages`` so it cannot change the project's JAX). rejax trains gymnax environments, so

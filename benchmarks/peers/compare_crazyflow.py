@@ -1,7 +1,7 @@
 """piezonav's quadrotor against crazyflow's first-principles model: open-loop scenarios, then throughput.
 
-    python benchmarks/compare_crazyflow.py --crazyflow-python .venv-crazyflow/bin/python [--worlds 1024]
-                                           [--agent-steps 200] [--json PATH]
+    python benchmarks/peers/compare_crazyflow.py --crazyflow-python .venv-crazyflow/bin/python [--worlds 1024]
+                                                 [--agent-steps 200] [--json PATH]
 
 crazyflow (PyPI ``crazyflow`` 0.4.0, the JAX/MuJoCo simulator of the gym-pybullet-drones group) pins a JAX other
 than ours (``jax != 0.10.2``), so it lives in its own virtual environment::

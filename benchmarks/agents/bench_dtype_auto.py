@@ -1,7 +1,7 @@
 """What ``matmul_dtype = "auto"`` picks on each instruction set this CPU can run, and what each precision costs.
 
-    python benchmarks/bench_dtype_auto.py [--isas native,AVX2,AVX] [--steps 200] [--repeats N] [--load K]
-                                          [--json out.json [--label NAME]]
+    python benchmarks/agents/bench_dtype_auto.py [--isas native,AVX2,AVX] [--steps 200] [--repeats N] [--load K]
+                                                 [--json out.json [--label NAME]]
 
 For each instruction-set level (``native``: whatever XLA finds; else XLA held to it with
 ``XLA_FLAGS=--xla_cpu_max_isa=LEVEL``), in a fresh process pinned to one core with one XLA host device (what a
@@ -14,7 +14,8 @@ training worker has):
   precision, µs per env step (compile excluded, best of 3),
 
 and checks that SAC's pick is within 5 % of the fastest iteration. Levels above the CPU's own are skipped.
-Learning with each precision (5 seeds × 200k) is in ``benchmarks/README.md`` ("Agent settings", "Agents").
+Learning with each precision (5 seeds × 200k) is in ``benchmarks/studies/README.md`` ("Agent settings") and
+``benchmarks/peers/README.md`` ("Agents").
 
 Whether the pick is stable: ``--repeats N`` measures the micro-benchmark N more times per level, each in a fresh
 process as ``auto`` does (``precision.measure_in_fresh_process``), with the picks of the rule (``precision.choose``)
@@ -49,8 +50,9 @@ env, params = DroneNavEnv(), make_params()
 iteration = {}
 for dtype in MATMUL_DTYPES:
     cfg = make_config("sac", {"matmul_dtype": dtype})
-    st, pb = profile_sac._state(cfg, env, params, 3)
-    iteration[dtype] = profile_sac._time(profile_sac.pieces(cfg, env)["iteration"], st, pb, int(sys.argv[1])) * 1e6
+    st, pb = profile_sac.prepared_state(cfg, env, params, 3)
+    iteration[dtype] = profile_sac.seconds_per_step(profile_sac.pieces(cfg, env)["iteration"], st, pb,
+                                                    int(sys.argv[1])) * 1e6
 picks = lambda t: {"sac": precision.choose(t, sac.AUTO_MATMUL_DTYPES),  # noqa: E731
                     "dqn": precision.choose(t, dqn.AUTO_MATMUL_DTYPES)}
 print(json.dumps({"micro_us": micro, "iteration_us": iteration,

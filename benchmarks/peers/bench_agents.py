@@ -1,7 +1,7 @@
 """Wall time per 200k env steps: our JAX DQN/PPO/SAC vs Stable-Baselines3 vs the paper's NumPy agents.
 
-    python benchmarks/bench_agents.py                       # everything, 5 seeds × 200k steps (~15 min)
-    python benchmarks/bench_agents.py --algos ppo,dqn --steps 50000 --sb3-steps 2000
+    python benchmarks/peers/bench_agents.py                       # everything, 5 seeds × 200k steps (~15 min)
+    python benchmarks/peers/bench_agents.py --algos ppo,dqn --steps 50000 --sb3-steps 2000
 
 Side by side, on this machine, on the navigation env (default params: full reward, 8 obstacles):
 

@@ -1,6 +1,6 @@
 """Work stealing between training workers when one core is slowed by another process.
 
-    python benchmarks/bench_work_stealing.py [--runs 4] [--steps 20000] [--chunk 2000] [--json out.json]
+    python benchmarks/agents/bench_work_stealing.py [--runs 4] [--steps 20000] [--chunk 2000] [--json out.json]
 
 Starts a busy process (a pure-Python spin loop) pinned to the first core, so the training worker on that
 core gets about half of it, then trains SAC (default preset, ``--runs`` seeds × ``--steps`` steps on one

@@ -1,24 +1,27 @@
-"""Where SAC's training time goes: per-step cost of each piece of one iteration, on one pinned core.
+"""Where SAC's training time goes: per-step cost of each phase of one iteration, on one pinned core.
 
-    python benchmarks/profile_sac.py [--runs 3] [--steps 1000] [--batch-sizes 16,32,64,128] [--json out.json]
+    python benchmarks/agents/profile_sac.py [--runs 3] [--steps 1000] [--batch-sizes 16,32,64,128] [--json out.json]
 
 Times, on this process pinned to one core with one XLA host device (what a training worker has), the
-per-env-step cost for ``--runs`` vmapped runs (5 seeds on 2 cores = 3 runs on the busier core) of:
+per-env-step cost for ``--runs`` vmapped runs (5 seeds on 2 cores = 3 runs on the busier core) of the library's
+own functions, each in a jitted ``lax.scan`` and waited for with ``jax.block_until_ready``:
 
-* ``iteration``   — one full training iteration (env step + buffer add + update), as in training;
-* ``env step``    — the nav env's auto-resetting step alone (zero action);
-* ``actor + env`` — acting (actor forward, squashed-Gaussian sample) and the env step;
-* ``replay add``  — writing one transition into the 40k ring buffer;
-* ``n-step sample`` — drawing a batch of 64 five-step transitions from a 20k-full buffer;
-* ``update``      — one SAC update (critic, actor, α, Polyak) alone;
-* ``update, no actor`` / ``update, SGD`` — the update without the actor step / with SGD instead of Adam,
+* ``iteration``   — :func:`piezonav.agents.sac.iteration` past the warm-up (act, env step, buffer add, update), as
+  in training;
+* ``iteration, no update`` — the same function inside the warm-up (act, env step, buffer add; the update's
+  ``lax.cond`` takes its empty branch);
+* ``env step``    — the nav env's auto-resetting ``step`` alone (zero action);
+* ``replay add``  — :func:`piezonav.agents.replay.replay_add` of one transition into the 40k ring buffer;
+* ``n-step sample`` — :func:`piezonav.agents.replay.replay_sample_nstep`, a batch of 64 five-step transitions
+  from a 20k-full buffer;
+* ``update``      — :func:`piezonav.agents.sac.update` alone (critic, actor, α, Polyak),
 
 each for float32, bfloat16 and bfloat16_all matrix products (``piezonav.agents.networks``), compile
-excluded, best of 3. Also the FLOPs of one update
-(XLA's cost analysis) and the achieved rate of its matrix products, and the full iteration (default preset) at
-each of ``--batch-sizes``: a straight-line fit t = t₀ + b·t₁ separates the part of an update that does not
-scale with the batch (optimiser and Polyak steps over the weights, weight casts, op dispatch) from the
-part that does. Prints tables.
+excluded, best of 3. Also the FLOPs of one update (XLA's cost analysis of :func:`~piezonav.agents.sac.update`),
+and the full iteration (default preset) at each of ``--batch-sizes``: a straight-line fit t = t₀ + b·t₁ separates
+the part of an update that does not scale with the batch (optimiser and Polyak steps over the weights, weight
+casts, op dispatch) from the part that does. Prints tables. ``bench_dtype_auto.py`` imports
+:func:`prepared_state`, :func:`seconds_per_step` and :func:`pieces` from here.
 """
 
 from __future__ import annotations
@@ -38,25 +41,25 @@ configure_xla_cpu(1)
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-import optax  # noqa: E402
 
 from piezonav.agents import runner, sac  # noqa: E402
 from piezonav.agents.batch import broadcast_env_params  # noqa: E402
-from piezonav.agents.networks import open_uniform, squashed_gaussian, standard_normal  # noqa: E402
 from piezonav.agents.registry import make_config, static_config  # noqa: E402
-from piezonav.agents.replay import Transition, replay_add, replay_sample_nstep, replay_sample_nstep_at  # noqa: E402
+from piezonav.agents.replay import Transition, replay_add, replay_sample_nstep  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
 from piezonav.util import atomic_write_json  # noqa: E402
 
 
-def _state(cfg, env, params, runs: int, fill: int = 20_000):
+def prepared_state(cfg, env, params, runs: int, fill: int = 20_000):
+    """Fresh states of ``runs`` runs (:func:`piezonav.agents.runner.init_state`) with ``fill`` transitions counted
+    as stored, and the env params batched over the runs."""
     pb = broadcast_env_params(params, runs)
     st = runner.init_state("sac", [cfg] * runs, env, pb, list(range(runs)))
     buf = st.buffer.replace(size=jnp.full((runs,), fill, jnp.int32), pos=jnp.full((runs,), fill, jnp.int32))
     return st.replace(buffer=buf), pb
 
 
-def _time(body, st, pb, steps: int) -> float:
+def seconds_per_step(body, st, pb, steps: int) -> float:
     """Seconds per env step of ``body(state, env_params, t) -> state`` vmapped over the runs."""
     step = jax.vmap(body, in_axes=(0, 0, None))
     f = jax.jit(lambda s, p: jax.lax.scan(lambda c, t: (step(c, p, t), None), s, jnp.arange(steps) + 5_000)[0])
@@ -72,22 +75,19 @@ def _time(body, st, pb, steps: int) -> float:
 
 
 def pieces(cfg, env):
+    """The timed phases, each ``body(state, env_params, t) -> state`` of one run, calling the library's functions."""
     static = static_config(sac, cfg)
-    actor, critic = sac._nets(static, env)
 
     def iteration(s, p, t):
         return sac.iteration(static, env, s, p, t)[0]
 
+    def iteration_no_update(s, p, t):
+        # t inside the warm-up (still traced, so nothing is folded away): act, step, store, and no update
+        return sac.iteration(static, env, s, p, t % max(static.warmup_steps, 1))[0]
+
     def env_step(s, p, t):
         key, k = jax.random.split(s.key)
         obs, es, *_ = env.step(k, s.env_state, jnp.zeros(env.action_size), p)
-        return s.replace(env_state=es, obs=obs, key=key)
-
-    def actor_env(s, p, t):
-        key, k_pi, k_env = jax.random.split(s.key, 3)
-        mean, log_std = sac.actor_dist(s.hp, actor, s.actor_params, s.obs)
-        a, _ = squashed_gaussian(mean, log_std, standard_normal(open_uniform(k_pi, mean.shape)))
-        obs, es, *_ = env.step(k_env, s.env_state, a, p)
         return s.replace(env_state=es, obs=obs, key=key)
 
     def add(s, p, t):
@@ -104,43 +104,12 @@ def pieces(cfg, env):
         key, k = jax.random.split(s.key)
         return sac.update(static, env, s, k).replace(key=key)
 
-    def update_variant(no_actor: bool, sgd: bool):
-        def body(s, p, t):
-            key, k = jax.random.split(s.key)
-            n = static.batch_size
-            u = open_uniform(k, (n + 2 * n * env.action_size,))                 # as sac.update draws
-            b = replay_sample_nstep_at(s.buffer, 0.5 * (u[:n] + 1.0), static.max_n_step, s.hp["gamma"], s.hp["n_step"])
-            alpha = jnp.exp(s.log_alpha)
-            n_next, n_pi = standard_normal(u[n:]).reshape(2, n, env.action_size)
-            a2, lp2 = squashed_gaussian(*sac.actor_dist(s.hp, actor, s.actor_params, b.next_obs), n_next)
-            y = b.reward + b.discount * (1 - b.terminated) * (jnp.min(sac._twin_q(critic, s.target_params, b.next_obs, a2), 0)
-                                                              - alpha * lp2)
-            y = jax.lax.stop_gradient(y)
-            g = jax.grad(lambda cp: jnp.sum(jnp.mean((sac._twin_q(critic, cp, b.obs, b.action) - y) ** 2, 1)))(s.critic_params)
-            if sgd:
-                cp, copt = jax.tree.map(lambda w, d: w - 3e-4 * d, s.critic_params, g), s.critic_opt
-            else:
-                u, copt = optax.adam(3e-4).update(g, optax.adam(3e-4).init(g), s.critic_params)
-                cp = optax.apply_updates(s.critic_params, u)
-            ap = s.actor_params
-            if not no_actor:
-                def aloss(ap):
-                    a, lp = squashed_gaussian(*sac.actor_dist(s.hp, actor, ap, b.obs), n_pi)
-                    return jnp.mean(alpha * lp - jnp.min(sac._twin_q(critic, cp, b.obs, a), 0))
-                ga = jax.grad(aloss)(ap)
-                ap = jax.tree.map(lambda w, d: w - 3e-4 * d, ap, ga) if sgd else optax.apply_updates(
-                    ap, optax.adam(3e-4).update(ga, optax.adam(3e-4).init(ga), ap)[0])
-            tp = optax.incremental_update(cp, s.target_params, 0.005)
-            return s.replace(key=key, critic_params=cp, actor_params=ap, target_params=tp)
-        return body
-
-    return {"iteration": iteration, "env step": env_step, "actor + env": actor_env, "replay add": add,
-            "n-step sample": sample, "update": update, "update, no actor": update_variant(True, False),
-            "update, SGD": update_variant(False, True)}
+    return {"iteration": iteration, "iteration, no update": iteration_no_update, "env step": env_step,
+            "replay add": add, "n-step sample": sample, "update": update}
 
 
 def update_flops(cfg, env, params) -> float:
-    st, _ = _state(cfg, env, params, 1)
+    st, _ = prepared_state(cfg, env, params, 1)
     one = jax.tree.map(lambda x: x[0], st)
     static = static_config(sac, cfg)
     ca = jax.jit(lambda s, k: sac.update(static, env, s, k)).lower(one, jax.random.PRNGKey(0)).compile().cost_analysis()
@@ -160,18 +129,18 @@ def main(argv=None) -> int:
     dtypes = ("float32", "bfloat16", "bfloat16_all")
     for dtype in dtypes:
         cfg = make_config("sac", {"n_step": 5, "matmul_dtype": dtype}, preset="paper")
-        st, pb = _state(cfg, env, params, args.runs)
+        st, pb = prepared_state(cfg, env, params, args.runs)
         for name, body in pieces(cfg, env).items():
-            us = 1e6 * _time(body, st, pb, args.steps)
+            us = 1e6 * seconds_per_step(body, st, pb, args.steps)
             out["us_per_step"].setdefault(name, {})[dtype] = us
-            print(f"{name:18s} {dtype:9s} {us:8.1f} µs per step ({args.runs} runs)", file=sys.stderr, flush=True)
+            print(f"{name:22s} {dtype:9s} {us:8.1f} µs per step ({args.runs} runs)", file=sys.stderr, flush=True)
     flops = update_flops(make_config("sac", {"n_step": 5}, preset="paper"), env, params)
     out["update_mflop"] = flops / 1e6
     print(f"\nSAC on one pinned core, {args.runs} runs vmapped, µs per env step (all runs); one update = "
           f"{flops / 1e6:.1f} MFLOP per run")
-    print(f"{'piece':<18}" + "".join(f" {d:>12}" for d in dtypes))
+    print(f"{'phase':<22}" + "".join(f" {d:>12}" for d in dtypes))
     for name, v in out["us_per_step"].items():
-        print(f"{name:<18}" + "".join(f" {v[d]:>12.0f}" for d in dtypes))
+        print(f"{name:<22}" + "".join(f" {v[d]:>12.0f}" for d in dtypes))
     it = out["us_per_step"]["iteration"]
     for dtype in dtypes:
         total = it[dtype] * 200_000 / 1e6
@@ -182,8 +151,8 @@ def main(argv=None) -> int:
         per = {}
         for bs in sizes:
             cfg = make_config("sac", {"batch_size": bs})          # the default preset
-            st, pb = _state(cfg, env, params, args.runs)
-            per[bs] = 1e6 * _time(pieces(cfg, env)["iteration"], st, pb, args.steps)
+            st, pb = prepared_state(cfg, env, params, args.runs)
+            per[bs] = 1e6 * seconds_per_step(pieces(cfg, env)["iteration"], st, pb, args.steps)
         slope, t0 = np.polyfit(sizes, [per[b] for b in sizes], 1)
         out["iteration_us_by_batch"] = per
         out["batch_fit_us"] = {"fixed": float(t0), "per_sample": float(slope)}

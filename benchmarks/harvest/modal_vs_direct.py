@@ -1,6 +1,6 @@
 """Modal against direct coupled harmonic solve, on the arm and on the free four-arm frame (issue 19's CoupledSystem).
 
-    python benchmarks/modal_vs_direct.py
+    python benchmarks/harvest/modal_vs_direct.py
 
 Both solves of :class:`piezonav.harvest.coupled.system.CoupledSystem` on the same system: ``solve_modal`` (the
 arm's: the voltage eliminated in the full mass-normalised modal basis, vectorised over frequencies) and
@@ -15,8 +15,8 @@ import math
 from dataclasses import replace
 
 import numpy as np
+from bench_harvest import best_of  # benchmarks/harvest/, this script's folder, is on the path when it runs
 
-from bench_harvest import best_of  # the benchmarks folder is on the path when a script runs
 from piezonav.harvest.coupled import frame_response as rsp
 from piezonav.harvest.coupled.model import build_model
 from piezonav.harvest.coupled.solvers import solve_harmonic, tip_load_vectors

@@ -1,6 +1,6 @@
 """Which forms of a layer's matrix products XLA:CPU runs fast, and what the weight gradient costs.
 
-    python benchmarks/bench_matmul_forms.py [--json out.json]
+    python benchmarks/agents/bench_matmul_forms.py [--json out.json]
 
 On one pinned core with one XLA host device (what a training worker has), for the shapes of SAC's twin
 critics' hidden layer batched over 3 runs — (3, 2) leading axes, batch 64, 128 × 128 weights — the time

@@ -5,7 +5,7 @@ Peers, side by side in one run:
   (np.linalg.solve per point, as §2.4 describes);
 - ours — one eigen-decomposition, then the coupled modal solve vectorised over all frequencies.
 
-Run: ``python benchmarks/bench_harvest.py``.
+Run: ``python benchmarks/harvest/bench_harvest.py``.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Which SAC and DQN settings learn the navigation env: the study behind the agents' ``default`` preset.
 
-    python benchmarks/study_agents.py                         # SAC and DQN, 5 seeds × 200k each (~1 h)
-    python benchmarks/study_agents.py --algos dqn --steps 50000 --json out.json
+    python benchmarks/studies/study_agents.py                         # SAC and DQN, 5 seeds × 200k each (~1 h)
+    python benchmarks/studies/study_agents.py --algos dqn --steps 50000 --json out.json
 
 Every variant trains 5 seeds × 200k steps on the default nav env (full reward, harvest bonus on,
 8 obstacles) and is evaluated on 40 deterministic episodes per seed (env keys from seed + 9999). Variants
@@ -15,8 +15,9 @@ DQN: one-step (the paper), n-step 3/5/10, double DQN with one- and 5-step target
 Then the best variant (highest IQM success; ties: higher mean, then lower battery use) is trained again
 with bfloat16 matrix products (``matmul_dtype``) to check that the faster precision learns as well.
 
-Prints a Markdown table per algorithm and writes everything to ``--json`` (default
-``study_agents.json``), after each batch, so an interrupted study keeps what it finished.
+Prints a Markdown table per algorithm and writes everything to ``--json`` (default: the record beside this
+script, ``results_study_agents.json``), after each batch, so an interrupted study keeps what it finished; an
+existing file is resumed (variants already in it are not trained again), so give a new path to measure afresh.
 """
 
 from __future__ import annotations
@@ -123,7 +124,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", default=",".join(map(str, PAPER_SEEDS)))
     ap.add_argument("--episodes", type=int, default=40)
     ap.add_argument("--workers", type=int, default=default_workers())
-    ap.add_argument("--json", default="study_agents.json")
+    ap.add_argument("--json", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results_study_agents.json"))
     args = ap.parse_args(argv)
     seeds = [int(s) for s in args.seeds.split(",")]
     report = {"steps": args.steps, "seeds": seeds, "episodes": args.episodes, "cpu_count": os.cpu_count(),

@@ -8,7 +8,7 @@
    implicit Radau (the modes reach tens of kHz, so an explicit RK45 needs µs steps: it had not finished
    10 s of flight after 15 min), each against the frequency-domain power over the last second.
 
-Run: ``python benchmarks/bench_timedomain.py``.
+Run: ``python benchmarks/harvest/bench_timedomain.py``.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """How fast the default agents learn the nav env: evaluation success against training steps.
 
-    python benchmarks/learning_speed.py [--algos sac,dqn,ppo] [--seeds 42,123,456,789,1011] [--steps 150000] [--every 10000]
-                                        [--dynamics point-mass|quadrotor]
+    python benchmarks/studies/learning_speed.py [--algos sac,dqn,ppo] [--seeds 42,123,456,789,1011] [--steps 150000]
+                                                [--every 10000] [--dynamics point-mass|quadrotor] [--json PATH]
 
 Trains each algorithm's ``default`` preset (``--preset paper`` for Table 9's) on the reproduction's main
 env (energy-aware reward, no harvest bonus, 8 obstacles) and evaluates the policy every ``--every`` steps

@@ -1,8 +1,8 @@
 """A trained policy through the MAVLink link: success against the in-process evaluation, under latency and loss;
 the on-board numbers (inference latency, the 20 Hz loop's jitter, bytes per second).
 
-    python benchmarks/bench_flight.py RUN_DIR [--seed 42] [--episodes 20] [--time-scale 4]
-                                      [--conditions 0:0,50:0.05,100:0.10] [--json out.json]
+    python benchmarks/env/bench_flight.py RUN_DIR [--seed 42] [--episodes 20] [--time-scale 4]
+                                          [--conditions 0:0,50:0.05,100:0.10] [--json out.json]
 
 Each condition ``LATENCY_MS:LOSS`` is applied by the simulated vehicle to every message in both directions (the
 delay in simulated time, so a faster-than-real-time flight sees the same network). Episode i of the run's seed is
