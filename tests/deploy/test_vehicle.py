@@ -38,7 +38,7 @@ def test_offboard_acceleration_is_the_env_step_with_that_action(point_mass):
     rng = np.random.default_rng(0)
     for t in range(40):
         a = rng.uniform(-1, 1, 3).astype(np.float32)
-        v.set_target({"acc": a.astype(float) * float(params.dynamics.max_accel_mps2)}, 0.01 * t)
+        v.set_target({"acc": a.astype(float) * float(params.common.max_accel_mps2)}, 0.01 * t)
         v.tick(0.01 * t)
         obs, state, *_ = step(eval_step_key(key, t), state, a, params)
         np.testing.assert_array_equal(v.pos, np.asarray(state.pos, float))

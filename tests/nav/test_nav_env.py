@@ -64,14 +64,37 @@ def test_make_params_modes_and_table_resampling():
     for i, name in enumerate(REWARD_MODES):
         assert int(mk(reward_mode=name).reward.reward_mode) == i == int(mk(reward_mode=i).reward.reward_mode)
     p = mk()
-    assert p.battery.harvest_rpm.shape == p.battery.harvest_power_w.shape == (P.HARVEST_TABLE_SIZE,)
-    np.testing.assert_allclose(np.diff(np.asarray(p.battery.harvest_rpm)), 3800 / 63, rtol=1e-4)
+    assert p.common.harvest_rpm.shape == p.point_mass.harvest_power_w.shape == (P.HARVEST_TABLE_SIZE,)
+    np.testing.assert_allclose(np.diff(np.asarray(p.common.harvest_rpm)), 3800 / 63, rtol=1e-4)
     # a 3-point table is resampled onto the uniform grid by linear interpolation
     np.testing.assert_allclose(
-        p.battery.harvest_power_w, np.interp(np.asarray(p.battery.harvest_rpm), P.PAPER_P3_RPM, P.PAPER_P3_POWER_W), rtol=1e-5
+        p.point_mass.harvest_power_w, np.interp(np.asarray(p.common.harvest_rpm), P.PAPER_P3_RPM, P.PAPER_P3_POWER_W), rtol=1e-5
     )
     d = P.params_to_dict(mk(reward_mode="standard"))
     assert d["reward_mode"] == "standard" and d["num_obstacles"] == 8
+
+
+#: The public override names (run configs, run keys and goldens store them): renaming one is a breaking change.
+OVERRIDE_NAMES = (
+    "max_steps", "arena_half_m", "spawn_margin_m", "num_obstacles", "obstacle_radius_m", "obstacle_clearance_m",
+    "drone_radius_m", "min_start_goal_dist_m", "goal_radius_m", "sensor_range_m", "noise_std", "wind_std", "dt_s",
+    "drag", "v_max_mps", "max_accel_mps2", "battery_init_pct", "b_hover_pct", "k_thrust_pct_per_mps2",
+    "k_harvest_pct_per_mw", "rpm_hover", "rpm_max", "full_throttle_accel_mps2", "climb_rpm", "harvest_arms",
+    "harvest_bonus", "w_step", "w_progress_per_m", "w_energy_per_pct", "w_harvest_per_mw", "goal_bonus",
+    "goal_battery_scale", "crash_penalty", "depletion_penalty", "dr_mass", "dr_inertia", "dr_thrust", "dr_motor_lag",
+    "dr_drag", "dr_gust_mps2", "reward_mode", "harvest_rpm", "harvest_power_w", "harvest_frame_w",
+)
+
+
+def test_override_names_are_unchanged_and_each_leaf_has_one_group():
+    assert P.FIELDS == OVERRIDE_NAMES and list(P.params_to_dict(mk())) == list(OVERRIDE_NAMES)
+    assert set(P.GROUP_OF) == set(OVERRIDE_NAMES) and len(jax.tree.leaves(mk())) == len(OVERRIDE_NAMES)
+    assert {n for n, g in P.GROUP_OF.items() if g == "quadrotor"} == {*P.DR_FIELDS, "dr_gust_mps2", "harvest_frame_w"}
+    assert {n for n, g in P.GROUP_OF.items() if g == "point_mass"} == {
+        "drag", "rpm_hover", "rpm_max", "full_throttle_accel_mps2", "b_hover_pct", "k_thrust_pct_per_mps2",
+        "k_harvest_pct_per_mw", "harvest_power_w"}
+    p = mk(drag=0.07, dr_mass=0.1)
+    assert float(p.point_mass.drag) == pytest.approx(0.07) and float(P.leaf(p, "dr_mass")) == pytest.approx(0.1)
 
 
 def test_env_needs_no_harvest_model(monkeypatch):
@@ -81,7 +104,7 @@ def test_env_needs_no_harvest_model(monkeypatch):
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "piezonav.harvest", None)        # importing it now fails
     p = make_params()
-    assert float(np.max(p.battery.harvest_power_w)) > 0.0
+    assert float(np.max(p.point_mass.harvest_power_w)) > 0.0
     obs, _ = DroneNavEnv().reset(KEY, p)
     assert np.all(np.isfinite(np.asarray(obs)))
 
@@ -219,7 +242,7 @@ def _hand_step(pos, vel, goal, battery, a_unit, p, mode, bonus):
     a = 2.0 * np.clip(a_unit, -1, 1)
     an = np.linalg.norm(a)
     rpm = 5200 + min(an / 3.46, 1.0) * 3800
-    pw = np.interp(rpm, np.asarray(p.battery.harvest_rpm), np.asarray(p.battery.harvest_power_w))  # the resampled table
+    pw = np.interp(rpm, np.asarray(p.common.harvest_rpm), np.asarray(p.point_mass.harvest_power_w))  # the resampled table
     db = 0.10 + 0.05 * an - 1.5e-8 * pw * 1e3
     v = (vel + a * 0.05) * 0.95
     s = np.linalg.norm(v)
@@ -394,7 +417,7 @@ def test_info_keys(env, params):
     }
     assert set(info) == expected == {*episode_info.SCALARS, *episode_info.PER_STEP}    # the one list consumers read
     _, _, _, _, _, at_rest = env.step(KEY, env.reset(KEY, params)[1], jnp.zeros(3), params)
-    assert float(at_rest["rpm"]) == pytest.approx(float(params.battery.rpm_hover))      # no thrust command: hover RPM
+    assert float(at_rest["rpm"]) == pytest.approx(float(params.point_mass.rpm_hover))      # no thrust command: hover RPM
 
 
 # ── vmap over params ──────────────────────────────────────────────────────────────────────────────────

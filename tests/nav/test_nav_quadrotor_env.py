@@ -80,8 +80,18 @@ def test_only_the_instrumented_arms_harvest():
 
 
 def test_default_params_cover_the_quadrotors_motor_range():
+    """The quadrotor's table spans its motors' speeds; rpm_hover/rpm_max stay the point mass's (unused here); a
+    table in the overrides replaces the quadrotor's whole, as it replaces the paper's."""
+    from piezonav.nav.params import PAPER_P3_POWER_W, PAPER_P3_RPM
     p = QUAD.default_params()
-    assert float(p.battery.harvest_rpm[0]) <= 4000.0 and float(p.battery.harvest_rpm[-1]) >= 10_000.0
+    assert float(p.common.harvest_rpm[0]) <= 4000.0 and float(p.common.harvest_rpm[-1]) >= 10_000.0
+    pm = default_params()
+    assert float(p.point_mass.rpm_hover) == float(pm.point_mass.rpm_hover) == 5200.0
+    p3 = QUAD.default_params(harvest_rpm=PAPER_P3_RPM, harvest_power_w=PAPER_P3_POWER_W)
+    assert float(p3.common.harvest_rpm[0]) == 5200.0 and int(p3.common.harvest_arms) == 4
+    with pytest.raises(ValueError, match="harvest_frame_w"):
+        QUAD.default_params(harvest_frame_w=np.asarray(p.quadrotor.harvest_frame_w))     # without its speeds
+    assert QUAD.quad_params is QUAD.vehicle.airframe and DroneNavEnv().quad_params is None
 
 
 def test_vmapped_quadrotor_envs():
@@ -137,15 +147,15 @@ def test_climb_share_means_the_same_command_on_both_dynamics():
     # climb speed = the mean motor speed that accelerates the airframe upward at the point mass's climb
     # threshold: a vertical 1.73 m/s² command at rest (no drag yet) settles the mean RPM just at it
     pm = default_params()
-    a = ((float(pm.battery.climb_rpm) - float(pm.battery.rpm_hover)) / (float(pm.battery.rpm_max) - float(pm.battery.rpm_hover))
-         * float(pm.battery.full_throttle_accel_mps2))
+    hover, top = float(pm.point_mass.rpm_hover), float(pm.point_mass.rpm_max)
+    a = (float(pm.common.climb_rpm) - hover) / (top - hover) * float(pm.point_mass.full_throttle_accel_mps2)
     assert a == pytest.approx(1.73, abs=0.01)
-    assert PARAMS.battery.harvest_arms == 4
+    assert PARAMS.common.harvest_arms == 4
     hover = float(qd.hover_omega(QUAD.quad_params)) * qd.RPM_PER_RAD_S
-    assert float(PARAMS.battery.climb_rpm) == pytest.approx(hover * np.sqrt(1 + a / qd.G), rel=1e-6)
+    assert float(PARAMS.common.climb_rpm) == pytest.approx(hover * np.sqrt(1 + a / qd.G), rel=1e-6)
     for cmd, climbing in ((1.0 * a, True), (0.8 * a, False)):
-        _, infos = _fly(QUAD, [0.0, 0.0, cmd / float(PARAMS.dynamics.max_accel_mps2)], 6)
-        assert (np.mean(np.asarray(infos[-1]["motor_rpm"])) >= float(PARAMS.battery.climb_rpm) - 5) == climbing
+        _, infos = _fly(QUAD, [0.0, 0.0, cmd / float(PARAMS.common.max_accel_mps2)], 6)
+        assert (np.mean(np.asarray(infos[-1]["motor_rpm"])) >= float(PARAMS.common.climb_rpm) - 5) == climbing
 
 
 def _linear_table(n_patches=4, n_motors=4):
@@ -171,10 +181,10 @@ def test_a_frame_table_gives_each_patch_the_sum_over_motors():
                                table.harvest_w(np.clip(np.asarray(ends), 4000.0, 10_000.0)), rtol=1e-5)
     # the default is the one-arm table at each arm's own motor: the diagonal
     own = np.asarray(arm_power_w(rpm, PARAMS))
-    np.testing.assert_allclose(own, [np.interp(r, PARAMS.battery.harvest_rpm, PARAMS.battery.harvest_power_w)
+    np.testing.assert_allclose(own, [np.interp(r, PARAMS.common.harvest_rpm, PARAMS.point_mass.harvest_power_w)
                                      for r in rpm], rtol=1e-5)
     two = QUAD.default_params(**frame_table_overrides(_linear_table(n_patches=2)))
-    assert int(two.battery.harvest_arms) == 2 and np.all(np.asarray(arm_power_w(rpm, two))[2:] == 0)
+    assert int(two.common.harvest_arms) == 2 and np.all(np.asarray(arm_power_w(rpm, two))[2:] == 0)
 
 
 def test_bad_frame_tables_are_refused_naming_the_field():
@@ -201,7 +211,7 @@ def test_train_takes_a_frame_table_from_the_cli(tmp_path, capsys):
                                       "--frame-table", str(path)])
     env, params = build_env(json.loads(json.dumps(_env_spec(args))), "sac")          # as config.json holds it
     assert env.dynamics == "quadrotor"
-    np.testing.assert_allclose(np.asarray(params.battery.harvest_frame_w)[3, 3, -1], 1.6e-9 * 7000.0, rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(params.quadrotor.harvest_frame_w)[3, 3, -1], 1.6e-9 * 7000.0, rtol=1e-5)
     assert main(["train", "--algo", "sac", "--frame-table", str(path), "--out", str(tmp_path / "r")]) == 2
     assert "--frame-table needs --dynamics quadrotor" in capsys.readouterr().err
     (tmp_path / "bad.json").write_text('{"format": "other"}')
@@ -241,4 +251,52 @@ def test_reset_without_params_uses_the_quadrotors_own_defaults():
     obs_q, state_q = QUAD.reset_env(key, QUAD.default_params())
     _, state_p = QUAD.reset_env(key, default_params())
     assert np.array_equal(obs, obs_q) and float(state.power_w) == float(state_q.power_w)
-    assert float(state_q.power_w) != float(state_p.power_w)          # 4 arms at 4,000 RPM vs 1 arm at 5,200
+    assert float(state_q.power_w) != float(state_p.power_w)          # 4 arms at 4,923 RPM vs 1 arm at 5,200
+
+
+def test_reset_power_is_what_the_quadrotor_harvests_hovering():
+    """The first observation's power is the frame table at the rotors' hover speed (4 arms × P(4,923 RPM) =
+    0.2366 mW), what the first hover step harvests, not the point mass's table at its rpm_hover (5,200 RPM), nor
+    the table's low end (4 × P(4,000 RPM) = 0.1929 mW, before issue 33)."""
+    from piezonav.nav.power import arm_power_w, harvested_power_w
+    obs, state = QUAD.reset_env(jax.random.PRNGKey(3), PARAMS)
+    hover = float(qd.hover_omega(QUAD.quad_params)) * qd.RPM_PER_RAD_S
+    table = float(jnp.sum(arm_power_w(jnp.full(4, hover), PARAMS)))
+    assert float(state.power_w) == pytest.approx(table, rel=1e-6) and table == pytest.approx(2.366e-4, rel=1e-3)
+    assert float(obs[16]) == pytest.approx(table / float(QUAD.vehicle.max_power_w(PARAMS)), rel=1e-5)
+    _, first, *_ = QUAD.step_env(jax.random.PRNGKey(0), state, jnp.zeros(3), PARAMS)
+    assert float(first.power_w) == pytest.approx(float(state.power_w), rel=1e-5)
+    for wrong in (float(harvested_power_w(PARAMS.point_mass.rpm_hover, PARAMS)), 4 * float(PARAMS.point_mass.harvest_power_w[0])):
+        assert abs(float(state.power_w) - wrong) > 0.05 * table
+    # a heavier episode hovers faster and harvests that from its first observation on
+    heavy = QUAD.default_params(dr_mass=0.5)
+    _, st = QUAD.reset_env(jax.random.PRNGKey(3), heavy)
+    rpm = st.vehicle.body.omega * qd.RPM_PER_RAD_S
+    assert float(np.ptp(np.asarray(rpm))) == 0 and abs(float(rpm[0]) - hover) > 10
+    assert float(st.power_w) == pytest.approx(float(jnp.sum(arm_power_w(rpm, heavy))), rel=1e-6)
+
+
+def _rollout(env, params, steps=12):
+    """Observations, rewards and infos of ``steps`` auto-resetting steps under a fixed action sequence (params traced)."""
+    actions = jnp.asarray(np.random.default_rng(1).uniform(-1, 1, (steps, 3)), jnp.float32)
+
+    def run(p):
+        obs, state = env.reset(jax.random.PRNGKey(2), p)
+
+        def body(st, xs):
+            k, a = xs
+            o, st, r, *_, info = env.step(k, st, a, p)
+            return st, (o, r, {k_: v for k_, v in info.items() if k_ != "final_obs"})
+        return obs, jax.lax.scan(body, state, (jax.random.split(jax.random.PRNGKey(4), steps), actions))[1]
+    return jax.jit(run)
+
+
+@pytest.mark.parametrize("dynamics, other", [("point-mass", "quadrotor"), ("quadrotor", "point_mass")])
+def test_each_vehicle_ignores_the_other_vehicles_params(dynamics, other):
+    """EnvParams carries both vehicles' groups; changing every leaf of the other vehicle's group changes nothing."""
+    env, params = make_env(dynamics, wind_std=0.3)
+    group = getattr(params, other)
+    changed = params.replace(**{other: jax.tree.map(lambda x: x * 1.37 + (0.1 if x.ndim == 0 else 1e-4), group)})
+    run = _rollout(env, params)
+    for x, y in zip(jax.tree.leaves(run(params)), jax.tree.leaves(run(changed)), strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))

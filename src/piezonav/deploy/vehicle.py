@@ -80,7 +80,7 @@ class SimVehicle:
         self.hold_pos = np.asarray(self.state.pos, float)
         self.supercap_v = 0.0
         self.event = ""                         # the last thing that happened, for STATUSTEXT
-        self.max_accel = float(params.dynamics.max_accel_mps2)
+        self.max_accel = float(params.common.max_accel_mps2)
         self.floor_z = -float(params.world.arena_half_m) + LAND_CLEARANCE_M
         self.rotation = self._rotation()
         self.rates = np.zeros(3)

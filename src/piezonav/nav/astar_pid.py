@@ -247,7 +247,10 @@ def _controller(config: AStarPIDConfig, params: EnvParams, max_accel: jax.Array)
         err = v_des - state.vel
         integ = jnp.clip(integ + err * params.world.dt_s, -cfg.integral_limit, cfg.integral_limit)
         deriv = (err - prev_err) / params.world.dt_s
-        feed_forward = v_des * params.dynamics.drag / ((1.0 - params.dynamics.drag) * params.world.dt_s)
+        # the feed-forward cancels the point mass's per-step drag ζ (a point-mass param): the quadrotor flies it too,
+        # its controller cancels its own drag and the PID loop the surplus
+        drag = params.point_mass.drag
+        feed_forward = v_des * drag / ((1.0 - drag) * params.world.dt_s)
         a_cmd = feed_forward + cfg.kp * err + cfg.ki * integ + cfg.kd * deriv
         # saturate by scaling the whole vector (a per-axis clip would bend the flight direction)
         a_unit = a_cmd / max_accel
@@ -274,7 +277,7 @@ def rollout_episode(
     if env.discrete:
         raise ValueError("the A*+PID baseline needs the continuous-action env (discrete=False)")
     _, state = env.reset(key, params)
-    act = _controller(config, params, params.dynamics.max_accel_mps2)
+    act = _controller(config, params, params.common.max_accel_mps2)
     ctrl0 = (jnp.int32(1), jnp.zeros(3), jnp.zeros(3))
     info = jax.eval_shape(env.step_env, key, state, jnp.zeros(3, jnp.float32), params)[5]
     kept = [k for k in (*episode_info.SCALARS, *episode_info.QUADROTOR) if k in info]   # what this vehicle reports

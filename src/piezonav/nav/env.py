@@ -20,8 +20,7 @@ import numpy as np
 from piezonav import episode_info
 from piezonav.nav import quadrotor as quad
 from piezonav.nav.dynamics import Dynamics, make_dynamics
-from piezonav.nav.params import MAX_OBSTACLES, EnvParams, make_params
-from piezonav.nav.power import harvested_power_w
+from piezonav.nav.params import MAX_OBSTACLES, TABLE_FIELDS, EnvParams, make_params
 from piezonav.nav.reward import step_reward
 from piezonav.nav.world import ray_distances, sample_world, step_noise
 from piezonav.util import pytree_dataclass
@@ -88,7 +87,8 @@ class DroneNavEnv:
     VL53L1X-like range of 4 m: ``+x, −x, +y, −y, +z, −z`` (world frame), then a ray along the unit goal direction
     and one along the velocity (the goal direction while ‖v‖ < 1 mm/s). Sensor noise: Gaussian with std
     ``noise_std`` (a fraction of the range) on the normalised readings, then clipped to [0, 1]. At reset, index 16
-    holds the hover power.
+    holds what the vehicle harvests at rest (:meth:`~piezonav.nav.dynamics.Dynamics.initial_power_w`: the point
+    mass's table at ``rpm_hover``, the quadrotor's frame table at its rotors' hover speed).
 
     Actions: continuous ``Box(−1, 1, (3,))``, scaled by ``max_accel_mps2`` (2 m/s²); discrete ``Discrete(27)``,
     index ``i`` → ``DISC_ACTIONS[i]`` ∈ {−1, 0, 1}³ in the paper's order (``i = 9·(ax+1) + 3·(ay+1) + (az+1)``),
@@ -147,7 +147,7 @@ class DroneNavEnv:
     @property
     def quad_params(self) -> quad.QuadParams | None:
         """The quadrotor's nominal airframe, None for the point mass."""
-        return getattr(self.vehicle, "params", None)
+        return self.vehicle.airframe
 
     def __repr__(self) -> str:
         return f"DroneNavEnv(discrete={self.discrete}, max_obstacles={self.max_obstacles}, dynamics={self.dynamics!r})"
@@ -163,8 +163,13 @@ class DroneNavEnv:
         return isinstance(other, DroneNavEnv) and self._key() == other._key()
 
     def default_params(self, **overrides) -> EnvParams:
-        """The paper's params with the vehicle's own defaults (:meth:`Dynamics.default_overrides`) and ``overrides``."""
-        return make_params(**{**self.vehicle.default_overrides(), **overrides})
+        """The paper's params with the vehicle's own defaults (:meth:`Dynamics.default_overrides`) and ``overrides``;
+        a harvest table in ``overrides`` (any of :data:`~piezonav.nav.params.TABLE_FIELDS`) replaces the vehicle's
+        default table whole, as it replaces the paper's."""
+        defaults = self.vehicle.default_overrides()
+        if not set(TABLE_FIELDS).isdisjoint(overrides):
+            defaults = {k: v for k, v in defaults.items() if k not in TABLE_FIELDS}
+        return make_params(**{**defaults, **overrides})
 
     def check_params(self, params: EnvParams) -> None:
         """Concrete (non-traced) checks that depend on this env's static configuration."""
@@ -208,7 +213,7 @@ class DroneNavEnv:
         goal, pos, vel = (jnp.asarray(x, jnp.float32) for x in (goal, pos, vel))
         side = 2.0 * params.world.arena_half_m
         disp = jnp.clip((goal - pos) / side, -1.0, 1.0)
-        v = jnp.clip(vel / params.dynamics.v_max_mps, -1.0, 1.0)
+        v = jnp.clip(vel / params.common.v_max_mps, -1.0, 1.0)
         bat = jnp.clip(jnp.asarray(battery_pct, jnp.float32) / 100.0, 0.0, 1.0)
         dist = jnp.clip(jnp.linalg.norm(goal - pos) / (side * math.sqrt(3.0)), 0.0, 1.0)
         sens = jnp.clip(jnp.asarray(sensors, jnp.float32), 0.0, 1.0)
@@ -221,7 +226,7 @@ class DroneNavEnv:
         params = self.default_params() if params is None else params
         k_u, k_n = jax.random.split(key)
         start, goal, centers, mask = sample_world(k_u, params, self.max_obstacles)
-        state = self._start(params, start, jnp.zeros(3, jnp.float32), goal, centers, mask, params.battery.battery_init_pct,
+        state = self._start(params, start, jnp.zeros(3, jnp.float32), goal, centers, mask, params.common.battery_init_pct,
                             jax.random.fold_in(key, 7))
         return self.get_obs(state, params, step_noise(k_n, NUM_SENSORS, params)), state
 
@@ -243,17 +248,19 @@ class DroneNavEnv:
         centers = np.zeros((3, self.max_obstacles), np.float32)
         centers[:, : len(c)] = c.T
         mask = np.arange(self.max_obstacles) < len(c)
-        battery = params.battery.battery_init_pct if battery_pct is None else battery_pct
+        battery = params.common.battery_init_pct if battery_pct is None else battery_pct
         return self._start(params, jnp.asarray(pos, jnp.float32), jnp.asarray(vel, jnp.float32),
                            jnp.asarray(goal, jnp.float32), jnp.asarray(centers), jnp.asarray(mask),
                            jnp.asarray(battery, jnp.float32), None)
 
     def _start(self, params: EnvParams, pos, vel, goal, centers, mask, battery, key) -> EnvState:
+        """The episode's first state: the vehicle at rest (:meth:`Dynamics.init`) harvesting what it harvests there
+        (:meth:`Dynamics.initial_power_w`)."""
         f0 = jnp.float32(0.0)
+        vehicle = self.vehicle.init(pos, params, key)
         return EnvState(pos=pos, vel=vel, goal=goal, obstacles=centers, obstacle_mask=mask, battery=battery,
-                        power_w=harvested_power_w(params.battery.rpm_hover, params), time=jnp.int32(0), harvested_j=f0,
-                        climb_steps=jnp.int32(0), path_length_m=f0, episode_return=f0,
-                        vehicle=self.vehicle.init(pos, params, key))
+                        power_w=self.vehicle.initial_power_w(vehicle, params), time=jnp.int32(0), harvested_j=f0,
+                        climb_steps=jnp.int32(0), path_length_m=f0, episode_return=f0, vehicle=vehicle)
 
     # ── step ──
     def accel_from_action(self, action: jax.Array, params: EnvParams) -> jax.Array:
@@ -263,7 +270,7 @@ class DroneNavEnv:
             a = (jnp.stack([i // 9, (i // 3) % 3, i % 3]) - 1).astype(jnp.float32)
         else:
             a = jnp.clip(jnp.asarray(action, jnp.float32).reshape(3), -1.0, 1.0)
-        return a * params.dynamics.max_accel_mps2
+        return a * params.common.max_accel_mps2
 
     def step_env(
         self, key: jax.Array, state: EnvState, action: jax.Array, params: EnvParams
@@ -301,7 +308,7 @@ class DroneNavEnv:
             power_w=flight.power_w,
             time=time,
             harvested_j=state.harvested_j + flight.power_w * params.world.dt_s,
-            climb_steps=state.climb_steps + (flight.rpm >= params.battery.climb_rpm).astype(jnp.int32),
+            climb_steps=state.climb_steps + (flight.rpm >= params.common.climb_rpm).astype(jnp.int32),
             path_length_m=state.path_length_m + jnp.linalg.norm(pos - state.pos),
             episode_return=state.episode_return + reward,
             vehicle=vehicle,
@@ -315,7 +322,7 @@ class DroneNavEnv:
     def _episode_stats(new: EnvState, success, crash, oob, depleted, params: EnvParams) -> dict[str, jax.Array]:
         """The statistics every vehicle reports, in the order of :data:`piezonav.episode_info.SCALARS`."""
         values = {"success": success, "crash": crash, "out_of_bounds": oob, "depleted": depleted,
-                  "battery_used_pct": params.battery.battery_init_pct - new.battery, "harvested_energy_j": new.harvested_j,
+                  "battery_used_pct": params.common.battery_init_pct - new.battery, "harvested_energy_j": new.harvested_j,
                   "climb_fraction": new.climb_steps / new.time.astype(jnp.float32), "path_length_m": new.path_length_m,
                   "steps": new.time, "episode_return": new.episode_return}
         return {k: values[k] for k in episode_info.SCALARS}

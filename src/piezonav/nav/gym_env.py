@@ -192,8 +192,8 @@ def render_rgb(
         ax.plot(traj[0, i], traj[0, j], "o", color="tab:blue", ms=5)
         ax.plot(traj[-1, i], traj[-1, j], "^", color="tab:red", ms=6)
         if rot is not None:
-            ang = np.asarray(vehicle.params.rotor_angles_rad)
-            arms = 3.0 * float(vehicle.params.arm_m) * np.stack([np.cos(ang), np.sin(ang), np.zeros(4)])
+            ang = np.asarray(vehicle.airframe.rotor_angles_rad)
+            arms = 3.0 * float(vehicle.airframe.arm_m) * np.stack([np.cos(ang), np.sin(ang), np.zeros(4)])
             tips = np.asarray(state.pos)[:, None] + rot @ arms
             for k in range(4):
                 ax.plot([traj[-1, i], tips[i, k]], [traj[-1, j], tips[j, k]], "-", color=("k", "tab:orange")[k % 2], lw=1.5)

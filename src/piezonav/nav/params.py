@@ -30,7 +30,7 @@ PAPER_P3_POWER_W = np.array([0.0342, 0.0064, 0.1393]) * 1e-3
 
 @pytree_dataclass
 class WorldParams:
-    """The episode and its world: arena, obstacles, goal, sensors, noise and wind, time step."""
+    """The episode and its world, for every vehicle: arena, obstacles, goal, sensors, noise and wind, time step."""
 
     max_steps: jax.Array
     arena_half_m: jax.Array
@@ -48,41 +48,59 @@ class WorldParams:
 
 
 @pytree_dataclass
-class DynamicsParams:
-    """The vehicle's motion: the point mass's drag and limits, the quadrotor's domain randomisation and gust."""
+class CommonParams:
+    """What the env reads of every vehicle (paper §3.1–3.2, §4.1): the action's and the observation's scales, the
+    battery at the start, the climb threshold of the episode statistics, and the harvest tables' speed grid and
+    instrumented arms. A vehicle's own value of a shared field comes from its ``default_overrides``."""
 
-    drag: jax.Array
-    v_max_mps: jax.Array
-    max_accel_mps2: jax.Array
-    dr_mass: jax.Array
-    dr_inertia: jax.Array
-    dr_thrust: jax.Array
-    dr_motor_lag: jax.Array
-    dr_drag: jax.Array
-    dr_gust_mps2: jax.Array
+    max_accel_mps2: jax.Array     # m/s²: an action of ±1 commands ±max_accel_mps2 per axis (2 m/s²)
+    v_max_mps: jax.Array          # m/s: the observation's velocity scale; also the point mass's speed limit (3 m/s)
+    battery_init_pct: jax.Array   # %: the battery at the episode's start
+    climb_rpm: jax.Array          # RPM: a step whose mean motor speed reaches it counts as climbing (Table 2);
+    #                               the point mass's 7,100 is Table 6's climb throttle, the quadrotor's its own
+    harvest_rpm: jax.Array        # (HARVEST_TABLE_SIZE,) RPM: the uniform speed grid of both harvest tables
+    harvest_arms: jax.Array       # arms carrying a patch, the first 1–4 (the paper: 1; the quadrotor: 4, §6.5)
 
 
 @pytree_dataclass
-class BatteryParams:
-    """Energy: the battery model, the motor speeds it reads, and the harvest tables (package data by default)."""
+class PointMassParams:
+    """What only the paper's point mass reads (:class:`piezonav.nav.dynamics.PointMass`): its drag and motor-speed
+    proxy (§4.1), its linear battery model (§3.2) and its one-arm harvest table. The quadrotor carries these leaves
+    too (a pytree's structure is fixed per program) and ignores them: its speeds come from its airframe."""
 
-    battery_init_pct: jax.Array
-    b_hover_pct: jax.Array
-    k_thrust_pct_per_mps2: jax.Array
-    k_harvest_pct_per_mw: jax.Array
-    rpm_hover: jax.Array
-    rpm_max: jax.Array
-    full_throttle_accel_mps2: jax.Array
-    climb_rpm: jax.Array
-    harvest_rpm: jax.Array
-    harvest_power_w: jax.Array
-    harvest_frame_w: jax.Array   # (4 patches, 4 motors, table) W: the quadrotor's P_ij(rpm_j), see make_params
-    harvest_arms: jax.Array
+    drag: jax.Array                      # velocity damping per step, v ← v·(1 − drag) (§4.1: 0.05)
+    rpm_hover: jax.Array                 # RPM: the proxy's speed at zero command, the hover (Table 6 P3: 5,200);
+    #                                      the low end of the default harvest table
+    rpm_max: jax.Array                   # RPM: the proxy's speed at full throttle (Table 6 P3: 9,000); the table's
+    #                                      high end
+    full_throttle_accel_mps2: jax.Array  # m/s²: the commanded ‖a‖ that reaches rpm_max (3.46 ≈ 2√3: every axis at
+    #                                      the 2 m/s² limit)
+    b_hover_pct: jax.Array               # % per step drained at hover (§3.2: 0.10)
+    k_thrust_pct_per_mps2: jax.Array     # % per step per m/s² of commanded ‖a‖ (§3.2: 0.05)
+    k_harvest_pct_per_mw: jax.Array      # % per step credited per mW harvested (§3.2: 1.5e-8)
+    harvest_power_w: jax.Array           # (HARVEST_TABLE_SIZE,) W: one patch's P(rpm) on harvest_rpm; the harvest
+    #                                      model's P3 patch by default (package data)
+
+
+@pytree_dataclass
+class QuadrotorParams:
+    """What only the quadrotor reads (:class:`piezonav.nav.dynamics.Quadrotor`; its airframe is static,
+    :class:`piezonav.nav.quadrotor.QuadParams`): per-episode domain randomisation, the gust, and the frame's
+    harvest table. The point mass carries these leaves too and ignores them."""
+
+    dr_mass: jax.Array        # fraction f: mass × U(1 − f, 1 + f) per episode (0 = off, the default)
+    dr_inertia: jax.Array     # fraction: inertia, likewise
+    dr_thrust: jax.Array      # fraction: thrust coefficient k_f, likewise
+    dr_motor_lag: jax.Array   # fraction: motor time constant, likewise
+    dr_drag: jax.Array        # fraction: linear drag, likewise
+    dr_gust_mps2: jax.Array   # m/s²: peak of one per-episode (1 − cos) horizontal gust (0 = off)
+    harvest_frame_w: jax.Array  # (4 patches, 4 motors, HARVEST_TABLE_SIZE) W: P_ij(rpm_j) on harvest_rpm, see
+    #                             make_params (default: each patch from its own motor, P_ij = δ_ij·harvest_power_w)
 
 
 @pytree_dataclass
 class RewardParams:
-    """The paper's reward (§3.3): its mode, the harvest bonus switch and the weights."""
+    """The paper's reward (§3.3, Table 8), for every vehicle: its mode, the harvest bonus switch and the weights."""
 
     reward_mode: jax.Array
     harvest_bonus: jax.Array
@@ -98,20 +116,24 @@ class RewardParams:
 
 @pytree_dataclass
 class EnvParams:
-    """Traced environment parameters in four groups (every leaf a JAX array; vmap over a stacked batch of them).
+    """Traced environment parameters (every leaf a JAX array; vmap over a stacked batch of them), grouped by who
+    reads them: ``world``, ``common`` and ``reward`` by the env for every vehicle, ``point_mass`` and ``quadrotor``
+    by that vehicle only. Every EnvParams carries all five groups (one pytree structure serves both vehicles).
 
     Build with :func:`make_params` (validates; it takes the leaves by their flat names, e.g. ``noise_std``);
     stack several with :func:`stack_params`; :func:`leaf` reads one by its flat name.
     """
 
     world: WorldParams
-    dynamics: DynamicsParams
-    battery: BatteryParams
+    common: CommonParams
+    point_mass: PointMassParams
+    quadrotor: QuadrotorParams
     reward: RewardParams
 
 
 #: Group → its class; a leaf's group is :data:`GROUP_OF`.
-GROUP_CLASSES = {"world": WorldParams, "dynamics": DynamicsParams, "battery": BatteryParams, "reward": RewardParams}
+GROUP_CLASSES = {"world": WorldParams, "common": CommonParams, "point_mass": PointMassParams,
+                 "quadrotor": QuadrotorParams, "reward": RewardParams}
 GROUP_OF = {f.name: group for group, cls in GROUP_CLASSES.items() for f in dataclasses.fields(cls)}
 
 
@@ -121,7 +143,9 @@ def leaf(params: EnvParams, name: str) -> jax.Array:
 
 
 _INF = math.inf
-# name: (default, low, high, kind); kind "int" fields must be integral. Ranges are inclusive.
+# The flat names are the public override names (run configs, run keys and goldens store them); a name's group is
+# GROUP_OF, its unit and source the group's field comment. name: (default, low, high, kind); kind "int" fields must
+# be integral. Ranges are inclusive.
 _SCALAR_SPEC: dict[str, tuple[float, float, float, str]] = {
     "max_steps": (500, 1, 1_000_000, "int"),
     "arena_half_m": (5.0, 1.0, 1000.0, "float"),
@@ -168,8 +192,10 @@ _SCALAR_SPEC: dict[str, tuple[float, float, float, str]] = {
 }
 #: The quadrotor's randomised quantities, in the order of :func:`piezonav.nav.quadrotor.randomised`.
 DR_FIELDS = ("dr_mass", "dr_inertia", "dr_thrust", "dr_motor_lag", "dr_drag")
-_ARRAY_FIELDS = ("harvest_rpm", "harvest_power_w", "harvest_frame_w")
-FIELDS = (*_SCALAR_SPEC, "reward_mode", *_ARRAY_FIELDS)
+#: The harvest tables' array fields: an override of any of them replaces a vehicle's default table whole
+#: (:meth:`piezonav.nav.env.DroneNavEnv.default_params`).
+TABLE_FIELDS = ("harvest_rpm", "harvest_power_w", "harvest_frame_w")
+FIELDS = (*_SCALAR_SPEC, "reward_mode", *TABLE_FIELDS)
 
 
 def paper_default(name: str) -> float:
@@ -223,16 +249,26 @@ def _check_reward_mode(value: Any) -> int:
 
 
 
-def _default_harvest_table(rpm_lo: float, rpm_hi: float) -> tuple[np.ndarray, np.ndarray]:
+def _default_harvest_table(rpm_lo: float, rpm_hi: float, names: str) -> tuple[np.ndarray, np.ndarray]:
     """The harvest model's table (package data, :func:`piezonav.data.harvest_table`) on ``HARVEST_TABLE_SIZE``
-    points spanning [rpm_lo, rpm_hi], linearly interpolated as ``piezonav.harvest.get_harvested_power`` does."""
+    points spanning [rpm_lo, rpm_hi] RPM, linearly interpolated as ``piezonav.harvest.get_harvested_power`` does;
+    a range outside the package table's raises ``ValueError`` naming ``names``, the fields that set it."""
     table = harvest_table()
     lo, hi = table["rpm"][0], table["rpm"][-1]
     if rpm_lo < lo or rpm_hi > hi:
-        raise _fail("rpm_hover/rpm_max", (rpm_lo, rpm_hi), f"within the default harvest table's [{lo:g}, {hi:g}] RPM, "
+        raise _fail(names, (rpm_lo, rpm_hi), f"within the default harvest table's [{lo:g}, {hi:g}] RPM, "
                     "or pass harvest_rpm= and harvest_power_w= (e.g. piezonav.nav.params.PAPER_P3_RPM / PAPER_P3_POWER_W)")
     rpm = np.linspace(rpm_lo, rpm_hi, HARVEST_TABLE_SIZE)
     return rpm, np.interp(rpm, table["rpm"], table["power_w"])
+
+
+def default_table_overrides(rpm_lo: float, rpm_hi: float) -> dict[str, np.ndarray]:
+    """``make_params`` overrides that give the harvest model's default table on [rpm_lo, rpm_hi] RPM explicitly: for a
+    vehicle whose motors do not span the point mass's [rpm_hover, rpm_max] (the quadrotor's
+    :meth:`~piezonav.nav.dynamics.Quadrotor.default_overrides`). The same arrays ``make_params`` builds itself for
+    that range (its resampling of a table already on the uniform grid is exact)."""
+    rpm, power = _default_harvest_table(rpm_lo, rpm_hi, "harvest_rpm")
+    return {"harvest_rpm": rpm, "harvest_power_w": power}
 
 
 def _check_harvest_table(rpm: Any, power: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -274,8 +310,9 @@ def _check_frame_table(frame: Any, given_rpm: Any, grid: np.ndarray) -> np.ndarr
 def frame_table_overrides(table) -> dict[str, Any]:
     """``make_params`` overrides that put a four-arm frame's :class:`~piezonav.harvest.coupled.power_table.PowerTable`
     (``piezonav harvest frame table --out pij.json``; one to four patches, one per arm, four motors) into the
-    quadrotor env: ``harvest_frame_w`` = its P_ij, ``harvest_power_w`` = the mean patch's own-motor table
-    (what the observation's power scale and the point mass read), ``harvest_arms`` = its patch count."""
+    quadrotor env: ``harvest_frame_w`` = its P_ij (what the quadrotor reads), ``harvest_power_w`` = the mean patch's
+    own-motor table (the point mass's one-arm table, required beside ``harvest_rpm``), ``harvest_arms`` = its patch
+    count."""
     pij = np.asarray(table.per_motor(), float)
     n_p, n_m = pij.shape[:2]
     if n_m != 4 or not 1 <= n_p <= 4:
@@ -294,8 +331,8 @@ def make_params(**overrides: Any) -> EnvParams:
     ``reward_mode`` takes a name from ``REWARD_MODES`` or its index. ``harvest_rpm`` / ``harvest_power_w``
     (W) are given together; any table (length ≥ 2) is resampled linearly onto ``HARVEST_TABLE_SIZE`` uniformly
     spaced RPM points over its own range (the env clamps outside it). When omitted, the table is the harvest
-    model's (``piezonav.harvest.get_harvested_power``, shipped as package data) on 64 RPM points spanning
-    [rpm_hover, rpm_max].
+    model's (``piezonav.harvest.get_harvested_power``, shipped as package data) on 64 RPM points spanning the point
+    mass's [rpm_hover, rpm_max] (a vehicle with other motor speeds passes its table, :func:`default_table_overrides`).
 
     ``harvest_frame_w`` (quadrotor only): P_ij(rpm) [W], patch i's power from motor j at that motor's speed,
     shape (4, 4, len(harvest_rpm)) on the given ``harvest_rpm`` (resampled with it); patch i harvests
@@ -316,7 +353,7 @@ def make_params(**overrides: Any) -> EnvParams:
     if "harvest_rpm" in overrides or "harvest_power_w" in overrides:
         rpm, power = _check_harvest_table(overrides.get("harvest_rpm"), overrides.get("harvest_power_w"))
     else:
-        rpm, power = _default_harvest_table(vals["rpm_hover"], vals["rpm_max"])
+        rpm, power = _default_harvest_table(vals["rpm_hover"], vals["rpm_max"], "rpm_hover/rpm_max")
     if "harvest_frame_w" in overrides:
         frame = _check_frame_table(overrides["harvest_frame_w"], overrides.get("harvest_rpm"), rpm)
     else:   # each patch from its own motor only, through the one-arm table
