@@ -89,7 +89,8 @@ def f450_params(**changes) -> QuadParams:
     * linear drag 0.1 N/(m/s): assumption (a 0.4 m frame at a few m/s).
     * drive efficiency 0.75 (motor × ESC) and avionics 5 W (flight controller, Raspberry Pi 4B, sensors):
       assumptions. Hover then draws ≈ 158 W, 11.8 min on the 111,888 J pack (F450 builds report 10–15 min).
-    * controller: attitude 8 /s, rates 40 /s, tilt ≤ 35° — tuned here (benchmarks: the acceleration step).
+    * controller: attitude 8 /s, rates 40 /s, tilt ≤ 35° — assumption, tuned by hand (no study in
+      ``benchmarks/``; ``tests/nav/test_quadrotor.py`` checks it tracks a lateral acceleration step).
     """
     rho, d, c_t, c_p = 1.225, 0.254, 0.10, 0.04
     base = dict(mass_kg=1.4, inertia_kg_m2=jnp.array([8.3e-3, 8.3e-3, 1.63e-2]), arm_m=0.225,
