@@ -19,7 +19,7 @@ from dataclasses import replace
 import numpy as np
 
 from piezonav.harvest import build_model, preset
-from piezonav.harvest.coupled.solvers import solve_harmonic, tip_force_vector
+from piezonav.harvest.coupled.arm_solvers import solve_harmonic, tip_force_vector
 
 
 def best_of(fn, repeats: int = 5) -> float:

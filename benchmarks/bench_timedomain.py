@@ -23,10 +23,11 @@ from piezonav.harvest import build_model, preset, speed_response
 from piezonav.harvest.circuits.deployment import HISTORY_INTERVAL_S, mission_history
 from piezonav.harvest.circuits.reduced_model import reduce_arm, reduce_frame
 from piezonav.harvest.circuits.timedomain import simulate
-from piezonav.harvest.coupled import frame_response as rsp
+from piezonav.harvest.coupled import frame_coupled as rsp
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.frame_spec import frame_preset
-from piezonav.harvest.inputs.rotors import RotorForcing, four_root_patches
+from piezonav.harvest.inputs.rotors import four_root_patches
+from piezonav.harvest.inputs.spec import ExcitationSpec
 from piezonav.harvest.structure import frame as fr
 
 
@@ -43,7 +44,7 @@ def mission_rows():
     for name, forcing in (("paper-frame", "paper"), ("f450-frame", "physical")):
         spec = replace(frame_preset(name), hub="free", patches=four_root_patches())
         frame = fr.build_frame(spec)
-        cases.append((f"{name}, free hub", reduce_frame(frame, spec.patches, RotorForcing(convention=forcing),
+        cases.append((f"{name}, free hub", reduce_frame(frame, spec.patches, ExcitationSpec(convention=forcing),
                                                          rsp.default_damping(frame)), forcing))
     rows = []
     for label, red, _ in cases:

@@ -17,9 +17,9 @@ from dataclasses import replace
 import numpy as np
 
 from bench_harvest import best_of  # the benchmarks folder is on the path when a script runs
-from piezonav.harvest.coupled import frame_response as rsp
-from piezonav.harvest.coupled.model import build_model
-from piezonav.harvest.coupled.solvers import solve_harmonic, tip_load_vectors
+from piezonav.harvest.coupled import frame_coupled as rsp
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.coupled.arm_solvers import solve_harmonic, tip_load_vectors
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.frame_spec import frame_preset
 from piezonav.harvest.inputs.presets import preset

@@ -3,7 +3,7 @@
     python benchmarks/mutation.py [--only fe,closed_form,piezo,section,circuits,quadrotor] [--max-children 2]
                                   [--json out.json]
 
-mutmut (``pip install mutmut``; its configuration is ``[tool.mutmut]`` in ``pyproject.toml``: the six physics
+mutmut (``pip install mutmut``; its configuration is ``[tool.mutmut]`` in ``pyproject.toml``: the physics
 modules and the tests that cover them) rewrites one operator, constant or argument at a time and runs the
 tests that call the mutated function; a mutant is *killed* when a test fails. Its workers start from a
 forkserver that has only imported (forking a process with JAX running deadlocks) and each mutant runs in a
@@ -33,7 +33,8 @@ QUAD_DYNAMICS = ("hover_omega", "rotation", "mixer", "motor_commands", "_vee", "
                  "controller", "physics_step", "electrical_power_w", "agent_step")
 OPTIMA = ("ac_optimum", "rectified_power_w", "rectified_optimum")
 MODULES = {
-    "fe": ["piezonav.harvest.structure.fe.*"],
+    "fe": ["piezonav.harvest.structure.arm_mesh.*", "piezonav.harvest.structure.beam_elements.*",
+           "piezonav.harvest.structure.stations.*"],
     "closed_form": ["piezonav.harvest.structure.closed_form.*"],
     "piezo": ["piezonav.harvest.coupled.piezo.*"],
     "section": ["piezonav.harvest.structure.section.*"],

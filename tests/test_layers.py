@@ -91,20 +91,20 @@ def test_harvest_is_in_subpackages_of_known_rank():
 
 
 @pytest.mark.parametrize(("importer", "imported", "bad"), [
-    ("piezonav.nav.env", "piezonav.harvest.coupled.lookup", True),          # nav receives numbers, never the model
+    ("piezonav.nav.env", "piezonav.harvest.coupled.arm_table", True),          # nav receives numbers, never the model
     ("piezonav.nav.env", "piezonav.agents.runner", True),                    # siblings
     ("piezonav.agents.runner", "piezonav.nav.env", True),
     ("piezonav.util", "piezonav.harvest", True),
     ("piezonav.cli.harvest", "piezonav.harvest.report.document", False),
     ("piezonav.experiments.report", "piezonav.agents.plots", False),
     ("piezonav.harvest.inputs.presets", "piezonav.harvest.circuits.optima", True),   # an input reaching down
-    ("piezonav.harvest.coupled.frame_response", "piezonav.harvest.studies.mission", True),
-    ("piezonav.harvest.studies.mission", "piezonav.harvest.coupled.lookup", False),
+    ("piezonav.harvest.coupled.frame_coupled", "piezonav.harvest.studies.mission", True),
+    ("piezonav.harvest.studies.mission", "piezonav.harvest.coupled.arm_table", False),
     ("piezonav.harvest.studies.audit", "piezonav.harvest", True),           # the facade, from inside
     ("piezonav.harvest", "piezonav.harvest.report.document", False),       # the facade itself
     ("piezonav.nav.params", "piezonav.data", False),
     ("piezonav.agents.common", "piezonav.episode_info", False),
-    ("piezonav.agents.runner", "piezonav.harvest.coupled.lookup", True),
+    ("piezonav.agents.runner", "piezonav.harvest.coupled.arm_table", True),
 ])
 def test_the_rule_itself(importer, imported, bad):
     assert (violation(importer, imported) is not None) == bad

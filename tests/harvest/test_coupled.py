@@ -7,16 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from piezonav.harvest.coupled.model import build_model
-from piezonav.harvest.coupled.piezo import capacitance_f, coupling_vector
-from piezonav.harvest.coupled.response import speed_response
-from piezonav.harvest.coupled.solvers import (
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.coupled.arm_response import speed_response
+from piezonav.harvest.coupled.arm_solvers import (
     base_force_vector,
     open_circuit_frequencies_hz,
     power_vs_load,
     solve_harmonic,
     tip_force_vector,
 )
+from piezonav.harvest.coupled.piezo import capacitance_f, coupling_vector
 from piezonav.harvest.inputs import presets
 from piezonav.harvest.inputs.spec import ArmSpec, HarvesterSpec, PatchSpec
 from piezonav.harvest.structure.closed_form import erturk_inman_voltage_frf
@@ -317,9 +317,10 @@ def test_upper_and_lower_patch_are_mirror_images():
     np.testing.assert_allclose(mu.freqs_hz, ml.freqs_hz, rtol=1e-12)
     np.testing.assert_allclose(rl.power_w, ru.power_w, rtol=1e-9)
     np.testing.assert_allclose(rl.displacement, ru.displacement, rtol=1e-9, atol=1e-15)
-    # Mirrored neutral axis: the coupling (and so the voltage) changes sign.
-    np.testing.assert_allclose(ml.theta, -mu.theta, rtol=1e-12)
-    np.testing.assert_allclose(rl.voltage_v, -ru.voltage_v, rtol=1e-9)
+    # Mirrored neutral axis and poling (each layer poled along its surface's outward normal): the same coupling
+    # (the curvature strains the lower layer the other way, its poling is reversed) and so the same voltage.
+    np.testing.assert_allclose(ml.theta, mu.theta, rtol=1e-12)
+    np.testing.assert_allclose(rl.voltage_v, ru.voltage_v, rtol=1e-9)
     assert section_properties(mu.spec.arm, mu.spec.patch).neutral_axis_m == pytest.approx(
         -section_properties(ml.spec.arm, ml.spec.patch).neutral_axis_m, rel=1e-12
     )

@@ -12,7 +12,7 @@ from importlib import resources
 import numpy as np
 
 from piezonav.data import harvest_table
-from piezonav.harvest.coupled.lookup import build_lookup
+from piezonav.harvest.coupled.arm_table import build_lookup
 
 
 def model_table() -> dict:

@@ -7,10 +7,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from piezonav.harvest.coupled.model import build_model
-from piezonav.harvest.coupled.solvers import along_arm, solve_harmonic, tip_force_vector
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.coupled.arm_solvers import along_arm, solve_harmonic, tip_force_vector
 from piezonav.harvest.inputs.spec import ArmSpec, DampingSpec, HarvesterSpec, PatchSpec
-from piezonav.harvest.structure import closed_form, fe
+from piezonav.harvest.structure import arm_mesh, closed_form
+from piezonav.harvest.structure.beam_elements import element_mass, element_stiffness
 from piezonav.harvest.structure.section import section_properties
 from piezonav.harvest.studies import section2 as studies
 
@@ -103,7 +104,7 @@ def test_fe_mode_shapes_match_closed_form():
     np.testing.assert_allclose(np.abs(tip), 2 / np.sqrt(arm.mass_per_length_kg_m * arm.length_m), rtol=1e-6)
     for d, rtol in ((0, 1e-6), (1, 5e-5), (2, 5e-3)):
         exact = closed_form.cantilever_mode_shapes(x, arm.mass_per_length_kg_m, arm.length_m, 3, derivative=d)
-        b = fe.field_operator(model.mesh, x, d)
+        b = arm_mesh.field_operator(model.mesh, x, d)
         for r in range(3):
             shape = b @ model.modes[:, r] * np.sign(model.modes[model.tip_dof, r]) * np.sign(tip[r])
             np.testing.assert_allclose(shape, exact[:, r], atol=rtol * np.abs(exact[:, r]).max())
@@ -123,13 +124,13 @@ def test_mesh_nodes_and_field_points_are_checked():
     assert (mesh.free_dof(1), mesh.free_dof(1, rotation=True), mesh.free_dof(3, rotation=True)) == (0, 1, 5)
     with pytest.raises(ValueError, match="^node 0 is clamped and has no free DOF$"):
         mesh.free_dof(0)
-    edge = fe.field_operator(mesh, [-5e-13, arm.length_m + 5e-13], 2)
-    np.testing.assert_allclose(edge, fe.field_operator(mesh, [0.0, arm.length_m], 2), rtol=1e-9, atol=1e-6)
+    edge = arm_mesh.field_operator(mesh, [-5e-13, arm.length_m + 5e-13], 2)
+    np.testing.assert_allclose(edge, arm_mesh.field_operator(mesh, [0.0, arm.length_m], 2), rtol=1e-9, atol=1e-6)
     for x in (-1e-9, arm.length_m + 1e-9):
         with pytest.raises(ValueError, match=rf"x_m must lie on the arm \[0, {arm.length_m}\] m"):
-            fe.field_operator(mesh, [0.1, x], 0)
+            arm_mesh.field_operator(mesh, [0.1, x], 0)
     with pytest.raises(ValueError, match="derivative must be 0, 1 or 2, got 3"):
-        fe.field_operator(mesh, [0.1], 3)
+        arm_mesh.field_operator(mesh, [0.1], 3)
 
 
 def test_mesh_puts_nodes_on_patch_edges_and_keeps_the_clamp_and_tip():
@@ -137,22 +138,22 @@ def test_mesh_puts_nodes_on_patch_edges_and_keeps_the_clamp_and_tip():
     and the tip (x = L) never move; elements are marked covered exactly inside the patch."""
     arm = ArmSpec()
     n, le = 10, arm.length_m / 10
-    bare = fe.build_mesh(arm, None, n)
+    bare = arm_mesh.build_mesh(arm, None, n)
     assert bare.patch_elements.dtype == bool and not bare.patch_elements.any() and len(bare.nodes_m) == n + 1
-    near = fe.build_mesh(arm, PatchSpec(start_m=le + 5e-7 * arm.length_m, length_m=8 * le), n)   # nodes 1 and 9
+    near = arm_mesh.build_mesh(arm, PatchSpec(start_m=le + 5e-7 * arm.length_m, length_m=8 * le), n)   # nodes 1 and 9
     assert len(near.nodes_m) == n + 1 and near.nodes_m[1] == le + 5e-7 * arm.length_m
     assert near.nodes_m[n - 1] == pytest.approx(9 * le + 5e-7 * arm.length_m, abs=1e-15)
     assert near.patch_elements.tolist() == [False] + [True] * 8 + [False]
-    far = fe.build_mesh(arm, PatchSpec(start_m=2 * le + 4e-6 * arm.length_m, length_m=3 * le), n)
+    far = arm_mesh.build_mesh(arm, PatchSpec(start_m=2 * le + 4e-6 * arm.length_m, length_m=3 * le), n)
     assert len(far.nodes_m) == n + 3                   # both edges 4e-6·L off a node: two nodes added
-    ends = fe.build_mesh(arm, PatchSpec(start_m=1e-7 * arm.length_m, length_m=arm.length_m * (1 - 2e-7)), n)
+    ends = arm_mesh.build_mesh(arm, PatchSpec(start_m=1e-7 * arm.length_m, length_m=arm.length_m * (1 - 2e-7)), n)
     assert ends.nodes_m[0] == 0.0 and ends.nodes_m[-1] == arm.length_m and len(ends.nodes_m) == n + 1
     assert ends.patch_elements.all()
 
 
 def test_element_matrices_rigid_body_and_mass():
     ei, rho_a, le = 3.3, 2.0, 0.07
-    k, m = fe.element_stiffness(ei, le), fe.element_mass(rho_a, le)
+    k, m = element_stiffness(ei, le), element_mass(rho_a, le)
     translation = np.array([1.0, 0.0, 1.0, 0.0])
     rotation = np.array([0.0, 1.0, le, 1.0])
     np.testing.assert_allclose(k @ translation, 0, atol=1e-12 * np.abs(k).max())
@@ -252,9 +253,9 @@ def test_rayleigh_fit_exact_at_chosen_modes(modes, zeta):
 def test_assembly_refuses_a_mesh_whose_sections_do_not_match_its_elements():
     """One section per element: a mesh with one too few must not assemble into a matrix with an empty block (a
     singular K with a zero-frequency 'mode' at the tip)."""
-    mesh = fe.build_mesh(ArmSpec(), None, 8)
-    k, _ = fe.assemble(mesh)
+    mesh = arm_mesh.build_mesh(ArmSpec(), None, 8)
+    k, _ = arm_mesh.assemble(mesh)
     assert np.linalg.matrix_rank(k) == k.shape[0]
-    short = fe.Mesh(mesh.nodes_m, mesh.sections[:-1], mesh.patch_elements)
+    short = arm_mesh.Mesh(mesh.nodes_m, mesh.sections[:-1], mesh.patch_elements)
     with pytest.raises(ValueError):
-        fe.assemble(short)
+        arm_mesh.assemble(short)

@@ -10,11 +10,13 @@ import pytest
 import scipy.linalg
 import scipy.optimize
 
-from piezonav.harvest.inputs.frame_spec import FrameSpec, frame_preset
+from piezonav.harvest.inputs.frame_spec import FramePatch, FrameSpec, frame_preset
 from piezonav.harvest.inputs.spec import ArmSpec
 from piezonav.harvest.structure import frame as fr
+from piezonav.harvest.structure.arm_mesh import assemble, build_mesh
+from piezonav.harvest.structure.beam_elements import timoshenko_element
 from piezonav.harvest.structure.closed_form import cantilever_frequencies_hz
-from piezonav.harvest.structure.fe import assemble, build_mesh, timoshenko_element
+from piezonav.harvest.structure.section import BeamSection, rectangle_torsion_constant
 
 ARM = ArmSpec()
 
@@ -41,7 +43,7 @@ def test_clamped_frame_without_masses_has_each_arms_cantilever_modes():
 def test_free_free_beam_matches_the_closed_form_in_both_planes():
     n, length = 40, 0.3
     nodes = np.c_[np.linspace(0, length, n + 1), np.zeros(n + 1), np.zeros(n + 1)]
-    sec = fr.BeamSection.of_arm(replace(ARM, length_m=length), 0.35)
+    sec = BeamSection.of_arm(replace(ARM, length_m=length), 0.35)
     members = [(i, i + 1, 0, 0) for i in range(n)]
     frame = fr.assemble_frame(nodes, members, [sec], {}, np.eye(6 * (n + 1)), [tuple(range(n + 1))], True)
     f = np.sqrt(np.clip(scipy.linalg.eigh(frame.stiffness, frame.mass, eigvals_only=True)[:16], 0, None)) / (2 * math.pi)
@@ -125,7 +127,7 @@ def test_motor_mass_lowers_the_frequencies():
 STUBBY = ArmSpec(length_m=0.06, width_m=0.016, thickness_m=0.012)     # L/h = 5: shear matters
 
 
-def _timoshenko_cantilever_hz(sec: fr.BeamSection, length: float, ei: float, rho_i: float, n: int) -> np.ndarray:
+def _timoshenko_cantilever_hz(sec: BeamSection, length: float, ei: float, rho_i: float, n: int) -> np.ndarray:
     """Exact clamped-free Timoshenko frequencies from the transfer matrix of the state (w, w′, ψ, ψ′):
     κGA(w″ − ψ′) + ρAω²w = 0, EIψ″ + κGA(w′ − ψ) + ρIω²ψ = 0; clamped w = ψ = 0, free ψ′ = w′ − ψ = 0."""
     kga, rho_a = sec.kga_n, sec.rho_a_kg_m
@@ -145,7 +147,7 @@ def _timoshenko_cantilever_hz(sec: fr.BeamSection, length: float, ei: float, rho
 def test_timoshenko_frame_converges_to_the_exact_timoshenko_cantilever_in_both_planes():
     clusters = fr.frame_clusters(fr.build_frame(FrameSpec(arm=STUBBY, arm_angles_deg=(0.0,), beam="timoshenko",
                                                           n_elements=40)), 8)
-    sec = fr.BeamSection.of_arm(STUBBY, 0.35)
+    sec = BeamSection.of_arm(STUBBY, 0.35)
     for family, ei, rho_i in (("out-of-plane bending", sec.ei_out_n_m2, sec.rho_i_out_kg_m),
                               ("in-plane bending", sec.ei_in_n_m2, sec.rho_i_in_kg_m)):
         fe = np.array([c.freq_hz for c in clusters if c.family == family][:2])
@@ -155,7 +157,7 @@ def test_timoshenko_frame_converges_to_the_exact_timoshenko_cantilever_in_both_p
         assert np.all(exact < euler) and exact[1] / euler[1] < 0.9     # shear and rotary inertia soften
 
 
-def _timoshenko_beam_hz(sec: fr.BeamSection, length: float, ei: float, rho_i: float, n: int, modes: int) -> np.ndarray:
+def _timoshenko_beam_hz(sec: BeamSection, length: float, ei: float, rho_i: float, n: int, modes: int) -> np.ndarray:
     """Clamped-free beam of ``n`` equal Timoshenko elements, assembled here (no frame, no symmetrising)."""
     k, m = np.zeros((2 * n + 2, 2 * n + 2)), np.zeros((2 * n + 2, 2 * n + 2))
     k_e, m_e = timoshenko_element(ei, sec.kga_n, sec.rho_a_kg_m, rho_i, length / n)
@@ -187,7 +189,7 @@ def test_timoshenko_element_is_symmetric_and_converges_to_the_exact_cantilever(s
     Rayleigh-Ritz basis with its consistent mass) at second order, at L/h = 5, 10 and 20, where shear and
     rotary inertia lower the second mode by 1–20 %."""
     arm = ArmSpec(length_m=slenderness * 0.012, width_m=0.016, thickness_m=0.012)
-    sec = fr.BeamSection.of_arm(arm, 0.35)
+    sec = BeamSection.of_arm(arm, 0.35)
     ei, rho_i = sec.ei_out_n_m2, sec.rho_i_out_kg_m
     assert rho_i > 0
     for mat in timoshenko_element(ei, sec.kga_n, sec.rho_a_kg_m, rho_i, arm.length_m / 7):
@@ -212,7 +214,7 @@ def test_timoshenko_static_tip_deflection_is_exact_and_slender_arms_barely_notic
     euler = fr.natural_frequencies_hz(fr.build_frame(FrameSpec(arm_angles_deg=(0.0,))), 1)[0]
     timo = fr.natural_frequencies_hz(fr.build_frame(FrameSpec(arm_angles_deg=(0.0,), beam="timoshenko")), 1)[0]
     assert 0.999 * euler < timo < euler
-    sec = replace(fr.BeamSection.of_arm(ARM, 0.35), kga_n=1e20, rho_i_out_kg_m=0.0, rho_i_in_kg_m=0.0)
+    sec = replace(BeamSection.of_arm(ARM, 0.35), kga_n=1e20, rho_i_out_kg_m=0.0, rho_i_in_kg_m=0.0)
     for a, b in zip(fr.element_matrices(sec, 0.02, timoshenko=True), fr.element_matrices(sec, 0.02), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * np.abs(b).max())
 
@@ -248,9 +250,9 @@ def test_elastic_hub_lowers_every_mode_of_the_flying_frame():
 
 
 def test_rectangle_torsion_constant_limits():
-    assert fr.rectangle_torsion_constant(1.0, 1.0) == pytest.approx(0.1406, rel=2e-3)   # square: 0.1406 a⁴
+    assert rectangle_torsion_constant(1.0, 1.0) == pytest.approx(0.1406, rel=2e-3)   # square: 0.1406 a⁴
     # thin strip: (b t³/3)(1 − 0.630 t/b) (Timoshenko & Goodier, Theory of Elasticity, §109)
-    assert fr.rectangle_torsion_constant(100.0, 1.0) == pytest.approx(100 / 3 * (1 - 0.0063), rel=1e-3)
+    assert rectangle_torsion_constant(100.0, 1.0) == pytest.approx(100 / 3 * (1 - 0.0063), rel=1e-3)
 
 
 @pytest.mark.parametrize("field, value, match", [
@@ -267,3 +269,22 @@ def test_bad_frame_inputs_name_the_field(field, value, match):
 def test_elastic_hub_needs_a_radius():
     with pytest.raises(ValueError, match="frame.hub_radius_m must be > 0 for hub_model = members"):
         FrameSpec(hub_model="members")
+
+
+def test_the_arm_mesh_and_each_frame_arm_share_node_stations_and_the_composite_section():
+    """One station rule (a station within 1e-6·L moves a node, a farther one adds one) and one composite
+    computation: the frame's rigidities about the centroid, moved to the neutral axis, are the arm's."""
+    patch = FramePatch()                                               # P3: 50 × 15 × 0.5 mm at x/L = 0.15
+    mesh = build_mesh(ARM, patch, 10)
+    frame = fr.build_frame(FrameSpec(arm=ARM, patches=(patch,)))
+    ids = list(frame.arm_nodes[0])
+    span = np.linalg.norm(frame.nodes_m[ids] - frame.nodes_m[ids[0]], axis=1)
+    np.testing.assert_allclose(span, mesh.nodes_m, rtol=0, atol=1e-15)
+    comp = next(frame.sections[s] for _, _, a, s in frame.members if a == 0 and s >= frame.n_arms)
+    sec = mesh.sections[int(np.flatnonzero(mesh.patch_elements)[0])]
+    assert comp.ei_out_n_m2 - comp.es_z_n_m**2 / comp.ea_n == pytest.approx(sec.flexural_rigidity_n_m2, rel=1e-14)
+    assert comp.es_z_n_m / comp.ea_n == pytest.approx(sec.neutral_axis_m, rel=1e-14)
+    assert comp.rho_a_kg_m == pytest.approx(sec.mass_per_length_kg_m, rel=1e-14)
+    near = ARM.length_m / 10 + 5e-7 * ARM.length_m
+    snapped = fr.build_frame(FrameSpec(arm=ARM, arm_angles_deg=(0.0,), stations_m=(near,)))
+    assert len(snapped.arm_nodes[0]) == 11 and snapped.nodes_m[snapped.arm_nodes[0][1], 0] == near

@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from piezonav.harvest.coupled import frame_response as rsp
+from piezonav.harvest.coupled import frame_coupled as rsp
 from piezonav.harvest.inputs.frame_spec import frame_preset
 from piezonav.harvest.structure import frame as fr
 from piezonav.harvest.structure.damping import damping_ratios

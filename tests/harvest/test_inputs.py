@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from piezonav.harvest.coupled.model import build_model
-from piezonav.harvest.coupled.solvers import power_vs_load, solve_harmonic, tip_force_vector
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.coupled.arm_solvers import power_vs_load, solve_harmonic, tip_force_vector
 from piezonav.harvest.inputs import config_file, excitation, presets
 from piezonav.harvest.inputs.materials import PiezoMaterial
 from piezonav.harvest.inputs.spec import ArmSpec, DampingSpec, ExcitationSpec, HarvesterSpec, PatchSpec
@@ -255,3 +255,25 @@ def test_config_preset_of_wrong_type_is_value_error(tmp_path):
 def test_config_load_bool_rejected(tmp_path):
     with pytest.raises(ValueError, match="load_ohm"):
         config_file.load_study(_write(tmp_path, "load_ohm = true\n"))
+
+
+def test_frame_forcing_keys_set_the_one_excitation_spec(tmp_path):
+    """A frame file's ``[forcing]`` names (U = m·r, U_d = m·r·h, thrust ripple) set the same ExcitationSpec the
+    one-arm ``[excitation]`` does, and the motor's tones follow them."""
+    path = tmp_path / "forcing.toml"
+    path.write_text('[forcing]\nconvention = "physical"\nimbalance_kg_m = 1e-6\ndynamic_imbalance_kg_m2 = 2e-8\n'
+                    "thrust_ripple = [0.03]\n")
+    forcing = config_file.load_frame(path).forcing
+    assert forcing.imbalance_kg_m == pytest.approx(1e-6, rel=1e-15)
+    assert forcing.dynamic_imbalance_kg_m2 == pytest.approx(2e-8, rel=1e-15)
+    assert forcing.blade_pass_coefficients == (0.03,) and forcing.imbalance_radius_m == ExcitationSpec().imbalance_radius_m
+    tones = excitation.motor_tones(forcing, [6000.0])
+    assert tones.names == ("imbalance", "thrust ripple ×1")
+    assert abs(tones.force_n[0, 0, 0]) == pytest.approx(1e-6 * (2 * np.pi * 100.0) ** 2, rel=1e-12)
+    assert abs(tones.moment_n_m[0, 0, 1]) == pytest.approx(2e-8 * (2 * np.pi * 100.0) ** 2, rel=1e-12)
+    for bad, field in (("imbalance_kg_m = 0.0", "forcing.imbalance_kg_m"),
+                       ("dynamic_imbalance_kg_m2 = 1.0", "forcing.dynamic_imbalance_kg_m2"),
+                       ("thrust_ripple = 0.1", "forcing.thrust_ripple"), ("imbalance = 1.0", "unknown key")):
+        path.write_text(f"[forcing]\n{bad}\n")
+        with pytest.raises(ValueError, match=field):
+            config_file.load_frame(path)

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from piezonav.harvest import build_lookup, build_model, get_harvested_power, preset, speed_response
+from piezonav.harvest.coupled.arm_solvers import tip_load_vectors
+from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.mission_profile import FlightPhase, default_mission
 from piezonav.harvest.inputs.presets import RpmGrid
 from piezonav.harvest.studies.mission import PACK_J, mission_budget
@@ -85,11 +87,20 @@ def test_the_arm_table_is_a_power_table_with_one_tone_per_harmonic():
     study = preset("f450")                                        # the physical convention: several harmonics
     spec = study.spec_for(study.patches[0].name)
     table = build_lookup(study, spec.patch.name, rpm_grid=RpmGrid(5000, 6000, 11))
-    exact = speed_response(build_model(spec), table.rpm)
+    model = build_model(spec)
+    exact = speed_response(model, table.rpm)
     assert table.power_w.shape == (1, 1, exact.power_per_harmonic_w.shape[1], 11)
     assert table.tones[0] == "imbalance" and table.tones[1] == "thrust ripple ×1"
-    np.testing.assert_array_equal(table.power_w[0, 0].T, exact.power_per_harmonic_w)
-    np.testing.assert_allclose(table(table.rpm), exact.power_w, rtol=1e-14)
+    freqs, forces, moments = harmonics(spec.excitation, table.rpm)
+    loads = tip_load_vectors(model, forces, moments)
+    direct = [[model.system.solve_direct(f, loads[r, k][:, None], spec.load_ohm).load_power_w[0, 0]
+               for k, f in enumerate(row)] for r, row in enumerate(freqs)]
+    np.testing.assert_array_equal(table.power_w[0, 0].T, direct)
+    # the table solves each tone directly (the frame's builder), speed_response in the modal basis; P1's edges sit
+    # 0.5 mm from a node, and that sliver element costs the modal basis digits: against a 40-digit solve of the same
+    # matrices the direct powers are within 1.2e-6, the modal ones within 4.6e-6 (the golden tolerance is 1e-5)
+    np.testing.assert_allclose(table.power_w[0, 0].T, exact.power_per_harmonic_w, rtol=1e-5)
+    np.testing.assert_allclose(table(table.rpm), exact.power_w, rtol=1e-5)
 
 
 def test_arms_are_independent_patches_each_on_its_own_motor(lookup):

@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from piezonav.harvest.coupled.model import build_model
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.coupled.arm_solvers import power_vs_load, tip_force_vector
 from piezonav.harvest.coupled.optimal_load import optimal_load_ohm
-from piezonav.harvest.coupled.solvers import power_vs_load, tip_force_vector
 from piezonav.harvest.inputs import presets
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.materials import PZT_5A

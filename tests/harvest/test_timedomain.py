@@ -14,11 +14,12 @@ from piezonav.harvest import build_model, preset, solve_harmonic, speed_response
 from piezonav.harvest.circuits.optima import ac_optimum, rectified_optimum, rectified_power_w
 from piezonav.harvest.circuits.reduced_model import reduce_arm
 from piezonav.harvest.circuits.timedomain import simulate
-from piezonav.harvest.coupled.solvers import tip_load_vectors
+from piezonav.harvest.coupled.arm_solvers import tip_load_vectors
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.frame_spec import frame_preset
-from piezonav.harvest.inputs.rotors import RotorForcing, four_root_patches
+from piezonav.harvest.inputs.rotors import four_root_patches
+from piezonav.harvest.inputs.spec import ExcitationSpec
 
 INTERVAL = 0.01
 
@@ -162,7 +163,7 @@ def test_clamp_overshoot_is_a_first_order_numerical_loss_and_the_delivered_power
 
 def test_frame_time_domain_gives_the_per_motor_tables_sum_with_four_motors_at_four_speeds():
     from piezonav.harvest.circuits.reduced_model import reduce_frame
-    from piezonav.harvest.coupled import frame_response as rsp
+    from piezonav.harvest.coupled import frame_coupled as rsp
     from piezonav.harvest.structure import frame as fr
 
     spec = replace(frame_preset("f450-frame"), n_elements=8, patches=four_root_patches())
@@ -170,7 +171,7 @@ def test_frame_time_domain_gives_the_per_motor_tables_sum_with_four_motors_at_fo
     damping = rsp.default_damping(frame)
     speeds = [5200.0, 5600.0, 4800.0, 6000.0]
     table = rsp.power_table(frame, spec.patches, np.array(sorted(speeds)), damping=damping)
-    red = reduce_frame(frame, spec.patches, RotorForcing(), damping)
+    red = reduce_frame(frame, spec.patches, ExcitationSpec(convention="physical"), damping)
     res = simulate(red, CircuitSpec(kind="ac"), np.tile(speeds, (351, 1)), INTERVAL, phases_rad=[0.3, 1.0, 2.0, 4.0])
     # 1.5 s holds whole periods of every beat between the motors (shaft frequencies 80 … 100 Hz, 6.67 Hz apart)
     assert res.mean_power_w(1.5) == pytest.approx(table.harvest_w(speeds).sum(), rel=1e-2)

@@ -8,7 +8,7 @@ import numpy as np
 
 from piezonav.cli import harvest_circuit as flight
 from piezonav.cli.output import format_table, print_json
-from piezonav.harvest.coupled.lookup import build_lookup
+from piezonav.harvest.coupled.arm_table import build_lookup
 from piezonav.harvest.inputs.config_file import load_study
 from piezonav.harvest.inputs.presets import PRESETS, RpmGrid, Study, preset
 from piezonav.harvest.studies import section2 as studies
@@ -285,7 +285,7 @@ def _frame_setup(args, with_patches: bool = True):
 
 
 def _frame_table(args, rpm):
-    from piezonav.harvest.coupled.frame_response import power_table
+    from piezonav.harvest.coupled.frame_coupled import power_table
     from piezonav.harvest.structure.frame import build_frame
 
     setup = _frame_setup(args)

@@ -74,7 +74,7 @@ def cmd_mission_flight(args, study) -> int:
     its own circuit, all into one supercapacitor."""
     from piezonav.harvest.circuits.deployment import fly_through_circuit
     from piezonav.harvest.circuits.reduced_model import reduce_arm
-    from piezonav.harvest.coupled.model import build_model
+    from piezonav.harvest.coupled.arm_model import build_model
 
     interval, rpm = _history(args)
     if rpm.shape[1] == 1:
@@ -92,7 +92,7 @@ def cmd_mission_flight(args, study) -> int:
 def cmd_frame_mission_flight(args, setup) -> int:
     from piezonav.harvest.circuits.deployment import fly_through_circuit, spread_motors
     from piezonav.harvest.circuits.reduced_model import reduce_frame
-    from piezonav.harvest.coupled.frame_response import default_damping
+    from piezonav.harvest.coupled.frame_coupled import default_damping
     from piezonav.harvest.structure.frame import build_frame
 
     interval, rpm = _history(args)

@@ -9,11 +9,11 @@ Start from a named configuration and its studies::
     get_harvested_power([6000, 7000])           # W, the table the navigation env consumes
 """
 
-from piezonav.harvest.coupled.lookup import build_lookup, get_harvested_power
-from piezonav.harvest.coupled.model import HarvesterModel, build_model
+from piezonav.harvest.coupled.arm_model import HarvesterModel, build_model
+from piezonav.harvest.coupled.arm_response import speed_response
+from piezonav.harvest.coupled.arm_solvers import solve_harmonic
+from piezonav.harvest.coupled.arm_table import build_lookup, get_harvested_power
 from piezonav.harvest.coupled.power_table import PowerTable
-from piezonav.harvest.coupled.response import speed_response
-from piezonav.harvest.coupled.solvers import solve_harmonic
 from piezonav.harvest.inputs.presets import Study, preset
 from piezonav.harvest.inputs.spec import ArmSpec, DampingSpec, ExcitationSpec, HarvesterSpec, PatchSpec
 

@@ -18,10 +18,10 @@ from scipy.optimize import minimize_scalar
 from piezonav.harvest.circuits.optima import ac_optimum, rectified_optimum
 from piezonav.harvest.circuits.reduced_model import reduce_arm
 from piezonav.harvest.circuits.timedomain import simulate
-from piezonav.harvest.coupled.model import build_model
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.coupled.arm_response import speed_response
+from piezonav.harvest.coupled.arm_solvers import solve_harmonic, tip_load_vectors
 from piezonav.harvest.coupled.optimal_load import optimal_load_ohm
-from piezonav.harvest.coupled.response import speed_response
-from piezonav.harvest.coupled.solvers import solve_harmonic, tip_load_vectors
 from piezonav.harvest.coupled.system import ReducedModel
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.excitation import harmonics

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from piezonav.harvest.coupled.frame_response import frame_system, rotor_tones
-from piezonav.harvest.coupled.model import HarvesterModel
-from piezonav.harvest.coupled.solvers import tip_load_vectors
+from piezonav.harvest.coupled.arm_model import HarvesterModel
+from piezonav.harvest.coupled.arm_solvers import tip_load_vectors
+from piezonav.harvest.coupled.frame_coupled import frame_system, rotor_tones, tone_force
 from piezonav.harvest.coupled.system import ReducedModel
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.frame_spec import FramePatch
-from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing
+from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor
+from piezonav.harvest.inputs.spec import ExcitationSpec
 from piezonav.harvest.structure.frame import Frame, rigid_below_hz
 
 
@@ -36,7 +37,7 @@ def reduce_arm(model: HarvesterModel) -> ReducedModel:
                                 freqs[0] * 60.0, 1, observe)
 
 
-def reduce_frame(frame: Frame, patches: tuple[FramePatch, ...], forcing: RotorForcing,
+def reduce_frame(frame: Frame, patches: tuple[FramePatch, ...], forcing: ExcitationSpec,
                  damping: tuple[float, float]) -> ReducedModel:
     """The frame's elastic modes (rigid-body ones carry no strain and are dropped), each patch on its own
     circuit, and every motor's tones (one motor per arm, F450 spins); records arm 1's tip deflection."""
@@ -45,7 +46,7 @@ def reduce_frame(frame: Frame, patches: tuple[FramePatch, ...], forcing: RotorFo
     system = frame_system(frame, patches, *damping)
     rotors = [Rotor(1.0, 0.0, F450_SPINS[a % 4]) for a in range(frame.n_arms)]
     tones = rotor_tones(frame, rotors, forcing)
-    loads = np.stack([frame.transform.T @ t.load.reshape(-1) for t in tones], axis=1)
+    loads = np.stack([tone_force(frame, t) for t in tones], axis=1)
     observe = np.zeros(frame.transform.shape[0])
     observe[6 * frame.arm_nodes[0][-1] + 2] = 1.0
     return system.reduced(loads, [t.motor for t in tones], [t.freq_hz * 60.0 for t in tones], frame.n_arms,

@@ -1,3 +1,4 @@
-"""The electromechanically coupled harvester: coupling Θ and capacitance C_p, the assembled model, the harmonic
-solve with its energy balance, the response at motor speeds, the frame's tone-by-tone response and power table,
-the optimal load, and the power-vs-RPM lookup the navigation env consumes."""
+"""The electromechanically coupled harvester: one coupled system and its solves with their energy balance, the piezo
+coupling both beam models share, the arm's model, solvers and response at motor speeds (``arm_*``), the frame's
+coupled part (``frame_coupled``), the optimal load, and the one power-table builder behind the lookup the
+navigation env consumes."""

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from piezonav.harvest.coupled.model import build_model
-from piezonav.harvest.coupled.response import speed_response
-from piezonav.harvest.coupled.solvers import power_vs_load, tip_force_vector, tip_load_vectors
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.coupled.arm_response import speed_response
+from piezonav.harvest.coupled.arm_solvers import power_vs_load, tip_force_vector, tip_load_vectors
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.spec import HarvesterSpec
 

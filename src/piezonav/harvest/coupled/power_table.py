@@ -1,7 +1,7 @@
 """The power table: harvested power per patch, per motor and per tone against motor speed — the one form in which
-the arm (:func:`piezonav.harvest.coupled.lookup.build_lookup`) and the frame
-(:func:`piezonav.harvest.coupled.frame_response.power_table`) hand their harvest to the mission budget, the CLI and
-the navigation env.
+the arm (:func:`piezonav.harvest.coupled.arm_table.build_lookup`) and the frame
+(:func:`piezonav.harvest.coupled.frame_coupled.power_table`) hand their harvest to the mission budget, the CLI and
+the navigation env — and :func:`tabulate`, the one builder both use.
 
 Between grid speeds it is linear. Outside them it does not guess: ``extrapolate="error"`` (default) raises
 ``ValueError`` naming the range, ``"clamp"`` holds the end values.
@@ -9,16 +9,21 @@ Between grid speeds it is linear. Outside them it does not guess: ``extrapolate=
 
 from __future__ import annotations
 
+from collections import defaultdict
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
+from piezonav.harvest.coupled.system import CoupledSystem
 from piezonav.util import require_choice
 
 EXTRAPOLATION = ("error", "clamp")
 
 #: Format tag of an exported :class:`PowerTable` (``piezonav harvest frame table``).
 TABLE_FORMAT = "piezonav.frame_power_table/1"
+#: A tabulated solve whose energy balance is off by more than this is a bug, not round-off (≤ 6e-16 measured).
+BALANCE_LIMIT = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,3 +121,37 @@ class PowerTable:
         if not np.all(np.isfinite(power)) or power.min() < 0:
             raise ValueError(f"{where}: power_w must be finite and ≥ 0")
         return cls(rpm, power, patches, tones, str(data.get("preset", "")))
+
+
+@dataclass(frozen=True)
+class ToneLoad:
+    """One tone of one motor at one speed: frequency [Hz], ``motor`` and ``tone`` (indices into the table's motors
+    and tone names), complex ``force`` on the system's DOFs (n,) [N]."""
+
+    freq_hz: float
+    motor: int
+    tone: int
+    force: np.ndarray
+
+
+def tabulate(system: CoupledSystem, rpm, tones_at: Callable[[float], Sequence[ToneLoad]], patches: Sequence[str],
+             tones: Sequence[str], n_motors: int, loads_ohm, source: str = "", extrapolate: str = "error") -> PowerTable:
+    """The :class:`PowerTable` of ``system`` (each patch on its own ``loads_ohm`` load) on the speeds ``rpm``
+    [RPM]: at each speed the tones of ``tones_at(speed)`` that share a frequency are solved together
+    (:meth:`CoupledSystem.solve_direct`, one factorisation), each patch's power booked to its motor and tone;
+    ``RuntimeError`` where a solve's energy balance exceeds :data:`BALANCE_LIMIT`."""
+    rpm = np.atleast_1d(np.asarray(rpm, float))
+    loads = np.broadcast_to(np.asarray(loads_ohm, float), (system.n_patches,))
+    out = np.zeros((system.n_patches, n_motors, len(tones), len(rpm)))
+    for r, speed in enumerate(rpm):
+        by_freq: dict[float, list[ToneLoad]] = defaultdict(list)
+        for tone in tones_at(float(speed)):
+            by_freq[round(tone.freq_hz, 9)].append(tone)
+        for group in by_freq.values():
+            sol = system.solve_direct(group[0].freq_hz, np.stack([t.force for t in group], axis=1), loads)
+            worst = float(np.max(sol.energy_balance_error))
+            if worst > BALANCE_LIMIT:
+                raise RuntimeError(f"energy balance violated ({worst:.1e}) at {group[0].freq_hz:.1f} Hz")
+            for tone, power in zip(group, sol.load_power_w, strict=True):
+                out[:, tone.motor, tone.tone, r] = power
+    return PowerTable(rpm, out, tuple(patches), tuple(tones), source, extrapolate)

@@ -178,8 +178,10 @@ def modal_basis(stiffness: np.ndarray, mass: np.ndarray) -> tuple[np.ndarray, np
     return np.sqrt(np.clip(eigvals, 0.0, None)), modes
 
 
-def _balance_error(p_in, p_damp, p_loads) -> np.ndarray:
-    """|P_in − P_damping − Σ P_load| / P_in (round-off level for a correct solve)."""
+def balance_error(p_in, p_damp, p_loads) -> np.ndarray:
+    """The energy balance of a harmonic solve, |P_in − P_damping − Σ P_load| / P_in, from the time-mean input
+    power ½·Re(jω Fᴴ q), the damping's ½ω² qᴴ C q and the loads' total [W] (round-off level for a correct
+    solve); every result class of the arm and the frame reports it."""
     residual = np.asarray(p_in) - np.asarray(p_damp) - np.asarray(p_loads)
     return np.abs(residual) / np.maximum(np.abs(p_in), np.finfo(float).tiny)
 
@@ -198,7 +200,7 @@ class DirectSolution:
 
     @property
     def energy_balance_error(self) -> np.ndarray:
-        return _balance_error(self.input_power_w, self.damping_power_w, self.load_power_w.sum(axis=1))
+        return balance_error(self.input_power_w, self.damping_power_w, self.load_power_w.sum(axis=1))
 
 
 @dataclass(frozen=True)
@@ -221,7 +223,7 @@ class ModalSolution:
 
     @property
     def energy_balance_error(self) -> np.ndarray:
-        return _balance_error(self.input_power_w, self.damping_power_w, self.load_power_w.sum(axis=1))
+        return balance_error(self.input_power_w, self.damping_power_w, self.load_power_w.sum(axis=1))
 
 
 @dataclass(frozen=True)

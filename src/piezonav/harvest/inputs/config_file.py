@@ -67,9 +67,9 @@ from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.frame_spec import FramePatch, FrameSpec, frame_preset
 from piezonav.harvest.inputs.materials import PZT_5A, Material, PiezoMaterial
 from piezonav.harvest.inputs.presets import FrequencyGrid, RpmGrid, Study, paper_patches, preset
-from piezonav.harvest.inputs.rotors import RotorForcing, four_root_patches
+from piezonav.harvest.inputs.rotors import four_root_patches
 from piezonav.harvest.inputs.spec import ArmSpec, DampingSpec, ExcitationSpec, PatchSpec
-from piezonav.util import require_positive
+from piezonav.util import require_positive, require_range
 
 _TOP_KEYS = {
     "preset",
@@ -214,16 +214,45 @@ class FrameSetup:
 
     name: str
     spec: FrameSpec
-    forcing: RotorForcing
+    forcing: ExcitationSpec
     load_ohm: float
     circuit: CircuitSpec = CircuitSpec()
+
+
+#: The frame file's ``[forcing]`` names of :class:`ExcitationSpec` quantities: the same spec as the one-arm
+#: ``[excitation]``, by the names of what the frame applies (U = m·r, U_d = m·r·h, the thrust-ripple coefficients).
+FORCING_KEYS = {"convention", "imbalance_kg_m", "dynamic_imbalance_kg_m2", "n_blades", "thrust_ripple", "hover_rpm",
+                "hover_thrust_n"}
+
+
+def _forcing(table: Any, base: ExcitationSpec) -> ExcitationSpec:
+    """A ``[forcing]`` table on top of ``base``: ``imbalance_kg_m`` sets the imbalance mass at ``base``'s radius,
+    ``dynamic_imbalance_kg_m2`` its height U_d/U, ``thrust_ripple`` the blade-pass coefficients."""
+    if not isinstance(table, dict):
+        raise ValueError(f"forcing must be a table, got {type(table).__name__}")
+    _check_keys("forcing", table, FORCING_KEYS)
+    t = dict(table)
+    if "thrust_ripple" in t:
+        ripple = t.pop("thrust_ripple")
+        if not isinstance(ripple, list):
+            raise ValueError(f"forcing.thrust_ripple must be a list of numbers in [0, 1], got {ripple!r}")
+        for c in ripple:
+            require_range("forcing.thrust_ripple", c, 0.0, 1.0)
+        t["blade_pass_coefficients"] = ripple
+    if "imbalance_kg_m" in t or "dynamic_imbalance_kg_m2" in t:
+        u = t.pop("imbalance_kg_m", base.imbalance_kg_m)
+        u_d = t.pop("dynamic_imbalance_kg_m2", base.dynamic_imbalance_kg_m2)
+        require_range("forcing.imbalance_kg_m", u, 0.0, 1.0, closed=False)
+        require_range("forcing.dynamic_imbalance_kg_m2", u_d, 0.0, u)      # a height h = U_d/U ≤ 1 m
+        t.update(imbalance_mass_kg=u / base.imbalance_radius_m, imbalance_height_m=u_d / u)
+    return _build(ExcitationSpec, "forcing", t, base=base)
 
 
 def frame_setup(base_preset: str = "paper-frame") -> FrameSetup:
     """The named frame preset with a P3 patch at each arm root (§6.5), its forcing and a 100 kΩ load."""
     spec = frame_preset(base_preset)
     return FrameSetup(base_preset, replace(spec, patches=four_root_patches(spec.n_arms)),
-                      RotorForcing(convention=FRAME_FORCING[base_preset]), 100e3)
+                      ExcitationSpec(convention=FRAME_FORCING[base_preset]), 100e3)
 
 
 def load_frame(path: str | Path, base_preset: str = "paper-frame") -> FrameSetup:
@@ -245,9 +274,10 @@ def load_frame(path: str | Path, base_preset: str = "paper-frame") -> FrameSetup
         [circuit]                         # the deployment circuit of every patch (CircuitSpec fields)
         kind = "ltc3588"
 
-        [forcing]                         # RotorForcing fields
+        [forcing]                         # the motor forcing (an ExcitationSpec, by the names below)
         convention = "physical"           # physical | paper
-        thrust_ripple = [0.02, 0.005]
+        thrust_ripple = [0.02, 0.005]     # also imbalance_kg_m, dynamic_imbalance_kg_m2, n_blades,
+                                          # hover_rpm, hover_thrust_n
 
         [[patches]]                       # FramePatch fields, or center_fraction instead of start_m
         name = "root1"
@@ -273,7 +303,7 @@ def load_frame(path: str | Path, base_preset: str = "paper-frame") -> FrameSetup
         spec = replace(base.spec, arm=arm, patches=patches, **changes)
     except TypeError as exc:
         raise ValueError(f"{p.name}: {exc}") from None
-    forcing = _build(RotorForcing, "forcing", data["forcing"], base=base.forcing) if "forcing" in data else base.forcing
+    forcing = _forcing(data["forcing"], base.forcing) if "forcing" in data else base.forcing
     load = data.get("load_ohm", base.load_ohm)
     require_positive("load_ohm", load)
     circuit = _build(CircuitSpec, "circuit", data["circuit"], base=base.circuit) if "circuit" in data else base.circuit

@@ -27,10 +27,6 @@ class FramePatch(PatchSpec):
         super().__post_init__()
         require_choice(f"patch {self.name}: surface", self.surface, ("upper", "lower"))
 
-    def z_m(self, arm_thickness_m: float) -> float:
-        """Height of the patch's mid-plane above the arm's centroid [m]."""
-        return (1.0 if self.surface == "upper" else -1.0) * 0.5 * (arm_thickness_m + self.thickness_m)
-
 
 @dataclass(frozen=True)
 class FrameSpec:

@@ -11,10 +11,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from piezonav.harvest.coupled.lookup import build_lookup
+from piezonav.harvest.coupled.arm_table import build_lookup
 from piezonav.harvest.inputs.presets import Study
-from piezonav.harvest.report import deployment as deployment_report
-from piezonav.harvest.report import frame as frame_report
+from piezonav.harvest.report import deployment_report, frame_report
 from piezonav.harvest.report.figures import (
     contour_figure,
     frf_figure,

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 
 from piezonav.data import paper_values
-from piezonav.harvest.coupled.model import build_model
+from piezonav.harvest.coupled.arm_model import build_model
 from piezonav.harvest.inputs.presets import Study
+from piezonav.harvest.structure.arm_mesh import field_operator
 from piezonav.harvest.structure.closed_form import cantilever_mode_shapes
-from piezonav.harvest.structure.fe import field_operator
 from piezonav.util import new_figure, save_figure
 
 

@@ -4,7 +4,7 @@ Each node has six DOFs (u, v, w, θx, θy, θz) in the global frame: x, y in the
 element is a 2-node Euler-Bernoulli frame element (axial, torsion, bending in the rotor plane, bending out
 of it; cubic Hermite bending, linear axial and torsion, consistent mass with the section's torsional
 inertia). ``beam = "timoshenko"`` adds shear deformation and rotary inertia to both bendings
-(:func:`piezonav.harvest.structure.fe.timoshenko_element`). Local element axes: x̂ along the arm, ẑ = global z
+(:func:`piezonav.harvest.structure.beam_elements.timoshenko_element`). Local element axes: x̂ along the arm, ẑ = global z
 (out of plane), ŷ = ẑ × x̂ (in plane); the rectangular arm bends out of plane about ŷ with I = b·h³/12
 and in plane about ẑ with I = h·b³/12.
 
@@ -16,21 +16,26 @@ fixes the hub's centre (the bench test, and the paper's one-arm model four times
 flying, which adds the six rigid-body modes at 0 Hz. A motor + propeller is a lumped mass and inertia at
 each tip.
 
-The out-of-plane bending of one arm uses the same Hermite matrices as :mod:`piezonav.harvest.structure.fe`, so a
-clamped frame without motor masses has each arm's out-of-plane frequencies equal to the 1-D cantilever's.
+The out-of-plane bending of one arm uses the same Hermite matrices as the one-arm mesh
+(:mod:`piezonav.harvest.structure.beam_elements`), its nodes the same stations
+(:func:`~piezonav.harvest.structure.stations.node_stations`) and its sections the same composite sums
+(:mod:`piezonav.harvest.structure.section`), so a clamped frame without motor masses has each arm's out-of-plane
+frequencies equal to the 1-D cantilever's.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
 from piezonav.harvest.inputs.frame_spec import FrameSpec
 from piezonav.harvest.inputs.spec import ArmSpec
-from piezonav.harvest.structure.fe import element_mass, element_stiffness, timoshenko_element
+from piezonav.harvest.structure.beam_elements import element_mass, element_stiffness, timoshenko_element
+from piezonav.harvest.structure.section import BeamSection, patch_layer
+from piezonav.harvest.structure.stations import node_stations
 from piezonav.util import require_int_range
 
 #: Arm index of the hub's own members (``hub_model = "members"``).
@@ -40,68 +45,6 @@ DOFS_PER_NODE = 6
 RIGID_BODY_HZ = 1.0
 #: Mode families by the strain energy that dominates the mode.
 FAMILIES = ("out-of-plane bending", "in-plane bending", "torsion", "axial")
-
-
-def rectangle_torsion_constant(b_m: float, h_m: float) -> float:
-    """Saint-Venant torsion constant J of a b × h rectangle [m⁴] (Roark's Formulas, 8th ed., Table 10.7:
-    J = a·c³·(1/3 − 0.21·(c/a)·(1 − c⁴/(12·a⁴))), a ≥ c the long and short sides; error < 0.5 %)."""
-    a, c = max(b_m, h_m), min(b_m, h_m)
-    return a * c**3 * (1.0 / 3.0 - 0.21 * (c / a) * (1.0 - c**4 / (12.0 * a**4)))
-
-
-@dataclass(frozen=True)
-class BeamSection:
-    """Stiffnesses and inertias of one prismatic member about the arm's centroidal axis (SI units).
-
-    With the axial strain ε = u′ − z·w″ − y·v″ (z out of plane, y across the width), a composite section
-    (arm + bonded patch) couples stretching and both bendings through the first moments ∫E·z dA, ∫E·y dA
-    and the product ∫E·y·z dA; a bare arm has them zero. ``kga_n`` (shear rigidity κ·G·A) and the rotary
-    inertias enter the Timoshenko element only.
-    """
-
-    ea_n: float                 # axial rigidity EA [N]
-    gj_n_m2: float              # torsional rigidity GJ [N·m²]
-    ei_out_n_m2: float          # out-of-plane bending rigidity ∫E·z² dA [N·m²]
-    ei_in_n_m2: float           # in-plane bending rigidity ∫E·y² dA [N·m²]
-    rho_a_kg_m: float           # mass per length ρA [kg/m]
-    rho_i_out_kg_m: float       # rotary inertia per length of out-of-plane bending ∫ρ·z² dA [kg·m]
-    rho_i_in_kg_m: float        # ... of in-plane bending ∫ρ·y² dA [kg·m]
-    kga_n: float                # shear rigidity κ·G·A [N] (the arm's; a thin patch's is neglected)
-    width_m: float              # the arm's width b and thickness h (surface positions for strain recovery)
-    thickness_m: float
-    es_z_n_m: float = 0.0       # ∫E·z dA [N·m]
-    es_y_n_m: float = 0.0       # ∫E·y dA [N·m]
-    ei_yz_n_m2: float = 0.0     # ∫E·y·z dA [N·m²]
-
-    @property
-    def rho_ip_kg_m(self) -> float:
-        """Torsional (polar) mass moment per length ∫ρ(y² + z²) dA [kg·m]."""
-        return self.rho_i_out_kg_m + self.rho_i_in_kg_m
-
-    @classmethod
-    def of_arm(cls, arm: ArmSpec, poisson_ratio: float) -> BeamSection:
-        """The bare arm; the shear coefficient is Cowper's for a rectangle, κ = 10(1 + ν)/(12 + 11ν)
-        (J. Appl. Mech. 33, 1966)."""
-        b, h = arm.width_m, arm.thickness_m
-        e, rho = arm.material.youngs_modulus_pa, arm.material.density_kg_m3
-        g = e / (2.0 * (1.0 + poisson_ratio))
-        kappa = 10.0 * (1.0 + poisson_ratio) / (12.0 + 11.0 * poisson_ratio)
-        i_out, i_in = b * h**3 / 12.0, h * b**3 / 12.0
-        return cls(e * b * h, g * rectangle_torsion_constant(b, h), e * i_out, e * i_in, rho * b * h, rho * i_out,
-                   rho * i_in, kappa * g * b * h, b, h)
-
-    def with_layer(self, e_pa: float, rho_kg_m3: float, width_m: float, thickness_m: float, y_m: float,
-                   z_m: float) -> BeamSection:
-        """This section plus a bonded rectangular layer centred at (y, z); its torsional stiffness is
-        neglected (a 0.5 mm patch on a 6 mm arm), its mass adds to ρA and to the polar inertia."""
-        a = width_m * thickness_m
-        i_zz = width_m * thickness_m**3 / 12.0 + a * z_m**2
-        i_yy = thickness_m * width_m**3 / 12.0 + a * y_m**2
-        return replace(self, ea_n=self.ea_n + e_pa * a, ei_out_n_m2=self.ei_out_n_m2 + e_pa * i_zz,
-                       ei_in_n_m2=self.ei_in_n_m2 + e_pa * i_yy, rho_a_kg_m=self.rho_a_kg_m + rho_kg_m3 * a,
-                       rho_i_out_kg_m=self.rho_i_out_kg_m + rho_kg_m3 * i_zz,
-                       rho_i_in_kg_m=self.rho_i_in_kg_m + rho_kg_m3 * i_yy, es_z_n_m=self.es_z_n_m + e_pa * a * z_m,
-                       es_y_n_m=self.es_y_n_m + e_pa * a * y_m, ei_yz_n_m2=self.ei_yz_n_m2 + e_pa * a * y_m * z_m)
 
 
 _GAUSS2 = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))
@@ -238,28 +181,18 @@ def build_frame(spec: FrameSpec) -> Frame:
     sections = [bare] * spec.n_arms
     nodes = [np.zeros(3)]
     members, arm_nodes = [], []
-    span = np.linspace(0.0, spec.arm.length_m, spec.n_elements + 1)
-    stations = list(spec.stations_m) + [x for p in spec.patches for x in (p.start_m, p.end_m)]
-    for x in stations:                        # a node at each station (snapped when within 1e-9·L of one)
-        if np.min(np.abs(span - x)) > 1e-9 * spec.arm.length_m:
-            span = np.sort(np.append(span, x))
-        else:
-            span[int(np.argmin(np.abs(span - x)))] = x
+    span = node_stations(spec.arm.length_m, spec.n_elements,
+                         list(spec.stations_m) + [x for p in spec.patches for x in (p.start_m, p.end_m)])
     for a, angle in enumerate(spec.arm_angles_deg):
         direction = np.array([math.cos(math.radians(angle)), math.sin(math.radians(angle)), 0.0])
-        ids = []
-        for s in span:
-            ids.append(len(nodes))
-            nodes.append((spec.hub_radius_m + s) * direction)
+        ids = list(range(len(nodes), len(nodes) + len(span)))
+        nodes += [(spec.hub_radius_m + s) * direction for s in span]
         for e in range(len(span) - 1):
             mid = 0.5 * (span[e] + span[e + 1])
             covering = [p for p in spec.patches if p.arm == a and p.start_m < mid < p.end_m]
-            sec = bare
-            for p in covering:
-                sec = sec.with_layer(p.material.youngs_modulus_pa, p.material.density_kg_m3, p.width_m, p.thickness_m,
-                                     p.offset_m, p.z_m(spec.arm.thickness_m))
             if covering:
-                sections.append(sec)
+                sections.append(BeamSection.of_arm(spec.arm, spec.poisson_ratio,
+                                                   [patch_layer(p, spec.arm, p.surface, p.offset_m) for p in covering]))
             members.append((ids[e], ids[e + 1], a, len(sections) - 1 if covering else a))
         arm_nodes.append(tuple(ids))
     nodes_m = np.array(nodes)

@@ -9,10 +9,11 @@ from __future__ import annotations
 import numpy as np
 
 from piezonav.data import paper_values
-from piezonav.harvest.coupled.model import build_model
-from piezonav.harvest.inputs.materials import VACUUM_PERMITTIVITY_F_M
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.inputs.materials import VACUUM_PERMITTIVITY_F_M, PiezoMaterial
 from piezonav.harvest.inputs.presets import Study
-from piezonav.harvest.structure.fe import field_operator
+from piezonav.harvest.inputs.spec import HarvesterSpec
+from piezonav.harvest.structure.arm_mesh import field_operator
 from piezonav.harvest.studies.mission import PACK_J
 from piezonav.harvest.studies.section2 import modal_table, response_table, table7
 
@@ -206,17 +207,22 @@ def formula_findings(study: Study) -> list[dict]:
     preset's 0.5 mm) and the paper's Table 1 material, Table 2 conditions.
     """
     spec = study.spec_for("P3")
-    patch, arm = spec.patch, spec.arm
-    mat = patch.material
-    length, x = arm.length_m, patch.center_m
-    # (1) strain: the static curvature of the FE cantilever under a tip load, per unit tip deflection
+    patch = spec.patch
+    cp = patch.material.permittivity_t_f_m * patch.width_m * patch.length_m / patch.thickness_m   # the paper's C_p
+    return [_strain_finding(spec), _voltage_finding(patch.material), _load_finding(study, spec, cp),
+            _optimum_finding(study, spec, cp)]
+
+
+def _strain_finding(spec: HarvesterSpec) -> dict:
+    """(1) strain: the static curvature of the FE cantilever under a tip load, per unit tip deflection."""
+    length, x = spec.arm.length_m, spec.patch.center_m
     bare = build_model(spec.with_patch(None))
     force = np.zeros(bare.stiffness.shape[0])
     force[bare.tip_dof] = 1.0
     u = np.linalg.solve(bare.stiffness, force)
     kappa_per_tip = float(field_operator(bare.mesh, np.array([x]), 2)[0] @ u) / u[bare.tip_dof]
     printed = 6.0 * (length - x) / length**3
-    out = [{
+    return {
         "item": "§2.5 strain formula κ = U_tip·6(L − x)/L³",
         "paper": f"κ/U_tip = 6(L − x)/L³ = {printed:.2f} 1/m² at x = {x * 1e3:.2f} mm (P3)",
         "ours": f"static FE cantilever under a tip load: κ/U_tip = {kappa_per_tip:.2f} 1/m² (closed form 3(L − x)/L³ = "
@@ -225,19 +231,24 @@ def formula_findings(study: Study) -> list[dict]:
                     "(Euler-Bernoulli: v = F x²(3L − x)/(6EI), κ = F(L − x)/EI, U_tip = FL³/(3EI)), so the formula's "
                     f"strain and voltage are {printed / kappa_per_tip:.2f}× and its power "
                     f"{(printed / kappa_per_tip) ** 2:.2f}× the static ones before any other error.",
-    }]
-    # (2) voltage: V_oc = Q/C_p with C_p from the constant-stress permittivity
+    }
+
+
+def _voltage_finding(mat: PiezoMaterial) -> dict:
+    """(2) voltage: V_oc = Q/C_p with C_p from the constant-stress permittivity."""
     k2 = mat.k31**2
-    out.append({
+    return {
         "item": "§2.1 voltage V_oc = Q/C_p, C_p = ε33ᵀ·A/t_p",
         "paper": f"ε33ᵀ/ε0 = {mat.relative_permittivity_t:g} (constant stress) in C_p",
         "ours": f"a bonded patch is strain-driven: C_p = ε33ˢ·A/t_p with ε33ˢ = ε33ᵀ(1 − k31²) = "
                 f"{mat.permittivity_s_f_m / VACUUM_PERMITTIVITY_F_M:.0f} ε0 (k31 = {mat.k31:.3f} from d31, E_p, ε33ᵀ)",
         "evidence": f"Using ε33ᵀ understates the open-circuit voltage by the factor 1 − k31² = {1 - k2:.3f} "
                     f"({100 * k2:.1f} %) and overstates C_p by the same factor; the coupled model uses ε33ˢ.",
-    })
-    # (3) power into the load: magnitudes added and peak power
-    cp = mat.permittivity_t_f_m * patch.width_m * patch.length_m / patch.thickness_m
+    }
+
+
+def _load_finding(study: Study, spec: HarvesterSpec, cp: float) -> dict:
+    """(3) power into the load: magnitudes added and peak power, with the paper's C_p ``cp`` [F]."""
     rows = []
     for cond, rpm in study.conditions.items():
         f = rpm * study.base.excitation.n_blades / 60.0
@@ -246,7 +257,7 @@ def formula_findings(study: Study) -> list[dict]:
         paper = r / (r + z) ** 2                      # P / V_oc² as printed
         exact = r / (2 * (r**2 + z**2))               # time-averaged power of a sinusoidal source with series C_p
         rows.append((cond, f, z, paper / exact))
-    out.append({
+    return {
         "item": "§2.1 load expression P = V_oc²·R_L/(R_L + |Z_p|)²",
         "paper": "resistor and capacitor impedances added as magnitudes; V²/R (peak) power",
         "ours": "a capacitive source into R_L delivers the mean power ½·V_oc²·R_L/(R_L² + |Z_p|²)",
@@ -254,14 +265,18 @@ def formula_findings(study: Study) -> list[dict]:
                     + ", ".join(f"{ratio:.2f}× ({c}, |Z_p| = {z / 1e3:.1f} kΩ)" for c, _, z, ratio in rows)
                     + " the exact mean power. The two errors cancel only at R_L = |Z_p|, where both give V_oc²/(4|Z_p|) "
                     "— so the formula's optimum load is right, its power elsewhere is not.",
-    })
-    # (4) the optimum load the paper reports
+    }
+
+
+def _optimum_finding(study: Study, spec: HarvesterSpec, cp: float) -> dict:
+    """(4) the optimum load the paper reports, against |Z_p| with the paper's C_p ``cp`` [F]."""
+    patch = spec.patch
     opt = paper_values()["section2_10"]
     f_max = max(study.conditions.values()) * study.base.excitation.n_blades / 60.0
     z_opt = 1.0 / (2 * np.pi * f_max * cp)
     lo, hi = opt["optimal_load_kohm"]
     t_needed = [patch.thickness_m * z * 1e3 / z_opt for z in (lo, hi)]
-    out.append({
+    return {
         "item": f"§2.10 optimal load {lo}–{hi} kΩ",
         "paper": f"{lo}–{hi} kΩ at P3, maximum throttle ({f_max:.0f} Hz)",
         "ours": f"both the printed and the exact expression peak at R_L = |Z_p| = 1/(2πfC_p) = {z_opt / 1e3:.1f} kΩ for a "
@@ -269,8 +284,7 @@ def formula_findings(study: Study) -> list[dict]:
         "evidence": f"{lo}–{hi} kΩ at {f_max:.0f} Hz needs C_p = {1e9 / (2 * np.pi * f_max * hi * 1e3):.1f}–"
                     f"{1e9 / (2 * np.pi * f_max * lo * 1e3):.1f} nF, i.e. a {t_needed[0] * 1e3:.2f}–{t_needed[1] * 1e3:.2f} mm "
                     "thick patch of the stated area and permittivity (the paper gives no thickness).",
-    })
-    return out
+    }
 
 
 def paper_formula_fit_gap(study: Study) -> dict:

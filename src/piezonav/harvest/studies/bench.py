@@ -30,7 +30,7 @@ from scipy.optimize import minimize_scalar, nnls
 
 from piezonav.harvest.circuits.reduced_model import reduce_arm
 from piezonav.harvest.circuits.timedomain import simulate
-from piezonav.harvest.coupled.model import build_model
+from piezonav.harvest.coupled.arm_model import build_model
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.presets import Study
@@ -160,12 +160,9 @@ def _with_params(spec: HarvesterSpec, zeta: float, coupling: float) -> Harvester
     return replace(spec, damping=replace(spec.damping, zeta=zeta), patch=replace(spec.patch, material=material))
 
 
-def calibrate(study: Study, records: list[dict], fit_coupling: bool = False) -> dict:
-    """Fit ζ, the excitation scale (and, with ``fit_coupling``, the coupling scale) of the study's default
-    patch model to ``records`` (from :func:`read_record`); see the module docstring."""
-    if not records:
-        raise ValueError("calibrate needs at least one record")
-    spec = study.base
+def _check_records(spec: HarvesterSpec, records: list[dict]) -> None:
+    """``ValueError`` naming the record that is too short for its lowest tone or sampled too slowly for its
+    highest."""
     for rec in records:
         f_low, f_high = _tones_hz(spec, rec["rpm"])
         if rec["time_s"][-1] - rec["time_s"][0] < MIN_PERIODS / f_low:
@@ -174,6 +171,41 @@ def calibrate(study: Study, records: list[dict], fit_coupling: bool = False) -> 
         if rec["sample_rate_hz"] < 2.5 * f_high:
             raise ValueError(f"record {rec['name']}: sampled at {rec['sample_rate_hz']:.0f} Hz, needs ≥ 2.5 × its highest "
                              f"tone ({f_high:.0f} Hz)")
+
+
+def _parameters(names: list[str], values: list[float], jac: np.ndarray, r: np.ndarray) -> dict:
+    """Each fitted parameter's value, 95 % interval (from the covariance σ²(JᵀJ)⁺ of the weighted residuals ``r``
+    with Jacobian ``jac`` at the optimum) and whether the records identify it (and why not)."""
+    dof = max(len(r) - len(names), 1)
+    sigma2 = float(r @ r) / dof
+    cov = sigma2 * np.linalg.pinv(jac.T @ jac)
+    half = 1.96 * np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    corr = cov / np.outer(np.sqrt(np.diag(cov)) + 1e-300, np.sqrt(np.diag(cov)) + 1e-300)
+    params = {}
+    for i, (name, value) in enumerate(zip(names, values, strict=True)):
+        others = [abs(corr[i, j]) for j in range(len(names)) if j != i and names[j] != "noise_var_v2"]
+        rel = half[i] / abs(value) if value else math.inf
+        identified = bool(rel < IDENTIFIABLE_REL and max(others, default=0.0) < 0.98)
+        reason = None
+        if not identified:
+            reason = (f"the records do not constrain it: its 95 % interval is ±{100 * rel:.0f} % of its value"
+                      if rel >= IDENTIFIABLE_REL else "fully correlated with another parameter")
+            if name == "damping_ratio":
+                reason += " (steady speeds far from a resonance do not fix the damping; add a run-up through it)"
+        params[name] = {"value": value, "ci95": [value - half[i], value + half[i]], "identified": identified,
+                        "why_not": reason}
+    params["noise_var_v2"]["identified"] = True
+    params["noise_var_v2"]["why_not"] = None
+    return params
+
+
+def calibrate(study: Study, records: list[dict], fit_coupling: bool = False) -> dict:
+    """Fit ζ, the excitation scale (and, with ``fit_coupling``, the coupling scale) of the study's default
+    patch model to ``records`` (from :func:`read_record`); see the module docstring."""
+    if not records:
+        raise ValueError("calibrate needs at least one record")
+    spec = study.base
+    _check_records(spec, records)
     measured = [envelope(r["voltage_v"], r["sample_rate_hz"]) for r in records]
     m = np.concatenate(measured)
     weight = 1.0 / np.maximum(m, 1e-30)
@@ -213,27 +245,7 @@ def calibrate(study: Study, records: list[dict], fit_coupling: bool = False) -> 
     if fit_coupling:
         hc = 1e-3 * coupling
         cols.append(s2 * (unit_envelope(zeta, coupling + hc) - unit_envelope(zeta, coupling - hc)) / (2 * hc) * weight)
-    jac = np.stack(cols, axis=1)
-    dof = max(len(r) - len(names), 1)
-    sigma2 = float(r @ r) / dof
-    cov = sigma2 * np.linalg.pinv(jac.T @ jac)
-    half = 1.96 * np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    corr = cov / np.outer(np.sqrt(np.diag(cov)) + 1e-300, np.sqrt(np.diag(cov)) + 1e-300)
-    params = {}
-    for i, (name, value) in enumerate(zip(names, values, strict=True)):
-        others = [abs(corr[i, j]) for j in range(len(names)) if j != i and names[j] != "noise_var_v2"]
-        rel = half[i] / abs(value) if value else math.inf
-        identified = bool(rel < IDENTIFIABLE_REL and max(others, default=0.0) < 0.98)
-        reason = None
-        if not identified:
-            reason = (f"the records do not constrain it: its 95 % interval is ±{100 * rel:.0f} % of its value"
-                      if rel >= IDENTIFIABLE_REL else "fully correlated with another parameter")
-            if name == "damping_ratio":
-                reason += " (steady speeds far from a resonance do not fix the damping; add a run-up through it)"
-        params[name] = {"value": value, "ci95": [value - half[i], value + half[i]], "identified": identified,
-                        "why_not": reason}
-    params["noise_var_v2"]["identified"] = True
-    params["noise_var_v2"]["why_not"] = None
+    params = _parameters(names, values, np.stack(cols, axis=1), r)
     return {"study": study.name, "records": [rec["name"] for rec in records], "parameters": params,
             "implied_imbalance_mass_kg": values[1] * spec.excitation.imbalance_mass_kg,
             "residual_rms_rel": float(np.sqrt(np.mean(r**2))), "n_windows": len(m), "window_s": WINDOW_S}

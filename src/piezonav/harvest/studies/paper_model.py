@@ -11,7 +11,7 @@ Its known departures from the physics (reported, not corrected, here): the stati
 tip-loaded cantilever is 3·U_tip·(L − x)/L³, not 6·U_tip·(L − x)/L³; the dynamic strain field between
 modes 1 and 2 is not the static one; the patch neither stiffens the arm nor draws energy from it; the
 resistor and capacitor impedances are added as magnitudes instead of in quadrature; V² / R is a peak
-power, twice the time average of a sinusoid. The coupled model in :mod:`piezonav.harvest.coupled.solvers` has
+power, twice the time average of a sinusoid. The coupled model in :mod:`piezonav.harvest.coupled.arm_solvers` has
 none of these.
 """
 
@@ -21,8 +21,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from piezonav.harvest.coupled.model import build_model
-from piezonav.harvest.coupled.response import speed_response
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.coupled.arm_response import speed_response
 from piezonav.harvest.inputs.spec import HarvesterSpec
 
 

@@ -10,9 +10,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from piezonav.harvest.coupled.model import build_model
-from piezonav.harvest.coupled.response import speed_response
-from piezonav.harvest.coupled.solvers import along_arm, open_circuit_frequencies_hz, solve_harmonic, tip_force_vector
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.coupled.arm_response import speed_response
+from piezonav.harvest.coupled.arm_solvers import along_arm, open_circuit_frequencies_hz, solve_harmonic, tip_force_vector
 from piezonav.harvest.inputs.presets import PAPER_RPM_TABLE, Study
 from piezonav.harvest.structure.closed_form import cantilever_frequencies_hz
 from piezonav.harvest.studies.paper_model import paper_formula_power

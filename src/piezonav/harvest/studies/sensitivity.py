@@ -13,8 +13,8 @@ import numpy as np
 from SALib.analyze import sobol as sobol_analyze
 from SALib.sample import sobol as sobol_sample
 
-from piezonav.harvest.coupled.model import build_model
-from piezonav.harvest.coupled.response import speed_response
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.coupled.arm_response import speed_response
 from piezonav.harvest.inputs.presets import Study
 from piezonav.harvest.inputs.spec import HarvesterSpec
 from piezonav.util import require_int_range, require_range

@@ -27,11 +27,12 @@ from piezonav.harvest.circuits.deployment import (
     spread_motors,
 )
 from piezonav.harvest.circuits.reduced_model import reduce_arm, reduce_frame
-from piezonav.harvest.coupled import frame_response as rsp
-from piezonav.harvest.coupled.model import build_model
+from piezonav.harvest.coupled import frame_coupled as rsp
+from piezonav.harvest.coupled.arm_model import build_model
 from piezonav.harvest.inputs.frame_spec import frame_preset
 from piezonav.harvest.inputs.presets import Study, preset
-from piezonav.harvest.inputs.rotors import RotorForcing, four_root_patches
+from piezonav.harvest.inputs.rotors import four_root_patches
+from piezonav.harvest.inputs.spec import ExcitationSpec
 from piezonav.harvest.structure import frame as fr
 from piezonav.reporting import Section
 from piezonav.util import md_table, new_figure, save_figure
@@ -44,7 +45,7 @@ MISSIONS = ((None, None, "clamped", None), ("paper-frame, free hub", "paper-fram
 def _frame_flight(preset_name, hub, forcing, rpm, circuit):
     spec = replace(frame_preset(preset_name), hub=hub, patches=four_root_patches())
     frame = fr.build_frame(spec)
-    red = reduce_frame(frame, spec.patches, RotorForcing(convention=forcing), rsp.default_damping(frame))
+    red = reduce_frame(frame, spec.patches, ExcitationSpec(convention=forcing), rsp.default_damping(frame))
     motors, phases = spread_motors(rpm, frame.n_arms)       # as `harvest frame mission` flies them
     return fly_through_circuit(red, motors, HISTORY_INTERVAL_S, circuit, phases_rad=phases)
 

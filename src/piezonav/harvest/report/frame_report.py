@@ -1,6 +1,6 @@
 """The report's "four-arm frame" section: modes, what reaches a root patch, and the four-arm budget.
 
-Everything is computed here from :mod:`piezonav.harvest.structure.frame` and :mod:`piezonav.harvest.coupled.frame_response`;
+Everything is computed here from :mod:`piezonav.harvest.structure.frame` and :mod:`piezonav.harvest.coupled.frame_coupled`;
 :data:`SECTION` is the report's :class:`~piezonav.reporting.Section`: ``compute`` returns plain data, ``figures``
 draws, ``markdown`` formats. The frame's own presets are used whatever the study (the section is about the frame).
 """
@@ -13,11 +13,12 @@ from pathlib import Path
 import numpy as np
 
 from piezonav.data import paper_values
-from piezonav.harvest.coupled import frame_response as rsp
-from piezonav.harvest.coupled.lookup import build_lookup
+from piezonav.harvest.coupled import frame_coupled as rsp
+from piezonav.harvest.coupled.arm_table import build_lookup
 from piezonav.harvest.inputs.frame_spec import BEAM_THEORIES, FramePatch, FrameSpec, frame_preset
 from piezonav.harvest.inputs.presets import Study
-from piezonav.harvest.inputs.rotors import RotorForcing, four_root_patches
+from piezonav.harvest.inputs.rotors import four_root_patches
+from piezonav.harvest.inputs.spec import ExcitationSpec
 from piezonav.harvest.structure import frame as fr
 from piezonav.harvest.studies.mission import MISSION_RPM, frame_mission, mission_budget
 from piezonav.reporting import Section
@@ -45,7 +46,7 @@ def compute(study: Study | None = None) -> dict:
     budget = []
     for preset, hub, forcing in BUDGET_CASES:
         spec = replace(frame_preset(preset), hub=hub, patches=four_root_patches())
-        table = rsp.power_table(fr.build_frame(spec), spec.patches, MISSION_RPM, RotorForcing(convention=forcing))
+        table = rsp.power_table(fr.build_frame(spec), spec.patches, MISSION_RPM, ExcitationSpec(convention=forcing))
         m = frame_mission(table)
         budget.append({"preset": preset, "hub": hub, "forcing": forcing, "mean_j": m["mean"]["energy_total_j"],
                        "envelope_j": m["envelope"]["energy_total_j"]})

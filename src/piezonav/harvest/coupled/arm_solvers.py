@@ -1,4 +1,4 @@
-"""Solvers on an assembled :class:`~piezonav.harvest.coupled.model.HarvesterModel`: the arm's loads, its coupled
+"""Solvers on an assembled :class:`~piezonav.harvest.coupled.arm_model.HarvesterModel`: the arm's loads, its coupled
 response (the :class:`~piezonav.harvest.coupled.system.CoupledSystem`'s modal solve, O(n_freq · n_modes) after one
 eigen-decomposition), fields along the arm, open-circuit frequencies and power against load. Every result carries
 its energy balance: ½·Re(jω Fᴴ U) = ½ω² Uᴴ C U + |V|²/(2R_L).
@@ -11,8 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from piezonav.harvest.coupled.model import HarvesterModel
-from piezonav.harvest.structure.fe import field_operator
+from piezonav.harvest.coupled.arm_model import HarvesterModel
+from piezonav.harvest.coupled.system import balance_error
+from piezonav.harvest.structure.arm_mesh import field_operator, translational_influence
 
 
 @dataclass(frozen=True)
@@ -49,9 +50,8 @@ class HarmonicResult:
 
     @property
     def energy_balance_error(self) -> np.ndarray:
-        """|P_in − P_damping − P_electrical| / P_in (round-off level for a correct solve)."""
-        residual = self.input_power_w - self.damping_power_w - self.power_w
-        return np.abs(residual) / np.maximum(np.abs(self.input_power_w), np.finfo(float).tiny)
+        """|P_in − P_damping − P_electrical| / P_in (:func:`~piezonav.harvest.coupled.system.balance_error`)."""
+        return balance_error(self.input_power_w, self.damping_power_w, self.power_w)
 
 
 def solve_harmonic(model: HarvesterModel, freqs_hz: np.ndarray, force: np.ndarray) -> HarmonicResult:
@@ -84,8 +84,6 @@ def tip_load_vectors(model: HarvesterModel, forces_n: np.ndarray, moments_n_m: n
 
 def base_force_vector(model: HarvesterModel, base_accel_m_s2: float = 1.0) -> np.ndarray:
     """Effective load −M·r·a_b [N] of a hub translation with acceleration amplitude a_b (relative coords)."""
-    from piezonav.harvest.structure.fe import translational_influence
-
     return -model.mass @ translational_influence(model.mesh) * base_accel_m_s2
 
 

@@ -1,6 +1,7 @@
 """``get_harvested_power(rpm)``: the arm's harvest as a :class:`~piezonav.harvest.coupled.power_table.PowerTable`.
 
-The coupled model's power at one patch, tabulated once on a dense RPM grid, one tone per excitation harmonic, and
+The coupled model's power at one patch, tabulated once on a dense RPM grid by the one table builder
+(:func:`~piezonav.harvest.coupled.power_table.tabulate`, as the frame's), one tone per excitation harmonic, and
 linearly interpolated (vectorised). On the default 601-point grid (10 RPM spacing) interpolation departs from
 the exact model by well under 1 % (tested). ``arms`` identical arms each carry their own patch and motor (clamped
 at the hub, so no arm feels another's motor).
@@ -8,12 +9,14 @@ at the hub, so no arm feels another's motor).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from piezonav.harvest.coupled.model import build_model
-from piezonav.harvest.coupled.power_table import PowerTable
-from piezonav.harvest.coupled.response import speed_response
-from piezonav.harvest.inputs.excitation import harmonic_names
+from piezonav.harvest.coupled.arm_model import build_model
+from piezonav.harvest.coupled.arm_solvers import tip_load_vectors
+from piezonav.harvest.coupled.power_table import PowerTable, ToneLoad, tabulate
+from piezonav.harvest.inputs.excitation import harmonic_names, harmonics
 from piezonav.harvest.inputs.presets import RpmGrid, Study, preset
 from piezonav.util import require_int_range
 
@@ -31,13 +34,21 @@ def build_lookup(
     spec = study.spec_for(patch) if patch is not None else study.base
     if spec.patch is None:
         raise ValueError("the harvest lookup needs a patch")
-    grid = (rpm_grid or study.rpm_grid).values()
-    per_tone = speed_response(build_model(spec), grid).power_per_harmonic_w.T            # (n_tones, n_rpm)
-    power = np.zeros((arms, arms) + per_tone.shape)
+    model = build_model(spec)
+
+    def tones_at(speed: float) -> list[ToneLoad]:
+        freqs, forces, moments = harmonics(spec.excitation, [speed])
+        loads = tip_load_vectors(model, forces[0], moments[0])
+        return [ToneLoad(float(f), 0, k, loads[k]) for k, f in enumerate(freqs[0])]
+
+    one = tabulate(model.system, (rpm_grid or study.rpm_grid).values(), tones_at, (spec.patch.name,),
+                   harmonic_names(spec.excitation), 1, spec.load_ohm, study.name, extrapolate)
+    if arms == 1:
+        return one
+    power = np.zeros((arms, arms) + one.power_w.shape[2:])
     for a in range(arms):
-        power[a, a] = per_tone
-    patches = (spec.patch.name,) if arms == 1 else tuple(f"{spec.patch.name} arm {a + 1}" for a in range(arms))
-    return PowerTable(grid, power, patches, harmonic_names(spec.excitation), study.name, extrapolate)
+        power[a, a] = one.power_w[0, 0]
+    return replace(one, power_w=power, patches=tuple(f"{spec.patch.name} arm {a + 1}" for a in range(arms)))
 
 
 def get_harvested_power(

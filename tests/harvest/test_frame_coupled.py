@@ -1,4 +1,5 @@
-"""Rotor tones on the X-frame: directions, the 1-D model's response, footprint strain, tone superposition."""
+"""Rotor tones on the X-frame: directions, the 1-D model's response, footprint strain, tone superposition, the
+coupled patches (through the library's path: :func:`frame_system` and :meth:`CoupledSystem.solve_direct`)."""
 
 from __future__ import annotations
 
@@ -8,44 +9,65 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from piezonav.harvest.coupled import frame_response as rsp
+from piezonav.harvest.coupled import frame_coupled as rsp
+from piezonav.harvest.coupled.power_table import PowerTable
 from piezonav.harvest.inputs.frame_spec import FramePatch, FrameSpec, frame_preset
-from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, RotorForcing, four_root_patches
-from piezonav.harvest.inputs.spec import ArmSpec
+from piezonav.harvest.inputs.rotors import F450_SPINS, Rotor, four_root_patches
+from piezonav.harvest.inputs.spec import ArmSpec, ExcitationSpec
 from piezonav.harvest.structure import frame as fr
+from piezonav.harvest.structure.arm_mesh import assemble, build_mesh
 from piezonav.harvest.structure.damping import damping_ratios, rayleigh_coefficients
-from piezonav.harvest.structure.fe import assemble, build_mesh
 from piezonav.harvest.studies.mission import MISSION_RPM, frame_mission
 
 ARM = ArmSpec()
 ROTORS = [Rotor(6000.0, 0.3 * i, (-1) ** i) for i in range(4)]
+PHYSICAL, PAPER = ExcitationSpec(convention="physical"), ExcitationSpec(convention="paper")
+NO_DYNAMIC_IMBALANCE = ExcitationSpec(convention="physical", imbalance_height_m=0.0)
+
+
+def _steady_state(frame, tone, alpha, beta):
+    """The bare frame's steady state under ``tone`` (no patch: the structure alone), every node's six DOFs."""
+    w = 2 * math.pi * tone.freq_hz
+    dyn = frame.stiffness * (1 + 1j * w * beta) - frame.mass * (w**2 - 1j * w * alpha)
+    return frame.full(np.linalg.solve(dyn, rsp.tone_force(frame, tone)))
+
+
+def _tip(frame, shape, arm):
+    """An arm tip's displacement in its own axes: (along the arm, across it in plane, out of plane)."""
+    ids = frame.arm_nodes[arm]
+    return fr.local_axes(frame.nodes_m[ids[0]], frame.nodes_m[ids[-1]]) @ shape[ids[-1], :3]
+
+
+def _coupled(frame, patches, tone, alpha, beta, loads_ohm, circuit="separate", neutral_axis=False):
+    """One tone's two-way coupled steady state: the frame's coupled system, solved directly."""
+    system = rsp.frame_system(frame, patches, alpha, beta, neutral_axis)
+    return system.solve_direct(tone.freq_hz, rsp.tone_force(frame, tone)[:, None], loads_ohm, circuit)
 
 
 def test_thrust_ripple_on_a_clamped_arm_gives_the_one_arm_models_response():
     frame = fr.build_frame(frame_preset("paper-frame"))
     alpha, beta = rayleigh_coefficients(0.02, 57.68, 361.47)
     tone = next(t for t in rsp.rotor_tones(frame, ROTORS) if t.motor == 0 and t.source == "thrust ripple ×1")
-    shape = rsp.steady_state(frame, tone, alpha, beta)
+    shape = _steady_state(frame, tone, alpha, beta)
     # 1-D: the same Hermite arm, same Rayleigh damping, the same vertical tip force
     k, m = assemble(build_mesh(ARM, None, 10))
     w = 2 * math.pi * tone.freq_hz
     f = np.zeros(k.shape[0], complex)
     f[-2] = tone.load[frame.arm_nodes[0][-1], 2]
     u = np.linalg.solve(k * (1 + 1j * w * beta) - m * (w**2 - 1j * w * alpha), f)
-    tip = rsp.tip_displacement(frame, shape, 0)
+    tip = _tip(frame, shape, 0)
     assert tip[2] == pytest.approx(u[-2], rel=1e-9)
     assert abs(tip[0]) + abs(tip[1]) < 1e-12 * abs(tip[2])
     for arm in (1, 2, 3):                                   # a clamped hub decouples the arms
-        assert np.abs(rsp.tip_displacement(frame, shape, arm)).max() == 0.0
+        assert np.abs(_tip(frame, shape, arm)).max() == 0.0
 
 
 def test_static_imbalance_bends_the_arm_in_plane_and_a_centred_patch_sees_none_of_it():
     spec = replace(frame_preset("paper-frame"), motor_mass_kg=0.069, stations_m=(0.01, 0.06))
     frame = fr.build_frame(spec)
-    forcing = RotorForcing(dynamic_imbalance_kg_m2=0.0)
-    tone = next(t for t in rsp.rotor_tones(frame, ROTORS, forcing) if t.motor == 0 and t.source == "imbalance")
-    shape = rsp.steady_state(frame, tone, *rsp.default_damping(frame))
-    tip = rsp.tip_displacement(frame, shape, 0)
+    tone = next(t for t in rsp.rotor_tones(frame, ROTORS, NO_DYNAMIC_IMBALANCE) if t.motor == 0 and t.source == "imbalance")
+    shape = _steady_state(frame, tone, *rsp.default_damping(frame))
+    tip = _tip(frame, shape, 0)
     assert abs(tip[2]) < 1e-9 * abs(tip[1])                 # nothing out of plane
     centred = rsp.footprint_strain_operator(frame, 0, 0.01, 0.06) @ shape.reshape(-1)
     offset = rsp.footprint_strain_operator(frame, 0, 0.01, 0.06, offset_m=0.004) @ shape.reshape(-1)
@@ -58,7 +80,7 @@ def test_static_imbalance_bends_the_arm_in_plane_and_a_centred_patch_sees_none_o
     assert abs(centred) == pytest.approx(abs(along) / frame.sections[0].ea_n, rel=0.01)
     # a dynamic imbalance moment does bend it out of plane
     tone_d = next(t for t in rsp.rotor_tones(frame, ROTORS) if t.motor == 0 and t.source == "imbalance")
-    assert abs(rsp.tip_displacement(frame, rsp.steady_state(frame, tone_d, *rsp.default_damping(frame)), 0)[2]) > 0
+    assert abs(_tip(frame, _steady_state(frame, tone_d, *rsp.default_damping(frame)), 0)[2]) > 0
 
 
 def test_rotating_force_turns_with_the_spin():
@@ -87,21 +109,26 @@ def test_footprint_strain_of_a_static_tip_load_matches_beam_theory():
 
 
 def test_tones_at_one_frequency_depend_on_phase_and_distinct_ones_add():
-    a = [(100.0, 1.0), (100.0, -1.0)]                         # two motors in opposition
-    c = rsp.combine_tones(a)
-    assert c["given"] == 0.0 and c["mean"] == pytest.approx(1.0) and c["envelope"] == pytest.approx(2.0)
-    d = rsp.combine_tones([(100.0, 1.0), (130.0, 1.0)])
-    assert d["given"] == d["mean"] == d["envelope"] == pytest.approx(1.0)
+    """The table's phase rule: motors at one frequency average over independent uniform phases (Σ½|a|², the
+    cross terms average out) and peak in phase ((Σ√P)²); a motor's tones at distinct frequencies add."""
+    rpm = np.array([5000.0, 6000.0])
+    opposed = PowerTable(rpm, np.full((1, 2, 1, 2), 0.5), ("p",), ("tone",)).common_speed()   # two |a| = 1
+    np.testing.assert_allclose(opposed["mean"], 1.0)
+    np.testing.assert_allclose(opposed["envelope"], 2.0)
+    distinct = PowerTable(rpm, np.full((1, 1, 2, 2), 0.5), ("p",), ("a", "b")).common_speed()
+    np.testing.assert_allclose(distinct["mean"], 1.0)
+    np.testing.assert_allclose(distinct["envelope"], 1.0)
     rng = np.random.default_rng(0)                             # the mean is the average over random phases
     amps = np.array([1.0, 0.5, 0.25])
     phases = rng.uniform(0, 2 * np.pi, (20000, 3))
     mc = np.mean(0.5 * np.abs(np.sum(amps * np.exp(1j * phases), axis=1)) ** 2)
-    assert mc == pytest.approx(rsp.combine_tones([(50.0, v) for v in amps])["mean"], rel=0.02)
+    table = PowerTable(rpm, np.broadcast_to(0.5 * amps[None, :, None, None] ** 2, (1, 3, 1, 2)), ("p",), ("tone",))
+    assert mc == pytest.approx(table.common_speed()["mean"][0], rel=0.02)
 
 
 @pytest.mark.parametrize("build, match", [
     (lambda: Rotor(0.0), "rotor.rpm"), (lambda: Rotor(5000.0, spin=2), "rotor.spin"),
-    (lambda: RotorForcing(thrust_ripple=(-0.1,)), "forcing.thrust_ripple"),
+    (lambda: ExcitationSpec(blade_pass_coefficients=(-0.1,)), "excitation.blade_pass_coefficients"),
     (lambda: rsp.rotor_tones(fr.build_frame(FrameSpec(n_elements=2)), ROTORS[:3]), "one motor per arm"),
     (lambda: rsp.footprint_strain_operator(fr.build_frame(FrameSpec(n_elements=5)), 0, 0.1, 0.3), "on the arm"),
     (lambda: rsp.footprint_strain_operator(fr.build_frame(FrameSpec(n_elements=5)), 0, 0.0, 0.049, 0.02), "offset_m"),
@@ -112,7 +139,7 @@ def test_bad_inputs_name_the_field(build, match):
         build()
 
 
-def _tip_tone(frame, arms, force=1.0, freq=173.33):
+def _tip_tone(frame, arms, force=1.0, freq=173.33) -> rsp.Tone:
     load = np.zeros((len(frame.nodes_m), 6), complex)
     for a in arms:
         load[frame.arm_nodes[a][-1], 2] = force
@@ -122,22 +149,22 @@ def _tip_tone(frame, arms, force=1.0, freq=173.33):
 @pytest.mark.parametrize("load_ohm", [1e3, 1e5, 1e9])
 def test_coupled_patch_reproduces_the_one_arm_model_under_its_assumption(load_ohm):
     from piezonav.harvest import build_model, preset
-    from piezonav.harvest.coupled.solvers import solve_harmonic, tip_force_vector
+    from piezonav.harvest.coupled.arm_solvers import solve_harmonic, tip_force_vector
 
     model = build_model(replace(preset("paper").spec_for("P3"), load_ohm=load_ohm))
     patch = FramePatch()                                   # P3: 50 × 15 × 0.5 mm at x/L = 0.15, upper
     frame = fr.build_frame(FrameSpec(patches=(patch,)))
     one_arm = solve_harmonic(model, [173.33], tip_force_vector(model, 1.0))
-    na = rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), model.alpha, model.beta, [load_ohm], neutral_axis=True)
-    assert abs(na.patch_voltages_v[0]) == pytest.approx(abs(one_arm.voltage_v[0]), rel=1e-3)
-    assert na.load_power_w[0] == pytest.approx(one_arm.power_w[0], rel=2e-3)
+    na = _coupled(frame, (patch,), _tip_tone(frame, [0]), model.alpha, model.beta, [load_ohm], neutral_axis=True)
+    assert abs(na.voltages_v[0, 0]) == pytest.approx(abs(one_arm.voltage_v[0]), rel=1e-3)
+    assert na.load_power_w[0, 0] == pytest.approx(one_arm.power_w[0], rel=2e-3)
     # with the stretch the patch's own stress induces (axial DOF free) the voltage is lower, by a few % once
     # the load is large enough for the voltage to act back on the structure
-    full = rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), model.alpha, model.beta, [load_ohm])
-    ratio = abs(full.patch_voltages_v[0]) / abs(one_arm.voltage_v[0])
+    full = _coupled(frame, (patch,), _tip_tone(frame, [0]), model.alpha, model.beta, [load_ohm])
+    ratio = abs(full.voltages_v[0, 0]) / abs(one_arm.voltage_v[0])
     assert 0.95 < ratio < (0.99 if load_ohm >= 1e5 else 1.0)
     for r in (na, full):
-        assert r.energy_balance_error < 1e-7
+        assert r.energy_balance_error[0] < 1e-7
 
 
 def test_wiring_identities_for_two_identical_independent_patches():
@@ -148,14 +175,14 @@ def test_wiring_identities_for_two_identical_independent_patches():
     tone = _tip_tone(frame, [0, 2])
     ab = rayleigh_coefficients(0.02, 60.0, 380.0)
     r = 50e3
-    sep_2r = rsp.solve_coupled(frame, patches, tone, *ab, [2 * r, 2 * r])
-    sep_half = rsp.solve_coupled(frame, patches, tone, *ab, [r / 2, r / 2])
-    par = rsp.solve_coupled(frame, patches, tone, *ab, r, circuit="parallel")
-    ser = rsp.solve_coupled(frame, patches, tone, *ab, r, circuit="series")
-    assert par.load_power_w[0] == pytest.approx(sep_2r.load_power_w.sum(), rel=1e-9)
-    assert ser.load_power_w[0] == pytest.approx(sep_half.load_power_w.sum(), rel=1e-9)
+    sep_2r = _coupled(frame, patches, tone, *ab, [2 * r, 2 * r])
+    sep_half = _coupled(frame, patches, tone, *ab, [r / 2, r / 2])
+    par = _coupled(frame, patches, tone, *ab, r, circuit="parallel")
+    ser = _coupled(frame, patches, tone, *ab, r, circuit="series")
+    assert par.load_power_w[0, 0] == pytest.approx(sep_2r.load_power_w.sum(), rel=1e-9)
+    assert ser.load_power_w[0, 0] == pytest.approx(sep_half.load_power_w.sum(), rel=1e-9)
     for res in (sep_2r, sep_half, par, ser):
-        assert res.energy_balance_error < 1e-7
+        assert res.energy_balance_error[0] < 1e-7
 
 
 def test_a_centred_patch_misses_in_plane_bending_an_offset_one_collects_it():
@@ -163,11 +190,11 @@ def test_a_centred_patch_misses_in_plane_bending_an_offset_one_collects_it():
     powers = {}
     for patch in (centred, offset):
         frame = fr.build_frame(replace(frame_preset("paper-frame"), motor_mass_kg=0.069, patches=(patch,)))
-        tone = next(t for t in rsp.rotor_tones(frame, ROTORS, RotorForcing(dynamic_imbalance_kg_m2=0.0))
+        tone = next(t for t in rsp.rotor_tones(frame, ROTORS, NO_DYNAMIC_IMBALANCE)
                     if t.motor == 0 and t.source == "imbalance")
-        res = rsp.solve_coupled(frame, (patch,), tone, *rsp.default_damping(frame), [100e3])
-        assert res.energy_balance_error < 1e-7
-        powers[patch.name] = res.load_power_w[0]
+        res = _coupled(frame, (patch,), tone, *rsp.default_damping(frame), [100e3])
+        assert res.energy_balance_error[0] < 1e-7
+        powers[patch.name] = res.load_power_w[0, 0]
     assert powers["o"] > 50 * powers["c"]
 
 
@@ -187,11 +214,11 @@ def test_bad_circuits_are_refused():
     patch = FramePatch()
     frame = fr.build_frame(FrameSpec(patches=(patch,)))
     with pytest.raises(ValueError, match="circuit"):
-        rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [1e5], circuit="bridge")
+        _coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [1e5], circuit="bridge")
     with pytest.raises(ValueError, match="loads_ohm"):
-        rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [1e5, 1e5])
+        _coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [1e5, 1e5])
     with pytest.raises(ValueError, match="loads_ohm"):
-        rsp.solve_coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [-1.0])
+        _coupled(frame, (patch,), _tip_tone(frame, [0]), 1.0, 1e-5, [-1.0])
 
 
 RPMS = np.array([4600.0, 5200.0, 7100.0, 9000.0])
@@ -199,13 +226,13 @@ RPMS = np.array([4600.0, 5200.0, 7100.0, 9000.0])
 
 def test_paper_frame_table_and_mission_are_the_one_arm_model_times_four_under_its_assumptions():
     from piezonav.harvest import build_model, preset, speed_response
-    from piezonav.harvest.coupled.lookup import build_lookup
+    from piezonav.harvest.coupled.arm_table import build_lookup
     from piezonav.harvest.studies.mission import mission_budget
 
     spec = replace(frame_preset("paper-frame"), patches=four_root_patches())
     frame = fr.build_frame(spec)
     one_arm_model = build_model(preset("paper").spec_for("P3"))       # its Rayleigh fit (modes 1–2 of the arm)
-    table = rsp.power_table(frame, spec.patches, np.linspace(4000, 10000, 61), RotorForcing(convention="paper"),
+    table = rsp.power_table(frame, spec.patches, np.linspace(4000, 10000, 61), PAPER,
                             neutral_axis=True, damping=(one_arm_model.alpha, one_arm_model.beta))
     per_motor = table.per_motor()
     exact = speed_response(one_arm_model, table.rpm).power_w  # paper preset, P3, 100 kΩ, every harmonic
@@ -233,7 +260,7 @@ def test_one_arm_physical_convention_is_the_frames_out_of_plane_forcing_on_a_cla
     spec = replace(frame_preset("paper-frame"), patches=(FramePatch(name="P3"),))
     frame = fr.build_frame(spec)
     rpm = np.array([5200.0, 7100.0, 9000.0])
-    table = rsp.power_table(frame, spec.patches, rpm, RotorForcing(convention="physical"), neutral_axis=True,
+    table = rsp.power_table(frame, spec.patches, rpm, PHYSICAL, neutral_axis=True,
                             damping=(model.alpha, model.beta))
     one_arm = speed_response(model, rpm)
     np.testing.assert_allclose(table.per_motor()[0, 0], one_arm.power_w, rtol=5e-3)
@@ -247,20 +274,20 @@ def test_one_arm_physical_convention_is_the_frames_out_of_plane_forcing_on_a_cla
 def test_a_free_hub_couples_the_arms_and_phases_then_matter():
     spec = replace(frame_preset("paper-frame"), hub="free", patches=four_root_patches())
     frame = fr.build_frame(spec)
-    table = rsp.power_table(frame, spec.patches, RPMS, RotorForcing(convention="paper"))
+    table = rsp.power_table(frame, spec.patches, RPMS, PAPER)
     per_motor = table.per_motor()
     assert np.all(per_motor[0, 1:] > 0)                       # every motor now feeds patch 1
     cs = table.common_speed()
     assert np.all(cs["envelope"] >= cs["mean"] * (1 - 1e-12)) and np.any(cs["envelope"] > 1.5 * cs["mean"])
-    # linearity: two motors together at given phases = combine_tones' "given" of their separate voltages
+    # linearity: two motors together at given phases = the sum of their separate voltages (|Σ V|²/2)
     alpha, beta = rsp.default_damping(frame)
     rotors = [Rotor(6000.0, ph, s) for ph, s in zip((0.0, 1.0, 2.0, 3.0), F450_SPINS, strict=True)]
-    tones = [t for t in rsp.rotor_tones(frame, rotors, RotorForcing(convention="paper")) if t.motor in (0, 1)]
-    alone = [rsp.solve_coupled(frame, spec.patches, t, alpha, beta, [100e3] * 4).patch_voltages_v[0] for t in tones]
-    both = rsp.solve_coupled(frame, spec.patches, rsp.Tone(tones[0].freq_hz, -1, "both", tones[0].load + tones[1].load),
-                             alpha, beta, [100e3] * 4)
-    given = rsp.combine_tones([(tones[0].freq_hz, v) for v in alone])["given"]
-    assert 0.5 * abs(both.patch_voltages_v[0]) ** 2 == pytest.approx(given, rel=1e-9)
+    tones = [t for t in rsp.rotor_tones(frame, rotors, PAPER) if t.motor in (0, 1)]
+    alone = [_coupled(frame, spec.patches, t, alpha, beta, [100e3] * 4).voltages_v[0, 0] for t in tones]
+    both = _coupled(frame, spec.patches, rsp.Tone(tones[0].freq_hz, -1, "both", tones[0].load + tones[1].load),
+                    alpha, beta, [100e3] * 4)
+    given = 0.5 * abs(sum(alone)) ** 2
+    assert 0.5 * abs(both.voltages_v[0, 0]) ** 2 == pytest.approx(given, rel=1e-9)
 
 
 def test_power_table_gives_each_patch_its_harvest_with_four_motors_at_four_speeds():
@@ -275,9 +302,9 @@ def test_power_table_gives_each_patch_its_harvest_with_four_motors_at_four_speed
     damping = rsp.default_damping(frame)
     direct = np.zeros(4)
     for tone in rsp.rotor_tones(frame, rotors):             # every tone has its own frequency: powers add
-        res = rsp.solve_coupled(frame, spec.patches, tone, *damping, [100e3] * 4)
-        assert res.energy_balance_error < 1e-9
-        direct += res.load_power_w
+        res = _coupled(frame, spec.patches, tone, *damping, [100e3] * 4)
+        assert res.energy_balance_error[0] < 1e-9
+        direct += res.load_power_w[0]
     np.testing.assert_allclose(table.harvest_w(speeds), direct, rtol=1e-9)
     assert table.harvest_w(np.array([speeds, speeds])).shape == (2, 4)
     # off the grid: linear interpolation between tabulated speeds; outside it: an error naming the range
@@ -292,7 +319,7 @@ def test_power_table_gives_each_patch_its_harvest_with_four_motors_at_four_speed
 def test_power_table_json_round_trip_and_foreign_files():
     spec = replace(frame_preset("paper-frame"), n_elements=6, patches=four_root_patches())
     table = rsp.power_table(fr.build_frame(spec), spec.patches, [5000.0, 6000.0, 7000.0])
-    back = rsp.PowerTable.from_json(table.to_json(preset="paper-frame"))
+    back = PowerTable.from_json(table.to_json(preset="paper-frame"))
     np.testing.assert_array_equal(back.power_w, table.power_w)
     assert back.patches == table.patches and back.tones == table.tones
     good = table.to_json()
@@ -302,7 +329,7 @@ def test_power_table_json_round_trip_and_foreign_files():
                        ({k: v for k, v in good.items() if k != "tones"}, "missing or malformed"),
                        ({**good, "power_w": (-table.power_w).tolist()}, "finite and ≥ 0")):
         with pytest.raises(ValueError, match=match):
-            rsp.PowerTable.from_json(bad)
+            PowerTable.from_json(bad)
 
 
 def test_mission_grid_holds_every_steady_phase_speed_and_the_mission_converges_on_it():
@@ -312,7 +339,7 @@ def test_mission_grid_holds_every_steady_phase_speed_and_the_mission_converges_o
         assert np.min(np.abs(MISSION_RPM - phase.rpm)) < 1e-9
     spec = replace(frame_preset("paper-frame"), hub="free", n_elements=6, patches=four_root_patches())
     frame = fr.build_frame(spec)
-    paper = RotorForcing(convention="paper")
+    paper = PAPER
     coarse = frame_mission(rsp.power_table(frame, spec.patches, MISSION_RPM, paper))
     fine = frame_mission(rsp.power_table(frame, spec.patches, np.arange(4400.0, 9201.0, 25.0), paper))
     # only the landing ramp (5,200 → 4,600 RPM, 10 s) is interpolated

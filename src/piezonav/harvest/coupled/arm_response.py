@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piezonav.harvest.coupled.model import HarvesterModel
-from piezonav.harvest.coupled.solvers import HarmonicResult, solve_harmonic, tip_load_vectors
+from piezonav.harvest.coupled.arm_model import HarvesterModel
+from piezonav.harvest.coupled.arm_solvers import HarmonicResult, solve_harmonic, tip_load_vectors
 from piezonav.harvest.inputs.excitation import harmonics
 
 

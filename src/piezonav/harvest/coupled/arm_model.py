@@ -1,6 +1,6 @@
 """The one-arm harvester model: FE mesh → coupled system (K, M, Rayleigh damping, Θ, C_p, modal basis).
 
-Build once with :func:`build_model`; solvers in :mod:`piezonav.harvest.coupled.solvers` reuse its modal basis, so
+Build once with :func:`build_model`; solvers in :mod:`piezonav.harvest.coupled.arm_solvers` reuse its modal basis, so
 frequency sweeps cost O(n_freq · n_modes) after one eigen-decomposition.
 """
 
@@ -13,8 +13,8 @@ import numpy as np
 from piezonav.harvest.coupled.piezo import capacitance_f, coupling_vector
 from piezonav.harvest.coupled.system import CoupledSystem, modal_basis
 from piezonav.harvest.inputs.spec import HarvesterSpec
+from piezonav.harvest.structure.arm_mesh import Mesh, assemble, build_mesh
 from piezonav.harvest.structure.damping import damping_ratios, rayleigh_coefficients
-from piezonav.harvest.structure.fe import Mesh, assemble, build_mesh
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,9 @@
-"""Euler-Bernoulli beam finite elements: mesh, element matrices, assembly, field recovery.
+"""The one-arm model's mesh: node stations, sections, assembly of the Euler-Bernoulli elements, field recovery.
 
-Two DOF per node (transverse displacement v [m], rotation θ = dv/dx [rad]); cubic Hermite shape
-functions; consistent mass. The arm is clamped at node 0, so the free DOFs are all but the first two.
-Nodes are placed at patch edges so each element is either wholly bare or wholly covered.
+Two DOF per node (transverse displacement v [m], rotation θ = dv/dx [rad]) of
+:mod:`piezonav.harvest.structure.beam_elements`. The arm is clamped at node 0, so the free DOFs are all but the
+first two. Nodes are placed at patch edges (:func:`~piezonav.harvest.structure.stations.node_stations`) so each
+element is either wholly bare or wholly covered.
 """
 
 from __future__ import annotations
@@ -12,67 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezonav.harvest.inputs.spec import ArmSpec, PatchSpec
+from piezonav.harvest.structure.beam_elements import element_mass, element_stiffness
 from piezonav.harvest.structure.section import Section, section_properties
+from piezonav.harvest.structure.stations import node_stations
 
 N_CLAMPED_DOFS = 2
-
-
-def element_stiffness(ei: float, le: float) -> np.ndarray:
-    """4×4 Euler-Bernoulli element stiffness [N/m, N, N·m] for DOFs (v₁, θ₁, v₂, θ₂)."""
-    return (ei / le**3) * np.array(
-        [
-            [12.0, 6 * le, -12.0, 6 * le],
-            [6 * le, 4 * le**2, -6 * le, 2 * le**2],
-            [-12.0, -6 * le, 12.0, -6 * le],
-            [6 * le, 2 * le**2, -6 * le, 4 * le**2],
-        ]
-    )
-
-
-def element_mass(rho_a: float, le: float) -> np.ndarray:
-    """4×4 consistent element mass [kg, kg·m, kg·m²] for DOFs (v₁, θ₁, v₂, θ₂)."""
-    return (rho_a * le / 420.0) * np.array(
-        [
-            [156.0, 22 * le, 54.0, -13 * le],
-            [22 * le, 4 * le**2, 13 * le, -3 * le**2],
-            [54.0, 13 * le, 156.0, -22 * le],
-            [-13 * le, -3 * le**2, -22 * le, 4 * le**2],
-        ]
-    )
-
-
-def timoshenko_element(ei: float, kga: float, rho_a: float, rho_i: float, le: float) -> tuple[np.ndarray, np.ndarray]:
-    """4×4 shear-deformable (Timoshenko) element stiffness and consistent mass for DOFs (v₁, θ₁, v₂, θ₂).
-
-    θ is the section rotation (no longer v′: the shear strain is v′ − θ). With Φ = 12·EI/(κGA·ℓ²) the
-    interpolation solves the static Timoshenko equations exactly, so a tip-loaded cantilever deflects
-    PL³/3EI + PL/κGA on any mesh. The mass has the translational part ρA (shear-dependent cubic shape
-    functions) and the rotary inertia ρI. Przemieniecki, *Theory of Matrix Structural Analysis* (1968),
-    §5.6 and §11.7; Φ → 0 and ρI = 0 give :func:`element_stiffness` and :func:`element_mass`.
-    """
-    phi = 12.0 * ei / (kga * le**2)
-    k = (ei / ((1 + phi) * le**3)) * np.array(
-        [
-            [12.0, 6 * le, -12.0, 6 * le],
-            [6 * le, (4 + phi) * le**2, -6 * le, (2 - phi) * le**2],
-            [-12.0, -6 * le, 12.0, -6 * le],
-            [6 * le, (2 - phi) * le**2, -6 * le, (4 + phi) * le**2],
-        ]
-    )
-    a = 13 / 35 + 7 * phi / 10 + phi**2 / 3
-    b = (11 / 210 + 11 * phi / 120 + phi**2 / 24) * le
-    c = 9 / 70 + 3 * phi / 10 + phi**2 / 6
-    d = (13 / 420 + 3 * phi / 40 + phi**2 / 24) * le
-    e = (1 / 105 + phi / 60 + phi**2 / 120) * le**2
-    f = (1 / 140 + phi / 60 + phi**2 / 120) * le**2
-    m_t = (rho_a * le / (1 + phi) ** 2) * np.array([[a, b, c, -d], [b, e, d, -f], [c, d, a, -b], [-d, -f, -b, e]])
-    g = (1 / 10 - phi / 2) * le
-    h = (2 / 15 + phi / 6 + phi**2 / 3) * le**2
-    r = (1 / 30 + phi / 6 - phi**2 / 6) * le**2
-    m_r = (rho_i / ((1 + phi) ** 2 * le)) * np.array(
-        [[6 / 5, g, -6 / 5, g], [g, h, -g, -r], [-6 / 5, -g, 6 / 5, -g], [g, -r, -g, h]]
-    )
-    return k, m_t + m_r
 
 
 @dataclass(frozen=True)
@@ -106,16 +51,8 @@ class Mesh:
 
 
 def build_mesh(arm: ArmSpec, patch: PatchSpec | None, n_elements: int) -> Mesh:
-    """Uniform mesh of ``n_elements`` plus nodes at the patch edges (snapped if within 1e-6·L)."""
-    nodes = np.linspace(0.0, arm.length_m, n_elements + 1)
-    if patch is not None:
-        tol = 1e-6 * arm.length_m
-        for edge in (patch.start_m, patch.end_m):
-            i = int(np.argmin(np.abs(nodes - edge)))
-            if abs(nodes[i] - edge) <= tol:
-                nodes[i] = edge if 0 < i < len(nodes) - 1 else nodes[i]
-            else:
-                nodes = np.sort(np.append(nodes, edge))
+    """Uniform mesh of ``n_elements`` plus nodes at the patch edges (:func:`node_stations`)."""
+    nodes = node_stations(arm.length_m, n_elements, () if patch is None else (patch.start_m, patch.end_m))
     mids = 0.5 * (nodes[1:] + nodes[:-1])
     covered = np.zeros(len(mids), bool) if patch is None else (mids > patch.start_m) & (mids < patch.end_m)
     bare, composite = section_properties(arm), section_properties(arm, patch)
