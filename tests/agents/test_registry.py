@@ -21,6 +21,21 @@ def test_each_algorithm_provides_the_protocol(name):
     for preset in PRESET_NAMES:
         assert set(mod.PRESETS[preset]) <= fields
         assert isinstance(make_config(name, preset=preset), mod.Config)
+    from piezonav.agents.policy import ONNX_HEADS
+
+    assert isinstance(mod.LABEL, str) and isinstance(mod.DISCRETE, bool) and mod.ACTOR_HEAD in ONNX_HEADS
+    for sweep in ("lr", "batch_size", "buffer_size"):          # every override is of config fields
+        assert set(mod.sweep_override(sweep, 64) or {}) <= fields
+
+
+def test_what_the_protocol_says_of_the_three():
+    assert [(get_algorithm(a).LABEL, get_algorithm(a).DISCRETE, get_algorithm(a).ACTOR_HEAD) for a in ALGORITHMS] == [
+        ("SAC", False, "tanh_first_half"), ("PPO", False, "tanh"), ("DQN", True, "argmax")]
+    assert [get_algorithm(a).sweep_override("batch_size", 64) for a in ALGORITHMS] == [
+        {"batch_size": 64}, {"num_minibatches": 32}, {"batch_size": 64}]
+    assert [get_algorithm(a).sweep_override("buffer_size", 10_000) for a in ALGORITHMS] == [
+        {"buffer_size": 10_000}, None, {"buffer_size": 10_000}]
+    assert all(get_algorithm(a).sweep_override("lr", 1e-3) == {"lr": 1e-3} for a in ALGORITHMS)
 
 
 def test_the_member_list_is_the_protocol():
@@ -29,7 +44,7 @@ def test_the_member_list_is_the_protocol():
 
 
 def test_unknown_names_are_one_line_errors():
-    with pytest.raises(ValueError, match="algo = 'a2c' is invalid; allowed: dqn, ppo, sac"):
+    with pytest.raises(ValueError, match="algo = 'a2c' is invalid; allowed: sac, ppo, dqn"):
         get_algorithm("a2c")
     with pytest.raises(ValueError, match="preset = 'fast' is invalid"):
         make_config("sac", preset="fast")

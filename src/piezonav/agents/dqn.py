@@ -37,6 +37,18 @@ from piezonav.agents.networks import MATMUL_DTYPES, MLP
 from piezonav.agents.replay import NStepBatch, ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep
 from piezonav.util import check, pytree_dataclass
 
+#: What the algorithm is called, which action space it acts in and how its actor's output becomes the
+#: deterministic action (:class:`piezonav.agents.registry.Algorithm`).
+LABEL = "DQN"
+DISCRETE = True
+ACTOR_HEAD = "argmax"              # the Q-network outputs one value per action; the action is the greedy index
+
+
+def sweep_override(name: str, value) -> dict | None:
+    """The config override for value ``value`` of the experiment matrix's sweep ``name``: ``lr``, ``batch_size`` and
+    ``buffer_size`` are fields of the config."""
+    return {name: value}
+
 
 @dataclass(frozen=True)
 class DQNConfig:

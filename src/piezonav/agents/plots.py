@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from piezonav.agents.registry import get_algorithm
 from piezonav.agents.rundir import PROGRESS, read_config
 from piezonav.util import new_figure, save_figure
 
@@ -66,7 +67,7 @@ def plot_runs(run_dirs: Sequence[str], out_png: str) -> str:
     data = [(d, read_config(d), read_progress(d)) for d in run_dirs]
     fig, (a1, a2) = new_figure(1, 2, figsize=(11, 4))
     for k, (d, conf, p) in enumerate(data):
-        label = f"{os.path.basename(os.path.normpath(d))} ({conf['algo'].upper()}, {conf.get('preset', '?')}, " \
+        label = f"{os.path.basename(os.path.normpath(d))} ({get_algorithm(conf['algo']).LABEL}, {conf.get('preset', '?')}, " \
                 f"{len(p['seeds'])} seed{'s' if len(p['seeds']) > 1 else ''})"
         seed_band(a1, p["env_steps"], p["success"], label, f"C{k}", scale=100.0, clip=(0, 100))
         seed_band(a2, p["env_steps"], p["episode_return"], label, f"C{k}")

@@ -5,9 +5,9 @@ A saved policy is one ``.npz`` holding the actor's weights (keys ``params/Dense_
 the one used in evaluation: SAC tanh(mean), PPO clip(tanh-mean), DQN argmax Q.
 
 The ONNX graph is built directly from the weights with the ``onnx`` helper API
-(Gemm/Relu layers plus the algorithm's head), so it has no dependency on any exporter; input
-``obs`` (float32 ``[N, observation_size]``), output ``action`` (float32 ``[N, action_size]``, or int64
-``[N]`` for DQN).
+(Gemm/Relu layers plus the head the algorithm's ``ACTOR_HEAD`` names, :data:`ONNX_HEADS`), so it has no
+dependency on any exporter; input ``obs`` (float32 ``[N, observation_size]``), output ``action`` (float32
+``[N, action_size]``, or int64 ``[N]`` for an argmax head: DQN).
 """
 
 from __future__ import annotations
@@ -108,6 +108,38 @@ def load_policy(path: str) -> Policy:
 
 # ── ONNX ────────────────────────────────────────────────────────────────────────────────────────
 
+def _tanh_head(x: str, n_act: int):
+    """The action is tanh of the whole output (PPO's mean)."""
+    from onnx import TensorProto, helper
+
+    return [], [helper.make_node("Tanh", [x], ["action"])], helper.make_tensor_value_info(
+        "action", TensorProto.FLOAT, ["N", n_act])
+
+
+def _tanh_first_half_head(x: str, n_act: int):
+    """The output is (mean, log σ); the action is tanh(mean), its first ``n_act`` entries (SAC)."""
+    from onnx import TensorProto, helper, numpy_helper
+
+    inits = [numpy_helper.from_array(np.array([0], np.int64), "s0"),
+             numpy_helper.from_array(np.array([n_act], np.int64), "s1"),
+             numpy_helper.from_array(np.array([1], np.int64), "ax")]
+    nodes = [helper.make_node("Slice", [x, "s0", "s1", "ax"], ["mean"]), helper.make_node("Tanh", ["mean"], ["action"])]
+    return inits, nodes, helper.make_tensor_value_info("action", TensorProto.FLOAT, ["N", n_act])
+
+
+def _argmax_head(x: str, n_act: int):
+    """The output is one value per action; the action is the index of the largest, int64 ``[N]`` (DQN's greedy)."""
+    from onnx import TensorProto, helper
+
+    return [], [helper.make_node("ArgMax", [x], ["action"], axis=1, keepdims=0)], helper.make_tensor_value_info(
+        "action", TensorProto.INT64, ["N"])
+
+
+#: The ONNX graph of each actor head (an algorithm's ``ACTOR_HEAD``): ``head(x, action_size)`` → (initialisers,
+#: nodes, the ``action`` output) that turn the last layer's output ``x`` into the deterministic action.
+ONNX_HEADS = {"tanh": _tanh_head, "tanh_first_half": _tanh_first_half_head, "argmax": _argmax_head}
+
+
 def to_onnx(policy: Policy, metadata: dict | None = None):
     """The policy's deterministic action as an ``onnx.ModelProto`` (requires the ``onnx`` extra); ``metadata``
     (JSON-able: what the policy was trained on) goes into the model's ``metadata_props`` under ``piezonav``."""
@@ -127,20 +159,9 @@ def to_onnx(policy: Policy, metadata: dict | None = None):
         if i < len(layers) - 1:
             nodes.append(helper.make_node("Relu", [x], [f"r{i}"]))
             x = f"r{i}"
-    n_act = policy.spec.action_size
-    if policy.algo == "sac":     # first half of the output is the mean; action = tanh(mean)
-        inits += [numpy_helper.from_array(np.array([0], np.int64), "s0"),
-                  numpy_helper.from_array(np.array([n_act], np.int64), "s1"),
-                  numpy_helper.from_array(np.array([1], np.int64), "ax")]
-        nodes += [helper.make_node("Slice", [x, "s0", "s1", "ax"], ["mean"]),
-                  helper.make_node("Tanh", ["mean"], ["action"])]
-        out = helper.make_tensor_value_info("action", TensorProto.FLOAT, ["N", n_act])
-    elif policy.algo == "ppo":   # tanh mean, already inside [−1, 1]
-        nodes.append(helper.make_node("Tanh", [x], ["action"]))
-        out = helper.make_tensor_value_info("action", TensorProto.FLOAT, ["N", n_act])
-    else:                        # dqn: greedy action index
-        nodes.append(helper.make_node("ArgMax", [x], ["action"], axis=1, keepdims=0))
-        out = helper.make_tensor_value_info("action", TensorProto.INT64, ["N"])
+    head_inits, head_nodes, out = ONNX_HEADS[get_algorithm(policy.algo).ACTOR_HEAD](x, policy.spec.action_size)
+    inits += head_inits
+    nodes += head_nodes
     inp = helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["N", policy.spec.observation_size])
     graph = helper.make_graph(nodes, f"piezonav_{policy.algo}_actor", [inp], [out], initializer=inits)
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)],

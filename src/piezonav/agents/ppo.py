@@ -37,6 +37,21 @@ from piezonav.agents.common import check_common, episode_log, make_optimizer, tr
 from piezonav.agents.networks import MATMUL_DTYPES, MLP, gaussian_log_prob
 from piezonav.util import check, pytree_dataclass
 
+#: What the algorithm is called, which action space it acts in and how its actor's output becomes the
+#: deterministic action (:class:`piezonav.agents.registry.Algorithm`).
+LABEL = "PPO"
+DISCRETE = False
+ACTOR_HEAD = "tanh"                # the actor outputs the mean before tanh; the action is tanh(mean)
+
+
+def sweep_override(name: str, value) -> dict | None:
+    """The config override for value ``value`` of the experiment matrix's sweep ``name``: ``lr`` is the config's; a
+    batch size is the minibatch of the 2,048-transition rollout (``num_minibatches`` = 2048 / ``value``); PPO keeps
+    no replay buffer, so the buffer-size sweep does not apply (None)."""
+    if name == "batch_size":
+        return {"num_minibatches": 2048 // value}
+    return None if name == "buffer_size" else {name: value}
+
 
 @dataclass(frozen=True)
 class PPOConfig:

@@ -1,6 +1,10 @@
 """The algorithms by name, what each must provide (:class:`Algorithm`), and their configs: the presets
 (``default``: measured best on this env; ``paper``: Table 9), overrides, and the split of a config into the static
-part that identifies a compiled program and the settings traced per run."""
+part that identifies a compiled program and the settings traced per run.
+
+Everything that differs between algorithms is a member of the protocol — its display name, its action space,
+its actor's output head, how the experiment matrix's sweeps map onto its config — so no caller switches on an
+algorithm's name: a new algorithm is one module and one entry of :data:`ALGORITHMS`."""
 
 from __future__ import annotations
 
@@ -13,10 +17,17 @@ from piezonav.agents.precision import resolve_config
 
 
 class Algorithm(Protocol):
-    """What an algorithm module (:mod:`~piezonav.agents.dqn`, :mod:`~piezonav.agents.ppo`,
-    :mod:`~piezonav.agents.sac`) provides to the training driver. ``cfg`` is its ``Config``; ``hp`` and ``lrs`` the
-    traced settings and learning rates of one run; every function is pure and jit/vmap-able."""
+    """What an algorithm module (:mod:`~piezonav.agents.sac`, :mod:`~piezonav.agents.ppo`,
+    :mod:`~piezonav.agents.dqn`) provides to the training driver, evaluation, the policy export, the CLI, the
+    experiment matrix and the report. ``cfg`` is its ``Config``; ``hp`` and ``lrs`` the traced settings and learning
+    rates of one run; every function but ``sweep_override`` is pure and jit/vmap-able; ``sweep_override(name, value)``
+    is the config override for value ``value`` of the experiment matrix's sweep ``name`` (Figure 4: ``lr``,
+    ``batch_size``, ``buffer_size``), None where that sweep does not apply."""
 
+    LABEL: str                            # display name in reports, help and plots ("SAC")
+    DISCRETE: bool                        # its env's action space: True = discrete actions (env ``discrete=True``)
+    ACTOR_HEAD: str                       # actor output → deterministic action, for the ONNX export
+                                          # (:data:`piezonav.agents.policy.ONNX_HEADS`)
     Config: type                          # frozen dataclass of every hyperparameter, the paper's defaults
     PRESETS: dict[str, dict[str, Any]]    # "default" and "paper": overrides of Config
     DYNAMICS_DEFAULTS: dict[str, dict[str, Any]]  # per vehicle (env ``dynamics``): overrides of the default preset
@@ -32,19 +43,22 @@ class Algorithm(Protocol):
     def policy_params(self, state) -> Any: ...
     def actor_network(self, cfg, env) -> Any: ...
     def deterministic_action(self, cfg, env, params, obs) -> Any: ...
+    def sweep_override(self, name: str, value) -> dict | None: ...
 
 
-#: What :class:`Algorithm` asks of a module, by name (checked by the tests on dqn, ppo and sac).
-ALGORITHM_MEMBERS = ("Config", "PRESETS", "DYNAMICS_DEFAULTS", "DEFAULT_STEPS", "STATIC_FIELDS", "AUTO_MATMUL_DTYPES",
-                     "steps_per_iteration", "hyperparams", "learning_rates", "init", "iteration", "policy_params",
-                     "actor_network", "deterministic_action")
-ALGORITHMS = {"dqn": dqn, "ppo": ppo, "sac": sac}
+#: What :class:`Algorithm` asks of a module, by name (checked by the tests on every registered algorithm).
+ALGORITHM_MEMBERS = ("LABEL", "DISCRETE", "ACTOR_HEAD", "Config", "PRESETS", "DYNAMICS_DEFAULTS", "DEFAULT_STEPS",
+                     "STATIC_FIELDS", "AUTO_MATMUL_DTYPES", "steps_per_iteration", "hyperparams", "learning_rates", "init",
+                     "iteration", "policy_params", "actor_network", "deterministic_action", "sweep_override")
+#: The algorithms by name, in the order every listing uses (reports, the matrix, the CLI): the paper's.
+ALGORITHMS = {"sac": sac, "ppo": ppo, "dqn": dqn}
 
 
 PRESET_NAMES = ("default", "paper")
 
 
 def get_algorithm(name: str):
+    """The module of algorithm ``name`` (a one-line ``ValueError`` naming the registered ones otherwise)."""
     if name not in ALGORITHMS:
         raise ValueError(f"algo = {name!r} is invalid; allowed: {', '.join(ALGORITHMS)}")
     return ALGORITHMS[name]

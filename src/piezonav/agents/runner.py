@@ -162,40 +162,18 @@ def train(algo: str, env, env_params, seeds: Sequence[int], total_steps: int, co
         raise ValueError(f"workers = {workers!r} is invalid; allowed: integer >= 1")
     cfgs = per_run_configs(algo_mod, config, len(seeds))
     sched = make_schedule(algo_mod, cfgs[0], total_steps, curve_every, checkpoint_every)
-    snapshot_steps = tuple(sorted({int(s) for s in snapshot_steps}))
-    for s in snapshot_steps:
-        if s <= 0 or s > sched.total_steps or s % sched.window_steps:
-            raise ValueError(f"snapshot_steps = {s} is invalid; allowed: multiples of the curve window "
-                             f"({sched.window_steps} steps) up to {sched.total_steps}")
+    snapshot_steps = _snapshot_steps(snapshot_steps, sched)
     params_b = broadcast_env_params(env_params, len(seeds))
     meta = {"algo": algo, "configs": [config_to_dict(c) for c in cfgs], "seeds": seeds,
             "schedule": dataclasses.asdict(sched), "snapshot_steps": list(snapshot_steps),
             "env_params": env_params_records(params_b, len(seeds))}
 
     template = jax.eval_shape(lambda p: init_state(algo, cfgs, env, p, seeds), params_b)
-    if checkpoint_path and os.path.exists(checkpoint_path):
-        state, curve_sums, saved = load_checkpoint(checkpoint_path, template)
-        check_resumable(checkpoint_path, saved, meta)
-        windows_done = int(saved["windows_done"])
-        pp_def = jax.tree.structure(algo_mod.policy_params(template))
-        snapshots = {s: jax.tree.unflatten(pp_def, leaves) for s, leaves in saved["snapshot_leaves"].items()}
-    else:
-        state, curve_sums, windows_done, snapshots = None, {}, 0, {}
+    state, curve_sums, windows_done, snapshots = _resume(algo_mod, checkpoint_path, template, meta)
     result = TrainResult(algo, cfgs, seeds, state, windows_done, sched, curve_sums, snapshot_steps, snapshots)
     if result.finished:
         return result
-
-    def after_chunk(res: TrainResult, t0: float, steps0: int, logs: dict) -> None:
-        if checkpoint_path:
-            save_checkpoint(checkpoint_path, res, meta)
-        if on_chunk is not None:
-            on_chunk(res)
-        if progress is not None:
-            elapsed = time.perf_counter() - t0
-            rate = (res.steps_done - steps0) / max(elapsed, 1e-9)
-            progress(dict(steps_done=res.steps_done, total_steps=sched.total_steps, elapsed_s=elapsed,
-                          eta_s=(sched.total_steps - res.steps_done) / max(rate, 1e-9), **_last_window_means(logs)))
-
+    after_chunk = _after_chunk(checkpoint_path, meta, on_chunk, progress)
     n_workers = min(workers, len(seeds))
     if n_workers > 1:
         train_in_workers(result, env, params_b, template, n_workers, max_chunks, after_chunk,
@@ -206,6 +184,46 @@ def train(algo: str, env, env_params, seeds: Sequence[int], total_steps: int, co
         train_in_process(result, env, params_b, max_chunks, after_chunk,
                           group_size=group_size if jax.local_device_count() == 1 else None)
     return result
+
+
+def _snapshot_steps(steps: Sequence[int], sched: Schedule) -> tuple[int, ...]:
+    """The requested snapshot step counts, sorted and deduplicated; each a multiple of the curve window."""
+    out = tuple(sorted({int(s) for s in steps}))
+    for s in out:
+        if s <= 0 or s > sched.total_steps or s % sched.window_steps:
+            raise ValueError(f"snapshot_steps = {s} is invalid; allowed: multiples of the curve window "
+                             f"({sched.window_steps} steps) up to {sched.total_steps}")
+    return out
+
+
+def _resume(algo_mod, checkpoint_path: str | None, template, meta: dict) -> tuple:
+    """(state, curve sums, windows done, snapshots) of the checkpoint at ``checkpoint_path`` if there is one (it must
+    be of the same training, ``meta``); else a fresh start (no state yet)."""
+    if not (checkpoint_path and os.path.exists(checkpoint_path)):
+        return None, {}, 0, {}
+    state, curve_sums, saved = load_checkpoint(checkpoint_path, template)
+    check_resumable(checkpoint_path, saved, meta)
+    pp_def = jax.tree.structure(algo_mod.policy_params(template))
+    snapshots = {s: jax.tree.unflatten(pp_def, leaves) for s, leaves in saved["snapshot_leaves"].items()}
+    return state, curve_sums, int(saved["windows_done"]), snapshots
+
+
+def _after_chunk(checkpoint_path: str | None, meta: dict, on_chunk, progress):
+    """What runs after each chunk: the checkpoint, ``on_chunk``, and ``progress`` with steps, ETA and the latest
+    episode statistics."""
+    def after_chunk(res: TrainResult, t0: float, steps0: int, logs: dict) -> None:
+        if checkpoint_path:
+            save_checkpoint(checkpoint_path, res, meta)
+        if on_chunk is not None:
+            on_chunk(res)
+        if progress is not None:
+            total = res.schedule.total_steps
+            elapsed = time.perf_counter() - t0
+            rate = (res.steps_done - steps0) / max(elapsed, 1e-9)
+            progress(dict(steps_done=res.steps_done, total_steps=total, elapsed_s=elapsed,
+                          eta_s=(total - res.steps_done) / max(rate, 1e-9), **_last_window_means(logs)))
+
+    return after_chunk
 
 
 def train_in_process(result: TrainResult, env, params_b, max_chunks, after_chunk, group_size: int | None = None,

@@ -44,6 +44,18 @@ from piezonav.agents.networks import MATMUL_DTYPES, MLP, open_uniform, squashed_
 from piezonav.agents.replay import ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep_at
 from piezonav.util import check, pytree_dataclass
 
+#: What the algorithm is called, which action space it acts in and how its actor's output becomes the
+#: deterministic action (:class:`piezonav.agents.registry.Algorithm`).
+LABEL = "SAC"
+DISCRETE = False
+ACTOR_HEAD = "tanh_first_half"     # the actor outputs (mean, log σ); the action is tanh(mean)
+
+
+def sweep_override(name: str, value) -> dict | None:
+    """The config override for value ``value`` of the experiment matrix's sweep ``name``: ``lr``, ``batch_size`` and
+    ``buffer_size`` are fields of the config."""
+    return {name: value}
+
 
 @dataclass(frozen=True)
 class SACConfig:

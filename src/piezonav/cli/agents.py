@@ -15,7 +15,7 @@ import sys
 import time
 
 from piezonav.agents.parallel import default_workers
-from piezonav.agents.registry import ALGORITHMS, PAPER_STEPS, default_steps, make_config
+from piezonav.agents.registry import ALGORITHMS, PAPER_STEPS, default_steps, get_algorithm, make_config
 from piezonav.cli.output import format_table, print_json
 from piezonav.data import paper_seeds
 
@@ -44,17 +44,27 @@ def _override(text: str) -> tuple[str, object]:
 
 
 def register(subparsers) -> None:
+    """The agents' sub-commands: ``train``, ``plot``, ``evaluate``, ``export``."""
+    _add_train(subparsers)
+    _add_plot(subparsers)
+    _add_evaluate(subparsers)
+    _add_export(subparsers)
+
+
+def _add_train(subparsers) -> None:
+    """``piezonav train``: any registered algorithm (``--algo``), its presets, the env's settings, the schedule."""
+    labels = " / ".join(get_algorithm(a).LABEL for a in ALGORITHMS)
     t = subparsers.add_parser(
-        "train", help="train DQN / PPO / SAC over several seeds in one jitted, vmapped program",
+        "train", help=f"train {labels} over several seeds in one jitted, vmapped program",
         description="Train an agent on all seeds at once; checkpoints between chunks, resumes a killed run "
                     "when run again with the same arguments, then evaluates (40 episodes per seed, "
                     "deterministic policy, env seeds + 9999).")
-    t.add_argument("--algo", required=True, choices=("dqn", "ppo", "sac"))
+    t.add_argument("--algo", required=True, choices=tuple(ALGORITHMS))
     t.add_argument("--preset", default="default", choices=("default", "paper"),
                    help="default: the configuration measured best on this env (benchmarks/README.md); "
                         "paper: the paper's Table 9 exactly")
     t.add_argument("--seeds", type=_seeds, default=list(paper_seeds()), help="comma-separated seeds (default: Table 11's)")
-    quad = ", ".join(f"{a.upper()} {default_steps(a, 'quadrotor')}" for a in ALGORITHMS)
+    quad = ", ".join(f"{get_algorithm(a).LABEL} {default_steps(a, 'quadrotor')}" for a in ALGORITHMS)
     t.add_argument("--steps", type=int, default=None,
                    help=f"env steps per seed (default: {PAPER_STEPS}, the paper's; with the default preset on the "
                         f"quadrotor the algorithm's measured budget there: {quad})")
@@ -84,6 +94,9 @@ def register(subparsers) -> None:
     t.add_argument("--json", action="store_true", help="print the final metrics as JSON")
     t.set_defaults(handler=cmd_train)
 
+
+def _add_plot(subparsers) -> None:
+    """``piezonav plot``: learning curves of run directories."""
     pl = subparsers.add_parser("plot", help="learning curves (success, return vs steps, seed band) of training runs",
                                description="Draw success rate and episode return against env steps for one or more "
                                            "run directories (from their progress.csv) on one figure.")
@@ -91,6 +104,9 @@ def register(subparsers) -> None:
     pl.add_argument("--out", default=None, help="PNG path (default: RUN_DIR/curves.png for one run, curves.png for several)")
     pl.set_defaults(handler=cmd_plot)
 
+
+def _add_evaluate(subparsers) -> None:
+    """``piezonav evaluate``: a trained run's policies again (and one episode's RPM history)."""
     e = subparsers.add_parser("evaluate", help="evaluate a trained run (40 episodes per seed, seed + 9999)")
     e.add_argument("run_dir")
     e.add_argument("--episodes", type=int, default=40, help="evaluation episodes per seed (default 40)")
@@ -102,6 +118,9 @@ def register(subparsers) -> None:
     e.add_argument("--episode", type=int, default=0, help="which evaluation episode (default 0)")
     e.set_defaults(handler=cmd_evaluate)
 
+
+def _add_export(subparsers) -> None:
+    """``piezonav export``: one seed's policy as ONNX."""
     x = subparsers.add_parser("export", help="write a trained run's policy as ONNX (for `piezonav fly` or a robot)",
                               description="The deterministic actor of one seed as an ONNX graph (input obs float32 "
                                           "[N, 17], output action), with the run's algorithm and env in its metadata.")
@@ -116,7 +135,7 @@ def build_env(env_spec: dict, algo: str):
     name, params = env_spec.get("name"), dict(env_spec.get("params", {}))
     if name == "nav":
         from piezonav.nav.env import make_env
-        return make_env(env_spec.get("dynamics", "point-mass"), discrete=(algo == "dqn"), **params)
+        return make_env(env_spec.get("dynamics", "point-mass"), discrete=get_algorithm(algo).DISCRETE, **params)
     from piezonav.agents.reference_envs import CartPole, Pendulum
     if name == "pendulum":
         return Pendulum(), Pendulum().default_params()

@@ -17,6 +17,11 @@ def paper_seeds() -> tuple[int, ...]:
     return tuple(int(s) for s in paper_values()["table11"]["seeds"])
 
 
+def paper_algorithms() -> tuple[str, ...]:
+    """The algorithms the paper compares, in its order: the columns of its Table 11 (``sac_sr``, … → ``sac``, …)."""
+    return tuple(k.removesuffix("_sr") for k in paper_values()["table11"] if k.endswith("_sr"))
+
+
 def harvest_table() -> dict:
     """The harvest model's power table for the navigation env (``harvest_table.json``): ``rpm`` [RPM] and
     ``power_w`` [W] (read-only arrays), one P3 patch on one arm of the paper preset, as

@@ -13,6 +13,7 @@ import numpy as np
 
 from piezonav.agents import rundir
 from piezonav.agents.policy import ONNX_METADATA_KEY, load_policy, onnx_session
+from piezonav.agents.registry import get_algorithm
 from piezonav.nav.env import DroneNavEnv, make_env
 from piezonav.nav.params import EnvParams
 
@@ -53,7 +54,9 @@ def run_env_spec(run_dir: str, conf: dict | None = None) -> tuple[str, dict]:
 
 
 def _env_of(algo: str, env_spec: dict) -> tuple[DroneNavEnv, EnvParams]:
-    return make_env(env_spec.get("dynamics", "point-mass"), discrete=(algo == "dqn"), **env_spec.get("params", {}))
+    """The env a policy of ``algo`` was trained on, from its recorded spec (the action space is the algorithm's)."""
+    return make_env(env_spec.get("dynamics", "point-mass"), discrete=get_algorithm(algo).DISCRETE,
+                    **env_spec.get("params", {}))
 
 
 def load_flight_policy(path: str, seed: int | None = None) -> FlightPolicy:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from piezonav.data import paper_values
+from piezonav.data import paper_algorithms, paper_values
 from piezonav.experiments import stats
 from piezonav.experiments.summary import pm
 
@@ -17,45 +17,7 @@ from piezonav.experiments.summary import pm
 def section45_findings(sums: dict) -> list[dict]:
     """Sections 4–5: Table 11's lattice, Table 12 from Table 11, the A*+PID gap, the harvest credit."""
     pv = paper_values()
-    t11 = pv["table11"]
-    out = []
-    values = t11["sac_sr"] + t11["ppo_sr"] + t11["dqn_sr"]
-    n_eval = pv["appendix_code"]["eval_episodes_per_seed"]
-    off = stats.off_lattice(values, n_eval)
-    verdict = (f"{len(off)} of Table 11's {len(values)} values ({', '.join(f'{v:g}' for v in off[:6])}"
-               f"{', …' if len(off) > 6 else ''}) are not, so they cannot be the stated per-seed evaluations." if off else
-               f"all {len(values)} of Table 11's values are, as the stated per-seed evaluations must be.")
-    out.append({"item": f"Table 11 success rates vs {n_eval} evaluation episodes",
-                "text": f"With {n_eval} episodes per seed a success rate is a multiple of {100 / n_eval:g} %; {verdict}"})
-    groups = {"SAC": t11["sac_sr"], "PPO": t11["ppo_sr"], "DQN": t11["dqn_sr"]}
-    st = stats.pairwise_tests(groups)
-    printed = pv["table12"]
-    t_err = max(abs(r["t"] - printed[f"{r['a'].lower()}_vs_{r['b'].lower()}"]["t"]) for r in st)
-    welch = stats.pairwise_tests(groups, equal_var=False)
-    w_err = max(abs(r["t"] - printed[f"{r['a'].lower()}_vs_{r['b'].lower()}"]["t"]) for r in welch)
-    sd0 = [float(np.std(v)) for v in groups.values()]
-    sd1 = [float(np.std(v, ddof=1)) for v in groups.values()]
-    printed_sd = [t11["mean_std"][f"{a}_sr"][1] for a in ("sac", "ppo", "dqn")]
-    if t_err < 0.01:
-        tests = "so the tests follow from Table 11 with Student's test" + (
-            " (with equal group sizes Welch's t is the same statistic)" if w_err < 0.01 else "")
-    elif w_err < 0.01:
-        tests = "so the tests follow from Table 11 with Welch's test, not the stated Student's"
-    else:
-        tests = "so neither test reproduces Table 12 from Table 11"
-    def gap(sds):
-        return sum(abs(p - s) for p, s in zip(printed_sd, sds, strict=True))
-
-    ddof = 1 if gap(sd1) <= gap(sd0) else 0
-    agg = pv["appendix_code"]["aggregate_std_ddof"]
-    out.append({"item": "Table 12 from Table 11",
-                "text": "Student's t on Table 11 gives t = " + ", ".join(f"{r['t']:.3f}" for r in st) + " and d = "
-                        + ", ".join(f"{r['cohens_d']:.3f}" for r in st) + f", ANOVA F = {stats.anova(groups)['f']:.2f}; "
-                        f"largest |t| gap to Table 12 {t_err:.3f} (Welch's test: {w_err:.3f}), {tests}. Table 11's ± "
-                        f"({', '.join(f'{v:g}' for v in printed_sd)}) is closest to the std with ddof {ddof} (ddof 1: "
-                        f"{', '.join(f'{v:.2f}' for v in sd1)}; ddof 0: {', '.join(f'{v:.2f}' for v in sd0)})"
-                        + (f", whereas the appendix's `agg` uses np.std (ddof {agg})." if agg != ddof else
-                           f", as the appendix's `agg` computes (ddof {agg}).")})
+    out = [_lattice_finding(pv), _table12_finding(pv)]
     a = sums.get("astar", {})
     if "success_pct" in a:
         paper_sr = pv["table13"]["astar_pid"]["sr_pct"][0]
@@ -64,18 +26,70 @@ def section45_findings(sums: dict) -> list[dict]:
                             f"{pm(a['battery_pct'])} % battery; paper {paper_sr} %, a gap of "
                             f"{a['success_pct'][0] - paper_sr:+.1f} pp for a planner that knows the obstacles and tracks an "
                             "inflated A* path (the paper's environment code, which would show its baseline, is not printed)."})
+    out.append(_harvest_credit_finding(pv))
+    return out
+
+
+def _lattice_finding(pv: dict) -> dict:
+    """Whether Table 11's success rates are multiples of one evaluation episode's share, as per-seed rates must be."""
+    t11 = pv["table11"]
+    values = [v for a in paper_algorithms() for v in t11[f"{a}_sr"]]
+    n_eval = pv["appendix_code"]["eval_episodes_per_seed"]
+    off = stats.off_lattice(values, n_eval)
+    verdict = (f"{len(off)} of Table 11's {len(values)} values ({', '.join(f'{v:g}' for v in off[:6])}"
+               f"{', …' if len(off) > 6 else ''}) are not, so they cannot be the stated per-seed evaluations." if off else
+               f"all {len(values)} of Table 11's values are, as the stated per-seed evaluations must be.")
+    return {"item": f"Table 11 success rates vs {n_eval} evaluation episodes",
+            "text": f"With {n_eval} episodes per seed a success rate is a multiple of {100 / n_eval:g} %; {verdict}"}
+
+
+def _table12_finding(pv: dict) -> dict:
+    """Which test and which std reproduce Table 12 and Table 11's ± from Table 11's per-seed values."""
+    t11, printed = pv["table11"], pv["table12"]
+    groups = {a: t11[f"{a}_sr"] for a in paper_algorithms()}
+    st = stats.pairwise_tests(groups)
+    t_err = max(abs(r["t"] - printed[f"{r['a']}_vs_{r['b']}"]["t"]) for r in st)
+    welch = stats.pairwise_tests(groups, equal_var=False)
+    w_err = max(abs(r["t"] - printed[f"{r['a']}_vs_{r['b']}"]["t"]) for r in welch)
+    sd0 = [float(np.std(v)) for v in groups.values()]
+    sd1 = [float(np.std(v, ddof=1)) for v in groups.values()]
+    printed_sd = [t11["mean_std"][f"{a}_sr"][1] for a in groups]
+    if t_err < 0.01:
+        tests = "so the tests follow from Table 11 with Student's test" + (
+            " (with equal group sizes Welch's t is the same statistic)" if w_err < 0.01 else "")
+    elif w_err < 0.01:
+        tests = "so the tests follow from Table 11 with Welch's test, not the stated Student's"
+    else:
+        tests = "so neither test reproduces Table 12 from Table 11"
+
+    def gap(sds):
+        return sum(abs(p - s) for p, s in zip(printed_sd, sds, strict=True))
+
+    ddof = 1 if gap(sd1) <= gap(sd0) else 0
+    agg = pv["appendix_code"]["aggregate_std_ddof"]
+    return {"item": "Table 12 from Table 11",
+            "text": "Student's t on Table 11 gives t = " + ", ".join(f"{r['t']:.3f}" for r in st) + " and d = "
+                    + ", ".join(f"{r['cohens_d']:.3f}" for r in st) + f", ANOVA F = {stats.anova(groups)['f']:.2f}; "
+                    f"largest |t| gap to Table 12 {t_err:.3f} (Welch's test: {w_err:.3f}), {tests}. Table 11's ± "
+                    f"({', '.join(f'{v:g}' for v in printed_sd)}) is closest to the std with ddof {ddof} (ddof 1: "
+                    f"{', '.join(f'{v:.2f}' for v in sd1)}; ddof 0: {', '.join(f'{v:.2f}' for v in sd0)})"
+                    + (f", whereas the appendix's `agg` uses np.std (ddof {agg})." if agg != ddof else
+                       f", as the appendix's `agg` computes (ddof {agg}).")}
+
+
+def _harvest_credit_finding(pv: dict) -> dict:
+    """The battery model's harvest credit per step against its drain and float32's resolution."""
     s3 = pv["section3_2"]
     drain = s3["b_hover_pct_per_step"]
     credit_1mw = s3["k_harvest"]
     resolution = float(np.finfo(np.float32).eps) * 100.0       # % at a full (100 %) battery
-    out.append({"item": "Harvest credit in the battery model",
-                "text": f"k_harvest = {credit_1mw:g} %/mW turns 1 mW into {credit_1mw:.1e} % per step against a drain of at "
-                        f"least {drain} % per step, a ratio of {credit_1mw / drain:.1e}; float32 resolves "
-                        f"{resolution:.1e} % at a full battery, so "
-                        + ("the harvest term cannot change the battery and any battery difference between reward "
-                           "variants comes from flight behaviour." if credit_1mw < resolution else
-                           "the credit is representable but negligible beside the drain.")})
-    return out
+    return {"item": "Harvest credit in the battery model",
+            "text": f"k_harvest = {credit_1mw:g} %/mW turns 1 mW into {credit_1mw:.1e} % per step against a drain of at "
+                    f"least {drain} % per step, a ratio of {credit_1mw / drain:.1e}; float32 resolves "
+                    f"{resolution:.1e} % at a full battery, so "
+                    + ("the harvest term cannot change the battery and any battery difference between reward "
+                       "variants comes from flight behaviour." if credit_1mw < resolution else
+                       "the credit is representable but negligible beside the drain.")}
 
 
 def appendix_findings() -> list[dict]:

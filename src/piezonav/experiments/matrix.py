@@ -33,19 +33,23 @@ has learned this env yet; the full matrix runs them at 200k steps (3 seeds, as t
 evaluates every run's policy at the paper's 50k steps (:attr:`Scale.paper_budget_steps`, a snapshot of the
 same run, which is exactly what a 50k-step run would end with), so both budgets are reported. The
 quick matrix gives SAC and DQN the budget where their defaults have learned, PPO SAC's (:data:`SCALE`).
+
+Algorithms: every registered algorithm (:func:`algorithms`) has its main-comparison cell and its Figure 4–5
+cells; one a scale sets no budget for trains its measured default (:meth:`Scale.steps`). The reward ablation,
+Table 10 and robustness are the paper's SAC experiments.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from dataclasses import dataclass, field
 
-from piezonav.data import paper_seeds
+from piezonav.data import paper_algorithms, paper_seeds
 from piezonav.util import require_choice
 
 PAPER_SEEDS = paper_seeds()
-ALGOS = ("sac", "ppo", "dqn")
 SCALES = ("full", "quick")
 AGENT_PRESETS = ("default", "paper")
 #: ``point-mass``: the paper's matrix; ``quadrotor``: that matrix plus its main, ablation and Table 10 cells
@@ -56,6 +60,14 @@ MATRIX_DYNAMICS = ("point-mass", "quadrotor")
 QUADROTOR_EXPERIMENTS = ("main", "ablation", "harvest")
 QUADROTOR_ROBUSTNESS = "robustness"
 QUADROTOR_PREFIX = "quadrotor-"
+
+
+def algorithms() -> tuple[str, ...]:
+    """The algorithms of the matrix: every registered one (:data:`piezonav.agents.registry.ALGORITHMS`), in registry
+    order — the paper's SAC, PPO and DQN, then any added. Each has a main-comparison cell and Figure 4–5 cells."""
+    from piezonav.agents.registry import ALGORITHMS
+
+    return tuple(ALGORITHMS)
 
 
 def agent_config(algo: str, agent: dict, preset: str, dynamics: str = "point-mass"):
@@ -139,15 +151,16 @@ def run_key(algo: str, config: dict, env: dict, steps: int, seed: int) -> str:
 
 
 def same_steps(steps: int) -> dict[str, int]:
-    """The same step budget for every algorithm."""
-    return dict.fromkeys(ALGOS, steps)
+    """The same step budget for each of the paper's algorithms (one added since trains its default budget,
+    :meth:`Scale.steps`)."""
+    return dict.fromkeys(paper_algorithms(), steps)
 
 
 @dataclass(frozen=True)
 class Scale:
     """Steps, seeds and sweeps of one matrix size (the paper's, or a reduced one with the same code paths)."""
 
-    main_steps: dict[str, int]           # per algorithm: main comparison, ablation, Table 10, robustness
+    main_steps: dict[str, int]           # per algorithm: main comparison, ablation, Table 10, robustness (:meth:`steps`)
     side_steps: dict[str, int]           # per algorithm: hyperparameter sensitivity and obstacle density
     seeds: tuple[int, ...]
     side_seeds: tuple[int, ...]          # robustness, hyperparameters, density (paper: 3 seeds)
@@ -160,7 +173,7 @@ class Scale:
     eval_episodes: int
     paper_budget_steps: int              # the side experiments are also evaluated at this step count
     curve_every: int
-    side_algos: tuple[str, ...] = ALGOS  # algorithms swept in Figures 4–5 (the others: default values only)
+    side_algos: tuple[str, ...] | None = None  # algorithms swept in Figures 4–5 (None: all; the others: default values only)
     ablation_modes: tuple[str, ...] = ("full", "no_energy", "no_bat_scale", "standard")   # Figure 2
     reduced: tuple[str, ...] = ()        # what this scale cuts compared to the paper (for the report)
     #: per algorithm, the quadrotor cells; None: each algorithm's measured default budget on the quadrotor
@@ -168,6 +181,22 @@ class Scale:
     quadrotor_steps: dict[str, int] | None = None
     standard_seeds: tuple[int, ...] | None = None   # Table 10's standard-reward row (None: seeds)
     checkpoint_every: int = 20_000       # env steps per chunk: a checkpoint, and where runs may move between cores
+
+    def steps(self, algo: str, cells: str = "main") -> int:
+        """Env steps per run of ``algo``'s ``cells`` (``main``, ``side``, ``quadrotor``): this scale's budget for it;
+        for an algorithm it sets none (and on the quadrotor without ``quadrotor_steps``) the algorithm's measured
+        default budget there (its ``DEFAULT_STEPS``, :func:`piezonav.agents.registry.default_steps`), what
+        ``piezonav train`` trains."""
+        from piezonav.agents.registry import default_steps
+
+        budgets = {"main": self.main_steps, "side": self.side_steps, "quadrotor": self.quadrotor_steps}[cells]
+        if budgets and algo in budgets:
+            return budgets[algo]
+        return default_steps(algo, "quadrotor" if cells == "quadrotor" else "point-mass")
+
+    def sweeps(self, algo: str) -> bool:
+        """Whether Figures 4–5 sweep ``algo`` (else only its default values run)."""
+        return self.side_algos is None or algo in self.side_algos
 
 
 #: Robustness conditions (Figure 3b): label → (sensor noise std, wind std m/s²).
@@ -205,23 +234,19 @@ SCALE = {
 }
 
 
-def quadrotor_default_steps() -> dict[str, int]:
-    """Each algorithm's measured default budget on the quadrotor (its ``DEFAULT_STEPS``): where its 5-seed study
-    there is past 80 % success on every seed (``benchmarks/README.md``, "Learning speed")."""
-    from piezonav.agents.registry import default_steps
-
-    return {a: default_steps(a, "quadrotor") for a in ALGOS}
+#: The hyperparameters Figure 4 sweeps (their values: :class:`Scale`'s ``learning_rates``, ``batch_sizes``,
+#: ``buffer_sizes``).
+SWEEPS = ("lr", "batch_size", "buffer_size")
 
 
 def _agent_override(algo: str, name: str, value) -> dict | None:
-    """Agent-config override for a hyperparameter value, or None if it does not apply to ``algo``."""
-    if name == "lr":
-        return {"lr": value}
-    if name == "batch_size":
-        return {"batch_size": value} if algo != "ppo" else {"num_minibatches": 2048 // value}
-    if name == "buffer_size":
-        return {"buffer_size": value} if algo != "ppo" else None
-    raise ValueError(f"unknown hyperparameter {name!r}")
+    """Agent-config override for a hyperparameter value (the algorithm's ``sweep_override``), or None if it does not
+    apply to ``algo``."""
+    from piezonav.agents.registry import get_algorithm
+
+    if name not in SWEEPS:
+        raise ValueError(f"unknown hyperparameter {name!r}")
+    return get_algorithm(algo).sweep_override(name, value)
 
 
 def experiment_matrix(scale: str = "full", agent_preset: str = "default", dynamics: str = "point-mass") -> list[Cell]:
@@ -231,25 +256,34 @@ def experiment_matrix(scale: str = "full", agent_preset: str = "default", dynami
     require_choice("agent_preset", agent_preset, AGENT_PRESETS)
     require_choice("dynamics", dynamics, MATRIX_DYNAMICS)
     s = SCALE[scale]
+    cell = functools.partial(_cell, agent_preset)
+    cells = [*_main_cells(s, cell), *_sac_cells(s, cell), *_hyperparameter_cells(s, cell, agent_preset),
+             *_density_cells(s, cell)]
+    if dynamics == "quadrotor":
+        cells += _quadrotor_cells(s, cell, cells)
+    return cells
 
-    def cell(experiment, label, algo, seeds, steps, env, agent=None):
-        return Cell(experiment, label, algo, tuple(seeds), steps, dict(env), dict(agent or {}), agent_preset)
 
-    cells: list[Cell] = []
-    sac_steps = s.main_steps["sac"]
-    # Main comparison (Tables 11–13, Figure 1) and the harvest-bonus SAC row of Tables 10 and 13.
-    for algo in ALGOS:
-        cells.append(cell("main", algo, algo, s.seeds, s.main_steps[algo], ENERGY))
-    cells.append(cell("main", "sac_harvest", "sac", s.seeds, sac_steps, {"reward_mode": "full", "harvest_bonus": 1.0}))
-    # Reward ablation (Figure 2).
-    for mode in s.ablation_modes:
-        cells.append(cell("ablation", mode, "sac", s.ablation_seeds, sac_steps, {"reward_mode": mode, "harvest_bonus": 0.0}))
-    # Harvest-aware comparison (Table 10).
+def _cell(preset: str, experiment: str, label: str, algo: str, seeds, steps: int, env: dict, agent: dict | None = None):
+    return Cell(experiment, label, algo, tuple(seeds), steps, dict(env), dict(agent or {}), preset)
+
+
+def _main_cells(s: Scale, cell) -> list[Cell]:
+    """The main comparison (Tables 11–13, Figure 1) and the harvest-bonus SAC row of Tables 10 and 13."""
+    cells = [cell("main", algo, algo, s.seeds, s.steps(algo), ENERGY) for algo in algorithms()]
+    return cells + [cell("main", "sac_harvest", "sac", s.seeds, s.steps("sac"), {"reward_mode": "full", "harvest_bonus": 1.0})]
+
+
+def _sac_cells(s: Scale, cell) -> list[Cell]:
+    """SAC's experiments: the reward ablation (Figure 2), the harvest-aware comparison (Table 10) and robustness
+    (Figure 3b, side seeds)."""
+    sac_steps = s.steps("sac")
+    cells = [cell("ablation", mode, "sac", s.ablation_seeds, sac_steps, {"reward_mode": mode, "harvest_bonus": 0.0})
+             for mode in s.ablation_modes]
     cells.append(cell("harvest", "standard", "sac", s.standard_seeds or s.seeds, sac_steps,
                       {"reward_mode": "standard", "harvest_bonus": 0.0}))
     cells.append(cell("harvest", "energy_no_bonus", "sac", s.seeds, sac_steps, ENERGY))
     cells.append(cell("harvest", "energy_bonus", "sac", s.seeds, sac_steps, {"reward_mode": "full", "harvest_bonus": 1.0}))
-    # Robustness (Figure 3b), SAC, side seeds.
     for label in s.robustness:
         noise, wind = ROBUSTNESS[label]
         env = dict(ENERGY)
@@ -258,33 +292,42 @@ def experiment_matrix(scale: str = "full", agent_preset: str = "default", dynami
         if wind:
             env["wind_std"] = wind
         cells.append(cell("robustness", label, "sac", s.side_seeds, sac_steps, env))
-    # Hyperparameter sensitivity (Figure 4): side seeds and steps; the algorithms outside ``side_algos``
-    # only at their default values.
-    for algo in ALGOS:
+    return cells
+
+
+def _hyperparameter_cells(s: Scale, cell, agent_preset: str) -> list[Cell]:
+    """Hyperparameter sensitivity (Figure 4): side seeds and steps; the algorithms :meth:`Scale.sweeps` leaves out
+    only at their default values."""
+    cells = []
+    for algo in algorithms():
         preset_config = agent_config(algo, {}, agent_preset)
-        for name, values in (("lr", s.learning_rates), ("batch_size", s.batch_sizes), ("buffer_size", s.buffer_sizes)):
+        for name, values in zip(SWEEPS, (s.learning_rates, s.batch_sizes, s.buffer_sizes), strict=True):
             for v in values:
                 agent = _agent_override(algo, name, v)
                 if agent is None:
                     continue
-                if agent_config(algo, agent, agent_preset) != preset_config and algo not in s.side_algos:
+                if agent_config(algo, agent, agent_preset) != preset_config and not s.sweeps(algo):
                     continue
-                cells.append(cell("hyperparameters", f"{algo}/{name}={v:g}", algo, s.side_seeds, s.side_steps[algo],
+                cells.append(cell("hyperparameters", f"{algo}/{name}={v:g}", algo, s.side_seeds, s.steps(algo, "side"),
                                   ENERGY, agent))
-    # Obstacle density (Figure 5): side seeds and steps; outside ``side_algos`` only the default 8 obstacles.
-    for algo in ALGOS:
-        for n in s.obstacle_counts:
-            if n != ENV_DEFAULTS["num_obstacles"] and algo not in s.side_algos:
-                continue
-            cells.append(cell("density", f"{algo}/{n}", algo, s.side_seeds, s.side_steps[algo], {**ENERGY, "num_obstacles": n}))
-    if dynamics == "quadrotor":
-        steps = s.quadrotor_steps or quadrotor_default_steps()
-        cells += [Cell(QUADROTOR_PREFIX + c.experiment, c.label, c.algo, c.seeds, steps[c.algo],
-                       {**c.env, "dynamics": "quadrotor"}, c.agent, c.preset)
-                  for c in cells if c.experiment in QUADROTOR_EXPERIMENTS]
-        for label, dr in (("nominal", {}), ("randomised", QUADROTOR_RANDOMISED)):
-            cells.append(cell(QUADROTOR_PREFIX + QUADROTOR_ROBUSTNESS, label, "sac", s.seeds, steps["sac"],
-                              {**ENERGY, "dynamics": "quadrotor", **dr}))
+    return cells
+
+
+def _density_cells(s: Scale, cell) -> list[Cell]:
+    """Obstacle density (Figure 5): side seeds and steps; outside :meth:`Scale.sweeps` only the default 8 obstacles."""
+    return [cell("density", f"{algo}/{n}", algo, s.side_seeds, s.steps(algo, "side"), {**ENERGY, "num_obstacles": n})
+            for algo in algorithms() for n in s.obstacle_counts
+            if n == ENV_DEFAULTS["num_obstacles"] or s.sweeps(algo)]
+
+
+def _quadrotor_cells(s: Scale, cell, point_mass: list[Cell]) -> list[Cell]:
+    """The main, ablation and Table 10 cells again on the quadrotor, and SAC's quadrotor robustness pair."""
+    cells = [Cell(QUADROTOR_PREFIX + c.experiment, c.label, c.algo, c.seeds, s.steps(c.algo, "quadrotor"),
+                  {**c.env, "dynamics": "quadrotor"}, c.agent, c.preset)
+             for c in point_mass if c.experiment in QUADROTOR_EXPERIMENTS]
+    for label, dr in (("nominal", {}), ("randomised", QUADROTOR_RANDOMISED)):
+        cells.append(cell(QUADROTOR_PREFIX + QUADROTOR_ROBUSTNESS, label, "sac", s.seeds, s.steps("sac", "quadrotor"),
+                          {**ENERGY, "dynamics": "quadrotor", **dr}))
     return cells
 
 

@@ -17,17 +17,20 @@ from pathlib import Path
 import numpy as np
 
 from piezonav.agents.precision import AUTO
-from piezonav.data import paper_values
+from piezonav.agents.registry import ALGORITHMS
+from piezonav.data import paper_algorithms, paper_values
 from piezonav.experiments import dynamics_report, stats
 from piezonav.experiments.audit import appendix_findings, section45_findings
 from piezonav.experiments.report_figures import draw_figures
 from piezonav.experiments.runner import load_results
 from piezonav.experiments.summary import (
-    ALGO_NAMES,
     ONE_SEED,
+    algo_label,
     astar_summary,
     cell_summary,
     experiment_cells,
+    harvest_twin,
+    main_algorithms,
     pm,
     sample_efficiency,
     seed_values,
@@ -41,7 +44,36 @@ from piezonav.util import atomic_write_text, md_table
 
 
 def _paper_pm(v, digits: int = 1) -> str:
+    """A paper value as printed: ``mean ± std`` of a pair, the value itself, ``—`` where the paper has none."""
+    if v is None:
+        return "—"
     return f"{v[0]:.{digits}f} ± {v[1]:.{digits}f}" if isinstance(v, list) else str(v)
+
+
+def _methods(cells, twin_first: bool = False) -> list[tuple[str, str, str]]:
+    """(name, cell, paper key) of the main comparison's rows: each algorithm the matrix ran (registry order), and
+    beside one with a harvest-bonus twin (:func:`harvest_twin`: the paper's SAC + harvest bonus) that twin — after
+    it, or before it with ``twin_first`` (Table 13's order). The paper key is the cell's label."""
+    rows = []
+    for a in main_algorithms(cells):
+        label, twin = algo_label(a), harvest_twin(a)
+        if twin not in cells:
+            rows.append((label, f"main/{a}", a))
+            continue
+        pair = [(f"{label} (energy-aware)", f"main/{a}", a), (f"{label} + harvest bonus", twin, twin.split("/")[1])]
+        rows += pair[::-1] if twin_first else pair
+    return rows
+
+
+def _main_groups(sums: dict) -> dict[str, list[float]]:
+    """Per-seed success of each main-comparison algorithm, keyed by its label (registry order)."""
+    return {algo_label(a): seed_values(sums.get(f"main/{a}", {})) for a in main_algorithms(sums)}
+
+
+def _paper_anova(sums: dict) -> float | None:
+    """The paper's ANOVA F (Table 12) where the main comparison is over the paper's algorithms; else None."""
+    same = set(main_algorithms(sums)) == set(paper_algorithms())
+    return paper_values()["table12"]["anova_f"] if same else None
 
 
 # ── markdown ─────────────────────────────────────────────────────────────────────────────────────────
@@ -68,18 +100,16 @@ def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
     m = results["manifest"]
     t13 = pv["table13"]
     rows = []
-    methods = (("SAC (energy-aware)", "main/sac", "sac"), ("SAC + harvest bonus", "main/sac_harvest", "sac_harvest"),
-               ("PPO", "main/ppo", "ppo"), ("DQN", "main/dqn", "dqn"), ("A*+PID", "astar", "astar_pid"))
-    for name, cell, paper in methods:
-        s = sums.get(cell, {})
-        rows.append([name, pm(s.get("success_pct")), _paper_pm(t13[paper]["sr_pct"]), pm(s.get("battery_pct")),
-                     _paper_pm(t13[paper]["battery_pct"])])
-    groups = {ALGO_NAMES[a]: [p["success_pct"] for p in sums[f"main/{a}"]["per_seed"]] for a in ("sac", "ppo", "dqn")}
+    for name, cell, paper in [*_methods(m["cells"]), ("A*+PID", "astar", "astar_pid")]:
+        s, p = sums.get(cell, {}), t13.get(paper, {})
+        rows.append([name, pm(s.get("success_pct")), _paper_pm(p.get("sr_pct")), pm(s.get("battery_pct")),
+                     _paper_pm(p.get("battery_pct"))])
+    groups = _main_groups(sums)
     lines = [md_table(["method", "success % ours", "paper", "battery used % ours", "paper"], rows), ""]
     if all(len(v) >= 2 for v in groups.values()):
         an = stats.anova(groups)
         f_txt = "undefined (all groups constant)" if not np.isfinite(an["f"]) else f"{an['f']:.2f} (p = {an['p']:.2g})"
-        lines.append(f"- One-way ANOVA on per-seed success: F = {f_txt}; paper F = {pv['table12']['anova_f']}.")
+        lines.append(f"- One-way ANOVA on per-seed success: F = {f_txt}; paper F = {_paper_pm(_paper_anova(sums))}.")
     lines.append("- " + best_agent_sentence(sums))
     t10 = pv["table10"]
     eb, en = sums.get("harvest/energy_bonus", {}), sums.get("harvest/energy_no_bonus", {})
@@ -103,8 +133,8 @@ def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
     quad = dynamics_report.headline(sums)
     if quad:
         lines.append(quad)
-    main = {a: m["cells"][f"main/{a}"] for a in ("sac", "ppo", "dqn") if f"main/{a}" in m["cells"]}
-    budgets = " / ".join(f"{ALGO_NAMES[a]} {c['steps']:,}" for a, c in main.items())
+    main = {a: m["cells"][f"main/{a}"] for a in main_algorithms(m["cells"])}
+    budgets = " / ".join(f"{algo_label(a)} {c['steps']:,}" for a, c in main.items())
     seeds = len(next(iter(main.values()))["seeds"]) if main else 0
     lines.append(f"- Scale: **{m['scale']}** — main cells {budgets} steps × {seeds} seeds, "
                  f"{len(m['cells'])} cells, {len(results['runs'])} finished runs"
@@ -115,9 +145,9 @@ def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
 
 
 def best_agent(sums: dict) -> dict:
-    """:func:`stats.best_of` on the main cells' per-seed success (keys ``SAC``/``PPO``/``DQN``), or an
+    """:func:`stats.best_of` on the main cells' per-seed success (keys: the algorithms' labels), or an
     empty dict while a main cell has no finished run."""
-    groups = {ALGO_NAMES[a]: seed_values(sums.get(f"main/{a}", {})) for a in ("sac", "ppo", "dqn")}
+    groups = _main_groups(sums)
     return stats.best_of(groups) if all(groups.values()) else {}
 
 
@@ -191,8 +221,8 @@ def _setting_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
               "`benchmarks/learning_speed.py`, tables in `benchmarks/README.md`; `piezonav reproduce "
               "--agent-preset paper` uses the paper's Table 9 instead)" if m["agent_preset"] == "default" else
               "(the paper's Table 9)") + ". Main-comparison settings that differ from Table 9: "
-           + "; ".join(f"{ALGO_NAMES[a]} `{json.dumps(_vs_paper(a, m['cells'][f'main/{a}']['config']), sort_keys=True)}`"
-                       for a in ("sac", "ppo", "dqn") if f"main/{a}" in m["cells"]) + ".", ""]
+           + "; ".join(f"{algo_label(a)} `{json.dumps(_vs_paper(a, m['cells'][f'main/{a}']['config']), sort_keys=True)}`"
+                       for a in main_algorithms(m["cells"])) + ".", ""]
     md += [_precision_md(results), ""]
     if m["reduced"]:
         md += ["**This is a reduced matrix** (same code paths, every table and figure). What it cuts:", ""]
@@ -202,83 +232,80 @@ def _setting_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
 
 
 def _table11_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
-    """Table 11: per-seed evaluation of the main comparison."""
+    """Table 11: per-seed evaluation of the main comparison, the paper's beside it (``—`` where it has none)."""
     sums = c.sums
-    pv = paper_values()
-    md = []
-    md += ["## Table 11 — per-seed evaluation", ""]
-    t11 = pv["table11"]
+    t11 = paper_values()["table11"]
+    algos = main_algorithms(sums)
+    per = {a: {p["seed"]: p for p in sums[f"main/{a}"]["per_seed"]} for a in algos}
+
+    def paper_sr(seed):
+        i = t11["seeds"].index(seed)
+        return " / ".join(str(t11[f"{a}_sr"][i]) if f"{a}_sr" in t11 else "—" for a in algos)
+
     rows = []
-    per = {a: {p["seed"]: p for p in sums[f"main/{a}"]["per_seed"]} for a in ("sac", "ppo", "dqn")}
     for s in sorted({s for a in per for s in per[a]}):
         row = [s]
-        for a in ("sac", "ppo", "dqn"):
+        for a in algos:
             p = per[a].get(s)
             row += [f"{p['success_pct']:.1f}" if p else "—", f"{p['battery_pct']:.1f}" if p else "—"]
-        if s in t11["seeds"]:
-            i = t11["seeds"].index(s)
-            row += [f"{t11['sac_sr'][i]} / {t11['ppo_sr'][i]} / {t11['dqn_sr'][i]}"]
-        else:
-            row += ["—"]
-        rows.append(row)
-    rows.append(["mean ± std", *[pm(sums[f"main/{a}"].get(k)) for a in ("sac", "ppo", "dqn")
-                                 for k in ("success_pct", "battery_pct")],
-                 " / ".join(_paper_pm(t11["mean_std"][f"{a}_sr"]) for a in ("sac", "ppo", "dqn"))])
-    md.append(md_table(["seed", "SAC SR %", "SAC bat %", "PPO SR %", "PPO bat %", "DQN SR %", "DQN bat %",
-                        "paper SR % SAC / PPO / DQN"], rows))
-    return md
+        rows.append([*row, paper_sr(s) if s in t11["seeds"] else "—"])
+    rows.append(["mean ± std", *[pm(sums[f"main/{a}"].get(k)) for a in algos for k in ("success_pct", "battery_pct")],
+                 " / ".join(_paper_pm(t11["mean_std"].get(f"{a}_sr")) for a in algos)])
+    head = ["seed", *[f"{algo_label(a)} {q} %" for a in algos for q in ("SR", "bat")],
+            "paper SR % " + " / ".join(algo_label(a) for a in algos)]
+    return ["## Table 11 — per-seed evaluation", "", md_table(head, rows)]
 
 
 def _table12_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
     """Table 12: pairwise tests, IQM with bootstrap CIs, Welch's test."""
-    sums = c.sums
-    pv = paper_values()
-    md = []
-    groups = {ALGO_NAMES[a]: [p["success_pct"] for p in sums[f"main/{a}"]["per_seed"]] for a in ("sac", "ppo", "dqn")}
-    md += ["", "## Table 12 — pairwise tests on per-seed success", "",
-           "Student's t (as the paper), Bonferroni α = 0.05/3; Cohen's d on the pooled sample std.", ""]
+    groups = _main_groups(c.sums)
+    pairs = len(groups) * (len(groups) - 1) // 2
+    md = ["", "## Table 12 — pairwise tests on per-seed success", "",
+          f"Student's t (as the paper), Bonferroni α = 0.05/{pairs}; Cohen's d on the pooled sample std.", ""]
     if all(len(v) >= 2 for v in groups.values()):
-        t12 = pv["table12"]
-        rows = []
-        for r in stats.pairwise_tests(groups):
-            p_ = t12.get(f"{r['a'].lower()}_vs_{r['b'].lower()}", {})
-            poi = stats.probability_of_improvement_ci(groups[r["a"]], groups[r["b"]], n_boot=1000)
-            t_s, p_s, d_s = t_test_cells(r)
-            rows.append([f"{r['a']} vs {r['b']}", f"{r['delta']:.1f}", t_s, p_s, d_s, "yes" if r["significant"] else "no",
-                         f"{poi[0]:.2f} [{poi[1]:.2f}, {poi[2]:.2f}]",
-                         f"Δ {p_.get('delta_pp')} t {p_.get('t')} d {p_.get('d')}"])
-        an = stats.anova(groups)
-        rows.append(["ANOVA (all 3)", "—", f"F = {an['f']:.2f}" if np.isfinite(an["f"]) else "— (constant groups)",
-                     f"{an['p']:.2g}" if np.isfinite(an["p"]) else "—", "—",
-                     "yes" if an["p"] < 0.05 else "no", "—", f"F {t12['anova_f']}"])
-        md.append(md_table(["comparison", "Δ SR (pp)", "t", "p", "Cohen's d", "significant", "P(improvement) [95 % CI]",
-                            "paper"], rows))
-        md += ["", "Interquartile mean of per-seed success with stratified-bootstrap 95 % CIs (Agarwal et al. 2021):", ""]
-        md.append(md_table(["algorithm", "IQM success % [95 % CI]", "mean"],
-                           [[a, "{:.1f} [{:.1f}, {:.1f}]".format(*stats.stratified_bootstrap_ci(v, n_boot=1000)),
-                             f"{np.mean(v):.1f}"] for a, v in groups.items()]))
-        welch = stats.pairwise_tests(groups, equal_var=False)
-        md += ["", "Welch's test (unequal variances): " + ", ".join(
-            f"{r['a']}–{r['b']} " + ("identical groups" if r["identical"] else f"p = {r['p']:.2g}") for r in welch) + "."]
-    else:
-        md += ["Needs at least two seeds per algorithm."]
+        return md + _tests_md(c.sums, groups)
+    return md + ["Needs at least two seeds per algorithm."]
+
+
+def _tests_md(sums: dict, groups: dict[str, list[float]]) -> list[str]:
+    """Table 12's rows (the paper's beside each pair it has), the IQM table and Welch's tests of ``groups``."""
+    t12 = paper_values()["table12"]
+    algo_of = {algo_label(a): a for a in main_algorithms(sums)}
+    rows = []
+    for r in stats.pairwise_tests(groups):
+        p_ = t12.get(f"{algo_of[r['a']]}_vs_{algo_of[r['b']]}")
+        poi = stats.probability_of_improvement_ci(groups[r["a"]], groups[r["b"]], n_boot=1000)
+        t_s, p_s, d_s = t_test_cells(r)
+        rows.append([f"{r['a']} vs {r['b']}", f"{r['delta']:.1f}", t_s, p_s, d_s, "yes" if r["significant"] else "no",
+                     f"{poi[0]:.2f} [{poi[1]:.2f}, {poi[2]:.2f}]",
+                     f"Δ {p_.get('delta_pp')} t {p_.get('t')} d {p_.get('d')}" if p_ else "—"])
+    an, paper_f = stats.anova(groups), _paper_anova(sums)
+    rows.append([f"ANOVA (all {len(groups)})", "—", f"F = {an['f']:.2f}" if np.isfinite(an["f"]) else "— (constant groups)",
+                 f"{an['p']:.2g}" if np.isfinite(an["p"]) else "—", "—",
+                 "yes" if an["p"] < 0.05 else "no", "—", "—" if paper_f is None else f"F {paper_f}"])
+    md = [md_table(["comparison", "Δ SR (pp)", "t", "p", "Cohen's d", "significant", "P(improvement) [95 % CI]",
+                    "paper"], rows)]
+    md += ["", "Interquartile mean of per-seed success with stratified-bootstrap 95 % CIs (Agarwal et al. 2021):", ""]
+    md.append(md_table(["algorithm", "IQM success % [95 % CI]", "mean"],
+                       [[a, "{:.1f} [{:.1f}, {:.1f}]".format(*stats.stratified_bootstrap_ci(v, n_boot=1000)),
+                         f"{np.mean(v):.1f}"] for a, v in groups.items()]))
+    welch = stats.pairwise_tests(groups, equal_var=False)
+    md += ["", "Welch's test (unequal variances): " + ", ".join(
+        f"{r['a']}–{r['b']} " + ("identical groups" if r["identical"] else f"p = {r['p']:.2g}") for r in welch) + "."]
     return md
 
 
 def _table13_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
-    """Table 13: every method beside A*+PID."""
+    """Table 13: every method beside A*+PID (the paper's values, ``—`` where it has none)."""
     sums = c.sums
-    pv = paper_values()
-    md = []
-    t13 = pv["table13"]
-    md += ["", "## Table 13 — all methods vs A*+PID", ""]
-    comp = [("SAC + harvest bonus", "main/sac_harvest", "sac_harvest"), ("SAC (energy-aware)", "main/sac", "sac"),
-            ("PPO", "main/ppo", "ppo"), ("DQN", "main/dqn", "dqn"), ("A*+PID (knows obstacles)", "astar", "astar_pid")]
-    md.append(md_table(["method", "SR % ours", "SR % paper", "battery % ours", "battery % paper", "reward ours", "reward paper"],
-                       [[n, pm(sums[c].get("success_pct")), _paper_pm(t13[p]["sr_pct"]), pm(sums[c].get("battery_pct")),
-                         _paper_pm(t13[p]["battery_pct"]), pm(sums[c].get("reward")), _paper_pm(t13[p]["reward"])]
-                        for n, c, p in comp]))
-    return md
+    t13 = paper_values()["table13"]
+    comp = [*_methods(sums, twin_first=True), ("A*+PID (knows obstacles)", "astar", "astar_pid")]
+    rows = [[n, pm(sums[cell].get("success_pct")), _paper_pm(t13.get(p, {}).get("sr_pct")), pm(sums[cell].get("battery_pct")),
+             _paper_pm(t13.get(p, {}).get("battery_pct")), pm(sums[cell].get("reward")), _paper_pm(t13.get(p, {}).get("reward"))]
+            for n, cell, p in comp]
+    return ["", "## Table 13 — all methods vs A*+PID", "",
+            md_table(["method", "SR % ours", "SR % paper", "battery % ours", "battery % paper", "reward ours", "reward paper"],
+                     rows)]
 
 
 def _table10_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
@@ -303,27 +330,28 @@ def _table10_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
     return md
 
 
+#: The paper's sample-efficiency reference: "vs DQN" is its steps to 50 % success over each method's.
+EFFICIENCY_REFERENCE = "dqn"
+
+
 def _efficiency_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
     """Sample efficiency of the main runs and Figure 1."""
-    results = c.results
-    figs = c.figs
-    pv = paper_values()
-    md = []
-    se = pv["sample_efficiency"]
-    md += ["", "## Sample efficiency (main runs)", ""]
-    effs = {c: sample_efficiency(results, c) for c in ("main/sac_harvest", "main/sac", "main/ppo", "main/dqn")}
-    dqn_steps = effs["main/dqn"]["steps_to_threshold"]
+    se = paper_values()["sample_efficiency"]
+    methods = _methods(c.sums, twin_first=True)
+    effs = {cell: sample_efficiency(c.results, cell) for _, cell, _ in methods}
+    ref_steps = effs.get(f"main/{EFFICIENCY_REFERENCE}", {}).get("steps_to_threshold")
     rows = []
-    for c, p in zip(effs, ("sac_harvest", "sac", "ppo", "dqn"), strict=True):
-        e = effs[c]
-        ratio = (f"{dqn_steps / e['steps_to_threshold']:.2f}×" if dqn_steps and e["steps_to_threshold"] else "—")
-        rows.append([c.split("/")[1], f"{e['steps_to_threshold']:,.0f}" if e["steps_to_threshold"] else "not reached",
-                     f"{se[p]['steps_to_50']:,}", f"{e['auc']:.3f}" if e["auc"] is not None else "—", se[p]["auc"], ratio,
-                     se[p]["vs_dqn"] or "—"])
+    for _, cell, p in methods:
+        e, q = effs[cell], se.get(p)
+        ratio = (f"{ref_steps / e['steps_to_threshold']:.2f}×" if ref_steps and e["steps_to_threshold"] else "—")
+        paper = [f"{q['steps_to_50']:,}", q["auc"], q["vs_dqn"] or "—"] if q else ["—"] * 3
+        rows.append([cell.split("/")[1], f"{e['steps_to_threshold']:,.0f}" if e["steps_to_threshold"] else "not reached",
+                     paper[0], f"{e['auc']:.3f}" if e["auc"] is not None else "—", paper[1], ratio, paper[2]])
+    md = ["", "## Sample efficiency (main runs)", ""]
     md.append(md_table(["algorithm", "steps to 50 % SR ours", "paper", "AUC ours", "paper", "vs DQN ours", "paper"], rows))
     md += ["", "Steps to 50 % and AUC come from the seed-mean training success curve (stochastic policy, exploration "
            "included); AUC = its mean over training (0–1). \"vs DQN\" = DQN's steps to 50 % divided by the algorithm's.",
-           "", f"![Figure 1]({figs['fig1']})", ""]
+           "", f"![Figure 1]({c.figs['fig1']})", ""]
     return md
 
 
@@ -458,12 +486,12 @@ def _precision_md(results: dict) -> str:
         if used:
             by_algo.setdefault(cell["algo"], {})[name] = " / ".join(used)
     parts = []
-    for algo, cells in sorted(by_algo.items(), key=lambda kv: ("sac", "ppo", "dqn").index(kv[0])):
+    for algo, cells in ((a, by_algo[a]) for a in ALGORITHMS if a in by_algo):
         common = Counter(cells.values()).most_common(1)[0][0]
         others = {c: used for c, used in cells.items() if used != common}
         share = (f"{len(cells) - len(others)} of {len(cells)} cells; " + "; ".join(f"{c}: {u}" for c, u in others.items())
                  if others else f"all {len(cells)} cells" if len(cells) > 1 else "its one cell")
-        parts.append(f"{ALGO_NAMES[algo]} {common} ({share})")
+        parts.append(f"{algo_label(algo)} {common} ({share})")
     return ("Matrix-product precision in training (`matmul_dtype`, as each run's `run.json` records it; `auto` is "
             "resolved by the machine that trains): " + "; ".join(parts) + ".")
 

@@ -9,7 +9,16 @@ from matplotlib.patches import Circle
 
 from piezonav.agents.plots import seed_band
 from piezonav.experiments import stats
-from piezonav.experiments.summary import ALGO_NAMES, ONE_SEED, curves, experiment_cells, sample_efficiency, seed_values
+from piezonav.experiments.summary import (
+    ONE_SEED,
+    algo_label,
+    curves,
+    experiment_cells,
+    harvest_twin,
+    main_algorithms,
+    sample_efficiency,
+    seed_values,
+)
 from piezonav.util import new_figure, save_figure
 
 
@@ -79,7 +88,9 @@ def _place_labels(ax, points: list[tuple[float, float]], labels: list[str], font
 def draw_figures(results: dict, fig_dir: Path, sums: dict, budget_sums: dict) -> dict[str, str]:
     """Draw Figures 1–5 into ``fig_dir``; returns their paths relative to the report, by key fig1 … fig5."""
     fig_dir.mkdir(parents=True, exist_ok=True)
-    main = [f"main/{a}" for a in ("sac", "ppo", "dqn")] + ["main/sac_harvest"]
+    cells = results["manifest"]["cells"]
+    algos = main_algorithms(cells)
+    main = [f"main/{a}" for a in algos] + [harvest_twin(a) for a in algos if harvest_twin(a) in cells]
     out = {}
     for k, (draw, name) in enumerate(_FIGURES, start=1):
         save_figure(draw(results, sums, budget_sums, main), fig_dir / name)
@@ -92,7 +103,7 @@ def _figure_training(results: dict, sums: dict, budget_sums: dict, main: list[st
 
     fig, axes = new_figure(2, 2, figsize=(10, 7))
     for c in main:
-        label = c.split("/")[1].upper().replace("_HARVEST", "+harvest")
+        label = algo_label(results["manifest"]["cells"][c]["algo"]) + ("+harvest" if c.endswith("_harvest") else "")
         _band(axes[0, 0], results, c, "episode_return", label)
         _band(axes[0, 1], results, c, "success", label, 100)
         _band(axes[1, 0], results, c, "battery_used_pct", label)
@@ -157,7 +168,7 @@ def _figure_hyperparameters(results: dict, sums: dict, budget_sums: dict, main: 
     side_steps = {c.split("/")[1]: results["manifest"]["cells"][c]["steps"] for c in hyp}
     fig, axes = new_figure(1, 3, figsize=(12, 3.6))
     for ax, name in zip(axes, ("lr", "batch_size", "buffer_size"), strict=True):
-        for k, algo in enumerate(("sac", "ppo", "dqn")):
+        for k, algo in enumerate(main_algorithms(results["manifest"]["cells"])):
             pts = []
             for c in hyp:
                 _, a, spec = c.split("/")
@@ -168,9 +179,9 @@ def _figure_hyperparameters(results: dict, sums: dict, budget_sums: dict, main: 
                 pts.sort()
                 color = f"C{k}"
                 ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=color,
-                        label=f"{ALGO_NAMES[algo]} {side_steps[algo] // 1000}k")
+                        label=f"{algo_label(algo)} {side_steps[algo] // 1000}k")
                 ax.plot([p[0] for p in pts], [p[2] for p in pts], "s--", color=color, alpha=0.6,
-                        label=f"{ALGO_NAMES[algo]} {budget // 1000}k (paper budget)")
+                        label=f"{algo_label(algo)} {budget // 1000}k (paper budget)")
         ax.set_xscale("log")
         ax.set(title=name, ylabel="success (%)", ylim=(-5, 105))
         ax.legend(fontsize=6)
@@ -191,14 +202,14 @@ def _figure_efficiency_density(results: dict, sums: dict, budget_sums: dict, mai
         if not e["steps_to_threshold"]:
             axes[0].text(i, 0, "not\nreached", ha="center", va="bottom", fontsize=7)
     axes[0].set(title="steps to 50 % success (seed-mean training curve)")
-    for k, algo in enumerate(("sac", "ppo", "dqn")):
+    for k, algo in enumerate(main_algorithms(results["manifest"]["cells"])):
         pts = sorted((int(c.split("/")[-1]), sums[c].get("success_pct", (np.nan, 0))[0],
                       budget_sums[c].get("success_pct", (np.nan, 0))[0])
                      for c in experiment_cells(results, "density") if c.split("/")[1] == algo)
         if pts:
-            axes[1].plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=f"C{k}", label=f"{ALGO_NAMES[algo]}")
+            axes[1].plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=f"C{k}", label=algo_label(algo))
             axes[1].plot([p[0] for p in pts], [p[2] for p in pts], "s--", color=f"C{k}", alpha=0.6,
-                         label=f"{ALGO_NAMES[algo]} at {budget // 1000}k")
+                         label=f"{algo_label(algo)} at {budget // 1000}k")
     axes[1].set(title=f"obstacle density (dashed: paper budget), {_seeds_note(sums, experiment_cells(results, 'density'))}",
                 xlabel="obstacles", ylabel="success (%)", ylim=(-5, 105))
     axes[1].legend(fontsize=7)

@@ -102,11 +102,12 @@ def run_is_done(out: Path, key: str) -> bool:
     return (out / "runs" / key / "eval.json").exists()
 
 
-def _env_and_params(algo: str, run_env: dict):
+def _env_and_params(discrete: bool, run_env: dict):
+    """The nav env and its params for a run's env settings, with discrete or continuous actions."""
     from piezonav.nav.env import make_env
 
     overrides = {k: v for k, v in run_env.items() if k != "dynamics"}
-    return make_env(run_env.get("dynamics", "point-mass"), discrete=(algo == "dqn"), **overrides)
+    return make_env(run_env.get("dynamics", "point-mass"), discrete=discrete, **overrides)
 
 
 def _interrupted_attempt(out: Path, batch: Batch) -> dict | None:
@@ -157,8 +158,8 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
         return "skipped"
     batch = dataclasses.replace(batch, runs=todo)
     mod = get_algorithm(batch.algo)
-    env, _ = _env_and_params(batch.algo, {"dynamics": batch.dynamics})
-    params = [_env_and_params(batch.algo, r.env)[1] for r in batch.runs]
+    env, _ = _env_and_params(mod.DISCRETE, {"dynamics": batch.dynamics})
+    params = [_env_and_params(mod.DISCRETE, r.env)[1] for r in batch.runs]
     seeds = [r.seed for r in batch.runs]
     cfgs = _configs_to_train(mod, batch.runs, attempt)
     # a snapshot sits on a curve-window boundary: the requested step count, or the last boundary before it
@@ -204,7 +205,7 @@ def run_astar(out: str | Path, seeds: tuple[int, ...], episodes: int, dynamics: 
     from piezonav.nav.astar_pid import evaluate_seed
 
     out = Path(out)
-    env, params = _env_and_params("sac", {**ENV_DEFAULTS, "dynamics": dynamics})
+    env, params = _env_and_params(False, {**ENV_DEFAULTS, "dynamics": dynamics})     # A*+PID: continuous actions
     for seed in seeds:
         path = out / astar_dir(dynamics) / f"{seed}.json"
         if path.exists():

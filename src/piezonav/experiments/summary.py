@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from piezonav.agents.registry import ALGORITHMS, get_algorithm
 from piezonav.experiments.runner import cell_runs
 
 
@@ -108,8 +109,20 @@ def seed_values(summary: dict, key: str = "success_pct") -> list[float]:
     return [p[key] for p in summary.get("per_seed", []) if key in p]
 
 
-#: Display names of the algorithms.
-ALGO_NAMES = {"sac": "SAC", "ppo": "PPO", "dqn": "DQN"}
+def algo_label(algo: str) -> str:
+    """An algorithm's display name (its ``LABEL``)."""
+    return get_algorithm(algo).LABEL
+
+
+def main_algorithms(cells) -> list[str]:
+    """The algorithms of the main comparison the matrix ran — those with a ``main/ALGO`` cell in ``cells`` (a
+    manifest's cells, or the summaries) — in registry order."""
+    return [a for a in ALGORITHMS if f"main/{a}" in cells]
+
+
+def harvest_twin(algo: str) -> str:
+    """The cell of ``algo`` trained with the harvest bonus beside its main cell (the paper's ``main/sac_harvest``)."""
+    return f"main/{algo}_harvest"
 
 
 def experiment_cells(results: dict, experiment: str) -> list[str]:
