@@ -13,10 +13,11 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "piezonav"
 ARCHITECTURE = Path(__file__).resolve().parents[1] / "ARCHITECTURE.md"
-#: Top-level ranks: shared helpers and data 0, the harvest model 1, the env and the agents 2 (siblings),
-#: experiments and the flight link 3, the command line 4; ``python -m piezonav`` and the package root above.
-RANKS = {"util": 0, "data": 0, "xla": 0, "episode_info": 0, "reporting": 0, "harvest": 1, "nav": 2, "agents": 2,
-         "experiments": 3, "deploy": 3, "cli": 4, "__main__": 5, "__init__": 5}
+#: Top-level ranks: single-job foundations and data 0, the report mechanism 1, the harvest model 2, the env and
+#: the agents 3 (siblings), experiments and the flight link 4, the command line 5; ``python -m piezonav`` and the
+#: package root above.
+RANKS = {"files": 0, "validation": 0, "pytrees": 0, "data": 0, "xla": 0, "episodes": 0, "reporting": 1,
+         "harvest": 2, "nav": 3, "agents": 3, "experiments": 4, "deploy": 4, "cli": 5, "__main__": 6, "__init__": 6}
 #: Lower layers a layer still may not import: the env receives harvest numbers (package data), never the model;
 #: the agents know only the env protocol.
 FORBIDDEN = {("nav", "harvest"), ("agents", "harvest")}
@@ -94,16 +95,18 @@ def test_harvest_is_in_subpackages_of_known_rank():
     ("piezonav.nav.env", "piezonav.harvest.coupled.arm_table", True),          # nav receives numbers, never the model
     ("piezonav.nav.env", "piezonav.agents.runner", True),                    # siblings
     ("piezonav.agents.runner", "piezonav.nav.env", True),
-    ("piezonav.util", "piezonav.harvest", True),
+    ("piezonav.files", "piezonav.harvest", True),
+    ("piezonav.files", "piezonav.validation", True),                     # siblings of rank 0
+    ("piezonav.reporting", "piezonav.files", False),
     ("piezonav.cli.harvest", "piezonav.harvest.report.document", False),
-    ("piezonav.experiments.report", "piezonav.agents.plots", False),
+    ("piezonav.experiments.reproduction_report", "piezonav.agents.plots", False),
     ("piezonav.harvest.inputs.presets", "piezonav.harvest.circuits.optima", True),   # an input reaching down
     ("piezonav.harvest.coupled.frame_coupled", "piezonav.harvest.studies.mission", True),
     ("piezonav.harvest.studies.mission", "piezonav.harvest.coupled.arm_table", False),
-    ("piezonav.harvest.studies.audit", "piezonav.harvest", True),           # the facade, from inside
+    ("piezonav.harvest.studies.section2_audit", "piezonav.harvest", True),           # the facade, from inside
     ("piezonav.harvest", "piezonav.harvest.report.document", False),       # the facade itself
     ("piezonav.nav.params", "piezonav.data", False),
-    ("piezonav.agents.common", "piezonav.episode_info", False),
+    ("piezonav.agents.common", "piezonav.episodes", False),
     ("piezonav.agents.runner", "piezonav.harvest.coupled.arm_table", True),
 ])
 def test_the_rule_itself(importer, imported, bad):
@@ -128,3 +131,14 @@ def test_the_architecture_map_names_every_top_level_module_and_package():
     assert top == set(RANKS), sorted(top ^ set(RANKS))
     subpackages = {p.name for p in (SRC / "harvest").iterdir() if p.is_dir() and any(p.glob("*.py"))}
     assert subpackages == set(HARVEST_RANKS), sorted(subpackages ^ set(HARVEST_RANKS))
+
+
+def test_no_two_modules_share_a_name():
+    """A name says what a module is, once: no two files of the package share one (``runner.py`` twice, or
+    ``audit.py`` in two layers, was a maintainer's trap), and no module is named like a folder of the package.
+    The command line's modules are the exception by design: ``cli/harvest.py`` is the ``harvest`` layer's
+    ``piezonav harvest`` command."""
+    stems = [p.stem for p in SRC.rglob("*.py") if p.stem != "__init__" and p.parent.name != "cli"]
+    folders = [p.name for p in SRC.rglob("*") if p.is_dir() and (p / "__init__.py").exists()]
+    repeated = sorted({s for s in stems + folders if (stems + folders).count(s) > 1})
+    assert not repeated, repeated

@@ -108,7 +108,7 @@ def burners(count: int) -> list[subprocess.Popen]:
 
 
 def save(path: str, label: str | None, rows: dict) -> None:
-    from piezonav.util import atomic_write_json
+    from piezonav.files import atomic_write_json
 
     if label is None:
         atomic_write_json(path, rows)

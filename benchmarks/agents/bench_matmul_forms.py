@@ -37,7 +37,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from piezonav.agents.networks import _weight_grad_bf16  # noqa: E402
-from piezonav.util import atomic_write_json  # noqa: E402
+from piezonav.files import atomic_write_json  # noqa: E402
 
 BF16 = jnp.bfloat16
 LEAD = (3, 2)            # runs × twin critics

@@ -26,8 +26,8 @@ enable_cpu_devices()
 from piezonav.agents import parallel, runner  # noqa: E402
 from piezonav.agents.parallel import default_workers  # noqa: E402
 from piezonav.agents.registry import make_config  # noqa: E402
+from piezonav.files import atomic_write_json  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
-from piezonav.util import atomic_write_json  # noqa: E402
 
 SPIN = "import os, sys; os.sched_setaffinity(0, {int(sys.argv[1])})\nwhile True: pass"
 

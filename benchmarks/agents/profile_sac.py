@@ -46,8 +46,8 @@ from piezonav.agents import runner, sac  # noqa: E402
 from piezonav.agents.batch import broadcast_env_params  # noqa: E402
 from piezonav.agents.registry import make_config, static_config  # noqa: E402
 from piezonav.agents.replay import Transition, replay_add, replay_sample_nstep  # noqa: E402
+from piezonav.files import atomic_write_json  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
-from piezonav.util import atomic_write_json  # noqa: E402
 
 
 def prepared_state(cfg, env, params, runs: int, fill: int = 20_000):

@@ -29,7 +29,7 @@ from piezonav.deploy.fly import FlightError, FlightResult, FlySettings, fly
 from piezonav.deploy.link import Impairment
 from piezonav.deploy.sitl import Sitl, SitlSettings
 from piezonav.deploy.vehicle import world_goal
-from piezonav.util import atomic_write_json
+from piezonav.files import atomic_write_json
 
 
 def fly_episode(policy, seed: int, episode: int, port: int, time_scale: float, impairment: Impairment):

@@ -20,8 +20,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from piezonav.harvest import build_model, preset, speed_response
-from piezonav.harvest.circuits.deployment import HISTORY_INTERVAL_S, mission_history
 from piezonav.harvest.circuits.reduced_model import reduce_arm, reduce_frame
+from piezonav.harvest.circuits.sensor_chain import HISTORY_INTERVAL_S, mission_history
 from piezonav.harvest.circuits.timedomain import simulate
 from piezonav.harvest.coupled import frame_coupled as rsp
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec

@@ -381,7 +381,7 @@ def main(argv=None) -> int:
     print(f"single-obs SAC actor latency: JAX jit {lat['jax_jit_single_obs']['median_ms']:.3f} ms, "
           f"onnxruntime {ort_ms} ms (paper: 0.22 ms on a Raspberry Pi 4B)")
     if args.json:
-        from piezonav.util import jsonable
+        from piezonav.files import jsonable
         with open(args.json, "w") as f:
             json.dump(jsonable(report), f, indent=2)
     return 0

@@ -37,8 +37,8 @@ from piezonav.agents.parallel import default_workers  # noqa: E402
 from piezonav.agents.precision import cpu_description  # noqa: E402
 from piezonav.agents.registry import make_config  # noqa: E402
 from piezonav.experiments.matrix import ENERGY, PAPER_SEEDS  # noqa: E402
+from piezonav.files import atomic_write_json  # noqa: E402
 from piezonav.nav.env import make_env  # noqa: E402
-from piezonav.util import atomic_write_json  # noqa: E402
 
 
 def nav_gymnax(env, params):

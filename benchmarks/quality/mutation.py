@@ -24,7 +24,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from piezonav.util import atomic_write_json
+from piezonav.files import atomic_write_json
 
 ROOT = Path(__file__).resolve().parents[2]
 #: the quadrotor's dynamics and controller (its parameter sets and checks are tested against their sources

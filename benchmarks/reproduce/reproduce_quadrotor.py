@@ -32,10 +32,10 @@ def main() -> int:
     enable_cpu_devices()
     from piezonav.cli.agents import _progress_printer
     from piezonav.experiments import dynamics_report
+    from piezonav.experiments.execution import load_results, manifest_for, prepare_results_dir, run_astar, run_batch
     from piezonav.experiments.matrix import SCALE, experiment_matrix, plan_batches
-    from piezonav.experiments.report import cell_table, summaries
-    from piezonav.experiments.runner import load_results, manifest_for, prepare_results_dir, run_astar, run_batch
-    from piezonav.util import jsonable
+    from piezonav.experiments.reproduction_report import cell_table, summaries
+    from piezonav.files import jsonable
 
     cells = experiment_matrix("full", dynamics="quadrotor")
     batches = plan_batches(cells)

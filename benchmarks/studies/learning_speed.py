@@ -31,8 +31,8 @@ from piezonav.agents.evaluation import evaluate  # noqa: E402
 from piezonav.agents.parallel import default_workers  # noqa: E402
 from piezonav.agents.registry import PRESET_NAMES, config_to_dict, make_config  # noqa: E402
 from piezonav.experiments.matrix import ENERGY  # noqa: E402
+from piezonav.files import atomic_write_json  # noqa: E402
 from piezonav.nav.env import make_env  # noqa: E402
-from piezonav.util import atomic_write_json  # noqa: E402
 
 
 def parse_override(text: str) -> tuple[str, object]:

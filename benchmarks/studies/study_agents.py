@@ -39,8 +39,8 @@ from piezonav.agents.evaluation import evaluate  # noqa: E402
 from piezonav.agents.parallel import default_workers  # noqa: E402
 from piezonav.agents.registry import config_to_dict, get_algorithm, make_config, static_config  # noqa: E402
 from piezonav.experiments import stats  # noqa: E402
+from piezonav.files import jsonable  # noqa: E402
 from piezonav.nav.env import DroneNavEnv, make_params  # noqa: E402
-from piezonav.util import jsonable  # noqa: E402
 
 PAPER_SEEDS = (42, 123, 456, 789, 1011)
 

@@ -3,18 +3,21 @@ its figures and rendering its Markdown, and one writer turns the Markdown into a
 
 Every section computes before any draws or renders, so a figure or a paragraph may use another section's
 results. The harvest report (:mod:`piezonav.harvest.report.document`) and the reproduction report
-(:mod:`piezonav.experiments.report`) are built this way.
+(:mod:`piezonav.experiments.reproduction_report`) are built this way.
 """
 
 from __future__ import annotations
 
 import base64
 import html
+import os
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from piezonav.files import atomic_write_bytes
 
 
 @dataclass(frozen=True)
@@ -112,3 +115,34 @@ def markdown_to_html(md: str, base: Path) -> str:
              "code{background:#f5f5f5;padding:0 3px}a{color:#0645ad}")
     return f"<!doctype html><html><head><meta charset='utf-8'><title>piezonav report</title><style>{style}</style></head>" \
            f"<body>{''.join(body)}</body></html>"
+
+
+# ── tables and figures ──
+
+
+def md_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    """A GitHub-flavoured Markdown table (cells rendered with ``str``)."""
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def new_figure(nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (7.0, 4.0), **subplots_kw):
+    """``(figure, axes)`` like ``pyplot.subplots`` but without pyplot: no global figure registry and no backend
+    to select — the figure gets its own Agg canvas (which also measures text, for label placement). ``nrows =
+    0``: no axes."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, (fig.subplots(nrows, ncols, **subplots_kw) if nrows else None)
+
+
+def save_figure(fig, path: str | os.PathLike, dpi: int = 110) -> None:
+    """Save a Matplotlib figure as PNG atomically."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    atomic_write_bytes(path, buf.getvalue())

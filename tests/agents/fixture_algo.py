@@ -23,7 +23,7 @@ import optax
 
 from piezonav.agents.common import episode_log, make_optimizer, traced_values
 from piezonav.agents.networks import MLP, gaussian_log_prob
-from piezonav.util import pytree_dataclass
+from piezonav.pytrees import pytree_dataclass
 
 LABEL = "REINFORCE"
 DISCRETE = False

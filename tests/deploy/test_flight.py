@@ -16,8 +16,8 @@ from piezonav.deploy.link import Impairment
 from piezonav.deploy.safety import Limits
 from piezonav.deploy.sitl import Sitl, SitlSettings
 from piezonav.deploy.vehicle import world_goal
+from piezonav.episodes import eval_episode_keys, eval_step_key
 from piezonav.nav.env import make_env
-from piezonav.util import eval_episode_keys, eval_step_key
 
 TIME_SCALE = 4.0
 _ports = itertools.count(14_700)

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from piezonav.deploy.vehicle import LAND_SPEED_MPS, OFFBOARD_LOSS_S, SimVehicle, world_goal
+from piezonav.episodes import eval_episode_keys, eval_step_key
 from piezonav.harvest.circuits.supercap import supercap_charge_pct, supercap_power_w, supercap_step
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.nav.env import make_env
-from piezonav.util import eval_episode_keys, eval_step_key
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ import pytest
 @pytest.fixture(scope="module")
 def render_results():
     """``render(out) -> (markdown, summaries, results)`` for a results directory with every run finished."""
-    from piezonav.experiments.report import render, summaries
-    from piezonav.experiments.runner import load_results
+    from piezonav.experiments.execution import load_results
+    from piezonav.experiments.reproduction_report import render, summaries
     from piezonav.harvest.inputs.presets import preset
     from piezonav.harvest.report.document import compute
 

@@ -7,9 +7,9 @@ import pytest
 
 from piezonav.agents.policy import load_policy
 from piezonav.agents.registry import config_to_dict, make_config
+from piezonav.experiments.execution import run_batch
 from piezonav.experiments.matrix import Batch, Run, batch_key, canonical_env, run_key
-from piezonav.experiments.runner import run_batch
-from piezonav.util import read_json
+from piezonav.files import read_json
 
 TINY = {"hidden": (16,), "buffer_size": 256, "batch_size": 16, "warmup_steps": 64}
 STEPS = 1_024

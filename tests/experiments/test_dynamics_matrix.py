@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from piezonav.experiments import dynamics_report
+from piezonav.experiments.execution import manifest_for, prepare_results_dir
 from piezonav.experiments.matrix import (
     QUADROTOR_RANDOMISED,
     SCALE,
@@ -18,7 +19,6 @@ from piezonav.experiments.matrix import (
     point_mass_twin,
     run_key,
 )
-from piezonav.experiments.runner import manifest_for, prepare_results_dir
 
 
 @pytest.fixture(scope="module")

@@ -9,10 +9,10 @@ from piezonav.agents import runner
 from piezonav.agents.evaluation import evaluate
 from piezonav.agents.policy import EnvSpec, Policy, save_policy
 from piezonav.agents.registry import make_config
+from piezonav.episodes import eval_episode_keys
 from piezonav.experiments.trajectories import record_episode
 from piezonav.nav import astar_pid
 from piezonav.nav.env import DroneNavEnv, make_params
-from piezonav.util import eval_episode_keys
 
 SETTINGS = {"noise_std": 0.1, "wind_std": 0.8, "num_obstacles": 8}   # randomness in every step
 
@@ -49,7 +49,7 @@ def test_same_seed_same_episodes_with_noise_and_wind(tmp_path):
 def test_env_step_and_step_env_fly_the_same_noisy_windy_step_for_a_key():
     """A*+PID and the trajectory recorder call ``step_env(eval_step_key(k, t))``, the agents' evaluation
     ``step(eval_step_key(k, t))``: the same noise and wind as long as the episode runs."""
-    from piezonav.util import eval_step_key
+    from piezonav.episodes import eval_step_key
 
     env, params = DroneNavEnv(), make_params(**SETTINGS)
     key = eval_episode_keys(7, 1)[0]

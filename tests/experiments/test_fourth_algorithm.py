@@ -106,8 +106,8 @@ def _synthetic_runs(out: Path, manifest: dict, rng) -> None:
 def _results(tmp_path: Path, train: bool):
     """The quick matrix's results directory with the fixture registered: its batch trained by the experiment runner
     (``train``) or synthetic like every other run."""
+    from piezonav.experiments.execution import manifest_for, prepare_results_dir, run_batch
     from piezonav.experiments.matrix import experiment_matrix, plan_batches
-    from piezonav.experiments.runner import manifest_for, prepare_results_dir, run_batch
 
     cells = experiment_matrix("quick")
     assert [c.name for c in cells if c.algo == "fixture"] == [
@@ -142,7 +142,7 @@ def _check_report(md: str, sums: dict) -> None:
 
 
 def test_the_report_shows_it(tmp_path, registered, render_results):
-    from piezonav.experiments.report_figures import draw_figures
+    from piezonav.experiments.reproduction_figures import draw_figures
 
     out, _ = _results(tmp_path, train=False)
     md, sums, results = render_results(out)

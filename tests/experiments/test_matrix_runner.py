@@ -9,6 +9,7 @@ import pytest
 
 from piezonav.agents.registry import make_config
 from piezonav.experiments import stats
+from piezonav.experiments.execution import load_results, manifest_for, prepare_results_dir, reproduce
 from piezonav.experiments.matrix import (
     PAPER_SEEDS,
     SCALE,
@@ -16,7 +17,6 @@ from piezonav.experiments.matrix import (
     experiment_matrix,
     plan_batches,
 )
-from piezonav.experiments.runner import load_results, manifest_for, prepare_results_dir, reproduce
 from piezonav.reporting import markdown_to_html
 
 
@@ -194,7 +194,7 @@ def test_markdown_to_html_embeds_images(tmp_path):
 
 
 def test_the_summary_ranks_agents_only_on_a_significant_test_and_marks_one_seed_cells(tmp_path, render_results):
-    from piezonav.experiments.report import best_agent_sentence
+    from piezonav.experiments.reproduction_report import best_agent_sentence
     from piezonav.experiments.summary import ONE_SEED
 
     md, sums, _ = render_results(_fake_results(tmp_path))
@@ -270,7 +270,7 @@ def test_the_report_is_the_same_whatever_auto_picks(tmp_path, auto_picks, render
 
 
 def test_the_report_names_the_precision_each_cell_trained_with():
-    from piezonav.experiments.report import _precision_md, trained_precision
+    from piezonav.experiments.reproduction_report import _precision_md, trained_precision
 
     def run(agent_dtype, recorded=None):
         return {"run": {"agent": {"matmul_dtype": agent_dtype}, **({"matmul_dtype": recorded} if recorded else {})}}
@@ -314,8 +314,8 @@ def test_report_golden_fails_when_one_runs_evaluation_changes(tmp_path, render_r
 
 def test_figures_place_labels_without_pyplot():
     """The report's figures measure text on their own Agg canvas (no pyplot, no global backend)."""
-    from piezonav.experiments.report_figures import _place_labels
-    from piezonav.util import new_figure
+    from piezonav.experiments.reproduction_figures import _place_labels
+    from piezonav.reporting import new_figure
 
     fig, ax = new_figure()
     ax.plot([0, 1], [0, 1], "o")

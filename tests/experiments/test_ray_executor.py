@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 
 from piezonav.experiments import matrix
-from piezonav.experiments.runner import load_results, reproduce
+from piezonav.experiments.execution import load_results, reproduce
 
 ray = pytest.importorskip("ray")
 

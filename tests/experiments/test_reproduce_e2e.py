@@ -8,8 +8,8 @@ import dataclasses
 import pytest
 
 from piezonav.experiments import matrix
-from piezonav.experiments.report import write_report
-from piezonav.experiments.runner import reproduce
+from piezonav.experiments.execution import reproduce
+from piezonav.experiments.reproduction_report import write_report
 
 
 @pytest.mark.slow

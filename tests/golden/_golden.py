@@ -277,8 +277,8 @@ def experiment_plan() -> dict:
     """The quick and full matrices (both dynamics, both agent presets) as the results manifest writes them:
     cells, their env and agent overrides, and the run and batch keys a resumed run must find again (a run key
     is a digest of the whole agent config, env and steps, so the configs themselves are left out)."""
+    from piezonav.experiments.execution import manifest_for
     from piezonav.experiments.matrix import experiment_matrix, plan_batches
-    from piezonav.experiments.runner import manifest_for
 
     out = {}
     for scale in ("quick", "full"):

@@ -8,7 +8,7 @@ from dataclasses import replace
 import pytest
 
 from piezonav.harvest import preset
-from piezonav.harvest.studies.bench import calibrate, read_record, synthetic_record, write_record
+from piezonav.harvest.studies.bench_rig import calibrate, read_record, synthetic_record, write_record
 
 
 def _true_study(zeta=0.03, imbalance_kg=1.5e-4):

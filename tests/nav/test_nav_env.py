@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from _navtest import mk
 
-from piezonav import episode_info
+from piezonav import episodes
 from piezonav.nav import env as E
 from piezonav.nav import params as P
 from piezonav.nav import world as W
@@ -415,7 +415,7 @@ def test_info_keys(env, params):
         "final_obs",
         "rpm",
     }
-    assert set(info) == expected == {*episode_info.SCALARS, *episode_info.PER_STEP}    # the one list consumers read
+    assert set(info) == expected == {*episodes.SCALARS, *episodes.PER_STEP}    # the one list consumers read
     _, _, _, _, _, at_rest = env.step(KEY, env.reset(KEY, params)[1], jnp.zeros(3), params)
     assert float(at_rest["rpm"]) == pytest.approx(float(params.point_mass.rpm_hover))      # no thrust command: hover RPM
 

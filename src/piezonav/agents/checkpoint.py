@@ -13,7 +13,7 @@ import numpy as np
 
 from piezonav.agents.batch import TrainResult
 from piezonav.agents.common import read_npz_record
-from piezonav.util import atomic_write_bytes, jsonable
+from piezonav.files import atomic_write_bytes, jsonable
 
 CHECKPOINT_FORMAT = "piezonav-agents-checkpoint/2"
 

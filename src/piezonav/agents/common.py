@@ -10,15 +10,15 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from piezonav import episode_info
-from piezonav.util import check
+from piezonav import episodes
+from piezonav.validation import check
 
 #: Finished-episode statistics an env may report in ``info`` (valid where ``info["done"]``,
-#: :mod:`piezonav.episode_info`). Agents log whichever of these the env provides; the reference envs provide
+#: :mod:`piezonav.episodes`). Agents log whichever of these the env provides; the reference envs provide
 #: ``episode_return``, ``success`` and ``steps``.
-EPISODE_STAT_KEYS = (*episode_info.SCALARS, *episode_info.QUADROTOR_SCALARS)
+EPISODE_STAT_KEYS = (*episodes.SCALARS, *episodes.QUADROTOR_SCALARS)
 #: Per-episode statistics with an axis of their own (per arm), kept by evaluation only.
-EPISODE_VECTOR_KEYS = episode_info.QUADROTOR_VECTORS
+EPISODE_VECTOR_KEYS = episodes.QUADROTOR_VECTORS
 
 
 def episode_log(info: dict) -> dict:

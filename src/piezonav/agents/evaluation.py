@@ -1,5 +1,5 @@
 """Deterministic-policy evaluation of trained runs, on the evaluation keys every consumer shares
-(:func:`piezonav.util.eval_episode_keys`: seed + 9999), and its per-seed summary."""
+(:func:`piezonav.episodes.eval_episode_keys`: seed + 9999), and its per-seed summary."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 from piezonav.agents.batch import broadcast_env_params, run_placement
 from piezonav.agents.common import EPISODE_STAT_KEYS, EPISODE_VECTOR_KEYS
 from piezonav.agents.registry import get_algorithm, static_config
-from piezonav.util import EVAL_SEED_OFFSET, across_seeds, episode_means, eval_episode_keys, eval_step_key
+from piezonav.episodes import EVAL_SEED_OFFSET, across_seeds, episode_means, eval_episode_keys, eval_step_key
 
 
 @functools.lru_cache(maxsize=32)
@@ -46,7 +46,7 @@ def _eval_fn(algo_mod, cfg, env, episodes: int, seed_offset: int, max_steps: int
 
 def evaluate(algo: str, cfg, env, policy_params, env_params, seeds: Sequence[int], *, episodes: int = 40,
              seed_offset: int = EVAL_SEED_OFFSET, max_steps: int = 100_000) -> dict:
-    """Deterministic-policy evaluation: ``episodes`` episodes per run (:func:`piezonav.util.eval_episode_keys`).
+    """Deterministic-policy evaluation: ``episodes`` episodes per run (:func:`piezonav.episodes.eval_episode_keys`).
 
     ``policy_params`` and ``env_params`` carry a leading run axis (``env_params`` may be shared).
     Returns per-episode statistics, each ``(R, episodes)`` NumPy arrays (``(R, episodes, 4)`` for the
@@ -63,5 +63,5 @@ def evaluate(algo: str, cfg, env, policy_params, env_params, seeds: Sequence[int
 
 def summarize_evaluation(stats: dict, seeds: Sequence[int]) -> dict:
     """Per-seed means of the evaluation statistics and their mean and sample std across seeds
-    (the metric scheme of :mod:`piezonav.util`: env ``info`` names, ``success`` as a rate 0–1)."""
+    (the metric scheme of :mod:`piezonav.episodes`: env ``info`` names, ``success`` as a rate 0–1)."""
     return across_seeds([episode_means({k: v[i] for k, v in stats.items()}, s) for i, s in enumerate(seeds)])

@@ -17,7 +17,7 @@ import numpy as np
 
 from piezonav.agents.registry import get_algorithm
 from piezonav.agents.rundir import PROGRESS, read_config
-from piezonav.util import new_figure, save_figure
+from piezonav.reporting import new_figure, save_figure
 
 
 def read_progress(run_dir: str) -> dict:

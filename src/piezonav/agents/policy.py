@@ -26,7 +26,7 @@ import numpy as np
 from piezonav.agents.common import config_from_dict, read_npz_record
 from piezonav.agents.networks import mlp_layers
 from piezonav.agents.registry import config_to_dict, get_algorithm
-from piezonav.util import atomic_write_bytes, jsonable
+from piezonav.files import atomic_write_bytes, jsonable
 
 POLICY_FORMAT = "piezonav-policy/1"
 #: The ONNX ``metadata_props`` key of an exported policy's training record (algorithm, env spec).

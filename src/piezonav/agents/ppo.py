@@ -35,7 +35,8 @@ import optax
 
 from piezonav.agents.common import check_common, episode_log, make_optimizer, traced_values
 from piezonav.agents.networks import MATMUL_DTYPES, MLP, gaussian_log_prob
-from piezonav.util import check, pytree_dataclass
+from piezonav.pytrees import pytree_dataclass
+from piezonav.validation import check
 
 #: What the algorithm is called, which action space it acts in and how its actor's output becomes the
 #: deterministic action (:class:`piezonav.agents.registry.Algorithm`).

@@ -46,7 +46,7 @@ import sys
 import time
 from pathlib import Path
 
-from piezonav.util import atomic_write_json
+from piezonav.files import atomic_write_json
 
 AUTO = "auto"
 #: The precisions from the most exact to the least: float32; bf16 products with float32 weight gradients; bf16

@@ -30,7 +30,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from piezonav.util import pytree_dataclass, static_field
+from piezonav.pytrees import pytree_dataclass, static_field
 
 
 @pytree_dataclass

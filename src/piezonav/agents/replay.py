@@ -13,7 +13,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from piezonav.util import pytree_dataclass
+from piezonav.pytrees import pytree_dataclass
 
 
 @pytree_dataclass

@@ -47,7 +47,8 @@ from piezonav.agents.evaluation import evaluate, summarize_evaluation
 from piezonav.agents.policy import EnvSpec, Policy, save_policy
 from piezonav.agents.precision import resolve_config
 from piezonav.agents.registry import config_to_dict, get_algorithm, make_config
-from piezonav.util import EVAL_SEED_OFFSET, atomic_write_json, atomic_write_text, jsonable, read_json
+from piezonav.episodes import EVAL_SEED_OFFSET
+from piezonav.files import atomic_write_json, atomic_write_text, jsonable, read_json
 
 RUN_FORMAT = "piezonav-agents-run/2"
 CONFIG, CHECKPOINT, CURVES, PROGRESS, METRICS, POLICIES, TENSORBOARD = (

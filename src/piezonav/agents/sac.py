@@ -42,7 +42,8 @@ from piezonav.agents.common import (
 )
 from piezonav.agents.networks import MATMUL_DTYPES, MLP, open_uniform, squashed_gaussian, standard_normal
 from piezonav.agents.replay import ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep_at
-from piezonav.util import check, pytree_dataclass
+from piezonav.pytrees import pytree_dataclass
+from piezonav.validation import check
 
 #: What the algorithm is called, which action space it acts in and how its actor's output becomes the
 #: deterministic action (:class:`piezonav.agents.registry.Algorithm`).

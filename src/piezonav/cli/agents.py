@@ -154,9 +154,9 @@ def _env_spec(args) -> dict:
     if args.frame_table:
         if args.dynamics != "quadrotor":
             raise ValueError("--frame-table needs --dynamics quadrotor (the point mass has one speed for all motors)")
+        from piezonav.files import read_json
         from piezonav.harvest.coupled.power_table import PowerTable
         from piezonav.nav.params import frame_table_overrides
-        from piezonav.util import read_json
         table = PowerTable.from_json(read_json(args.frame_table, "frame table"), args.frame_table)
         spec["params"] |= {k: (v.tolist() if hasattr(v, "tolist") else v)
                            for k, v in frame_table_overrides(table).items()}
@@ -267,7 +267,7 @@ def _write_episode_rpm(args, conf: dict) -> dict:
 
     from piezonav.agents import rundir
     from piezonav.experiments.trajectories import record_episode
-    from piezonav.util import atomic_write_text
+    from piezonav.files import atomic_write_text
 
     if conf["env"].get("name") != "nav":
         raise ValueError(f"--rpm-csv needs a navigation run (env nav), this one is {conf['env'].get('name')!r}")

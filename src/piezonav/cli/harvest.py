@@ -333,7 +333,7 @@ def cmd_frame_mission(args) -> int:
 
 
 def cmd_frame_table(args) -> int:
-    from piezonav.util import atomic_write_json
+    from piezonav.files import atomic_write_json
 
     if args.points < 2 or not (0 < args.rpm_min < args.rpm_max):
         raise ValueError(f"rpm grid: need 0 < --rpm-min < --rpm-max and --points ≥ 2, got {args.rpm_min}, "

@@ -17,7 +17,7 @@ from piezonav.harvest.inputs.circuit_spec import CIRCUIT_KINDS
 def add_flight_options(p: argparse.ArgumentParser, frame: bool = False) -> None:
     """``--circuit`` and ``--profile``: either one turns a mission into a time-domain flight."""
     if frame:
-        from piezonav.harvest.circuits.deployment import MOTOR_SPREAD
+        from piezonav.harvest.circuits.sensor_chain import MOTOR_SPREAD
 
         p.add_argument("--motor-spread", type=float, default=MOTOR_SPREAD,
                        help=f"relative speed spread of the motors on a one-column profile (default {MOTOR_SPREAD:g})")
@@ -40,7 +40,7 @@ def _flight_circuit(args, base, load_ohm: float):
 
 
 def _history(args):
-    from piezonav.harvest.circuits.deployment import HISTORY_INTERVAL_S, mission_history, read_profile_csv
+    from piezonav.harvest.circuits.sensor_chain import HISTORY_INTERVAL_S, mission_history, read_profile_csv
 
     if args.profile:
         return read_profile_csv(args.profile)
@@ -72,8 +72,8 @@ def _emit_flight(args, title: str, payload: dict) -> int:
 def cmd_mission_flight(args, study) -> int:
     """One-arm model on every motor of the history (arms independent, as on a clamped hub), each patch on
     its own circuit, all into one supercapacitor."""
-    from piezonav.harvest.circuits.deployment import fly_through_circuit
     from piezonav.harvest.circuits.reduced_model import reduce_arm
+    from piezonav.harvest.circuits.sensor_chain import fly_through_circuit
     from piezonav.harvest.coupled.arm_model import build_model
 
     interval, rpm = _history(args)
@@ -90,8 +90,8 @@ def cmd_mission_flight(args, study) -> int:
 
 
 def cmd_frame_mission_flight(args, setup) -> int:
-    from piezonav.harvest.circuits.deployment import fly_through_circuit, spread_motors
     from piezonav.harvest.circuits.reduced_model import reduce_frame
+    from piezonav.harvest.circuits.sensor_chain import fly_through_circuit, spread_motors
     from piezonav.harvest.coupled.frame_coupled import default_damping
     from piezonav.harvest.structure.frame import build_frame
 
@@ -115,7 +115,7 @@ def cmd_frame_mission_flight(args, setup) -> int:
 
 
 def cmd_circuit(args, study) -> int:
-    from piezonav.harvest.circuits.deployment import circuit_comparison
+    from piezonav.harvest.circuits.sensor_chain import circuit_comparison
 
     unknown = sorted(set(args.condition or ()) - set(study.conditions))
     if unknown:
@@ -142,7 +142,7 @@ def cmd_circuit(args, study) -> int:
 
 
 def cmd_simulate(args, study) -> int:
-    from piezonav.harvest.studies.bench import parse_ramp, synthetic_record, write_record
+    from piezonav.harvest.studies.bench_rig import parse_ramp, synthetic_record, write_record
 
     if (args.rpm is None) == (args.rpm_ramp is None):
         raise ValueError("give one of --rpm R (steady) or --rpm-ramp R0,R1 (run-up)")
@@ -165,7 +165,7 @@ def cmd_simulate(args, study) -> int:
 
 
 def cmd_calibrate(args, study) -> int:
-    from piezonav.harvest.studies.bench import calibrate, read_record
+    from piezonav.harvest.studies.bench_rig import calibrate, read_record
 
     result = calibrate(study, [read_record(p) for p in args.records], fit_coupling=args.fit_coupling)
     if args.json:

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from piezonav.util import jsonable
+from piezonav.files import jsonable
 
 
 def print_json(obj: Any) -> None:

@@ -14,8 +14,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     enable_cpu_devices()  # before JAX starts: evaluation uses one host device per core
     from piezonav.cli.agents import _progress_printer
-    from piezonav.experiments.report import best_agent, cell_table, summaries, write_report
-    from piezonav.experiments.runner import load_results, reproduce
+    from piezonav.experiments.execution import load_results, reproduce
+    from piezonav.experiments.reproduction_report import best_agent, cell_table, summaries, write_report
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers = {args.workers} is invalid; allowed: ≥ 1")
@@ -40,7 +40,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from piezonav.experiments.report import write_report
+    from piezonav.experiments.reproduction_report import write_report
 
     path = write_report(args.results)
     print(f"report written to {path}")

@@ -32,7 +32,7 @@ from piezonav.deploy.flight_policy import FlightPolicy
 from piezonav.deploy.link import Clock, Impairment, Link, time_boot_ms
 from piezonav.deploy.safety import Limits, action_failure, telemetry_failure
 from piezonav.deploy.telemetry import Telemetry
-from piezonav.util import require_range
+from piezonav.validation import require_range
 
 #: The streams the runtime asks for and their rates [Hz] (position, attitude and ranges at the loop's rate).
 REQUESTED_HZ = {mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 20.0, mavlink.MAVLINK_MSG_ID_ATTITUDE: 20.0,

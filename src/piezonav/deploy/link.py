@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piezonav.util import require_range
+from piezonav.validation import require_range
 
 
 class Clock:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezonav.deploy.telemetry import Telemetry
-from piezonav.util import require_range
+from piezonav.validation import require_range
 
 
 @dataclass(frozen=True)

@@ -26,11 +26,12 @@ import functools
 import jax
 import numpy as np
 
+from piezonav.episodes import eval_episode_keys, eval_step_key
 from piezonav.harvest.circuits.supercap import supercap_step
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.nav.env import DroneNavEnv
 from piezonav.nav.params import EnvParams
-from piezonav.util import eval_episode_keys, eval_step_key, require_int_range
+from piezonav.validation import require_int_range
 
 #: Without a set-point for this long, offboard falls back to hold [s] (PX4's ``COM_OF_LOSS_T`` default).
 OFFBOARD_LOSS_S = 1.0

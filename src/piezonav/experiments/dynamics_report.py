@@ -18,7 +18,7 @@ from piezonav.data import paper_values
 from piezonav.experiments import stats
 from piezonav.experiments.matrix import QUADROTOR_PREFIX, QUADROTOR_RANDOMISED, QUADROTOR_ROBUSTNESS, point_mass_twin
 from piezonav.experiments.summary import pm
-from piezonav.util import md_table
+from piezonav.reporting import md_table
 
 TITLE = "Point mass vs quadrotor"
 NO_BONUS, BONUS = "harvest/energy_no_bonus", "harvest/energy_bonus"

@@ -47,7 +47,7 @@ import json
 from dataclasses import dataclass, field
 
 from piezonav.data import paper_algorithms, paper_seeds
-from piezonav.util import require_choice
+from piezonav.validation import require_choice
 
 PAPER_SEEDS = paper_seeds()
 SCALES = ("full", "quick")
@@ -73,7 +73,7 @@ def algorithms() -> tuple[str, ...]:
 def agent_config(algo: str, agent: dict, preset: str, dynamics: str = "point-mass"):
     """The complete agent config of a cell (the preset with its changes for the cell's vehicle, then its overrides),
     as requested: ``matmul_dtype = "auto"`` stays ``"auto"``, so the run and batch keys, and the manifest, are the
-    same on every machine; the machine that trains a batch resolves it (:func:`piezonav.experiments.runner.run_batch`)."""
+    same on every machine; the machine that trains a batch resolves it (:func:`piezonav.experiments.execution.run_batch`)."""
     from piezonav.agents.registry import make_config
 
     return make_config(algo, agent, preset=preset, dynamics=dynamics, resolve=False)

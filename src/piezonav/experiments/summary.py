@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from piezonav.agents.registry import ALGORITHMS, get_algorithm
-from piezonav.experiments.runner import cell_runs
+from piezonav.experiments.execution import cell_runs
 
 
 def seed_metrics(ev: dict, seed: int) -> dict:

@@ -8,8 +8,8 @@ import numpy as np
 
 from piezonav.agents.policy import load_policy
 from piezonav.agents.registry import get_algorithm
+from piezonav.episodes import eval_episode_keys, eval_step_key
 from piezonav.nav.env import make_env
-from piezonav.util import eval_episode_keys, eval_step_key
 
 
 def record_episode(policy_path: str, env_settings: dict, seed: int, episode: int = 0) -> dict:

@@ -21,8 +21,8 @@ Tracking (JAX, through the env's own ``step_env``: same dynamics, battery and re
     plus a feed-forward that cancels the linear drag, gives the acceleration command, scaled down as a
     whole vector when a component exceeds the action box (a per-axis clip would bend the direction).
 
-Evaluation: the agents' evaluation episodes (:func:`piezonav.util.eval_episode_keys` and
-:func:`piezonav.util.eval_step_key`, the paper's seed + 9999 offset), flown with the same step, so
+Evaluation: the agents' evaluation episodes (:func:`piezonav.episodes.eval_episode_keys` and
+:func:`piezonav.episodes.eval_step_key`, the paper's seed + 9999 offset), flown with the same step, so
 A*+PID and the agents face the same worlds, sensor noise and wind (``env.step`` is ``step_env`` plus the reset).
 """
 
@@ -40,13 +40,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from piezonav import episode_info
+from piezonav import episodes
+from piezonav.episodes import across_seeds, episode_means, eval_episode_keys, eval_step_key
 from piezonav.nav.env import DroneNavEnv, EnvState
 from piezonav.nav.params import EnvParams
-from piezonav.util import across_seeds, episode_means, eval_episode_keys, eval_step_key
 
-#: The env's episode statistics (:mod:`piezonav.episode_info`) and whether the episode ran to ``max_steps``.
-METRIC_KEYS = (*episode_info.SCALARS, "truncated")
+#: The env's episode statistics (:mod:`piezonav.episodes`) and whether the episode ran to ``max_steps``.
+METRIC_KEYS = (*episodes.SCALARS, "truncated")
 
 
 @dataclass(frozen=True)
@@ -280,7 +280,7 @@ def rollout_episode(
     act = _controller(config, params, params.common.max_accel_mps2)
     ctrl0 = (jnp.int32(1), jnp.zeros(3), jnp.zeros(3))
     info = jax.eval_shape(env.step_env, key, state, jnp.zeros(3, jnp.float32), params)[5]
-    kept = [k for k in (*episode_info.SCALARS, *episode_info.QUADROTOR) if k in info]   # what this vehicle reports
+    kept = [k for k in (*episodes.SCALARS, *episodes.QUADROTOR) if k in info]   # what this vehicle reports
     m0 = {k: jnp.zeros(info[k].shape, info[k].dtype) for k in kept} | {"truncated": jnp.bool_(False)}
 
     def body(carry, t):
@@ -355,9 +355,9 @@ def _batched_rollout(env: DroneNavEnv, config: AStarPIDConfig, num_steps: int):
 
 
 def summarize(per_episode: dict[str, np.ndarray], seed: int = 0) -> dict[str, float]:
-    """One seed's summary in the metric scheme of :mod:`piezonav.util` (means of the env's episode statistics),
+    """One seed's summary in the metric scheme of :mod:`piezonav.episodes` (means of the env's episode statistics),
     plus ``path_found`` (share of episodes with a plan) and ``battery_used_pct_on_success``."""
-    keys = (*METRIC_KEYS, *episode_info.QUADROTOR, "path_found")
+    keys = (*METRIC_KEYS, *episodes.QUADROTOR, "path_found")
     out = episode_means({k: per_episode[k] for k in keys if k in per_episode}, seed)
     s = np.asarray(per_episode["success"], bool)
     out["battery_used_pct_on_success"] = float(np.mean(per_episode["battery_used_pct"][s])) if s.any() else math.nan
@@ -372,7 +372,7 @@ def evaluate(
     on_seed: Callable[[int, dict[str, Any]], None] | None = None,
     env: DroneNavEnv | None = None,
 ) -> dict[str, Any]:
-    """Per-seed summaries and their mean and sample std across seeds (:func:`piezonav.util.across_seeds`).
+    """Per-seed summaries and their mean and sample std across seeds (:func:`piezonav.episodes.across_seeds`).
 
     ``on_seed(index, summary)`` is called after each seed (progress reporting); ``env`` (default the point
     mass) is flown as it is — a quadrotor env flies the PID's acceleration set-points through its controller.

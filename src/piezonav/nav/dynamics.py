@@ -19,7 +19,7 @@ import numpy as np
 from piezonav.nav import quadrotor as quad
 from piezonav.nav.params import DR_FIELDS, EnvParams, default_table_overrides, leaf, paper_default
 from piezonav.nav.power import accel_to_rpm, arm_power_w, harvested_power_w
-from piezonav.util import pytree_dataclass
+from piezonav.pytrees import pytree_dataclass
 
 #: The quadrotor's pack: 11.1 V × 2.8 Ah [J] (the paper's §2.12 pack).
 PACK_J = 11.1 * 2.8 * 3600.0
@@ -80,7 +80,7 @@ class Dynamics(Protocol):
         """Body-to-world rotation matrix (3, 3), or None for a vehicle without attitude."""
 
     def episode_info(self, state: Any, flight: Flight) -> dict[str, jax.Array]:
-        """What this vehicle adds to the step's info (:mod:`piezonav.episode_info`)."""
+        """What this vehicle adds to the step's info (:mod:`piezonav.episodes`)."""
 
 
 class PointMass:

@@ -17,13 +17,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from piezonav import episode_info
+from piezonav import episodes
 from piezonav.nav import quadrotor as quad
 from piezonav.nav.dynamics import Dynamics, make_dynamics
 from piezonav.nav.params import MAX_OBSTACLES, TABLE_FIELDS, EnvParams, make_params
 from piezonav.nav.reward import step_reward
 from piezonav.nav.world import ray_distances, sample_world, step_noise
-from piezonav.util import pytree_dataclass
+from piezonav.pytrees import pytree_dataclass
 
 OBSERVATION_SIZE = 17
 NUM_SENSORS = 8
@@ -118,11 +118,11 @@ class DroneNavEnv:
     ``crash`` (drone centre within ``obstacle_radius_m + drone_radius_m`` of an active obstacle centre),
     ``out_of_bounds`` (any |p_i| > arena_half_m), ``success`` (goal distance ≤ ``goal_radius_m``), ``depleted``
     (battery ≤ 0). Truncated: the step count reaches ``max_steps`` (500 = 25 s) without termination. Episode info:
-    :mod:`piezonav.episode_info`; ``climb_fraction`` counts the steps at or above ``climb_rpm`` (Table 2's climb).
+    :mod:`piezonav.episodes`; ``climb_fraction`` counts the steps at or above ``climb_rpm`` (Table 2's climb).
 
     Evaluation (paper §3.5, "seed + 9999 offset"): episode ``i`` of seed ``s`` starts from ``reset(keys[i])`` with
-    ``keys = piezonav.util.eval_episode_keys(s, n)``, and its step ``t`` is
-    ``step(piezonav.util.eval_step_key(keys[i], t), …)``; the agents' evaluation, the trajectory recorder and the
+    ``keys = piezonav.episodes.eval_episode_keys(s, n)``, and its step ``t`` is
+    ``step(piezonav.episodes.eval_step_key(keys[i], t), …)``; the agents' evaluation, the trajectory recorder and the
     A*+PID baseline all use these helpers.
     """
 
@@ -320,12 +320,12 @@ class DroneNavEnv:
 
     @staticmethod
     def _episode_stats(new: EnvState, success, crash, oob, depleted, params: EnvParams) -> dict[str, jax.Array]:
-        """The statistics every vehicle reports, in the order of :data:`piezonav.episode_info.SCALARS`."""
+        """The statistics every vehicle reports, in the order of :data:`piezonav.episodes.SCALARS`."""
         values = {"success": success, "crash": crash, "out_of_bounds": oob, "depleted": depleted,
                   "battery_used_pct": params.common.battery_init_pct - new.battery, "harvested_energy_j": new.harvested_j,
                   "climb_fraction": new.climb_steps / new.time.astype(jnp.float32), "path_length_m": new.path_length_m,
                   "steps": new.time, "episode_return": new.episode_return}
-        return {k: values[k] for k in episode_info.SCALARS}
+        return {k: values[k] for k in episodes.SCALARS}
 
     def step(
         self, key: jax.Array, state: EnvState, action: jax.Array, params: EnvParams

@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from piezonav.data import harvest_table
-from piezonav.util import pytree_dataclass
+from piezonav.pytrees import pytree_dataclass
 
 REWARD_MODES = ("full", "no_energy", "no_bat_scale", "standard")
 MAX_OBSTACLES = 16

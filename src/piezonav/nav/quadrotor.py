@@ -37,7 +37,7 @@ import math
 import jax
 import jax.numpy as jnp
 
-from piezonav.util import pytree_dataclass, static_field
+from piezonav.pytrees import pytree_dataclass, static_field
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 G = 9.80665

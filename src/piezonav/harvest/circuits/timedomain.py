@@ -41,7 +41,7 @@ import scipy.linalg
 from piezonav.harvest.coupled.system import ReducedModel
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.structure.frame import cluster_bounds
-from piezonav.util import require_int_range, require_positive
+from piezonav.validation import require_int_range, require_positive
 
 #: Default resolution: samples per period of the highest excitation tone (the issue's minimum is 20).
 SAMPLES_PER_PERIOD = 20

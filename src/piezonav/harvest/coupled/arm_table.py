@@ -18,7 +18,7 @@ from piezonav.harvest.coupled.arm_solvers import tip_load_vectors
 from piezonav.harvest.coupled.power_table import PowerTable, ToneLoad, tabulate
 from piezonav.harvest.inputs.excitation import harmonic_names, harmonics
 from piezonav.harvest.inputs.presets import RpmGrid, Study, preset
-from piezonav.util import require_int_range
+from piezonav.validation import require_int_range
 
 
 def build_lookup(

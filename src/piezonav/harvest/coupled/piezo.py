@@ -2,7 +2,7 @@
 
 The 31-mode enthalpy term ∫ e31·ε·E₃ dV with E₃ = −V/t_p uniform through a layer of width b_p poled along its
 surface's outward normal (sign p = ±1, :data:`~piezonav.harvest.inputs.spec.OUTWARD_NORMAL`; the section
-carries it, :attr:`~piezonav.harvest.structure.section.Section.piezo_offsets_m`) gives the charge
+carries it, :attr:`~piezonav.harvest.structure.section.ArmSection.piezo_offsets_m`) gives the charge
 per unit length and unit mean strain of its mid-plane, p·e31·b_p [C/m = N/V per unit strain and length]
 (:func:`strain_coupling`). Bending alone at distance z from the neutral axis strains it by z·κ, so per unit
 curvature ϑ = p·e31·b_p·z [N·m/V]; the layer's capacitance at constant strain is C_p = ε33ˢ·b_p·L_p/t_p

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from piezonav.harvest.coupled.system import CoupledSystem
-from piezonav.util import require_choice
+from piezonav.validation import require_choice
 
 EXTRAPOLATION = ("error", "clamp")
 

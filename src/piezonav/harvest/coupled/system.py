@@ -34,7 +34,7 @@ import numpy as np
 import scipy.linalg
 
 from piezonav.harvest.structure.damping import damping_ratios
-from piezonav.util import require_int_range
+from piezonav.validation import require_int_range
 
 CIRCUITS = ("separate", "parallel", "series")
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from piezonav.util import require_choice, require_positive, require_range
+from piezonav.validation import require_choice, require_positive, require_range
 
 CIRCUIT_KINDS = ("ac", "dc", "sshi", "ltc3588")
 

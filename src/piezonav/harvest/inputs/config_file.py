@@ -69,7 +69,7 @@ from piezonav.harvest.inputs.materials import PZT_5A, Material, PiezoMaterial
 from piezonav.harvest.inputs.presets import FrequencyGrid, RpmGrid, Study, paper_patches, preset
 from piezonav.harvest.inputs.rotors import four_root_patches
 from piezonav.harvest.inputs.spec import ArmSpec, DampingSpec, ExcitationSpec, PatchSpec
-from piezonav.util import require_positive, require_range
+from piezonav.validation import require_positive, require_range
 
 _TOP_KEYS = {
     "preset",

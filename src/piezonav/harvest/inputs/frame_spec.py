@@ -7,7 +7,7 @@ import itertools
 from dataclasses import dataclass, field, replace
 
 from piezonav.harvest.inputs.spec import ArmSpec, PatchSpec
-from piezonav.util import require_choice, require_int_range, require_range
+from piezonav.validation import require_choice, require_int_range, require_range
 
 HUB_MODES = ("clamped", "free")
 HUB_MODELS = ("rigid", "members")

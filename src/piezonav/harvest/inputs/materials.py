@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from piezonav.util import require_finite, require_positive
+from piezonav.validation import require_finite, require_positive
 
 VACUUM_PERMITTIVITY_F_M = 8.8541878128e-12
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from piezonav.util import require_positive
+from piezonav.validation import require_positive
 
 SENSOR_LOAD_W = 5e-3
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from piezonav.harvest.inputs.frame_spec import FramePatch
-from piezonav.util import require_positive
+from piezonav.validation import require_positive
 
 
 @dataclass(frozen=True)

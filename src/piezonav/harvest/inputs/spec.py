@@ -10,12 +10,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 from piezonav.harvest.inputs.materials import GFRN, PZT_5A, Material, PiezoMaterial
-from piezonav.util import (
-    require_choice,
-    require_int_range,
-    require_positive,
-    require_range,
-)
+from piezonav.validation import require_choice, require_int_range, require_positive, require_range
 
 SURFACES = ("upper", "lower", "both")
 #: The outward normal of each arm surface along z (up): +1 upper, −1 lower. A piezo layer is poled along its

@@ -11,9 +11,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from piezonav.files import atomic_write_text, jsonable
 from piezonav.harvest.coupled.arm_table import build_lookup
 from piezonav.harvest.inputs.presets import Study
-from piezonav.harvest.report import deployment_report, frame_report
+from piezonav.harvest.report import frame_report, sensor_chain_report
 from piezonav.harvest.report.figures import (
     contour_figure,
     frf_figure,
@@ -43,7 +44,6 @@ from piezonav.harvest.studies.mission import mission_budget
 from piezonav.harvest.studies.optimise import optimise_patch
 from piezonav.harvest.studies.sensitivity import one_at_a_time, sobol_indices
 from piezonav.reporting import Section, compute_sections, draw_sections, render_sections
-from piezonav.util import atomic_write_text, jsonable
 
 # ── the report ───────────────────────────────────────────────────────────────────────────────────────
 
@@ -82,7 +82,7 @@ def sections(sobol_n: int = 128, frame: bool = False, circuit: bool = False) -> 
     if frame:
         out.append(frame_report.SECTION)
     if circuit:
-        out.append(deployment_report.SECTION)
+        out.append(sensor_chain_report.SECTION)
     return [*out, Section("audit", None, None, audit_markdown)]
 
 

@@ -11,7 +11,7 @@ from piezonav.harvest.coupled.arm_model import build_model
 from piezonav.harvest.inputs.presets import Study
 from piezonav.harvest.structure.arm_mesh import field_operator
 from piezonav.harvest.structure.closed_form import cantilever_mode_shapes
-from piezonav.util import new_figure, save_figure
+from piezonav.reporting import new_figure, save_figure
 
 
 def mode_shapes_figure(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:

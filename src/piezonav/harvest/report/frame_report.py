@@ -21,8 +21,7 @@ from piezonav.harvest.inputs.rotors import four_root_patches
 from piezonav.harvest.inputs.spec import ExcitationSpec
 from piezonav.harvest.structure import frame as fr
 from piezonav.harvest.studies.mission import MISSION_RPM, frame_mission, mission_budget
-from piezonav.reporting import Section
-from piezonav.util import md_table, new_figure, save_figure
+from piezonav.reporting import Section, md_table, new_figure, save_figure
 
 #: (preset, hub, forcing) of the budget table.
 BUDGET_CASES = (("paper-frame", "clamped", "paper"), ("paper-frame", "free", "paper"),

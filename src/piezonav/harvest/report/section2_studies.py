@@ -6,8 +6,8 @@ from __future__ import annotations
 from piezonav.data import paper_values
 from piezonav.harvest.inputs.presets import Study, preset
 from piezonav.harvest.report.section2_tables import fmt
-from piezonav.harvest.studies.audit import formula_findings, section2_findings
-from piezonav.util import md_table
+from piezonav.harvest.studies.section2_audit import formula_findings, section2_findings
+from piezonav.reporting import md_table
 
 
 def circuit_markdown(study: Study, res: dict, figs: dict[str, str]) -> list[str]:

@@ -7,8 +7,8 @@ import numpy as np
 
 from piezonav.data import paper_values
 from piezonav.harvest.inputs.presets import Study, preset
-from piezonav.harvest.studies.audit import paper_formula_fit_gap
-from piezonav.util import md_table
+from piezonav.harvest.studies.section2_audit import paper_formula_fit_gap
+from piezonav.reporting import md_table
 
 
 def fmt(v: float, digits: int = 4) -> str:

@@ -14,7 +14,7 @@ import numpy as np
 
 from piezonav.harvest.inputs.spec import ArmSpec, PatchSpec
 from piezonav.harvest.structure.beam_elements import element_mass, element_stiffness
-from piezonav.harvest.structure.section import Section, section_properties
+from piezonav.harvest.structure.section import ArmSection, section_properties
 from piezonav.harvest.structure.stations import node_stations
 
 N_CLAMPED_DOFS = 2
@@ -22,10 +22,10 @@ N_CLAMPED_DOFS = 2
 
 @dataclass(frozen=True)
 class Mesh:
-    """Node positions ``nodes_m`` (hub at 0) and one :class:`Section` per element."""
+    """Node positions ``nodes_m`` (hub at 0) and one :class:`ArmSection` per element."""
 
     nodes_m: np.ndarray
-    sections: tuple[Section, ...]
+    sections: tuple[ArmSection, ...]
     patch_elements: np.ndarray  # bool, element covered by the patch
 
     @property

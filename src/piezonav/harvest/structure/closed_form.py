@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import brentq
 
-from piezonav.util import require_int_range
+from piezonav.validation import require_int_range
 
 
 def cantilever_eigenvalues(n_modes: int) -> np.ndarray:

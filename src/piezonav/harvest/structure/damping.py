@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from piezonav.util import require_range
+from piezonav.validation import require_range
 
 
 def rayleigh_coefficients(zeta: float, f1_hz: float, f2_hz: float) -> tuple[float, float]:

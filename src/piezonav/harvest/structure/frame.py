@@ -36,7 +36,7 @@ from piezonav.harvest.inputs.spec import ArmSpec
 from piezonav.harvest.structure.beam_elements import element_mass, element_stiffness, timoshenko_element
 from piezonav.harvest.structure.section import BeamSection, patch_layer
 from piezonav.harvest.structure.stations import node_stations
-from piezonav.util import require_int_range
+from piezonav.validation import require_int_range
 
 #: Arm index of the hub's own members (``hub_model = "members"``).
 HUB_MEMBER = -1

@@ -8,7 +8,7 @@ transformed-section method; Gere & Goodno, *Mechanics of Materials*, 8th ed., §
     EA = Σ E·A,  ES_z = Σ E·A·z,  EI_out = Σ E·(b·t³/12 + A·z²),  EI_yz = Σ E·A·y·z,  ρA = Σ ρ·A, …
 
 Both beam models derive their section from these sums: the frame's :class:`BeamSection` keeps them about the
-arm's centroid (its axial DOF carries the coupling through ES_z); the one-arm :class:`Section` bends about the
+arm's centroid (its axial DOF carries the coupling through ES_z); the one-arm :class:`ArmSection` bends about the
 composite neutral axis z̄ = ES_z/EA, with EI_NA = EI_out − ES_z²/EA (the parallel-axis theorem moved to z̄).
 """
 
@@ -76,7 +76,7 @@ def composite_sums(layers: Sequence[Layer]) -> CompositeSums:
 
 
 @dataclass(frozen=True)
-class Section:
+class ArmSection:
     """Bending properties of one segment of the one-arm model.
 
     ``flexural_rigidity_n_m2`` EI [N·m²] about the neutral axis, ``mass_per_length_kg_m`` ρA [kg/m],
@@ -91,14 +91,14 @@ class Section:
     piezo_offsets_m: tuple[tuple[float, float], ...] = ()
 
 
-def section_properties(arm: ArmSpec, patch: PatchSpec | None = None) -> Section:
+def section_properties(arm: ArmSpec, patch: PatchSpec | None = None) -> ArmSection:
     """Composite section of the arm with ``patch`` bonded (``None``: bare arm), from :func:`composite_sums`."""
     surfaces = patch.surfaces if patch is not None else ()
     layers = [patch_layer(patch, arm, s) for s in surfaces]
     sums = composite_sums([arm_layer(arm), *layers])
     neutral = sums.es_z_n_m / sums.ea_n
     offsets = tuple((la.z_m - neutral, OUTWARD_NORMAL[s]) for la, s in zip(layers, surfaces, strict=True))
-    return Section(sums.ei_out_n_m2 - sums.es_z_n_m**2 / sums.ea_n, sums.rho_a_kg_m, neutral, offsets)
+    return ArmSection(sums.ei_out_n_m2 - sums.es_z_n_m**2 / sums.ea_n, sums.rho_a_kg_m, neutral, offsets)
 
 
 # ── the frame: every rigidity about the arm's centroid ──

@@ -12,7 +12,7 @@ import numpy as np
 
 from piezonav.harvest.coupled.power_table import PowerTable
 from piezonav.harvest.inputs.mission_profile import SENSOR_LOAD_W, FlightPhase, default_mission
-from piezonav.util import require_int_range, require_positive
+from piezonav.validation import require_int_range, require_positive
 
 BLE_TRANSMISSION_J = 8e-6
 ALTIMETER_W = 1e-3

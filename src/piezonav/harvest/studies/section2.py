@@ -16,7 +16,7 @@ from piezonav.harvest.coupled.arm_solvers import along_arm, open_circuit_frequen
 from piezonav.harvest.inputs.presets import PAPER_RPM_TABLE, Study
 from piezonav.harvest.structure.closed_form import cantilever_frequencies_hz
 from piezonav.harvest.studies.paper_model import paper_formula_power
-from piezonav.util import require_int_range
+from piezonav.validation import require_int_range
 
 
 def modal_table(study: Study, n_elements: int | None = None, n_modes: int = 6) -> list[dict]:

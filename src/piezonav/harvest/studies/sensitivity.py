@@ -17,7 +17,7 @@ from piezonav.harvest.coupled.arm_model import build_model
 from piezonav.harvest.coupled.arm_response import speed_response
 from piezonav.harvest.inputs.presets import Study
 from piezonav.harvest.inputs.spec import HarvesterSpec
-from piezonav.util import require_int_range, require_range
+from piezonav.validation import require_int_range, require_range
 
 PARAMETERS = {
     "d31": "patch d31",

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize_scalar, nnls
 
+from piezonav.files import atomic_write_text
 from piezonav.harvest.circuits.reduced_model import reduce_arm
 from piezonav.harvest.circuits.timedomain import simulate
 from piezonav.harvest.coupled.arm_model import build_model
@@ -35,7 +36,7 @@ from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.presets import Study
 from piezonav.harvest.inputs.spec import HarvesterSpec
-from piezonav.util import atomic_write_text, require_positive, require_range
+from piezonav.validation import require_positive, require_range
 
 #: A parameter is identified when its 95 % interval is narrower than this fraction of its value.
 IDENTIFIABLE_REL = 0.25

@@ -45,8 +45,9 @@ from piezonav.agents.parallel import default_workers
 from piezonav.agents.precision import resolve_config
 from piezonav.agents.registry import get_algorithm
 from piezonav.experiments.matrix import SCALE, Batch, Cell, experiment_matrix, plan_batches
-from piezonav.util import atomic_write_json as _write_json
-from piezonav.util import read_json, require_choice
+from piezonav.files import atomic_write_json as _write_json
+from piezonav.files import read_json
+from piezonav.validation import require_choice
 
 #: The layout's version. Keeping ``"auto"`` unresolved in the keys left it as it was: a directory planned while the
 #: keys hashed the resolved precision differs only in its default-preset SAC and DQN keys, so

@@ -19,7 +19,7 @@ from piezonav.experiments.summary import (
     sample_efficiency,
     seed_values,
 )
-from piezonav.util import new_figure, save_figure
+from piezonav.reporting import new_figure, save_figure
 
 
 def _band(ax, results, cell, key, label, scale=1.0):

@@ -20,9 +20,9 @@ from piezonav.agents.precision import AUTO
 from piezonav.agents.registry import ALGORITHMS
 from piezonav.data import paper_algorithms, paper_values
 from piezonav.experiments import dynamics_report, stats
-from piezonav.experiments.audit import appendix_findings, section45_findings
-from piezonav.experiments.report_figures import draw_figures
-from piezonav.experiments.runner import load_results
+from piezonav.experiments.execution import load_results
+from piezonav.experiments.paper_audit import appendix_findings, section45_findings
+from piezonav.experiments.reproduction_figures import draw_figures
 from piezonav.experiments.summary import (
     ONE_SEED,
     algo_label,
@@ -35,12 +35,12 @@ from piezonav.experiments.summary import (
     sample_efficiency,
     seed_values,
 )
+from piezonav.files import atomic_write_text
 from piezonav.harvest.report.document import compute as harvest_compute
 from piezonav.harvest.report.document import draw_figures as harvest_figures
 from piezonav.harvest.report.document import render_markdown
-from piezonav.harvest.studies.audit import formula_findings, section2_findings
-from piezonav.reporting import Section, markdown_to_html, render_sections, slug
-from piezonav.util import atomic_write_text, md_table
+from piezonav.harvest.studies.section2_audit import formula_findings, section2_findings
+from piezonav.reporting import Section, markdown_to_html, md_table, render_sections, slug
 
 
 def _paper_pm(v, digits: int = 1) -> str:
@@ -478,7 +478,7 @@ def trained_precision(run: dict) -> str:
 def _precision_md(results: dict) -> str:
     """Per algorithm, the precision its cells trained with (:func:`trained_precision` of their finished runs): the
     most common one, and the cells that differ (runs trained on machines whose ``auto`` picks differ)."""
-    from piezonav.experiments.runner import cell_runs
+    from piezonav.experiments.execution import cell_runs
 
     by_algo: dict[str, dict[str, str]] = {}
     for name, cell in results["manifest"]["cells"].items():
@@ -530,15 +530,15 @@ def write_report(out: str | Path, timings: dict | None = None, sobol_n: int = 12
 
 
 def cell_table(results: dict) -> dict:
-    """Per-cell evaluation in the metric scheme of :mod:`piezonav.util` (``piezonav reproduce --json``).
+    """Per-cell evaluation in the metric scheme of :mod:`piezonav.episodes` (``piezonav reproduce --json``).
 
     Cell name (and ``astar``) → ``{"algo", "steps", "per_seed": [{"seed", "success", "battery_used_pct",
     "episode_return"}], "mean": {...}, "std": {...}, "mean_at_paper_budget": {...} | None}``: ``success`` is a
     rate (0–1), ``battery_used_pct`` in %, std the sample std across seeds; ``mean_at_paper_budget`` is the
     same for the policy after the paper's budget (``paper_budget_steps`` of the manifest).
     """
-    from piezonav.experiments.runner import cell_runs
-    from piezonav.util import across_seeds, episode_means
+    from piezonav.episodes import across_seeds, episode_means
+    from piezonav.experiments.execution import cell_runs
 
     keys = ("success", "battery_used_pct", "episode_return")
 

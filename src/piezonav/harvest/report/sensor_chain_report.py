@@ -1,7 +1,7 @@
 """The report's "Deployment circuit" section: what the §6.5 chain (patches → LTC3588 → 0.47 F → sensors)
 makes of the harvest, and §2.12 / §4.3 recomputed through it.
 
-Everything is computed here from :mod:`piezonav.harvest.circuits.deployment`; :data:`SECTION` is the report's
+Everything is computed here from :mod:`piezonav.harvest.circuits.sensor_chain`; :data:`SECTION` is the report's
 :class:`~piezonav.reporting.Section` (``compute`` → plain data, ``figures`` draws, ``markdown`` only formats). About a
 minute: three circuit optima per condition, and four 10-minute missions in the time domain.
 """
@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from piezonav.data import paper_values
-from piezonav.harvest.circuits.deployment import (
+from piezonav.harvest.circuits.reduced_model import reduce_arm, reduce_frame
+from piezonav.harvest.circuits.sensor_chain import (
     HISTORY_INTERVAL_S,
     MOTOR_SPREAD,
     N_SENSORS,
@@ -26,7 +27,6 @@ from piezonav.harvest.circuits.deployment import (
     mission_history,
     spread_motors,
 )
-from piezonav.harvest.circuits.reduced_model import reduce_arm, reduce_frame
 from piezonav.harvest.coupled import frame_coupled as rsp
 from piezonav.harvest.coupled.arm_model import build_model
 from piezonav.harvest.inputs.frame_spec import frame_preset
@@ -34,8 +34,7 @@ from piezonav.harvest.inputs.presets import Study, preset
 from piezonav.harvest.inputs.rotors import four_root_patches
 from piezonav.harvest.inputs.spec import ExcitationSpec
 from piezonav.harvest.structure import frame as fr
-from piezonav.reporting import Section
-from piezonav.util import md_table, new_figure, save_figure
+from piezonav.reporting import Section, md_table, new_figure, save_figure
 
 #: (label, frame preset or None for the study's one-arm model × 4, hub, forcing) of the missions.
 MISSIONS = ((None, None, "clamped", None), ("paper-frame, free hub", "paper-frame", "free", "paper"),
