@@ -20,6 +20,8 @@ from bench_harvest import best_of  # benchmarks/harvest/, this script's folder, 
 from piezonav.harvest.coupled import frame_coupled as rsp
 from piezonav.harvest.coupled.arm_model import build_model
 from piezonav.harvest.coupled.arm_solvers import solve_harmonic, tip_load_vectors
+from piezonav.harvest.coupled.arm_table import build_lookup
+from piezonav.harvest.coupled.power_table import SOLVERS
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.frame_spec import frame_preset
 from piezonav.harvest.inputs.presets import preset
@@ -45,6 +47,15 @@ def compare(name, system, loads, tones):
     print(f"{name:38s} {system.n_dofs:5d} DOFs  |ΔV|/|V| {dv:8.1e}  residual direct {r_d:8.1e}  modal {r_m:8.1e}")
 
 
+def time_arm_table(name: str) -> None:
+    """``build_lookup`` of preset ``name``'s first patch (paper: P3) with each :data:`SOLVERS` entry."""
+    study = preset(name)
+    patch = "P3" if name == "paper" else study.patches[0].name
+    t = {solver: best_of(lambda solver=solver: build_lookup(study, patch, solver=solver)) for solver in SOLVERS}
+    print(f"arm table build_lookup({name}, {patch}), {len(study.rpm_grid.values())} speeds, best of 5: modal "
+          f"{t['modal'] * 1e3:.1f} ms, direct {t['direct'] * 1e3:.1f} ms ({t['direct'] / t['modal']:.0f}×)")
+
+
 def main() -> None:
     spec = preset("paper").spec_for("P3")
     model = build_model(spec)
@@ -58,6 +69,8 @@ def main() -> None:
     t_direct = best_of(lambda: [model.system.solve_direct(f_hz, force[:, None], loads) for f_hz, force in tones])
     print(f"arm, {len(tones)} speeds, best of 5: modal (vectorised) {t_modal * 1e3:.1f} ms, direct (one solve per speed) "
           f"{t_direct * 1e3:.1f} ms ({t_direct / t_modal:.0f}×)")
+    for name in ("paper", "f450"):
+        time_arm_table(name)
     for preset_name, hub in (("paper-frame", "clamped"), ("f450-frame", "free")):
         fspec = replace(frame_preset(preset_name).with_hub(hub), patches=four_root_patches())
         frame = fr.build_frame(fspec)

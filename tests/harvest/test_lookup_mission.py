@@ -6,8 +6,6 @@ import numpy as np
 import pytest
 
 from piezonav.harvest import build_lookup, build_model, get_harvested_power, preset, speed_response
-from piezonav.harvest.coupled.arm_solvers import tip_load_vectors
-from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.mission_profile import FlightPhase, default_mission
 from piezonav.harvest.inputs.presets import RpmGrid
 from piezonav.harvest.studies.mission import PACK_J, mission_budget
@@ -91,16 +89,13 @@ def test_the_arm_table_is_a_power_table_with_one_tone_per_harmonic():
     exact = speed_response(model, table.rpm)
     assert table.power_w.shape == (1, 1, exact.power_per_harmonic_w.shape[1], 11)
     assert table.tones[0] == "imbalance" and table.tones[1] == "thrust ripple ×1"
-    freqs, forces, moments = harmonics(spec.excitation, table.rpm)
-    loads = tip_load_vectors(model, forces, moments)
-    direct = [[model.system.solve_direct(f, loads[r, k][:, None], spec.load_ohm).load_power_w[0, 0]
-               for k, f in enumerate(row)] for r, row in enumerate(freqs)]
-    np.testing.assert_array_equal(table.power_w[0, 0].T, direct)
-    # the table solves each tone directly (the frame's builder), speed_response in the modal basis; P1's edges sit
-    # 0.5 mm from a node, and that sliver element costs the modal basis digits: against a 40-digit solve of the same
-    # matrices the direct powers are within 1.2e-6, the modal ones within 4.6e-6 (the golden tolerance is 1e-5)
-    np.testing.assert_allclose(table.power_w[0, 0].T, exact.power_per_harmonic_w, rtol=1e-5)
-    np.testing.assert_allclose(table(table.rpm), exact.power_w, rtol=1e-5)
+    direct = build_lookup(study, spec.patch.name, rpm_grid=RpmGrid(5000, 6000, 11), solver="direct").power_w[0, 0].T
+    np.testing.assert_array_equal(table.power_w[0, 0].T, exact.power_per_harmonic_w)
+    # the table solves in the clamped arm's modal basis, as speed_response does; the frame's direct solve of the same
+    # equations agrees to the golden tolerance: P1's edges sit 0.5 mm from a node, and that sliver element costs the
+    # modal basis digits (against a 40-digit solve of the same matrices direct is within 1.2e-6, modal 4.6e-6)
+    np.testing.assert_allclose(table.power_w[0, 0].T, direct, rtol=1e-5)
+    np.testing.assert_allclose(table(table.rpm), exact.power_w, rtol=1e-14)
 
 
 def test_arms_are_independent_patches_each_on_its_own_motor(lookup):

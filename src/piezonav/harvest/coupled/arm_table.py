@@ -1,7 +1,8 @@
 """``get_harvested_power(rpm)``: the arm's harvest as a :class:`~piezonav.harvest.coupled.power_table.PowerTable`.
 
 The coupled model's power at one patch, tabulated once on a dense RPM grid by the one table builder
-(:func:`~piezonav.harvest.coupled.power_table.tabulate`, as the frame's), one tone per excitation harmonic, and
+(:func:`~piezonav.harvest.coupled.power_table.tabulate`, as the frame's; in the clamped arm's modal basis), one tone
+per excitation harmonic, and
 linearly interpolated (vectorised). On the default 601-point grid (10 RPM spacing) interpolation departs from
 the exact model by well under 1 % (tested). ``arms`` identical arms each carry their own patch and motor (clamped
 at the hub, so no arm feels another's motor).
@@ -27,8 +28,11 @@ def build_lookup(
     rpm_grid: RpmGrid | None = None,
     arms: int = 1,
     extrapolate: str = "error",
+    solver: str = "modal",
 ) -> PowerTable:
-    """Tabulate the coupled power of ``patch`` on ``arms`` identical arms (default: paper preset, P3)."""
+    """Tabulate the coupled power of ``patch`` on ``arms`` identical arms (default: paper preset, P3), solved in the
+    clamped arm's modal basis (``solver="direct"``: the frame's solve, for comparison; :data:`~piezonav.harvest.
+    coupled.power_table.SOLVERS`)."""
     require_int_range("arms", arms, 1, 16)
     study = preset("paper") if study is None else study
     spec = study.spec_for(patch) if patch is not None else study.base
@@ -36,13 +40,12 @@ def build_lookup(
         raise ValueError("the harvest lookup needs a patch")
     model = build_model(spec)
 
-    def tones_at(speed: float) -> list[ToneLoad]:
-        freqs, forces, moments = harmonics(spec.excitation, [speed])
-        loads = tip_load_vectors(model, forces[0], moments[0])
-        return [ToneLoad(float(f), 0, k, loads[k]) for k, f in enumerate(freqs[0])]
-
-    one = tabulate(model.system, (rpm_grid or study.rpm_grid).values(), tones_at, (spec.patch.name,),
-                   harmonic_names(spec.excitation), 1, spec.load_ohm, study.name, extrapolate)
+    grid = (rpm_grid or study.rpm_grid).values()
+    freqs, forces, moments = harmonics(spec.excitation, grid)                     # (n_rpm, n_harmonics)
+    loads = tip_load_vectors(model, forces, moments)
+    tone_loads = [ToneLoad(r, float(f), 0, k, loads[r, k]) for r, row in enumerate(freqs) for k, f in enumerate(row)]
+    one = tabulate(model.system, grid, tone_loads, (spec.patch.name,), harmonic_names(spec.excitation), 1,
+                   spec.load_ohm, study.name, extrapolate, solver)
     if arms == 1:
         return one
     power = np.zeros((arms, arms) + one.power_w.shape[2:])

@@ -174,9 +174,9 @@ def power_table(frame: Frame, patches: tuple[FramePatch, ...], rpm, forcing: Exc
     system = frame_system(frame, patches, alpha, beta, neutral_axis)
     names = harmonic_names(forcing)
 
-    def tones_at(speed: float) -> list[ToneLoad]:
-        rotors = [Rotor(speed, 0.0, F450_SPINS[a % 4]) for a in range(frame.n_arms)]
-        return [ToneLoad(t.freq_hz, t.motor, names.index(t.source), tone_force(frame, t))
-                for t in rotor_tones(frame, rotors, forcing)]
-
-    return tabulate(system, rpm, tones_at, [p.name for p in patches], names, frame.n_arms, loads_ohm)
+    rpm = np.atleast_1d(np.asarray(rpm, float))
+    tone_loads = [ToneLoad(r, t.freq_hz, t.motor, names.index(t.source), tone_force(frame, t))
+                  for r, speed in enumerate(rpm)
+                  for t in rotor_tones(frame, [Rotor(float(speed), 0.0, F450_SPINS[a % 4]) for a in range(frame.n_arms)],
+                                       forcing)]
+    return tabulate(system, rpm, tone_loads, [p.name for p in patches], names, frame.n_arms, loads_ohm)

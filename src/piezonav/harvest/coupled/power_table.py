@@ -10,7 +10,7 @@ Between grid speeds it is linear. Outside them it does not guess: ``extrapolate=
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -125,33 +125,58 @@ class PowerTable:
 
 @dataclass(frozen=True)
 class ToneLoad:
-    """One tone of one motor at one speed: frequency [Hz], ``motor`` and ``tone`` (indices into the table's motors
-    and tone names), complex ``force`` on the system's DOFs (n,) [N]."""
+    """One tone of one motor at one speed: ``speed`` (index into the table's speeds), frequency [Hz], ``motor`` and
+    ``tone`` (indices into the table's motors and tone names), complex ``force`` on the system's DOFs (n,) [N]."""
 
+    speed: int
     freq_hz: float
     motor: int
     tone: int
     force: np.ndarray
 
 
-def tabulate(system: CoupledSystem, rpm, tones_at: Callable[[float], Sequence[ToneLoad]], patches: Sequence[str],
-             tones: Sequence[str], n_motors: int, loads_ohm, source: str = "", extrapolate: str = "error") -> PowerTable:
+#: How :func:`tabulate` solves: ``direct`` factorises each frequency (any structure: the frame, whose free hub's
+#: rigid-body modes make a modal basis too coarse); ``modal`` solves every tone of every speed at once in the
+#: system's modal basis (:meth:`CoupledSystem.solve_modal`, exact where the eigen-decomposition is: the clamped arm).
+#: On the arm the two agree to 5.8e-6 (f450 P1) and modal builds a table 14–19× faster
+#: (``benchmarks/harvest/modal_vs_direct.py``).
+SOLVERS = ("direct", "modal")
+
+
+def tabulate(system: CoupledSystem, rpm, tone_loads: Sequence[ToneLoad], patches: Sequence[str],
+             tones: Sequence[str], n_motors: int, loads_ohm, source: str = "", extrapolate: str = "error",
+             solver: str = "direct") -> PowerTable:
     """The :class:`PowerTable` of ``system`` (each patch on its own ``loads_ohm`` load) on the speeds ``rpm``
-    [RPM]: at each speed the tones of ``tones_at(speed)`` that share a frequency are solved together
-    (:meth:`CoupledSystem.solve_direct`, one factorisation), each patch's power booked to its motor and tone;
-    ``RuntimeError`` where a solve's energy balance exceeds :data:`BALANCE_LIMIT`."""
+    [RPM]: every tone of ``tone_loads`` solved by ``solver`` (:data:`SOLVERS`; ``direct`` solves the tones of
+    one speed that share a frequency together, one factorisation), each patch's power booked to its motor and
+    tone; ``RuntimeError`` where a solve's energy balance exceeds :data:`BALANCE_LIMIT`."""
+    require_choice("solver", solver, SOLVERS)
     rpm = np.atleast_1d(np.asarray(rpm, float))
     loads = np.broadcast_to(np.asarray(loads_ohm, float), (system.n_patches,))
     out = np.zeros((system.n_patches, n_motors, len(tones), len(rpm)))
-    for r, speed in enumerate(rpm):
-        by_freq: dict[float, list[ToneLoad]] = defaultdict(list)
-        for tone in tones_at(float(speed)):
-            by_freq[round(tone.freq_hz, 9)].append(tone)
-        for group in by_freq.values():
-            sol = system.solve_direct(group[0].freq_hz, np.stack([t.force for t in group], axis=1), loads)
-            worst = float(np.max(sol.energy_balance_error))
-            if worst > BALANCE_LIMIT:
-                raise RuntimeError(f"energy balance violated ({worst:.1e}) at {group[0].freq_hz:.1f} Hz")
-            for tone, power in zip(group, sol.load_power_w, strict=True):
-                out[:, tone.motor, tone.tone, r] = power
+    booked = [(tone.speed, tone) for tone in tone_loads]
+    if solver == "modal":
+        freqs = np.array([tone.freq_hz for _, tone in booked])
+        sol = system.solve_modal(freqs, np.stack([tone.force for _, tone in booked]), loads)
+        _check_balance(sol.energy_balance_error, freqs)
+        powers = sol.load_power_w
+    else:
+        groups: dict[tuple[int, float], list[int]] = defaultdict(list)
+        for i, (r, tone) in enumerate(booked):
+            groups[(r, round(tone.freq_hz, 9))].append(i)
+        powers = np.zeros((len(booked), system.n_patches))
+        for members in groups.values():
+            freq = booked[members[0]][1].freq_hz
+            sol = system.solve_direct(freq, np.stack([booked[i][1].force for i in members], axis=1), loads)
+            _check_balance(sol.energy_balance_error, np.full(len(members), freq))
+            powers[members] = sol.load_power_w
+    for (r, tone), power in zip(booked, powers, strict=True):
+        out[:, tone.motor, tone.tone, r] = power
     return PowerTable(rpm, out, tuple(patches), tuple(tones), source, extrapolate)
+
+
+def _check_balance(errors: np.ndarray, freqs_hz: np.ndarray) -> None:
+    """``RuntimeError`` naming the frequency [Hz] of the worst energy-balance residual above :data:`BALANCE_LIMIT`."""
+    worst = int(np.argmax(errors))
+    if errors[worst] > BALANCE_LIMIT:
+        raise RuntimeError(f"energy balance violated ({errors[worst]:.1e}) at {freqs_hz[worst]:.1f} Hz")
