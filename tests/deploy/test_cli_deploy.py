@@ -50,6 +50,7 @@ def test_bad_inputs_are_one_line_exit_2(nav_run, tmp_path, capsys):
              (["fly", nav_run, "--connect", "udp:127.0.0.1"], "connect"), (["fly", nav_run, "--seed", "3"], "--seed"),
              (["fly", nav_run, "--seconds", "0"], "seconds"), (["fly", nav_run, "--stale", "-1"], "stale"),
              (["fly", nav_run, "--goal", "1,x,2"], "--goal"), (["fly", nav_run, "--episode", "-1"], "episode"),
+             (["fly", nav_run, "--target-system", "0"], "target_system"),
              (["sitl", "--port", "0"], "port"), (["sitl", "--episode", "-2"], "episode"),
              (["sitl", "--loss", "1.5"], "loss"), (["sitl", "--time-scale", "0"], "time_scale"),
              (["sitl", "--dynamics", "blimp"], "dynamics"), (["export", nav_run, "--out", "p.txt"], "--out")]

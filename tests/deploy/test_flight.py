@@ -114,6 +114,31 @@ def test_killing_the_vehicle_holds_then_fails_the_landing(world):
     assert result.rows[-1][-1] == "land not acknowledged"
 
 
+def test_a_gimbal_relayed_by_the_autopilot_does_not_change_what_fly_believes(world):
+    """PX4 relays its components' heartbeats; a gimbal's says "disarmed, mode 0". Taken as the vehicle's, ``fly``
+    would report that the vehicle left offboard and skip the landing."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    env, params = world
+    policy = FlightPolicy(_steer, env, params, "scripted", "test")
+    with _Vehicle(0, 0) as v:
+        gimbal = mavlink.MAVLink(v.sitl.link.conn, srcSystem=1, srcComponent=mavlink.MAV_COMP_ID_GIMBAL)
+
+        def relay():
+            for _ in range(10):
+                gimbal.send(gimbal.heartbeat_encode(mavlink.MAV_TYPE_GIMBAL, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                                    mavlink.MAV_STATE_ACTIVE))
+                time.sleep(0.1)
+
+        timer = threading.Timer(2.5 / TIME_SCALE + 0.5, relay)      # after take-off
+        timer.start()
+        result = fly(policy, _settings(v), world_goal(env, params, 0, 0))
+        timer.join()
+    assert result.outcome == "goal" and result.landed, result.reason
+    assert result.ignored >= 5 and f"1:{mavlink.MAV_COMP_ID_GIMBAL} HEARTBEAT" in result.rows[-1][-1]
+    assert result.ending == "landed"
+
+
 def test_nan_action_never_reaches_the_link(world):
     env, params = world
     calls = itertools.count()
@@ -143,7 +168,7 @@ def test_geofence_breach_lands(world):
 def test_lost_link_at_start_is_a_refusal_not_a_flight(world):
     env, params = world
     policy = FlightPolicy(_steer, env, params, "scripted", "test")
-    with pytest.raises(FlightError, match="no heartbeat"):
+    with pytest.raises(FlightError, match="no autopilot heartbeat"):
         fly(policy, FlySettings(connect="udp:127.0.0.1:14699", connect_timeout_s=0.3), (0.0, 0.0, 0.0))
 
 

@@ -42,6 +42,8 @@ def register(subparsers) -> None:
     f.add_argument("--fence", type=float, help="geofence: largest |x|, |y|, |z| [m] (default: the arena's half-size)")
     f.add_argument("--time-scale", type=float, default=1.0,
                    help="a simulated vehicle's speed-up over real time (sitl --time-scale; default 1)")
+    f.add_argument("--target-system", type=int, help="fly only with this MAVLink system's autopilot (default: the "
+                   "first autopilot heard; every other sender is ignored and counted)")
     f.add_argument("--json", action="store_true", help="print the flight's summary as JSON")
     f.set_defaults(handler=cmd_fly)
 
@@ -88,7 +90,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
     policy = load_flight_policy(args.policy, args.seed)
     limits = Limits(stale_s=args.stale, min_battery_pct=args.min_battery, fence_m=args.fence)
     settings = FlySettings(args.connect, args.seconds, time_scale=args.time_scale, limits=limits,
-                           log=args.log)
+                           log=args.log, target_system=args.target_system)
     goal = args.goal if args.goal is not None else world_goal(policy.env, policy.params, args.world, args.episode)
     try:
         result = fly(policy, settings, goal)
@@ -97,7 +99,8 @@ def cmd_fly(args: argparse.Namespace) -> int:
         return 1
     summary = {"outcome": result.outcome, "reason": result.reason, "setpoints": result.steps,
                "flight_s": result.flight_s, "goal_distance_m": result.goal_distance_m, "landed": result.landed,
-               "bytes_sent": result.bytes_sent, "bytes_received": result.bytes_received, "log": args.log}
+               "bytes_sent": result.bytes_sent, "bytes_received": result.bytes_received,
+               "ignored_messages": result.ignored, "log": args.log}
     if args.json:
         print_json(summary)
     else:

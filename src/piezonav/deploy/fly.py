@@ -32,7 +32,7 @@ from piezonav.deploy.flight_policy import FlightPolicy
 from piezonav.deploy.link import Clock, Impairment, Link, time_boot_ms
 from piezonav.deploy.safety import Limits, action_failure, telemetry_failure
 from piezonav.deploy.telemetry import Telemetry
-from piezonav.validation import require_range
+from piezonav.validation import require_int_range, require_range
 
 #: The streams the runtime asks for and their rates [Hz] (position, attitude and ranges at the loop's rate).
 REQUESTED_HZ = {mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 20.0, mavlink.MAVLINK_MSG_ID_ATTITUDE: 20.0,
@@ -60,8 +60,11 @@ class FlySettings:
     time_scale: float = 1.0
     limits: Limits = field(default_factory=Limits)
     log: str | None = None
+    target_system: int | None = None     # fly only with this system's autopilot (None: the first one heard)
 
     def __post_init__(self):
+        if self.target_system is not None:
+            require_int_range("target_system", self.target_system, 1, 255)
         require_range("seconds", self.seconds, 0.1, 86_400.0)
         require_range("rate_hz", self.rate_hz, 1.0, 100.0)
         for name in ("prestream_s", "hold_s", "land_timeout_s", "connect_timeout_s"):
@@ -80,6 +83,7 @@ class FlightResult:
     bytes_received: int = 0
     rows: list = field(default_factory=list)
     sent_wall_s: list = field(default_factory=list)    # wall-clock times of the policy's set-points [s]
+    ignored: int = 0             # messages not from the autopilot, left out (:attr:`Telemetry.ignored`)
 
     @property
     def reached_goal(self) -> bool:
@@ -91,8 +95,9 @@ class FlightResult:
 
     @property
     def ending(self) -> str:
-        """How the flight ended after its reason: the last event of the log (landed, or why not)."""
-        return self.rows[-1][-1] if self.rows else ""
+        """How the flight ended after its reason: the last landing event of the log (landed, or why not)."""
+        events = [r[-1] for r in self.rows if r[-1] and not r[-1].startswith("ignored ")]
+        return events[-1] if events else ""
 
 
 class Flight:
@@ -106,7 +111,7 @@ class Flight:
         self.clock = Clock(settings.time_scale)
         self.link = Link(settings.connect, self.clock, source_system=245,
                          source_component=mavlink.MAV_COMP_ID_ONBOARD_COMPUTER, impairment=impairment)
-        self.tm = Telemetry()
+        self.tm = Telemetry(target_system=settings.target_system)
         self.target = (1, 1)
         self.fence_m = settings.limits.fence_m or float(policy.params.world.arena_half_m)
         self.rows: list = []
@@ -122,12 +127,9 @@ class Flight:
         """Read what has arrived (waiting up to ``timeout_s``); keep our heartbeat going; new positions heard."""
         before = self.tm.position_count
         for msg in self.link.receive(timeout_s):
-            now = self.clock.now()
-            if msg.get_type() == "COMMAND_ACK":
+            if self.tm.update(msg, self.clock.now()) and msg.get_type() == "COMMAND_ACK":
                 self._acks[msg.command] = msg.result
-            elif msg.get_type() == "HEARTBEAT" and self.tm.heartbeat_t is None and msg.type != mavlink.MAV_TYPE_GCS:
-                self.target = (msg.get_srcSystem(), msg.get_srcComponent())
-            self.tm.update(msg, now)
+        self.target = self.tm.source or self.target
         if self.clock.now() - self._heartbeat_t >= 1.0:
             self._heartbeat_t = self.clock.now()
             self.link.send(self.link.mav.heartbeat_encode(mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID,
@@ -204,7 +206,12 @@ class Flight:
     def start(self) -> None:
         """Heartbeat, streams, complete telemetry, set-point stream, arm, OFFBOARD — or :class:`FlightError`."""
         s = self.settings
-        self.wait_for(f"no heartbeat from {s.connect}", lambda: self.tm.heartbeat_t is not None, s.connect_timeout_s)
+        try:
+            self.wait_for(f"no autopilot heartbeat from {s.connect}", lambda: self.tm.heartbeat_t is not None,
+                          s.connect_timeout_s)
+        except FlightError as exc:
+            heard = self.tm.ignored_summary()
+            raise FlightError(f"{exc}" + (f"; heard only {heard}" if heard else "")) from None
         for msg_id, hz in REQUESTED_HZ.items():
             self.link.send(self.link.mav.command_long_encode(*self.target, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
                                                              msg_id, 1e6 / hz, 0, 0, 0, 0, 0))
@@ -243,8 +250,11 @@ class Flight:
         if outcome == "failsafe":
             self.hold()
         landed = outcome != "vehicle" and self.land()
+        if self.tm.ignored:
+            self.log(None, f"ignored {self.tm.ignored_summary()}")
         return FlightResult(outcome, reason, self.steps, flight_s, self.goal_distance(), landed,
-                            self.link.bytes_sent, self.link.bytes_received, self.rows, self.sent_wall_s)
+                            self.link.bytes_sent, self.link.bytes_received, self.rows, self.sent_wall_s,
+                            sum(self.tm.ignored.values()))
 
     def _loop(self, t0: float, period: float) -> tuple[str, str] | None:
         """The policy's cycles until the time limit (None) or an outcome ``(outcome, reason)``."""

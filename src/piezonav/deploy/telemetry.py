@@ -15,10 +15,18 @@ STATUSTEXT                 ``text``                                     the vehi
 =========================  ===========================================  ======================================
 
 A reading at or beyond ``max_distance`` is "nothing in range" (1.0), as the env's sensor capped at its range.
+
+**Only the autopilot is heard.** A MAVLink network carries other senders: a ground station, MAVProxy, a camera,
+a gimbal, an ADS-B receiver, another vehicle, each relayed by the autopilot with its own system and component id.
+Their heartbeats say nothing about the vehicle (a camera's is "disarmed, mode 0"). The source is fixed by the
+first heartbeat of an autopilot (``autopilot`` ≠ ``MAV_AUTOPILOT_INVALID``, which every other component sends,
+MAVLink common.xml; not a ground station's), of ``target_system`` where given; from then on only messages from
+that system *and* component are taken, everything else is counted in :attr:`Telemetry.ignored`.
 """
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,9 +40,18 @@ HARVEST_NAME = "HARV_PWR"
 PACK_ID, SUPERCAP_ID = 0, 1
 
 
+def is_autopilot_heartbeat(msg) -> bool:
+    """A HEARTBEAT from a flight controller: not ``MAV_AUTOPILOT_INVALID`` (what every other component sends) and
+    not a ground station's."""
+    return (msg.get_type() == "HEARTBEAT" and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
+            and msg.type != mavlink.MAV_TYPE_GCS)
+
+
 @dataclass
 class Telemetry:
-    """The latest value of each part and its arrival time [simulated s]; None until first heard."""
+    """The latest value of each part and its arrival time [simulated s]; None until first heard. ``target_system``:
+    take only that system's autopilot (None: the first autopilot heard); ``source`` its (system, component) once
+    heard; ``ignored``: (system, component, message type) → messages not taken (see the module docstring)."""
 
     armed: bool = False
     custom_mode: int = 0
@@ -55,13 +72,35 @@ class Telemetry:
     harvest_t: float | None = None
     landed_state: int = mavlink.MAV_LANDED_STATE_UNDEFINED
     status_text: str = ""
+    target_system: int | None = None
+    source: tuple[int, int] | None = None
+    ignored: Counter = field(default_factory=Counter)
 
-    def update(self, msg, now: float) -> None:
-        """Take one message received at ``now``."""
+    def accepts(self, msg) -> bool:
+        """``msg`` is the autopilot's (its first heartbeat fixes :attr:`source`); anything else is counted in
+        :attr:`ignored`."""
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if self.source is None and is_autopilot_heartbeat(msg) and self.target_system in (None, src[0]):
+            self.source = src
+        if src == self.source:
+            return True
+        self.ignored[(*src, msg.get_type())] += 1
+        return False
+
+    def ignored_summary(self) -> str:
+        """``"3 messages not from the autopilot (250:154 HEARTBEAT ×2, …)"``, or "" when none were."""
+        if not self.ignored:
+            return ""
+        parts = ", ".join(f"{s}:{c} {kind} ×{n}" for (s, c, kind), n in self.ignored.most_common(4))
+        more = ", …" if len(self.ignored) > 4 else ""
+        return f"{sum(self.ignored.values())} messages not from the autopilot ({parts}{more})"
+
+    def update(self, msg, now: float) -> bool:
+        """Take one message received at ``now`` if it is the autopilot's (:meth:`accepts`); True if taken."""
+        if not self.accepts(msg):
+            return False
         kind = msg.get_type()
         if kind == "HEARTBEAT":
-            if msg.type in (mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER):
-                return
             self.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
             self.custom_mode, self.autopilot, self.heartbeat_t = msg.custom_mode, msg.autopilot, now
         elif kind == "LOCAL_POSITION_NED":
@@ -88,6 +127,7 @@ class Telemetry:
             self.landed_state = msg.landed_state
         elif kind == "STATUSTEXT":
             self.status_text = msg.text.rstrip("\x00")
+        return True
 
     @property
     def offboard(self) -> bool:

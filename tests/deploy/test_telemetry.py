@@ -1,0 +1,72 @@
+"""Only the autopilot is heard: the first heartbeat of a flight controller fixes the source (system, component);
+every other sender on the network (a ground station, a camera, a gimbal, another vehicle) is ignored and counted."""
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from piezonav.deploy.telemetry import Telemetry
+
+ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED | mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+
+
+def _from(system: int, component: int):
+    """An encoder whose messages carry ``system``:``component`` as their source (packed as on the wire)."""
+    enc = mavlink.MAVLink(None, srcSystem=system, srcComponent=component)
+
+    def packed(msg):
+        msg.pack(enc)
+        return msg
+
+    return enc, packed
+
+
+def _heartbeat(system, component, mav_type, autopilot, base_mode, custom_mode=0):
+    enc, packed = _from(system, component)
+    return packed(enc.heartbeat_encode(mav_type, autopilot, base_mode, custom_mode, mavlink.MAV_STATE_ACTIVE))
+
+
+def _position(system, component, x=1.0):
+    enc, packed = _from(system, component)
+    return packed(enc.local_position_ned_encode(1000, x, 2.0, -3.0, 0.0, 0.0, 0.0))
+
+
+def _autopilot(system=1, component=1, base_mode=ARMED):
+    return _heartbeat(system, component, mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, base_mode, 6 << 16)
+
+
+def test_a_camera_or_gimbal_heartbeat_does_not_change_what_the_vehicle_is_believed_to_do():
+    tm = Telemetry()
+    assert tm.update(_autopilot(), 0.0) and tm.armed and tm.offboard
+    camera = _heartbeat(1, mavlink.MAV_COMP_ID_CAMERA, mavlink.MAV_TYPE_CAMERA, mavlink.MAV_AUTOPILOT_INVALID, 0)
+    gimbal = _heartbeat(1, mavlink.MAV_COMP_ID_GIMBAL, mavlink.MAV_TYPE_GIMBAL, mavlink.MAV_AUTOPILOT_INVALID, 0)
+    assert not tm.update(camera, 1.0) and not tm.update(gimbal, 1.1)
+    assert tm.armed and tm.offboard and tm.heartbeat_t == 0.0
+    assert tm.ignored[(1, mavlink.MAV_COMP_ID_CAMERA, "HEARTBEAT")] == 1
+    assert "2 messages not from the autopilot" in tm.ignored_summary()
+
+
+def test_nothing_is_taken_before_an_autopilot_is_heard_and_never_from_a_ground_station():
+    tm = Telemetry()
+    gcs = _heartbeat(255, 190, mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0)
+    assert not tm.update(gcs, 0.0) and not tm.update(_position(1, 1), 0.1)
+    assert tm.source is None and tm.pos_enu is None and tm.heartbeat_t is None
+    # a ground station that claims an autopilot type is still not a vehicle
+    assert not tm.update(_heartbeat(255, 190, mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_PX4, ARMED), 0.2)
+    assert tm.update(_autopilot(), 0.3) and tm.source == (1, 1)
+    assert tm.update(_position(1, 1), 0.4) and tm.pos_enu is not None
+
+
+def test_another_system_or_component_is_ignored_after_the_source_is_fixed():
+    tm = Telemetry()
+    tm.update(_autopilot(), 0.0)
+    assert not tm.update(_autopilot(system=2, base_mode=0), 0.5)          # another vehicle, disarmed
+    assert not tm.update(_position(1, 2, x=99.0), 0.6)                    # same system, another component
+    assert tm.armed and tm.source == (1, 1) and tm.pos_enu is None
+
+
+@pytest.mark.parametrize("target", [2, 3])
+def test_target_system_picks_that_systems_autopilot(target):
+    tm = Telemetry(target_system=target)
+    assert not tm.update(_autopilot(system=1), 0.0)
+    assert tm.update(_autopilot(system=target, component=7), 0.1) is True and tm.source == (target, 7)
+    assert tm.update(_position(target, 7), 0.2) and not tm.update(_position(1, 1), 0.3)
