@@ -59,9 +59,14 @@ class _Vehicle:
         self.seen = []
         handle = self.sitl.handle
 
+        self.commands = []
+
         def spy(msg, now):
             if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
                 self.seen.append((msg.type_mask, (msg.afx, msg.afy, msg.afz), (msg.x, msg.y, msg.z)))
+            elif msg.get_type() == "COMMAND_LONG":
+                self.commands.append((msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5,
+                                                    msg.param6, msg.param7)))
             handle(msg, now)
 
         self.sitl.handle = spy
@@ -137,6 +142,9 @@ def test_a_gimbal_relayed_by_the_autopilot_does_not_change_what_fly_believes(wor
     assert result.outcome == "goal" and result.landed, result.reason
     assert result.ignored >= 5 and f"1:{mavlink.MAV_COMP_ID_GIMBAL} HEARTBEAT" in result.rows[-1][-1]
     assert result.ending == "landed"
+    # the landing keeps the heading and lands where the vehicle is: yaw, latitude and longitude NaN, not 0
+    land = [p for c, p in v.commands if c == mavlink.MAV_CMD_NAV_LAND]
+    assert land and all(np.isnan(p[3:6]).all() for p in land)
 
 
 def test_nan_action_never_reaches_the_link(world):
@@ -155,6 +163,16 @@ def test_nan_action_never_reaches_the_link(world):
     # after the failsafe: position set-points at a finite position
     holds = [pos for mask, _, pos in v.seen if mask == frames.MASK_POSITION]
     assert holds and np.isfinite(holds).all()
+
+
+def test_a_vehicle_without_range_sensors_is_refused_naming_what_is_missing(world):
+    env, params = world
+    policy = FlightPolicy(_steer, env, params, "scripted", "test")
+    with _Vehicle(0, 0) as v:
+        v.sitl.distance_sensors = lambda ms, r_ned: []
+        with pytest.raises(FlightError, match=r"incomplete telemetry within 2 s: no DISTANCE_SENSOR 0, .*7$"):
+            fly(policy, _settings(v, connect_timeout_s=2.0), world_goal(env, params, 0, 0))
+    assert not [s for s in v.seen if s[0] == frames.MASK_ACCEL]      # nothing was flown
 
 
 def test_geofence_breach_lands(world):

@@ -215,7 +215,10 @@ class Flight:
         for msg_id, hz in REQUESTED_HZ.items():
             self.link.send(self.link.mav.command_long_encode(*self.target, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
                                                              msg_id, 1e6 / hz, 0, 0, 0, 0, 0))
-        self.wait_for("incomplete telemetry", self.tm.complete, s.connect_timeout_s)
+        try:
+            self.wait_for("incomplete telemetry", self.tm.complete, s.connect_timeout_s)
+        except FlightError as exc:
+            raise FlightError(f"{exc}: no {self.tm.missing()}") from None
         end = self.clock.now() + s.prestream_s
         while self.clock.now() < end:
             acc, why = self.decide()
@@ -287,7 +290,8 @@ class Flight:
 
     def land(self) -> bool:
         """MAV_CMD_NAV_LAND and wait until the vehicle is on the ground or disarmed; False if it never says so."""
-        if not self.command(mavlink.MAV_CMD_NAV_LAND):
+        # yaw NaN: keep the heading; latitude, longitude NaN: land where it is (MAVLink common.xml, MAV_CMD_NAV_LAND)
+        if not self.command(mavlink.MAV_CMD_NAV_LAND, 0.0, 0.0, 0.0, math.nan, math.nan, math.nan, 0.0):
             self.log(None, "land not acknowledged")
             return False
         end = self.clock.now() + self.settings.land_timeout_s
