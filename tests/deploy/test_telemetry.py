@@ -54,6 +54,8 @@ def test_nothing_is_taken_before_an_autopilot_is_heard_and_never_from_a_ground_s
     assert not tm.update(_heartbeat(255, 190, mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_PX4, ARMED), 0.2)
     assert tm.update(_autopilot(), 0.3) and tm.source == (1, 1)
     assert tm.update(_position(1, 1), 0.4) and tm.pos_enu is not None
+    # what the autopilot sent before its heartbeat was dropped, but it is not "not from the autopilot"
+    assert set(tm.ignored) == {(255, 190, "HEARTBEAT")} and tm.ignored[(255, 190, "HEARTBEAT")] == 2
 
 
 def test_another_system_or_component_is_ignored_after_the_source_is_fixed():

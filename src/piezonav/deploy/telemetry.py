@@ -78,10 +78,12 @@ class Telemetry:
 
     def accepts(self, msg) -> bool:
         """``msg`` is the autopilot's (its first heartbeat fixes :attr:`source`); anything else is counted in
-        :attr:`ignored`."""
+        :attr:`ignored` (the autopilot's own messages before its first heartbeat are dropped, not counted)."""
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         if self.source is None and is_autopilot_heartbeat(msg) and self.target_system in (None, src[0]):
             self.source = src
+            for early in [k for k in self.ignored if k[:2] == src]:      # its own messages before its heartbeat
+                del self.ignored[early]
         if src == self.source:
             return True
         self.ignored[(*src, msg.get_type())] += 1
