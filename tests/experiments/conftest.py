@@ -48,3 +48,32 @@ def auto_picks(monkeypatch, tmp_path):
         assert make_config("sac").matmul_dtype == dtype
 
     return pick
+
+
+@pytest.fixture(scope="module")
+def synthetic_runs():
+    """``write(out, manifest, evaluation)``: :func:`write_synthetic_runs`."""
+    return write_synthetic_runs
+
+
+def write_synthetic_runs(out, manifest: dict, evaluation) -> None:
+    """Write a finished run (``run.json``, ``eval.json``, a rising ``curves.json``) for every run of ``manifest``'s
+    cells into the results directory ``out``; ``evaluation(cell, seed)`` returns the run's per-episode
+    ``eval.json`` (a run shared by several cells is written once, for the first)."""
+    import json
+
+    import numpy as np
+
+    for cell in manifest["cells"].values():
+        for key, seed in zip(cell["runs"], cell["seeds"], strict=True):
+            d = out / "runs" / key
+            if d.exists():
+                continue
+            d.mkdir(parents=True)
+            (d / "run.json").write_text(json.dumps({"algo": cell["algo"], "agent": cell["config"], "env": cell["env"],
+                                                    "steps": cell["steps"], "seed": seed}))
+            (d / "eval.json").write_text(json.dumps(evaluation(cell, seed)))
+            steps = np.linspace(1000, cell["steps"], 10)
+            (d / "curves.json").write_text(json.dumps({"env_steps": steps.tolist(),
+                                                       "success": np.linspace(0, .8, 10).tolist(),
+                                                       "episode_return": np.linspace(-50, 100, 10).tolist()}))

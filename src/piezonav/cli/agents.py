@@ -76,6 +76,11 @@ def _add_train(subparsers) -> None:
     t.add_argument("--obstacles", type=int, default=8, help="obstacles per episode (default 8, ≤ 16)")
     t.add_argument("--dynamics", choices=("point-mass", "quadrotor"), default="point-mass",
                    help="the paper's point mass (default) or the F450 rigid body behind the same action")
+    t.add_argument("--sensors", choices=("paper", "body"), default="paper",
+                   help="the proximity sensors (piezonav.nav.sensors): paper (default, the reproduction's: 6 "
+                        "world-fixed rays + the goal and velocity directions, which no real sensor gives) or body "
+                        "(8 body-fixed VL53L1X: 6 faces + forward-left/right, what `piezonav fly` flies on a real "
+                        "frame)")
     t.add_argument("--frame-table", metavar="PIJ.json",
                    help="with --dynamics quadrotor: a four-arm frame's patch × motor power table "
                         "(`piezonav harvest frame table --out PIJ.json`) for the per-arm harvest (default: each "
@@ -132,10 +137,10 @@ def _add_export(subparsers) -> None:
 
 def build_env(env_spec: dict, algo: str):
     """(env, params) from a recorded env spec ``{"name": ..., "params": {...}}``."""
-    name, params = env_spec.get("name"), dict(env_spec.get("params", {}))
+    name = env_spec.get("name")
     if name == "nav":
-        from piezonav.nav.env import make_env
-        return make_env(env_spec.get("dynamics", "point-mass"), discrete=get_algorithm(algo).DISCRETE, **params)
+        from piezonav.nav.env import env_from_settings, spec_settings
+        return env_from_settings(spec_settings(env_spec), discrete=get_algorithm(algo).DISCRETE)
     from piezonav.agents.reference_envs import CartPole, Pendulum
     if name == "pendulum":
         return Pendulum(), Pendulum().default_params()
@@ -160,7 +165,10 @@ def _env_spec(args) -> dict:
         table = PowerTable.from_json(read_json(args.frame_table, "frame table"), args.frame_table)
         spec["params"] |= {k: (v.tolist() if hasattr(v, "tolist") else v)
                            for k, v in frame_table_overrides(table).items()}
-    return spec | ({"dynamics": args.dynamics} if args.dynamics != "point-mass" else {})
+    from piezonav.nav.env import STATIC_SETTINGS
+
+    static = {"dynamics": args.dynamics, "sensors": args.sensors}
+    return spec | {k: v for k, v in static.items() if v != STATIC_SETTINGS[k]}
 
 
 def _fmt_s(s: float) -> str:
@@ -268,13 +276,14 @@ def _write_episode_rpm(args, conf: dict) -> dict:
     from piezonav.agents import rundir
     from piezonav.experiments.trajectories import record_episode
     from piezonav.files import atomic_write_text
+    from piezonav.nav.env import spec_settings
 
     if conf["env"].get("name") != "nav":
         raise ValueError(f"--rpm-csv needs a navigation run (env nav), this one is {conf['env'].get('name')!r}")
     seed = rundir.run_seed(conf, args.seed)
     if not 0 <= args.episode < args.episodes:
         raise ValueError(f"--episode must be in 0 … {args.episodes - 1}, got {args.episode}")
-    settings = {**conf["env"].get("params", {}), "dynamics": conf["env"].get("dynamics", "point-mass")}
+    settings = spec_settings(conf["env"])
     ep = record_episode(rundir.policy_path(args.run_dir, seed), settings, seed, args.episode)
     rpm = np.asarray(ep["rpm"]).reshape(len(ep["rpm"]), -1)        # one column, or one per motor (quadrotor)
     head = "rpm" if rpm.shape[1] == 1 else ",".join(f"rpm_{i + 1}" for i in range(rpm.shape[1]))

@@ -23,11 +23,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     timings = reproduce(args.out, scale=scale, executor=args.executor, address=args.address,
                         log=lambda m: print(m, file=sys.stderr), progress_factory=_progress_printer,
-                        agent_preset=args.agent_preset, workers=args.workers, dynamics=args.dynamics)
+                        agent_preset=args.agent_preset, workers=args.workers, dynamics=args.dynamics,
+                        sensors=args.sensors)
     t1 = time.perf_counter()
     path = write_report(args.out, timings)
     summary = {"report": str(path), "html": str(path.with_suffix(".html")), "scale": scale,
-               "agent_preset": args.agent_preset, "dynamics": args.dynamics, "train_s": t1 - t0,
+               "agent_preset": args.agent_preset, "dynamics": args.dynamics, "sensors": args.sensors,
+               "train_s": t1 - t0,
                "report_s": time.perf_counter() - t1,
                "batches": timings}
     results = load_results(args.out)
@@ -51,8 +53,9 @@ def register(sub) -> None:
     p = sub.add_parser(
         "reproduce", help="run the paper's experiment matrix and write the report",
         description="Train and evaluate every cell of the paper's Sections 4–5 (resumable: rerun to continue), then "
-                    "write report.md and report.html. --json prints: report, html, scale, agent_preset, dynamics, train_s, "
-                    "report_s, batches (per batch: status, seconds, …) and cells (per cell: algo, steps, per_seed "
+                    "write report.md and report.html. --json prints: report, html, scale, agent_preset, dynamics, "
+                    "sensors, train_s, report_s, batches (per batch: status, seconds, …) and cells (per cell: algo, "
+                    "steps, per_seed "
                     "[{seed, episodes, success, battery_used_pct, episode_return}], mean {…}, std {…} (sample std "
                     "across seeds), mean_at_paper_budget {…}; success is a rate 0–1, battery in %; best_agent (best: the "
                     "main agent significantly above the others by Student's t with Bonferroni, or null; top, runner_up, "
@@ -68,6 +71,10 @@ def register(sub) -> None:
                    help="point-mass (default, the paper's matrix) or quadrotor: the same matrix plus its main comparison, "
                         "ablation and Table 10 on the quadrotor, side by side in the report, and SAC on the "
                         "quadrotor with and without domain randomisation and gusts")
+    p.add_argument("--sensors", default="paper", choices=("paper", "body"),
+                   help="paper (default: the paper's sensor layout only) or body: also the main comparison on the "
+                        "body-fixed sensor ring a real frame carries, on each vehicle, beside the paper layout's in "
+                        "the report")
     p.add_argument("--executor", default="local", help="local (default, in-process) | ray")
     p.add_argument("--address", default=None, help="Ray cluster address (with --executor ray; default: start locally)")
     p.add_argument("--workers", type=int, default=None, help="training processes per batch (default: one per core)")

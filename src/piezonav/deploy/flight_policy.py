@@ -14,7 +14,7 @@ import numpy as np
 from piezonav.agents import rundir
 from piezonav.agents.policy import ONNX_METADATA_KEY, load_policy, onnx_session
 from piezonav.agents.registry import get_algorithm
-from piezonav.nav.env import DroneNavEnv, make_env
+from piezonav.nav.env import DroneNavEnv, env_from_settings, spec_settings
 from piezonav.nav.params import EnvParams
 
 
@@ -55,8 +55,7 @@ def run_env_spec(run_dir: str, conf: dict | None = None) -> tuple[str, dict]:
 
 def _env_of(algo: str, env_spec: dict) -> tuple[DroneNavEnv, EnvParams]:
     """The env a policy of ``algo`` was trained on, from its recorded spec (the action space is the algorithm's)."""
-    return make_env(env_spec.get("dynamics", "point-mass"), discrete=get_algorithm(algo).DISCRETE,
-                    **env_spec.get("params", {}))
+    return env_from_settings(spec_settings(env_spec), discrete=get_algorithm(algo).DISCRETE)
 
 
 def load_flight_policy(path: str, seed: int | None = None) -> FlightPolicy:

@@ -3,21 +3,26 @@
 The env's world is z-up with x East and y North (ENU); MAVLink's local frame (``MAV_FRAME_LOCAL_NED``) is North,
 East, Down. The map is the proper rotation ``(n, e, d) = (y, x, −z)``, its own inverse. Bodies: the env's
 quadrotor body frame is x forward, y left, z up (FLU) and holds yaw 0 — body x along East — so MAVLink's
-forward-right-down body (FRD) has yaw +π/2 (facing East) in NED. The six world-fixed proximity rays of the
-observation are then six body-mounted sensors, reported with the orientation a real VL53L1X ring would have:
+forward-right-down body (FRD) has yaw +π/2 (facing East) in NED. Each proximity ray of the observation is
+reported as a DISTANCE_SENSOR with the orientation a real VL53L1X mount has, in the policy's sensor layout
+(:mod:`piezonav.nav.sensors`):
 
-=====  =========  =========================  ================
-index  env ray    MAVLink orientation        on the vehicle
-=====  =========  =========================  ================
-0      +x (E)     ``MAV_SENSOR_ROTATION_NONE``       forward
-1      −x (W)     ``…_YAW_180``                      backward
-2      +y (N)     ``…_YAW_270``                      left
-3      −y (S)     ``…_YAW_90``                       right
-4      +z (up)    ``…_PITCH_90``                     up
-5      −z (down)  ``…_PITCH_270``                    down
-6      goal ray   ``…_CUSTOM``, sensor id 6          steered (quaternion field)
-7      velocity   ``…_CUSTOM``, sensor id 7          steered (quaternion field)
-=====  =========  =========================  ================
+=====  ====================  =========================  ==========================================
+index  ``body`` ray (FLU)    MAVLink orientation        ``paper`` ray (env, world-fixed)
+=====  ====================  =========================  ==========================================
+0      forward (+x)          ``MAV_SENSOR_ROTATION_NONE``       +x (E), the same orientation
+1      backward (−x)         ``…_YAW_180``                      −x (W)
+2      left (+y)             ``…_YAW_270``                      +y (N)
+3      right (−y)            ``…_YAW_90``                       −y (S)
+4      up (+z)               ``…_PITCH_90``                     +z (up)
+5      down (−z)             ``…_PITCH_270``                    −z (down)
+6      forward-left          ``…_YAW_315``                      goal ray: ``…_CUSTOM``, sensor id 6, steered
+7      forward-right         ``…_YAW_45``                       velocity ray: ``…_CUSTOM``, sensor id 7, steered
+=====  ====================  =========================  ==========================================
+
+The ``body`` layout is eight standard orientations, what PX4's and ArduPilot's proximity drivers report. The
+``paper`` layout's last two rays steer (their direction rides in the message's quaternion field): a simulated
+vehicle can report them, a real one cannot.
 """
 
 from __future__ import annotations
@@ -35,12 +40,17 @@ FLU_TO_FRD = np.diag([1.0, -1.0, -1.0])
 #: The heading the env holds, as a NED yaw [rad] (body x along East).
 ENV_YAW_NED = math.pi / 2
 
-#: MAVLink orientation of each of the six world-fixed rays (order of ``piezonav.nav.env.SENSOR_DIRECTIONS``).
+#: MAVLink orientation of each of the six axis rays (order of :data:`piezonav.nav.sensors.AXIS_RAYS`: the body's
+#: faces, and the paper layout's world-fixed rays on a vehicle holding the env's heading).
 FIXED_ORIENTATIONS = (mavlink.MAV_SENSOR_ROTATION_NONE, mavlink.MAV_SENSOR_ROTATION_YAW_180,
                       mavlink.MAV_SENSOR_ROTATION_YAW_270, mavlink.MAV_SENSOR_ROTATION_YAW_90,
                       mavlink.MAV_SENSOR_ROTATION_PITCH_90, mavlink.MAV_SENSOR_ROTATION_PITCH_270)
-#: Sensor ids of the two steered rays (goal direction, velocity direction), reported with the custom orientation.
+#: Sensor ids of the paper layout's two steered rays (goal direction, velocity direction), reported with the
+#: custom orientation.
 STEERED_IDS = (6, 7)
+#: The body layout's orientations, in the order of :data:`piezonav.nav.sensors.BODY_RAYS`: the faces, then
+#: forward-left (yaw −45° in FRD) and forward-right (+45°).
+BODY_ORIENTATIONS = (*FIXED_ORIENTATIONS, mavlink.MAV_SENSOR_ROTATION_YAW_315, mavlink.MAV_SENSOR_ROTATION_YAW_45)
 N_SENSORS = 8
 
 _IGNORE_POS = (mavlink.POSITION_TARGET_TYPEMASK_X_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_Y_IGNORE
@@ -65,11 +75,21 @@ def enu_to_ned(v) -> np.ndarray:
 ned_to_enu = enu_to_ned
 
 
-def sensor_slot(orientation: int, sensor_id: int) -> int | None:
-    """Which of the observation's 8 sensor readings a DISTANCE_SENSOR fills (None: not one of them)."""
+def sensor_slot(orientation: int, sensor_id: int, layout: str = "paper") -> int | None:
+    """Which of the observation's 8 sensor readings a DISTANCE_SENSOR fills in the sensor ``layout`` (None: not
+    one of them)."""
+    if layout == "body":
+        return BODY_ORIENTATIONS.index(orientation) if orientation in BODY_ORIENTATIONS else None
     if orientation == mavlink.MAV_SENSOR_ROTATION_CUSTOM:
         return 6 + STEERED_IDS.index(sensor_id) if sensor_id in STEERED_IDS else None
     return FIXED_ORIENTATIONS.index(orientation) if orientation in FIXED_ORIENTATIONS else None
+
+
+def sensor_orientation(slot: int, layout: str = "paper") -> int:
+    """The MAVLink orientation a vehicle reports the observation's sensor ``slot`` with, in ``layout``."""
+    if layout == "body":
+        return BODY_ORIENTATIONS[slot]
+    return FIXED_ORIENTATIONS[slot] if slot < len(FIXED_ORIENTATIONS) else mavlink.MAV_SENSOR_ROTATION_CUSTOM
 
 
 def body_frd_to_ned(rotation_flu_to_enu) -> np.ndarray:

@@ -72,15 +72,7 @@ def robustness_pair(sums: dict) -> dict | None:
     b = _per_seed(sums, RANDOMISED, "success_pct")
     if not a or not b:
         return None
-    return {"per_seed": (a, b), "success_pct": (float(np.mean(a)), float(np.mean(b))), "p": _welch_p(a, b)}
-
-
-def _welch_p(a: list[float], b: list[float]) -> float | None:
-    """Welch's two-sided p of two groups; None below two values a side or for two identical constant groups."""
-    if len(a) < 2 or len(b) < 2:
-        return None
-    r = stats.pairwise_tests({"b": b, "a": a}, equal_var=False)[0]
-    return None if r["identical"] else r["p"]
+    return {"per_seed": (a, b), "success_pct": (float(np.mean(a)), float(np.mean(b))), "p": stats.welch_p(a, b)}
 
 
 def _per_seed(sums: dict, cell: str, key: str) -> list[float]:
@@ -94,7 +86,7 @@ def harvest_effect(sums: dict, prefix: str = "") -> dict | None:
     a, b = _per_seed(sums, prefix + NO_BONUS, "harvest_per_arm_mj"), _per_seed(sums, prefix + BONUS, "harvest_per_arm_mj")
     if not a or not b:
         return None
-    out = {"harvest_mj": (float(np.mean(a)), float(np.mean(b))), "p": _welch_p(a, b), "seeds": (len(a), len(b)),
+    out = {"harvest_mj": (float(np.mean(a)), float(np.mean(b))), "p": stats.welch_p(a, b), "seeds": (len(a), len(b)),
            "change_pct": 100 * (np.mean(b) - np.mean(a)) / np.mean(a) if np.mean(a) > 0 else float("nan"),
            "climb_pct": (float(np.mean(_per_seed(sums, prefix + NO_BONUS, "climb_pct"))),
                          float(np.mean(_per_seed(sums, prefix + BONUS, "climb_pct"))))}

@@ -58,9 +58,11 @@ EXECUTORS = ("local", "ray")
 
 
 def manifest_for(scale: str, cells: list[Cell], batches: list[Batch], agent_preset: str = "default",
-                 dynamics: str = "point-mass") -> dict:
+                 dynamics: str = "point-mass", sensors: str = "paper") -> dict:
+    """The manifest of a reproduction; ``sensors`` is recorded only when it is not the paper's (so a directory of
+    the paper's matrix keeps the manifest it had before the layouts existed)."""
     s = SCALE[scale]
-    return {
+    return ({"sensors": sensors} if sensors != "paper" else {}) | {
         "format": MANIFEST_FORMAT,
         "scale": scale,
         "agent_preset": agent_preset,
@@ -89,10 +91,10 @@ def prepare_results_dir(out: Path, manifest: dict) -> None:
         if not isinstance(old, dict) or old.get("format") != MANIFEST_FORMAT:
             raise ValueError(f"{path}: foreign manifest (format {old.get('format') if isinstance(old, dict) else None!r}, "
                              f"expected {MANIFEST_FORMAT!r})")
-        for k in ("scale", "agent_preset", "dynamics"):
-            if old.get(k) != manifest[k]:
-                raise ValueError(f"{out}: holds a reproduction with {k} {old.get(k)!r}; requested {manifest[k]!r} "
-                                 "(use another --out)")
+        for k, absent in (("scale", None), ("agent_preset", None), ("dynamics", None), ("sensors", "paper")):
+            if old.get(k, absent) != manifest.get(k, absent):
+                raise ValueError(f"{out}: holds a reproduction with {k} {old.get(k, absent)!r}; requested "
+                                 f"{manifest.get(k, absent)!r} (use another --out)")
         if old != json.loads(json.dumps(manifest)):
             raise ValueError(f"{out}: its manifest differs from this version's experiment matrix; use another --out")
         return
@@ -105,10 +107,9 @@ def run_is_done(out: Path, key: str) -> bool:
 
 def _env_and_params(discrete: bool, run_env: dict):
     """The nav env and its params for a run's env settings, with discrete or continuous actions."""
-    from piezonav.nav.env import make_env
+    from piezonav.nav.env import env_from_settings
 
-    overrides = {k: v for k, v in run_env.items() if k != "dynamics"}
-    return make_env(run_env.get("dynamics", "point-mass"), discrete=discrete, **overrides)
+    return env_from_settings(run_env, discrete)
 
 
 def _interrupted_attempt(out: Path, batch: Batch) -> dict | None:
@@ -159,7 +160,7 @@ def run_batch(out: str | Path, batch: Batch, eval_episodes: int, curve_every: in
         return "skipped"
     batch = dataclasses.replace(batch, runs=todo)
     mod = get_algorithm(batch.algo)
-    env, _ = _env_and_params(mod.DISCRETE, {"dynamics": batch.dynamics})
+    env, _ = _env_and_params(mod.DISCRETE, {"dynamics": batch.dynamics, "sensors": batch.sensors})
     params = [_env_and_params(mod.DISCRETE, r.env)[1] for r in batch.runs]
     seeds = [r.seed for r in batch.runs]
     cfgs = _configs_to_train(mod, batch.runs, attempt)
@@ -218,17 +219,18 @@ def run_astar(out: str | Path, seeds: tuple[int, ...], episodes: int, dynamics: 
 
 def reproduce(out: str | Path, scale: str = "full", executor: str = "local", address: str | None = None,
               log: Callable[[str], None] = print, progress_factory=None, agent_preset: str = "default",
-              workers: int | None = None, dynamics: str = "point-mass") -> dict:
+              workers: int | None = None, dynamics: str = "point-mass", sensors: str = "paper") -> dict:
     """Run every unfinished batch of the matrix at ``scale``; returns timing per batch.
 
     ``workers``: training processes per batch with the local executor (default one per core).
     ``dynamics="quadrotor"``: also the main, ablation and Table 10 cells on the quadrotor (and A*+PID on it).
+    ``sensors="body"``: also the main comparison on the body-fixed sensor layout, on each of those vehicles.
     """
     require_choice("executor", executor, EXECUTORS)
     out = Path(out)
-    cells = experiment_matrix(scale, agent_preset, dynamics)
+    cells = experiment_matrix(scale, agent_preset, dynamics, sensors)
     batches = plan_batches(cells)
-    prepare_results_dir(out, manifest_for(scale, cells, batches, agent_preset, dynamics))
+    prepare_results_dir(out, manifest_for(scale, cells, batches, agent_preset, dynamics, sensors))
     s = SCALE[scale]
     snaps = (s.paper_budget_steps,)
     timings = {}

@@ -57,9 +57,14 @@ AGENT_PRESETS = ("default", "paper")
 MATRIX_DYNAMICS = ("point-mass", "quadrotor")
 #: The experiments repeated on the quadrotor (cell ``quadrotor-EXPERIMENT/label``); it also has a robustness
 #: pair of its own (``quadrotor-robustness/nominal`` and ``…/randomised``, no point-mass twin).
-QUADROTOR_EXPERIMENTS = ("main", "ablation", "harvest")
+QUADROTOR_EXPERIMENTS = ("main", "ablation", "harvest", "body-sensors")
 QUADROTOR_ROBUSTNESS = "robustness"
 QUADROTOR_PREFIX = "quadrotor-"
+#: ``paper``: the paper's sensor layout only; ``body``: the main comparison again on the body-fixed layout a real
+#: frame carries (:mod:`piezonav.nav.sensors`), cells ``body-sensors/ALGO`` (and ``quadrotor-body-sensors/ALGO``
+#: with the quadrotor), beside the paper layout's ``main/ALGO``.
+MATRIX_SENSORS = ("paper", "body")
+BODY_SENSORS = "body-sensors"
 
 
 def algorithms() -> tuple[str, ...]:
@@ -110,14 +115,16 @@ def _digest(obj) -> str:
     return hashlib.sha1(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:12]
 
 
-def batch_key(algo: str, config: dict, steps: int, dynamics: str = "point-mass") -> str:
-    """Identity of the compiled program: algorithm, static agent config, steps, and the env's dynamics."""
+def batch_key(algo: str, config: dict, steps: int, dynamics: str = "point-mass", sensors: str = "paper") -> str:
+    """Identity of the compiled program: algorithm, static agent config, steps, and the env's dynamics and sensor
+    layout."""
     from piezonav.agents.common import config_from_dict
     from piezonav.agents.registry import config_to_dict, get_algorithm, static_config
 
     mod = get_algorithm(algo)
     static = config_to_dict(static_config(mod, config_from_dict(mod.Config, config)))
-    return f"{algo}-{steps}-{_digest(static)}" + ("" if dynamics == "point-mass" else f"-{dynamics}")
+    return (f"{algo}-{steps}-{_digest(static)}" + ("" if dynamics == "point-mass" else f"-{dynamics}")
+            + ("" if sensors == "paper" else f"-{sensors}-sensors"))
 
 
 ENERGY = {"reward_mode": "full", "harvest_bonus": 0.0}
@@ -139,12 +146,17 @@ QUADROTOR_RANDOMISED = {"dr_mass": 0.05, "dr_inertia": 0.2, "dr_thrust": 0.05, "
                         "dr_gust_mps2": 1.0}
 
 
+#: Settings that enter a run's identity only away from their default (so that adding them kept every earlier key):
+#: the quadrotor's randomisation (off) and the sensor layout (the paper's).
+SPARSE_DEFAULTS = {**dict.fromkeys(QUADROTOR_RANDOMISED, 0.0), "sensors": "paper"}
+
+
 def canonical_env(env: dict) -> dict:
-    unknown = set(env) - set(ENV_DEFAULTS) - set(QUADROTOR_RANDOMISED)
+    unknown = set(env) - set(ENV_DEFAULTS) - set(SPARSE_DEFAULTS)
     if unknown:
-        raise ValueError(f"env overrides must be among {', '.join([*ENV_DEFAULTS, *QUADROTOR_RANDOMISED])}; "
+        raise ValueError(f"env overrides must be among {', '.join([*ENV_DEFAULTS, *SPARSE_DEFAULTS])}; "
                          f"got {sorted(unknown)}")
-    return {**ENV_DEFAULTS, **{k: v for k, v in env.items() if k in ENV_DEFAULTS or v != 0}}
+    return {**ENV_DEFAULTS, **{k: v for k, v in env.items() if k in ENV_DEFAULTS or v != SPARSE_DEFAULTS[k]}}
 
 
 def run_key(algo: str, config: dict, env: dict, steps: int, seed: int) -> str:
@@ -250,16 +262,22 @@ def _agent_override(algo: str, name: str, value) -> dict | None:
     return get_algorithm(algo).sweep_override(name, value)
 
 
-def experiment_matrix(scale: str = "full", agent_preset: str = "default", dynamics: str = "point-mass") -> list[Cell]:
+def experiment_matrix(scale: str = "full", agent_preset: str = "default", dynamics: str = "point-mass",
+                      sensors: str = "paper") -> list[Cell]:
     """Every cell of the paper's Sections 4–5 at ``scale`` (``full``: the paper's; ``quick``: reduced);
-    ``dynamics="quadrotor"`` adds the main, ablation and Table 10 cells on the quadrotor."""
+    ``dynamics="quadrotor"`` adds the main, ablation and Table 10 cells on the quadrotor; ``sensors="body"`` the
+    main comparison on the body-fixed sensor layout (:data:`MATRIX_SENSORS`), on every vehicle of the matrix."""
     require_choice("scale", scale, SCALES)
     require_choice("agent_preset", agent_preset, AGENT_PRESETS)
     require_choice("dynamics", dynamics, MATRIX_DYNAMICS)
+    require_choice("sensors", sensors, MATRIX_SENSORS)
     s = SCALE[scale]
     cell = functools.partial(_cell, agent_preset)
     cells = [*_main_cells(s, cell), *_sac_cells(s, cell), *_hyperparameter_cells(s, cell, agent_preset),
              *_density_cells(s, cell)]
+    if sensors == "body":
+        cells += [cell(BODY_SENSORS, algo, algo, s.seeds, s.steps(algo), {**ENERGY, "sensors": "body"})
+                  for algo in algorithms()]
     if dynamics == "quadrotor":
         cells += _quadrotor_cells(s, cell, cells)
     return cells
@@ -364,9 +382,14 @@ class Batch:
     def dynamics(self) -> str:
         return self.runs[0].env["dynamics"]
 
+    @property
+    def sensors(self) -> str:
+        return self.runs[0].env.get("sensors", "paper")
+
     def describe(self) -> str:
         labels = sorted({json.dumps(_traced_part(r), sort_keys=True) for r in self.runs})
-        on = "" if self.dynamics == "point-mass" else f" on the {self.dynamics}"
+        on = ("" if self.dynamics == "point-mass" else f" on the {self.dynamics}") + (
+            "" if self.sensors == "paper" else f", {self.sensors} sensors")
         configs = f"{len(labels)} agent config" + ("s" if len(labels) > 1 else "")
         return f"{self.algo} × {len(self.runs)} runs × {self.steps:,} steps{on} ({configs})"
 
@@ -387,7 +410,8 @@ def plan_batches(cells: list[Cell]) -> list[Batch]:
             runs.setdefault(key, Run(key, c.algo, conf, canonical_env(c.env), c.steps, seed))
     groups: dict[str, list[Run]] = {}
     for r in runs.values():
-        groups.setdefault(batch_key(r.algo, r.agent, r.steps, r.env["dynamics"]), []).append(r)
+        groups.setdefault(batch_key(r.algo, r.agent, r.steps, r.env["dynamics"], r.env.get("sensors", "paper")),
+                          []).append(r)
     batches = [Batch(k, rs[0].algo, rs[0].steps, tuple(sorted(rs, key=lambda r: r.key))) for k, rs in groups.items()]
     return sorted(batches, key=lambda b: (-b.steps * len(b.runs), b.key))
 

@@ -19,7 +19,7 @@ import numpy as np
 from piezonav.agents.precision import AUTO
 from piezonav.agents.registry import ALGORITHMS
 from piezonav.data import paper_algorithms, paper_values
-from piezonav.experiments import dynamics_report, stats
+from piezonav.experiments import dynamics_report, sensors_report, stats
 from piezonav.experiments.execution import load_results
 from piezonav.experiments.paper_audit import appendix_findings, section45_findings
 from piezonav.experiments.reproduction_figures import draw_figures
@@ -130,9 +130,9 @@ def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
     lines.append(f"- Audit: {n_audit} findings where the paper's numbers, formulas and code are checked against its own "
                  "model, text and stated method, each with computed evidence ([§2](#section-2-harvesting-model), "
                  "[§4–5](#audit-sections-4-5), [code appendix](#audit-the-code-appendix)).")
-    quad = dynamics_report.headline(sums)
-    if quad:
-        lines.append(quad)
+    for extra in (dynamics_report.headline(sums), sensors_report.headline(sums)):
+        if extra:
+            lines.append(extra)
     main = {a: m["cells"][f"main/{a}"] for a in main_algorithms(m["cells"])}
     budgets = " / ".join(f"{algo_label(a)} {c['steps']:,}" for a, c in main.items())
     seeds = len(next(iter(main.values()))["seeds"]) if main else 0
@@ -175,7 +175,8 @@ def best_agent_sentence(sums: dict) -> str:
 SECTIONS = ("Summary", "Setting", "Table 11 — per-seed evaluation", "Table 12 — pairwise tests on per-seed success",
             "Table 13 — all methods vs A*+PID", "Table 10 — harvest-aware comparison (SAC)", "Sample efficiency (main runs)",
             "Reward ablation (Figure 2)", "Robustness (Figure 3b)", "Hyperparameter sensitivity (Figure 4)",
-            "Obstacle density (Figure 5)", dynamics_report.TITLE, "Compute", "Audit — Sections 4–5", "Audit — the code appendix",
+            "Obstacle density (Figure 5)", dynamics_report.TITLE, sensors_report.TITLE,
+            "Compute", "Audit — Sections 4–5", "Audit — the code appendix",
             "Section 2 — harvesting model")
 
 
@@ -201,7 +202,8 @@ def _summary_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
     quad_md = c.quad_md
     md = ["# piezonav — reproduction report", "", "## Summary", ""]
     md += _headline(results, sums, harvest["res"])
-    shown = [s for s in SECTIONS if (s != "Compute" or timings) and (s != dynamics_report.TITLE or quad_md)]
+    optional = {"Compute": timings, dynamics_report.TITLE: quad_md, sensors_report.TITLE: sensors_report.section(sums)}
+    shown = [s for s in SECTIONS if s not in optional or optional[s]]
     md += ["", "Contents: " + " · ".join(f"[{s}](#{slug(s)})" for s in shown), ""]
     return md
 
@@ -408,6 +410,11 @@ def _quadrotor_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
     return md
 
 
+def _sensors_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """The paper's sensor layout beside the body-fixed ring (only with its cells)."""
+    return sensors_report.section(c.sums)
+
+
 def _compute_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
     """Seconds per batch (only with timings)."""
     timings = c.timings
@@ -444,7 +451,7 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
 #: The report's parts in order (:mod:`piezonav.reporting`); each renders from the summaries in its context.
 REPORT_SECTIONS = [Section(f.__name__[1:-3], markdown=f) for f in (
     _summary_md, _setting_md, _table11_md, _table12_md, _table13_md, _table10_md, _efficiency_md, _side_md, _quadrotor_md,
-    _compute_md, _audits_md)]
+    _sensors_md, _compute_md, _audits_md)]
 
 
 def _eval_episodes(results: dict) -> int:

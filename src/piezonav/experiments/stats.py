@@ -182,3 +182,11 @@ def runs_for_power(diff: float, sd: float, power: float = 0.8, alpha: float = 0.
     if not 0 < power < 1:
         raise ValueError(f"power = {power!r} is invalid; allowed: 0 < power < 1")
     return next((n for n in range(2, n_max + 1) if t_test_power(diff, sd, n, alpha) >= power), None)
+
+
+def welch_p(a, b) -> float | None:
+    """Welch's two-sided p of two groups; None below two values a side or for two identical constant groups."""
+    if len(a) < 2 or len(b) < 2:
+        return None
+    r = pairwise_tests({"b": b, "a": a}, equal_var=False)[0]
+    return None if r["identical"] else r["p"]

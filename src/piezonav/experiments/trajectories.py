@@ -9,21 +9,21 @@ import numpy as np
 from piezonav.agents.policy import load_policy
 from piezonav.agents.registry import get_algorithm
 from piezonav.episodes import eval_episode_keys, eval_step_key
-from piezonav.nav.env import make_env
+from piezonav.nav.env import env_from_settings
 
 
 def record_episode(policy_path: str, env_settings: dict, seed: int, episode: int = 0) -> dict:
     """Positions [m] (until the episode ends), the motor RPM of each step, obstacles, goal and outcome of
     evaluation ``episode`` of ``seed``.
 
-    ``env_settings``: the run's env params, with ``dynamics`` (default ``point-mass``) among them. The
+    ``env_settings``: the run's env params, with ``dynamics`` and ``sensors`` (defaults ``point-mass``,
+    ``paper``) among them. The
     episode is the one the agents' evaluation flies (same reset and step keys, noise and wind included).
     ``rpm``: the point mass's thrust → RPM map, (steps,); the quadrotor's four motors, (steps, 4).
     """
     policy = load_policy(policy_path)
     mod = get_algorithm(policy.algo)
-    settings = dict(env_settings)
-    env, params = make_env(settings.pop("dynamics", "point-mass"), discrete=policy.spec.discrete, **settings)
+    env, params = env_from_settings(env_settings, discrete=policy.spec.discrete)
     key = eval_episode_keys(seed, episode + 1)[episode]
     obs, state = env.reset(key, params)
     n = int(params.world.max_steps)

@@ -22,17 +22,18 @@ from piezonav.nav import quadrotor as quad
 from piezonav.nav.dynamics import Dynamics, make_dynamics
 from piezonav.nav.params import MAX_OBSTACLES, TABLE_FIELDS, EnvParams, make_params
 from piezonav.nav.reward import step_reward
+from piezonav.nav.sensors import AXIS_RAYS, NUM_SENSORS, check_layout, ray_directions
 from piezonav.nav.world import ray_distances, sample_world, step_noise
 from piezonav.pytrees import pytree_dataclass
 
 OBSERVATION_SIZE = 17
-NUM_SENSORS = 8
 
 #: The 27 discrete actions, paper order (x slowest, z fastest).
 DISC_ACTIONS = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=3)), dtype=np.float32)
 
-#: Fixed world-frame sensor rays (indices 8–13 of the observation); 14 = goal direction, 15 = velocity.
-SENSOR_DIRECTIONS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=np.float32)
+#: The paper layout's world-fixed sensor rays (indices 8–13 of the observation); 14 = goal direction, 15 = velocity
+#: (:mod:`piezonav.nav.sensors`).
+SENSOR_DIRECTIONS = AXIS_RAYS
 
 
 @pytree_dataclass
@@ -50,11 +51,6 @@ class EnvState:
     path_length_m: jax.Array
     episode_return: jax.Array
     vehicle: Any = ()  # the dynamics' own state (:mod:`piezonav.nav.dynamics`; empty for the point mass)
-
-
-def _unit(v: jax.Array, fallback: jax.Array, eps: float) -> jax.Array:
-    n = jnp.linalg.norm(v)
-    return jnp.where(n > eps, v / jnp.maximum(n, eps), fallback)
 
 
 class DroneNavEnv:
@@ -83,9 +79,11 @@ class DroneNavEnv:
     16     harvested power of the last action             [0, 1]         / the vehicle's largest harvest
     =====  =============================================  =============  ===============================
 
-    Sensors: ``SENSOR_DIRECTIONS`` — 8 rays from the drone to the nearest obstacle surface or wall, capped at the
-    VL53L1X-like range of 4 m: ``+x, −x, +y, −y, +z, −z`` (world frame), then a ray along the unit goal direction
-    and one along the velocity (the goal direction while ‖v‖ < 1 mm/s). Sensor noise: Gaussian with std
+    Sensors: 8 rays from the drone to the nearest obstacle surface or wall, capped at the VL53L1X-like range of
+    4 m, in the static ``sensors`` layout (:mod:`piezonav.nav.sensors`): ``"paper"`` (the default, the
+    reproduction's) reads ``+x, −x, +y, −y, +z, −z`` (world frame), then a ray along the unit goal direction and
+    one along the velocity (the goal direction while ‖v‖ < 1 mm/s); ``"body"`` reads eight body-fixed sensors (the
+    six faces, forward-left and forward-right) that turn with the quadrotor's attitude. Sensor noise: Gaussian with std
     ``noise_std`` (a fraction of the range) on the normalised readings, then clipped to [0, 1]. At reset, index 16
     holds what the vehicle harvests at rest (:meth:`~piezonav.nav.dynamics.Dynamics.initial_power_w`: the point
     mass's table at ``rpm_hover``, the quadrotor's frame table at its rotors' hover speed).
@@ -131,13 +129,13 @@ class DroneNavEnv:
     num_actions = 27
 
     def __init__(self, discrete: bool = False, max_obstacles: int = MAX_OBSTACLES, dynamics: str = "point-mass",
-                 quad_params: quad.QuadParams | None = None):
+                 quad_params: quad.QuadParams | None = None, sensors: str = "paper"):
         if not isinstance(max_obstacles, int) or not 0 <= max_obstacles <= MAX_OBSTACLES:
             raise ValueError(f"max_obstacles = {max_obstacles!r} is invalid; allowed: integer in [0, 16]")
         self.vehicle: Dynamics = make_dynamics(dynamics, quad_params)
         self.discrete = bool(discrete)
         self.max_obstacles = max_obstacles
-        self._fixed_dirs = jnp.asarray(SENSOR_DIRECTIONS)
+        self.sensors = check_layout(sensors)
 
     @property
     def dynamics(self) -> str:
@@ -150,10 +148,11 @@ class DroneNavEnv:
         return self.vehicle.airframe
 
     def __repr__(self) -> str:
-        return f"DroneNavEnv(discrete={self.discrete}, max_obstacles={self.max_obstacles}, dynamics={self.dynamics!r})"
+        return (f"DroneNavEnv(discrete={self.discrete}, max_obstacles={self.max_obstacles}, dynamics={self.dynamics!r}, "
+                f"sensors={self.sensors!r})")
 
     def _key(self) -> tuple:
-        return (self.discrete, self.max_obstacles, self.dynamics, self.vehicle.static_key())
+        return (self.discrete, self.max_obstacles, self.dynamics, self.vehicle.static_key(), self.sensors)
 
     # hashable by configuration so that jitted functions closing over / taking it statically are reused
     def __hash__(self) -> int:
@@ -181,10 +180,8 @@ class DroneNavEnv:
 
     # ── observation ──
     def sensor_directions(self, state: EnvState) -> jax.Array:
-        """The 8 unit ray directions (8, 3) at ``state``."""
-        goal_dir = _unit(state.goal - state.pos, jnp.array([1.0, 0.0, 0.0]), 1e-6)
-        vel_dir = _unit(state.vel, goal_dir, 1e-3)
-        return jnp.concatenate([self._fixed_dirs, goal_dir[None], vel_dir[None]], axis=0)
+        """The 8 unit ray directions (8, 3) at ``state``, in the world frame (:func:`~piezonav.nav.sensors.ray_directions`)."""
+        return ray_directions(self.sensors, state.pos, state.vel, state.goal, self.vehicle.rotation(state.vehicle))
 
     def sensor_distances_m(self, state: EnvState, params: EnvParams) -> jax.Array:
         """Noise-free ray-cast distances (m) of the 8 sensors, capped at the sensor range."""
@@ -344,10 +341,29 @@ class DroneNavEnv:
         return obs, state, reward, terminated, truncated, info
 
 
-def make_env(dynamics: str = "point-mass", discrete: bool = False, **overrides) -> tuple[DroneNavEnv, EnvParams]:
-    """``(env, params)`` for ``dynamics``: the env's :meth:`~DroneNavEnv.default_params` with ``overrides``,
-    checked against the env (what the CLI, the experiment runner and the trajectory recorder build)."""
-    env = DroneNavEnv(discrete=discrete, dynamics=dynamics)
+def make_env(dynamics: str = "point-mass", discrete: bool = False, sensors: str = "paper",
+             **overrides) -> tuple[DroneNavEnv, EnvParams]:
+    """``(env, params)`` for ``dynamics`` and the ``sensors`` layout: the env's :meth:`~DroneNavEnv.default_params`
+    with ``overrides``, checked against the env (what the CLI, the experiment runner and the trajectory recorder
+    build)."""
+    env = DroneNavEnv(discrete=discrete, dynamics=dynamics, sensors=sensors)
     params = env.default_params(**overrides)
     env.check_params(params)
     return env, params
+
+
+#: The static keys of a run's env settings (the rest are :class:`EnvParams` overrides), with their defaults.
+STATIC_SETTINGS = {"dynamics": "point-mass", "sensors": "paper"}
+
+
+def env_from_settings(settings: dict, discrete: bool = False) -> tuple[DroneNavEnv, EnvParams]:
+    """:func:`make_env` from a run's flat env settings: ``dynamics`` and ``sensors`` (:data:`STATIC_SETTINGS`,
+    defaults where absent) and param overrides (what run configs, the experiment matrix and ONNX metadata hold)."""
+    static = {k: settings.get(k, v) for k, v in STATIC_SETTINGS.items()}
+    overrides = {k: v for k, v in settings.items() if k not in STATIC_SETTINGS}
+    return make_env(static["dynamics"], discrete=discrete, sensors=static["sensors"], **overrides)
+
+
+def spec_settings(env_spec: dict) -> dict:
+    """The flat env settings of a recorded nav env spec ``{"name": "nav", "params": {...}, "dynamics"?, "sensors"?}``."""
+    return {**env_spec.get("params", {}), **{k: env_spec[k] for k in STATIC_SETTINGS if k in env_spec}}

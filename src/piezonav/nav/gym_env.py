@@ -2,7 +2,8 @@
 with the quadrotor dynamics as ``"piezonav/DroneNavQuad-v0"``).
 
 ``gymnasium.make("piezonav/DroneNav-v0", discrete=False, render_mode=None, **params)``: the keyword
-arguments other than ``discrete``, ``max_obstacles``, ``dynamics`` and ``render_mode`` go to
+arguments other than ``discrete``, ``max_obstacles``, ``dynamics``, ``sensors`` (the layout,
+:mod:`piezonav.nav.sensors`) and ``render_mode`` go to
 :func:`piezonav.nav.env.make_params` (validated at construction: a bad value raises ``ValueError``), or
 pass a ready ``params=EnvParams``. Spaces: ``Box(−1, 1, (3,), float32)`` actions, or ``Discrete(27)``
 when ``discrete=True``; ``Box((17,), float32)`` observations with the bounds of the env docstring.
@@ -74,13 +75,14 @@ class DroneNavGymEnv(gym.Env):
         render_mode: str | None = None,
         params: EnvParams | None = None,
         dynamics: str = "point-mass",
+        sensors: str = "paper",
         **param_overrides: Any,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} is invalid; allowed: None or 'rgb_array'")
         if params is not None and param_overrides:
             raise ValueError("pass either params= or parameter keywords, not both")
-        self.core = DroneNavEnv(discrete=discrete, max_obstacles=max_obstacles, dynamics=dynamics)
+        self.core = DroneNavEnv(discrete=discrete, max_obstacles=max_obstacles, dynamics=dynamics, sensors=sensors)
         self.params = params if params is not None else self.core.default_params(**param_overrides)
         if np.ndim(self.params.world.num_obstacles) != 0:
             raise ValueError("params must be a single (unbatched) EnvParams")
