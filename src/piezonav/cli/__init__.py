@@ -30,11 +30,22 @@ class OneLineErrors(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
+def _installed_version() -> str:
+    """The installed distribution's version (its one source is ``piezonav.__version__``, read by the build)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("piezonav")
+    except PackageNotFoundError:      # run from a source tree that was never installed
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineErrors(
         prog="piezonav",
         description="Energy-autonomous multirotor UAV research: harvesting FE model, navigation env, DRL.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_installed_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in _COMMAND_MODULES:
         module.register(sub)
