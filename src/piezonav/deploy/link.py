@@ -11,7 +11,12 @@ to a listener and takes its replies, what an autopilot does (``piezonav sitl``);
 (a Pixhawk's TELEM port on a Raspberry Pi).
 
 Every time here is simulated time [s] from :class:`Clock`: ``time_scale`` × wall time, so a test can fly a 25 s
-episode in a few wall seconds, and the impairments scale with it.
+episode in a few wall seconds, and the impairments scale with it — or from :class:`StepClock`, the time a lockstep
+vehicle has stepped to (``piezonav sitl --lockstep``); a receive's timeout is a wall duration then.
+
+An autopilot's link (``peers=True``, what ``piezonav sitl`` opens) sends every message to its ``udpout`` address
+*and* to every address that has sent to it, as PX4's UDP links answer a ground station beside the offboard
+computer; ``listen_port`` fixes the port it sends from and listens on (PX4 SITL: 14580), else the system picks one.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import heapq
 import itertools
 import math
 import os
+import socket
 import time
 from dataclasses import dataclass
 
@@ -42,6 +48,22 @@ class Clock:
     def wall(self, sim_s: float) -> float:
         """A simulated duration in wall seconds."""
         return max(sim_s, 0.0) / self.time_scale
+
+
+class StepClock:
+    """Simulated seconds that advance only when the lockstep loop sets :attr:`t` (one env step at a time); a
+    simulated duration is waited as that many wall seconds."""
+
+    time_scale = 1.0
+
+    def __init__(self):
+        self.t = 0.0
+
+    def now(self) -> float:
+        return self.t
+
+    def wall(self, sim_s: float) -> float:
+        return max(sim_s, 0.0)
 
 
 @dataclass(frozen=True)
@@ -68,7 +90,8 @@ class Link:
     held in a queue until their time, or dropped) and byte counters."""
 
     def __init__(self, connect: str, clock: Clock, source_system: int, source_component: int,
-                 impairment: Impairment | None = None, seed: int = 0):
+                 impairment: Impairment | None = None, seed: int = 0, peers: bool = False,
+                 listen_port: int | None = None):
         os.environ.setdefault("MAVLINK20", "1")           # MAVLink 2: the extension fields (sensor quaternions)
         from pymavlink import mavutil
 
@@ -79,6 +102,9 @@ class Link:
         except OSError as exc:
             raise ValueError(f"connect = {connect!r}: {exc.strerror or exc}") from exc
         self.mav = self.conn.mav
+        self.peers: list = []
+        if peers:
+            self._serve_peers(connect, listen_port)
         self.clock = clock
         self.impairment = impairment or Impairment()
         self._rng = np.random.default_rng(seed)
@@ -87,6 +113,36 @@ class Link:
         self._order = itertools.count()
         self.bytes_sent = 0
         self.bytes_received = 0
+
+    def _serve_peers(self, connect: str, listen_port: int | None) -> None:
+        """Send to the ``udpout`` address and to every sender heard (``self.peers``), from ``listen_port``."""
+        if not connect.startswith("udpout:"):
+            raise ValueError(f"connect = {connect!r}: peers need a udpout:HOST:PORT link")
+        sock, dest = self.conn.port, self.conn.destination_addr
+        if listen_port is not None:
+            try:
+                sock.bind(("0.0.0.0", listen_port))
+            except OSError as exc:
+                raise ValueError(f"listen_port = {listen_port}: {exc.strerror or exc}") from exc
+        self.peers.append((socket.gethostbyname(dest[0]), dest[1]))
+
+        def recv(n=None):
+            try:
+                data, addr = sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError, ConnectionRefusedError):
+                return ""
+            if addr not in self.peers:
+                self.peers.append(addr)
+            return data
+
+        def write(buf):
+            for addr in self.peers:
+                try:
+                    sock.sendto(buf, addr)
+                except OSError:                             # one peer gone (unreachable) must not starve the rest
+                    pass
+
+        self.conn.recv, self.conn.write = recv, write
 
     def _delay(self) -> float | None:
         """This message's delay [s], or None when it is lost."""
@@ -123,7 +179,7 @@ class Link:
 
     def receive(self, timeout_s: float) -> list:
         """Messages due within ``timeout_s`` simulated seconds (waits at most that long for the first one)."""
-        deadline = self.clock.now() + timeout_s
+        deadline = time.monotonic() + self.clock.wall(timeout_s)
         while True:
             self.flush()
             out = self._due()
@@ -133,11 +189,12 @@ class Link:
                 else:
                     out.append(msg)
             out += self._due()
-            now = self.clock.now()
-            if out or now >= deadline:
+            wall_left = deadline - time.monotonic()
+            if out or wall_left <= 0:
                 return out
-            wake = min([deadline, *(q[0][0] for q in (self._incoming, self._outgoing) if q)])
-            self.conn.select(max(self.clock.wall(wake - now), 1e-4))
+            now = self.clock.now()
+            waits = [wall_left, *(self.clock.wall(q[0][0] - now) for q in (self._incoming, self._outgoing) if q)]
+            self.conn.select(max(min(waits), 1e-4))
 
     def _read(self) -> list:
         msgs = []
