@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from piezonav.cli import main
 from piezonav.deploy import frames
 from piezonav.deploy.link import Clock, Link
 from piezonav.deploy.sitl import HOME_LAT_LON_ALT, MODES, Sitl, SitlSettings
@@ -234,3 +235,18 @@ def test_a_ground_station_beside_the_offboard_computer_hears_and_commands(world)
 def test_bad_ports_name_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         SitlSettings(**{field: value})
+
+
+def test_bad_sitl_cli_input_is_one_line_exit_2(capsys):
+    """A port out of range, one already taken, and lockstep with an impaired network: one line naming it, exit 2."""
+    taken = next(_ports)
+    blocker = Client(f"udpin:0.0.0.0:{taken}")
+    try:
+        for argv, word in ((["sitl", "--listen-port", "0"], "listen_port"),
+                           (["sitl", "--listen-port", str(taken)], "listen_port"),
+                           (["sitl", "--lockstep", "--latency-ms", "20"], "lockstep")):
+            code = main(argv)
+            err = capsys.readouterr().err.strip()
+            assert code == 2 and word in err and "\n" not in err and "Traceback" not in err, (argv, err)
+    finally:
+        blocker.close()

@@ -49,9 +49,12 @@ def register(subparsers) -> None:
 
     s = subparsers.add_parser(
         "sitl", help="serve the project's quadrotor or point mass as a MAVLink vehicle over UDP",
-        description="A PX4-like vehicle: heartbeat, LOCAL_POSITION_NED, ATTITUDE, 8 DISTANCE_SENSOR, BATTERY_STATUS "
-                    "(id 1: the harvest supercapacitor), HARV_PWR; takes SET_POSITION_TARGET_LOCAL_NED, arm, "
-                    "OFFBOARD / hold / land. Its world is an evaluation episode of `piezonav evaluate`.")
+        description="A PX4-like vehicle that starts landed and disarmed on the arena floor below the episode's start "
+                    "(home; LOCAL_POSITION_NED is relative to it): heartbeat, LOCAL_POSITION_NED, HOME_POSITION, "
+                    "ATTITUDE, 8 DISTANCE_SENSOR, BATTERY_STATUS (id 1: the harvest supercapacitor), HARV_PWR, "
+                    "GENERATOR_STATUS, SYS_STATUS, EXTENDED_SYS_STATE; takes SET_POSITION_TARGET_LOCAL_NED, arm, "
+                    "take-off, OFFBOARD (with a set-point stream) / hold / land (then it disarms itself). Its world is "
+                    "an evaluation episode of `piezonav evaluate`.")
     s.add_argument("--dynamics", choices=("point-mass", "quadrotor"), default="point-mass")
     s.add_argument("--host", default="127.0.0.1", help="where the offboard computer listens (default 127.0.0.1)")
     s.add_argument("--port", type=int, default=14540, help="its UDP port (default 14540)")
@@ -62,6 +65,12 @@ def register(subparsers) -> None:
     s.add_argument("--loss", type=float, default=0.0, help="probability a message is lost, each way (default 0)")
     s.add_argument("--time-scale", type=float, default=1.0, help="simulated seconds per wall second (default 1)")
     s.add_argument("--seconds", type=float, help="stop after this long (default: until interrupted)")
+    s.add_argument("--lockstep", action="store_true",
+                   help="advance one env step per set-point or command received (simulated time = steps × 50 ms, "
+                        "a flight independent of the machine's load); takes no latency, jitter or loss")
+    s.add_argument("--listen-port", type=int, default=14580,
+                   help="the UDP port it sends from and a ground station can send to; every peer that sends is "
+                        "answered (default 14580, PX4 SITL's)")
     s.set_defaults(handler=cmd_sitl)
 
 
@@ -71,12 +80,13 @@ def cmd_sitl(args: argparse.Namespace) -> int:
 
     imp = Impairment(args.latency_ms / 1e3, args.jitter_ms / 1e3, args.loss)
     settings = SitlSettings(args.host, args.port, args.dynamics, args.world, args.episode, args.time_scale,
-                            args.seconds, imp)
+                            args.seconds, imp, args.lockstep, args.listen_port)
     sitl = Sitl(settings)
-    goal = sitl.vehicle.goal
-    print(f"piezonav sitl: {args.dynamics} vehicle, world {args.world} episode {args.episode} (goal "
-          f"{goal[0]:.2f},{goal[1]:.2f},{goal[2]:.2f} m), sending to udp {args.host}:{args.port}; Ctrl-C stops",
-          flush=True)
+    goal, home = sitl.vehicle.goal, sitl.vehicle.home
+    print(f"piezonav sitl: {args.dynamics} vehicle on the ground at home {home[0]:.2f},{home[1]:.2f},{home[2]:.2f} m, "
+          f"world {args.world} episode {args.episode} (goal {goal[0]:.2f},{goal[1]:.2f},{goal[2]:.2f} m, env frame), "
+          f"sending to udp {args.host}:{args.port} from port {args.listen_port}"
+          f"{', lockstep' if args.lockstep else ''}; Ctrl-C stops", flush=True)
     sitl.run()
     return 0
 

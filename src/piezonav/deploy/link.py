@@ -2,8 +2,9 @@
 
 pymavlink is the MAVLink reference implementation's Python binding (ArduPilot's, generated from the message
 definitions): it speaks the wire protocol directly over UDP, with no server process in between — what both ends
-here need. MAVSDK-Python talks to the vehicle through its own ``mavsdk_server`` and exposes PX4's offboard API, not
-the raw messages the simulated vehicle must produce.
+here need, since the simulated vehicle must produce the raw messages. MAVSDK (``mavsdk`` ≥ 4, the C++ library
+through a native Python binding) exposes PX4's offboard API instead; the tests fly ``piezonav sitl`` with it as the
+third-party client that checks the vehicle behaves as PX4 does (``tests/deploy/test_mavsdk.py``).
 
 Connection strings are pymavlink's: ``udp:HOST:PORT`` (or ``udpin:``) listens where a vehicle sends its telemetry
 — what a companion computer or ground station does, and what ``piezonav fly`` uses — and ``udpout:HOST:PORT`` sends

@@ -129,14 +129,14 @@ class Sitl:
 
     def __init__(self, settings: SitlSettings, vehicle: SimVehicle | None = None):
         self.settings = settings
-        if vehicle is None:
-            env, params = make_env(settings.dynamics)
-            vehicle = SimVehicle(env, params, settings.seed, settings.episode)
-        self.vehicle = vehicle
         self.clock = StepClock() if settings.lockstep else Clock(settings.time_scale)
         self.link = Link(f"udpout:{settings.host}:{settings.port}", self.clock, source_system=1, source_component=1,
                          impairment=settings.impairment, seed=settings.seed, peers=True,
                          listen_port=settings.listen_port)
+        if vehicle is None:
+            env, params = make_env(settings.dynamics)
+            vehicle = SimVehicle(env, params, settings.seed, settings.episode)
+        self.vehicle = vehicle
         self.periods = dict(STREAMS)
         self.last_sent = dict.fromkeys(STREAMS, -np.inf)
         self.stop = threading.Event()
