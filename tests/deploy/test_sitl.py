@@ -3,6 +3,8 @@ refuses OFFBOARD without a set-point stream, lands and disarms itself; lockstep 
 machine's load; every peer that talks to it hears it."""
 
 import itertools
+import subprocess
+import sys
 import threading
 import time
 
@@ -120,10 +122,10 @@ def test_on_the_ground_at_home(world):
         c.wait("HOME_POSITION")
 
 
-def _take_off(c: Client, as_int: bool) -> list:
-    """Arm, NAV_TAKEOFF with altitude NaN (the default), fly lockstep until in the air: the landed states seen."""
+def _take_off(c: Client, as_int: bool, altitude_m: float = float("nan")) -> list:
+    """Arm, NAV_TAKEOFF (altitude NaN: the default), fly lockstep until in the air: the landed states seen."""
     assert c.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
-    assert c.command(M.MAV_CMD_NAV_TAKEOFF, *[float("nan")] * 7, as_int=as_int) == M.MAV_RESULT_ACCEPTED
+    assert c.command(M.MAV_CMD_NAV_TAKEOFF, *[float("nan")] * 6, altitude_m, as_int=as_int) == M.MAV_RESULT_ACCEPTED
     states = []
     for _ in range(400):
         c.step()
@@ -184,15 +186,13 @@ def test_status_messages_agree_with_the_battery_and_the_harvest(world):
 
 def _scripted_flight(world, load: bool) -> np.ndarray:
     """Arm, take off, then 60 lockstep steps of a fixed acceleration pattern; with ``load``, the client sleeps a
-    random 0–30 ms before each answer while a thread burns CPU."""
-    rng, stop = np.random.default_rng(1), threading.Event()
-    burner = threading.Thread(target=lambda: [sum(range(10_000)) for _ in iter(stop.is_set, True)], daemon=True)
-    if load:
-        burner.start()
+    random 0–30 ms before each answer while another process keeps a core busy."""
+    rng = np.random.default_rng(1)
+    burner = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if load else None
     try:
         with Vehicle(world) as c:
             c.wait("HEARTBEAT")
-            _take_off(c, as_int=False)
+            _take_off(c, as_int=False, altitude_m=1.0)
             c.step()
             assert c.command(M.MAV_CMD_DO_SET_MODE, 1, *MODES["offboard"]) == M.MAV_RESULT_ACCEPTED
             track = []
@@ -203,7 +203,9 @@ def _scripted_flight(world, load: bool) -> np.ndarray:
                 track.append((p.time_boot_ms, p.x, p.y, p.z, p.vx, p.vy, p.vz))
             return np.array(track)
     finally:
-        stop.set()
+        if burner is not None:
+            burner.kill()
+            burner.wait()
 
 
 def test_lockstep_flights_are_identical_under_load(world):

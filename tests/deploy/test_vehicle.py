@@ -18,6 +18,7 @@ from piezonav.deploy.vehicle import (
     TAKEOFF_SPEED_MPS,
     SimVehicle,
     world_goal,
+    world_home,
 )
 from piezonav.episodes import eval_episode_keys, eval_step_key
 from piezonav.harvest.circuits.supercap import supercap_charge_pct, supercap_power_w, supercap_step
@@ -74,6 +75,7 @@ def test_starts_landed_and_disarmed_on_the_floor_below_the_episode_start(point_m
     assert v.on_ground and not v.armed and v.mode == "parked"
     assert float(env.sensor_distances_m(v.state, params)[5]) < 1e-6   # the downward ray: the floor it stands on
     np.testing.assert_array_equal(v.goal, world_goal(env, params, 3, 1))
+    np.testing.assert_array_equal(world_home(env, params, 3, 1), v.home)     # what fly adds to the local position
 
 
 def test_offboard_acceleration_is_the_env_step_with_that_action(point_mass):

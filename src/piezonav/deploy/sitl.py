@@ -289,7 +289,7 @@ class Sitl:
         if msg_id == mavlink.MAVLINK_MSG_ID_HOME_POSITION:
             return [self.home_position(now)]
         if msg_id == mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
-            return [mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_MC, self.landed_state())]
+            return [mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, self.landed_state())]
         if msg_id == mavlink.MAVLINK_MSG_ID_BATTERY_STATUS:
             return [self.pack_status(), self.supercap_status()]
         if msg_id == mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:

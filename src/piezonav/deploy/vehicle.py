@@ -94,6 +94,14 @@ def world_goal(env: DroneNavEnv, params: EnvParams, seed: int, episode: int) -> 
     return np.asarray(reset(eval_episode_keys(seed, episode + 1)[episode], params)[1].goal, float)
 
 
+def world_home(env: DroneNavEnv, params: EnvParams, seed: int, episode: int) -> np.ndarray:
+    """Home [m, env frame] of evaluation ``episode`` of ``seed``: the floor point below its start, where the sitl
+    vehicle stands and the origin of its LOCAL_POSITION_NED (env position = home + ENU of the local position)."""
+    require_int_range("episode", episode, 0, 9_999)
+    start = np.asarray(_compiled(env)[0](eval_episode_keys(seed, episode + 1)[episode], params)[1].pos, float)
+    return np.array([start[0], start[1], -float(params.world.arena_half_m)])
+
+
 def on_floor(state, floor_z: float):
     """``state`` resting on the floor: at height ``floor_z`` [m], still, and — for a vehicle whose own state carries
     a rigid body (the quadrotor's ``body``) — that body there too, level and without rates."""
