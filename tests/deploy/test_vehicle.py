@@ -279,7 +279,7 @@ def test_vehicle_charges_the_supercap_from_the_harvest(point_mass):
     env, params = point_mass
     v = SimVehicle(env, params, 3, 1)
     _fly(v, 0.0, 20)
-    assert v.supercap_v == 0.0                       # parked on the ground: motors stopped, nothing harvested
+    assert v.supercap_v == 0.0 and v.harvest_w == 0.0   # parked on the ground: motors stopped, nothing harvested
     v, t = _airborne(env, params)
     assert 0.0 < v.supercap_v < 0.5 and v.harvest_w > 0
     assert jax.numpy.isfinite(v.battery_pct)

@@ -29,7 +29,8 @@ STATUSTEXT                       on events  crash, leaving the arena, empty batt
 AUTOPILOT_VERSION                on request capabilities (MAVLink 2, COMMAND_INT, local-NED set-points)
 ===============================  =========  ==============================================================
 
-Commands (COMMAND_LONG, and COMMAND_INT where MAVLink allows it, its x, y, z as param5–7):
+Commands (COMMAND_LONG, or COMMAND_INT — MAVLink's form for the commands with a position, NAV_TAKEOFF and NAV_LAND,
+which PX4 takes for every command — its x, y, z read as param5–7):
 MAV_CMD_COMPONENT_ARM_DISARM (on the ground only), MAV_CMD_DO_SET_MODE (PX4 OFFBOARD — only while a set-point
 stream runs, else TEMPORARILY_REJECTED —, AUTO.TAKEOFF, AUTO.LOITER, AUTO.LAND), MAV_CMD_NAV_TAKEOFF (param7: the
 altitude, here metres above home — PX4 reads it AMSL —, NaN: PX4's ``MIS_TAKEOFF_ALT`` 2.5 m), MAV_CMD_NAV_LAND,
@@ -91,13 +92,6 @@ SENSORS = (MSG.MAV_SYS_STATUS_SENSOR_3D_GYRO | MSG.MAV_SYS_STATUS_SENSOR_3D_ACCE
 #: AUTOPILOT_VERSION capabilities: MAVLink 2, COMMAND_INT, SET_POSITION_TARGET_LOCAL_NED.
 CAPABILITIES = (MSG.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | MSG.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | MSG.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED)
-#: Commands that carry no position in param5–7, so COMMAND_INT may carry them (MAVLink: COMMAND_INT is for
-#: commands with positions, and PX4 takes these in it too).
-INT_COMMANDS = (MSG.MAV_CMD_NAV_TAKEOFF, MSG.MAV_CMD_NAV_LAND, MSG.MAV_CMD_DO_SET_MODE,
-                MSG.MAV_CMD_COMPONENT_ARM_DISARM, MSG.MAV_CMD_SET_MESSAGE_INTERVAL, MSG.MAV_CMD_REQUEST_MESSAGE,
-                MSG.MAV_CMD_GET_HOME_POSITION)
-
-
 @dataclass(frozen=True)
 class SitlSettings:
     """Where to send, which vehicle and world, how fast (or in lockstep), and how bad the network is."""
@@ -198,10 +192,7 @@ class Sitl:
             return True
         if kind == "COMMAND_LONG":
             params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
-        elif kind == "COMMAND_INT":
-            if msg.command not in INT_COMMANDS:
-                self._ack(msg.command, mavlink.MAV_RESULT_UNSUPPORTED, msg)
-                return True
+        elif kind == "COMMAND_INT":                  # every command, as PX4 takes them: x, y, z as param5–7
             params = (msg.param1, msg.param2, msg.param3, msg.param4, float(msg.x), float(msg.y), msg.z)
         else:
             return False

@@ -318,5 +318,6 @@ class SimVehicle:
 
     @property
     def harvest_w(self) -> float:
-        """Harvested power of the last step [W] (at the episode's start: the hover power, as the env's)."""
-        return float(self.state.power_w)
+        """Harvested power of the last step [W]; 0 on the ground (assumption: motors stopped or idling, below the
+        flight speeds the harvest tables start at)."""
+        return 0.0 if self.on_ground else float(self.state.power_w)
