@@ -64,7 +64,8 @@ def _fly(system) -> None:
     _until("landed state IN_AIR", lambda: telemetry.landed_state() == LandedState.IN_AIR)
     down0 = telemetry.position_velocity_ned().position.down_m
     assert down0 < -2.0                              # 2.5 m above home (NED: up is −down)
-    offboard.set_acceleration_ned(AccelerationNed(0.0, 0.0, -1.0))     # climb
+    offboard.set_acceleration_ned(AccelerationNed(0.0, 0.0, -1.0))     # climb; MAVSDK streams it at 20 Hz
+    time.sleep(0.5)                                  # PX4's rule: a set-point stream (> 2 Hz) before OFFBOARD
     offboard.start()
     _until("flight mode OFFBOARD", lambda: telemetry.flight_mode() == FlightMode.OFFBOARD, 5.0)
     _until("climbing 0.3 m", lambda: telemetry.position_velocity_ned().position.down_m < down0 - 0.3, 10.0)
