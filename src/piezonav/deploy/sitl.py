@@ -115,7 +115,8 @@ class SitlSettings:
         if self.seconds is not None and not self.seconds > 0:
             raise ValueError(f"seconds = {self.seconds!r} is invalid; allowed: > 0")
         if self.lockstep and self.impairment.active:
-            raise ValueError("lockstep = True takes no network impairment (latency, jitter, loss); allowed: 0 with it")
+            raise ValueError("lockstep = True with an impaired network is invalid; allowed: latency, jitter and loss 0 "
+                             "in lockstep (a lost or held-back answer would stall it)")
 
 
 class Sitl:
