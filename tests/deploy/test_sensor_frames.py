@@ -38,3 +38,20 @@ def test_a_steered_ray_has_no_slot_in_the_body_layout_and_a_diagonal_none_in_the
     assert frames.sensor_slot(mavlink.MAV_SENSOR_ROTATION_CUSTOM, 6, "body") is None
     assert frames.sensor_slot(mavlink.MAV_SENSOR_ROTATION_YAW_45, 7, "paper") is None
     assert frames.sensor_slot(mavlink.MAV_SENSOR_ROTATION_ROLL_180, 0, "body") is None
+
+
+@pytest.mark.parametrize("layout", ["paper", "body"])
+def test_the_sitl_reports_its_layouts_rays_each_in_its_slot(layout):
+    from piezonav.deploy.sitl import Sitl, SitlSettings
+
+    sitl = Sitl(SitlSettings(port=14997, sensors=layout, dynamics="quadrotor"))
+    try:
+        msgs = sitl.distance_sensors(0, frames.body_frd_to_ned(None))
+        want_cm = np.clip(np.round(sitl.vehicle.ranges_m() * 100), 4, 400)
+        for m in msgs:
+            slot = frames.sensor_slot(m.orientation, m.id, layout)
+            assert slot == m.id and m.current_distance == want_cm[slot]
+        steered = [m.id for m in msgs if m.orientation == mavlink.MAV_SENSOR_ROTATION_CUSTOM]
+        assert steered == ([6, 7] if layout == "paper" else [])
+    finally:
+        sitl.link.close()

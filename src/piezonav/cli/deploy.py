@@ -56,6 +56,11 @@ def register(subparsers) -> None:
                     "take-off, OFFBOARD (with a set-point stream) / hold / land (then it disarms itself). Its world is "
                     "an evaluation episode of `piezonav evaluate`.")
     s.add_argument("--dynamics", choices=("point-mass", "quadrotor"), default="point-mass")
+    s.add_argument("--sensors", choices=("paper", "body"), default="paper",
+                   help="the proximity sensors it reports, the layout the policy was trained with (`piezonav train "
+                        "--sensors`): paper (default: 6 fixed rays + the steered goal and velocity rays, custom "
+                        "orientation) or body (8 body-fixed VL53L1X in standard orientations, what a real frame "
+                        "carries); `fly` refuses a vehicle whose sensors are not its policy's")
     s.add_argument("--host", default="127.0.0.1", help="where the offboard computer listens (default 127.0.0.1)")
     s.add_argument("--port", type=int, default=14540, help="its UDP port (default 14540)")
     s.add_argument("--world", type=int, default=0, help="evaluation seed of the world (default 0)")
@@ -80,10 +85,11 @@ def cmd_sitl(args: argparse.Namespace) -> int:
 
     imp = Impairment(args.latency_ms / 1e3, args.jitter_ms / 1e3, args.loss)
     settings = SitlSettings(args.host, args.port, args.dynamics, args.world, args.episode, args.time_scale,
-                            args.seconds, imp, args.lockstep, args.listen_port)
+                            args.seconds, imp, args.lockstep, args.listen_port, args.sensors)
     sitl = Sitl(settings)
     goal, home = sitl.vehicle.goal, sitl.vehicle.home
-    print(f"piezonav sitl: {args.dynamics} vehicle on the ground at home {home[0]:.2f},{home[1]:.2f},{home[2]:.2f} m, "
+    print(f"piezonav sitl: {args.dynamics} vehicle with {args.sensors} sensors on the ground at home "
+          f"{home[0]:.2f},{home[1]:.2f},{home[2]:.2f} m, "
           f"world {args.world} episode {args.episode} (goal {goal[0]:.2f},{goal[1]:.2f},{goal[2]:.2f} m, env frame), "
           f"sending to udp {args.host}:{args.port} from port {args.listen_port}"
           f"{', lockstep' if args.lockstep else ''}; Ctrl-C stops", flush=True)

@@ -18,7 +18,8 @@ HEARTBEAT                        1          MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX
 LOCAL_POSITION_NED               20         position [m] relative to home, velocity [m/s], NED
 HOME_POSITION                    0.5        local x, y, z = 0 (home); lat/lon/alt: :data:`HOME_LAT_LON_ALT`
 ATTITUDE, ATTITUDE_QUATERNION    20         body FRD → NED (yaw +π/2: the env's body x points East)
-DISTANCE_SENSOR × 8              20         the env's 8 rays [cm], VL53L1X: 4 cm – 400 cm (:mod:`frames`)
+DISTANCE_SENSOR × 8              20         the env's 8 rays [cm] in the ``sensors`` layout, VL53L1X: 4–400 cm
+                                            (orientations: :mod:`frames`)
 BATTERY_STATUS id 0              2          the flight pack: remaining %, voltage (3S, linear 9.9–12.6 V)
 BATTERY_STATUS id 1              2          the harvest supercapacitor: voltage [mV], charge % of ½·C·V_out²
 NAMED_VALUE_FLOAT ``HARV_PWR``   20         the patches' harvested power [W]
@@ -63,7 +64,7 @@ from piezonav.deploy.link import Clock, Impairment, Link, StepClock, time_boot_m
 from piezonav.deploy.telemetry import HARVEST_NAME, PACK_ID, SUPERCAP_ID
 from piezonav.deploy.vehicle import TAKEOFF_ALT_M, SimVehicle
 from piezonav.harvest.circuits.supercap import supercap_charge_pct
-from piezonav.nav.env import SENSOR_DIRECTIONS, make_env
+from piezonav.nav.env import make_env
 
 #: VL53L1X range limits [cm] (ST datasheet: 4 cm to 4 m in long-distance mode).
 RANGE_MIN_CM, RANGE_MAX_CM = 4, 400
@@ -106,6 +107,7 @@ class SitlSettings:
     impairment: Impairment = Impairment()
     lockstep: bool = False
     listen_port: int | None = None
+    sensors: str = "paper"        # the proximity sensors' layout (:mod:`piezonav.nav.sensors`): the policy's
 
     def __post_init__(self):
         for name in ("port", "listen_port"):
@@ -129,7 +131,7 @@ class Sitl:
                          impairment=settings.impairment, seed=settings.seed, peers=True,
                          listen_port=settings.listen_port)
         if vehicle is None:
-            env, params = make_env(settings.dynamics)
+            env, params = make_env(settings.dynamics, sensors=settings.sensors)
             vehicle = SimVehicle(env, params, settings.seed, settings.episode)
         self.vehicle = vehicle
         self.periods = dict(STREAMS)
@@ -342,10 +344,9 @@ class Sitl:
         out = []
         for i, dist_m in enumerate(v.ranges_m()):
             cm = int(np.clip(round(dist_m * 100), RANGE_MIN_CM, RANGE_MAX_CM))
-            if i < len(SENSOR_DIRECTIONS):
-                orient, quat = frames.FIXED_ORIENTATIONS[i], (0.0, 0.0, 0.0, 0.0)
-            else:
-                orient, quat = mavlink.MAV_SENSOR_ROTATION_CUSTOM, frames.ray_quaternion(dirs[i], r_ned)
+            orient = frames.sensor_orientation(i, v.env.sensors)
+            steered = orient == mavlink.MAV_SENSOR_ROTATION_CUSTOM      # the paper layout's goal and velocity rays
+            quat = frames.ray_quaternion(dirs[i], r_ned) if steered else (0.0, 0.0, 0.0, 0.0)
             out.append(self.link.mav.distance_sensor_encode(ms, RANGE_MIN_CM, RANGE_MAX_CM, cm,
                                                             mavlink.MAV_DISTANCE_SENSOR_LASER, i, orient, 255,
                                                             quaternion=quat))
