@@ -1,37 +1,57 @@
-"""``piezonav fly``: a trained policy flying a MAVLink vehicle in offboard mode at 20 Hz.
+"""``piezonav fly``: a trained policy flying a MAVLink vehicle from the ground and back, in offboard mode at 20 Hz.
 
-The sequence is PX4's offboard protocol: wait for the vehicle's heartbeat, ask for the telemetry streams
-(MAV_CMD_SET_MESSAGE_INTERVAL), wait until every part of the observation has been heard, stream set-points for
-``prestream_s`` (PX4 refuses OFFBOARD without a set-point stream of ≥ 2 Hz), arm, switch to OFFBOARD (ArduPilot:
-GUIDED), then each cycle: the observation from the newest telemetry (:meth:`DroneNavEnv.observation`, the env's own
-normalisation), the policy's action, the checks of :mod:`piezonav.deploy.safety`, and the action's acceleration as a
-SET_POSITION_TARGET_LOCAL_NED (``MAV_FRAME_LOCAL_NED``, type mask :data:`frames.MASK_ACCEL`: acceleration and yaw,
-the env frame rotated to NED). A cycle starts when a new LOCAL_POSITION_NED arrives, and at the latest 1.5 periods
-after the last one (``piezonav sitl`` sends the position last in each step's burst, so a cycle sees the ranges of
-the same instant; a real autopilot does not promise that order, and the ranges are then at most a period old).
+The flight is a sequence of phases (:mod:`piezonav.deploy.phases`, one transition table):
 
-The flight ends at the goal (within the env's goal radius) or after ``seconds``: MAV_CMD_NAV_LAND, then waiting
-for the landing. A failsafe (stale or missing telemetry, lost heartbeat, geofence, low battery, a bad action, the
-vehicle disarming or leaving offboard) holds the position for ``hold_s`` (position set-points at the last known
-position), then lands; a bad action is never sent.
+* **connect** — the autopilot's heartbeat (it fixes the source, :mod:`~piezonav.deploy.telemetry`).
+* **preflight** — MAV_CMD_SET_MESSAGE_INTERVAL for each stream, each checked for its COMMAND_ACK and resent
+  (a refusal or no answer is logged, not fatal: the autopilot may stream at its own rate — what guards the flight
+  is that every part of the observation must then arrive, and stay fresh); every part heard; the vehicle disarmed
+  and on the ground.
+* **arm** — PX4: set-points streamed first (a hold on the ground for ``prestream_s``; PX4 refuses OFFBOARD without
+  a ≥ 2 Hz stream), then MAV_CMD_COMPONENT_ARM_DISARM.
+* **offboard** — MAV_CMD_DO_SET_MODE OFFBOARD (ArduPilot: GUIDED).
+* **takeoff** — to the episode's start altitude. PX4: by set-points in OFFBOARD (a position ramp at
+  :data:`TAKEOFF_SPEED_MPS` with its velocity feed-forward): one mode from the ground to the landing, so that any
+  mode change the vehicle reports is the pilot's, and no AUTO.TAKEOFF → OFFBOARD hand-over; ArduPilot:
+  MAV_CMD_NAV_TAKEOFF in GUIDED (ArduPilot ignores acceleration targets while landed).
+* **mission** — each cycle the observation from the newest telemetry (:meth:`DroneNavEnv.observation`), the
+  policy's action, the checks of :mod:`piezonav.deploy.safety` (the envelope one stopping distance ahead), and the
+  action's acceleration as a SET_POSITION_TARGET_LOCAL_NED (``MAV_FRAME_LOCAL_NED``, :data:`frames.MASK_ACCEL`).
+  A cycle starts when a new LOCAL_POSITION_NED arrives, at the latest 1.5 periods after the last. It ends at the
+  goal (the env's goal radius) or after ``seconds``.
+* **hold** — after a failsafe: position set-points (velocity 0) where the vehicle was, for ``hold_s``.
+* **land** — MAV_CMD_NAV_LAND (heading kept, in place), until EXTENDED_SYS_STATE says ON_GROUND or it disarms.
+* **disarm** — the vehicle's own disarm awaited (PX4 ``COM_DISARM_LAND``, 2 s), else MAV_CMD_COMPONENT_ARM_DISARM 0;
+  confirmed by a heartbeat.
+
+**Frames.** The env frame is ENU with its origin at the arena's centre; LOCAL_POSITION_NED is relative to the
+EKF's local origin (home, on the ground). ``origin``: home's position in the env frame — by default (the CLI) the
+floor point below the episode's start, where ``piezonav sitl`` puts the vehicle.
+
+**Every exit lands or says why not.** Ctrl-C or an exception in any phase after arming is a ``failsafe`` event
+(hold, land, disarm); a lost heartbeat is ``lost`` (the autopilot's own failsafe takes over; not landed by us); the
+vehicle leaving OFFBOARD not by our command is ``pilot`` (we stop commanding at once and do not land).
 """
 
 from __future__ import annotations
 
 import csv
+import functools
 import math
 import os
 import time
 from dataclasses import dataclass, field
 
+import jax
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from piezonav.deploy import frames
+from piezonav.deploy import frames, phases
 from piezonav.deploy.flight_policy import FlightPolicy
 from piezonav.deploy.link import Clock, Impairment, Link, time_boot_ms
-from piezonav.deploy.safety import Limits, action_failure, telemetry_failure
+from piezonav.deploy.safety import Envelope, Limits, action_failure, telemetry_failure
 from piezonav.deploy.telemetry import Telemetry
+from piezonav.episodes import eval_episode_keys
 from piezonav.validation import require_int_range, require_range
 
 #: The streams the runtime asks for and their rates [Hz] (position, attitude and ranges at the loop's rate).
@@ -39,7 +59,23 @@ REQUESTED_HZ = {mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 20.0, mavlink.MAVLINK
                 mavlink.MAVLINK_MSG_ID_DISTANCE_SENSOR: 20.0, mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: 2.0,
                 mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0}
 LOG_COLUMNS = ("vehicle_time_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "ax_sp_mps2", "ay_sp_mps2", "az_sp_mps2",
-               "battery_pct", "supercap_v", "harvest_mw", "goal_distance_m", "event")
+               "battery_pct", "supercap_v", "harvest_mw", "goal_distance_m", "phase", "event")
+#: A position hold with a zero velocity target (bits set = ignored: acceleration, yaw rate): damped, where a bare
+#: position target leaves the damping to the autopilot.
+MASK_HOLD = frames.MASK_POSITION & ~(mavlink.POSITION_TARGET_TYPEMASK_VX_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_VY_IGNORE
+                                     | mavlink.POSITION_TARGET_TYPEMASK_VZ_IGNORE)
+#: Climb speed of the take-off ramp [m/s] (PX4's ``MPC_TKO_SPEED`` default, 1.5 m/s).
+TAKEOFF_SPEED_MPS = 1.5
+#: Take-off height when no start altitude is given [m above home] (PX4's ``MIS_TAKEOFF_ALT`` default, 2.5 m).
+DEFAULT_TAKEOFF_M = 2.5
+#: The take-off is complete within this height [m] and speed [m/s] of its target (assumption: a tenth of the
+#: env's 0.5 m goal radius is too tight for a real altitude estimate; 0.25 m, 0.5 m/s).
+TAKEOFF_TOL_M, TAKEOFF_TOL_MPS = 0.25, 0.5
+#: How long the vehicle may take to disarm itself once on the ground [s] before we disarm it (PX4's
+#: ``COM_DISARM_LAND`` default 2 s, plus a margin of 1 s).
+SELF_DISARM_S = 3.0
+#: Resends of a command without its COMMAND_ACK (the first send included; every 0.5 s; assumption).
+COMMAND_TRIES = 4
 
 
 class FlightError(Exception):
@@ -56,6 +92,7 @@ class FlySettings:
     prestream_s: float = 1.0
     hold_s: float = 1.0
     land_timeout_s: float = 30.0
+    takeoff_timeout_s: float = 15.0      # beyond the ramp's own time (height / TAKEOFF_SPEED_MPS)
     connect_timeout_s: float = 10.0
     time_scale: float = 1.0
     limits: Limits = field(default_factory=Limits)
@@ -67,23 +104,25 @@ class FlySettings:
             require_int_range("target_system", self.target_system, 1, 255)
         require_range("seconds", self.seconds, 0.1, 86_400.0)
         require_range("rate_hz", self.rate_hz, 1.0, 100.0)
-        for name in ("prestream_s", "hold_s", "land_timeout_s", "connect_timeout_s"):
+        for name in ("prestream_s", "hold_s", "land_timeout_s", "takeoff_timeout_s", "connect_timeout_s"):
             require_range(name, getattr(self, name), 0.0, 3_600.0)
 
 
 @dataclass
 class FlightResult:
-    outcome: str                 # "goal", "time", "failsafe", "vehicle" (it disarmed or crashed)
-    reason: str
+    outcome: str                 # "goal", "time", "failsafe", "lost", "pilot", "vehicle", "refused", "unconfirmed"
+    reason: str                  # the first event that was not ``ok`` (or how the mission ended)
     steps: int                   # set-points the policy sent
     flight_s: float              # time from OFFBOARD to the end [s], by the vehicle's clock (its time_boot_ms)
     goal_distance_m: float
     landed: bool
+    disarmed: bool = False       # the vehicle confirmed disarmed at the end (by its heartbeat)
     bytes_sent: int = 0
     bytes_received: int = 0
     rows: list = field(default_factory=list)
     sent_wall_s: list = field(default_factory=list)    # wall-clock times of the policy's set-points [s]
     ignored: int = 0             # messages not from the autopilot, left out (:attr:`Telemetry.ignored`)
+    phases: list = field(default_factory=list)         # each transition: phase, event, next, reason, vehicle time
 
     @property
     def reached_goal(self) -> bool:
@@ -91,36 +130,94 @@ class FlightResult:
 
     @property
     def ok(self) -> bool:
-        return self.outcome in ("goal", "time") and self.landed
+        return self.outcome in ("goal", "time") and self.landed and self.disarmed
 
     @property
     def ending(self) -> str:
-        """How the flight ended after its reason: the last landing event of the log (landed, or why not)."""
-        events = [r[-1] for r in self.rows if r[-1] and not r[-1].startswith("ignored ")]
-        return events[-1] if events else ""
+        """How the flight ended: the reason of the last transition (disarmed, or why not)."""
+        return self.phases[-1]["reason"] if self.phases else ""
+
+    @property
+    def phase_names(self) -> list[str]:
+        """The phases flown, in order."""
+        return [p["phase"] for p in self.phases]
+
+
+def _point(name: str, value) -> np.ndarray:
+    p = np.asarray(value, float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"{name} = {value!r} is invalid; allowed: three finite numbers X,Y,Z in metres")
+    return p
+
+
+def _result_name(result: int | None) -> str:
+    return "no COMMAND_ACK" if result is None else mavlink.enums["MAV_RESULT"][result].name
+
+
+@functools.cache
+def _reset(env):
+    return jax.jit(env.reset)
+
+
+def world_start(env, params, seed: int, episode: int) -> np.ndarray:
+    """The start [m, env frame] of evaluation ``episode`` of ``seed`` (the world ``piezonav sitl --world`` serves)."""
+    require_int_range("episode", episode, 0, 9_999)
+    return np.asarray(_reset(env)(eval_episode_keys(seed, episode + 1)[episode], params)[1].pos, float)
+
+
+def world_origin(env, params, seed: int, episode: int) -> np.ndarray:
+    """Home [m, env frame]: the floor point (z = −``arena_half_m``) below that episode's start."""
+    start = world_start(env, params, seed, episode)
+    return np.array([start[0], start[1], -float(params.world.arena_half_m)])
 
 
 class Flight:
-    """One flight of ``policy`` toward ``goal`` (env frame, m) over ``link``."""
+    """One flight of ``policy`` toward ``goal`` (env frame, m) over ``link`` (default: a :class:`Link` to
+    ``settings.connect``), home at ``origin`` (env frame; default the env frame's origin), taking off to the env
+    frame's ``takeoff_z`` [m] (default :data:`DEFAULT_TAKEOFF_M` above home)."""
 
-    def __init__(self, policy: FlightPolicy, settings: FlySettings, goal, impairment: Impairment | None = None):
+    def __init__(self, policy: FlightPolicy, settings: FlySettings, goal, origin=None, takeoff_z=None,
+                 impairment: Impairment | None = None, link=None):
         self.policy, self.settings = policy, settings
-        self.goal = np.asarray(goal, float)
-        if self.goal.shape != (3,) or not np.all(np.isfinite(self.goal)):
-            raise ValueError(f"goal = {goal!r} is invalid; allowed: three finite numbers X,Y,Z in metres")
-        self.clock = Clock(settings.time_scale)
-        self.link = Link(settings.connect, self.clock, source_system=245,
-                         source_component=mavlink.MAV_COMP_ID_ONBOARD_COMPUTER, impairment=impairment)
-        self.tm = Telemetry(target_system=settings.target_system)
+        self.goal = _point("goal", goal)
+        self.origin = _point("origin", (0.0, 0.0, 0.0) if origin is None else origin)
+        self.takeoff_z = self.origin[2] + DEFAULT_TAKEOFF_M if takeoff_z is None else float(takeoff_z)
+        world = policy.params.world
+        fence = settings.limits.fence_m or float(world.arena_half_m)
+        self.envelope = Envelope(fence, float(policy.params.common.max_accel_mps2), float(self.origin[2]),
+                                 settings.limits.floor_clearance_m, reaction_s=2.0 / settings.rate_hz)
+        low = self.origin[2] + settings.limits.floor_clearance_m
+        if not low <= self.takeoff_z <= fence:
+            raise ValueError(f"takeoff_z = {self.takeoff_z:g} is invalid; allowed: [{low:g}, {fence:g}] m (above the "
+                             f"ground + clearance, inside the fence)")
+        self.clock = link.clock if link is not None else Clock(settings.time_scale)
+        self.link = link or Link(settings.connect, self.clock, source_system=245,
+                                 source_component=mavlink.MAV_COMP_ID_ONBOARD_COMPUTER, impairment=impairment)
+        self.tm = Telemetry(target_system=settings.target_system, origin_enu=self.origin.copy(),
+                            sensor_range_m=float(world.sensor_range_m))
         self.target = (1, 1)
-        self.fence_m = settings.limits.fence_m or float(policy.params.world.arena_half_m)
         self.rows: list = []
         self.sent_wall_s: list = []
+        self.transitions: list = []
+        self.entries: dict = {}
         self.steps = 0
+        self.phase = "connect"
+        self.outcome, self.reason = None, ""
+        self.landed = self.disarmed = False
+        self.expect_offboard = False          # we put it in OFFBOARD/GUIDED and have not commanded it out
         self._heartbeat_t = -math.inf
         self._acks: dict = {}
         self.offboard_t = math.inf
-        self._setpoint = None                # the last set-point, repeated while a command waits for its ACK
+        self._vehicle_t = [None, None]        # vehicle clock at OFFBOARD and at the end [s]
+        self._setpoint = None                 # the last set-point, repeated while a command waits for its ACK
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.settings.rate_hz
+
+    @property
+    def ardupilot(self) -> bool:
+        return self.tm.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
 
     # ── the link ──
     def pump(self, timeout_s: float) -> int:
@@ -142,34 +239,50 @@ class Flight:
         while self.clock.now() < end:
             self.pump(end - self.clock.now())
 
-    def wait_for(self, what: str, done, timeout_s: float) -> None:
+    def wait_until(self, done, timeout_s: float) -> bool:
+        """Take telemetry until ``done()`` (True) or ``timeout_s`` has passed (False)."""
         end = self.clock.now() + timeout_s
         while not done():
             if self.clock.now() > end:
-                raise FlightError(f"{what} within {timeout_s:g} s")
+                return False
             self.pump(0.05)
+        return True
 
-    def command(self, command: int, *params: float, timeout_s: float = 2.0) -> bool:
-        """Send a COMMAND_LONG (resent every 0.5 s) and wait for its ACK, the set-point stream kept up meanwhile (PX4
-        leaves or refuses OFFBOARD when it pauses); True if accepted."""
+    def next_cycle(self, last: float) -> float:
+        """Wait for a new LOCAL_POSITION_NED, at most until 1.5 periods after ``last``; the cycle's time."""
+        while True:
+            got = self.pump(max(last + 1.5 * self.period - self.clock.now(), 0.0))
+            if got or self.clock.now() - last >= 1.5 * self.period:
+                return self.clock.now()
+
+    def command_result(self, command: int, *params: float) -> int | None:
+        """Send a COMMAND_LONG (up to :data:`COMMAND_TRIES` times, every 0.5 s) until its COMMAND_ACK, the set-point
+        stream kept up meanwhile (PX4 leaves or refuses OFFBOARD when it pauses); the ACK's result, None if none."""
         self._acks.pop(command, None)
-        end, sent, streamed = self.clock.now() + timeout_s, -math.inf, self.clock.now()
+        end, sent, streamed = self.clock.now() + 0.5 * COMMAND_TRIES, -math.inf, self.clock.now()
         p = [*params, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0][:7]
         while command not in self._acks and self.clock.now() < end:
             if self.clock.now() - sent >= 0.5:
                 self.link.send(self.link.mav.command_long_encode(*self.target, command, 0, *p))
                 sent = self.clock.now()
-            if self._setpoint is not None and self.clock.now() - streamed >= 1.0 / self.settings.rate_hz:
+            if self._setpoint is not None and self.clock.now() - streamed >= self.period:
                 self.send_setpoint(*self._setpoint)
                 streamed = self.clock.now()
             self.pump(0.02)
-        return self._acks.get(command) == mavlink.MAV_RESULT_ACCEPTED
+        return self._acks.get(command)
 
-    def send_setpoint(self, mask: int, pos=(0.0, 0.0, 0.0), acc=(0.0, 0.0, 0.0)) -> None:
-        self._setpoint = (mask, pos, acc)
-        p, a = frames.enu_to_ned(pos), frames.enu_to_ned(acc)
+    def command(self, command: int, *params: float) -> bool:
+        """:meth:`command_result` is MAV_RESULT_ACCEPTED."""
+        return self.command_result(command, *params) == mavlink.MAV_RESULT_ACCEPTED
+
+    def send_setpoint(self, mask: int, pos=None, acc=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0)) -> None:
+        """A SET_POSITION_TARGET_LOCAL_NED: ``pos`` [m, env frame, sent relative to home], ``vel`` [m/s], ``acc``
+        [m/s²] (env frame), the env's heading; ``mask`` says which are meant."""
+        pos = self.origin if pos is None else np.asarray(pos, float)
+        self._setpoint = (mask, pos, acc, vel)
+        p, v, a = frames.enu_to_ned(pos - self.origin), frames.enu_to_ned(vel), frames.enu_to_ned(acc)
         self.link.send(self.link.mav.set_position_target_local_ned_encode(
-            time_boot_ms(self.clock.now()), *self.target, mavlink.MAV_FRAME_LOCAL_NED, mask, *p, 0.0, 0.0, 0.0, *a,
+            time_boot_ms(self.clock.now()), *self.target, mavlink.MAV_FRAME_LOCAL_NED, mask, *p, *v, *a,
             frames.ENV_YAW_NED, 0.0))
 
     # ── the policy ──
@@ -177,9 +290,13 @@ class Flight:
         tm = self.tm
         return self.policy.observe(self.goal, tm.pos_enu, tm.vel_enu, tm.battery_pct, tm.ranges, tm.harvest_w)
 
+    def check(self, floor: bool = True) -> str | None:
+        """:func:`telemetry_failure` now, in the envelope (its floor when ``floor``)."""
+        return telemetry_failure(self.tm, self.clock.now(), self.settings.limits, self.envelope, floor)
+
     def decide(self) -> tuple[np.ndarray | None, str | None]:
         """The acceleration set-point [m/s², env frame] for now, or why there is none."""
-        why = telemetry_failure(self.tm, self.clock.now(), self.settings.limits, self.fence_m)
+        why = self.check()
         if why:
             return None, why
         try:
@@ -190,85 +307,152 @@ class Flight:
         why = action_failure(action, env.discrete, env.num_actions, env.action_size)
         return (None, why) if why else (self.policy.accel_enu(action), None)
 
+    def _policy_answers(self) -> str | None:
+        """The policy's first action on the ground (it compiles now, not in the air), or why it gives none."""
+        try:
+            action = self.policy.act(self.observation())
+        except Exception as exc:
+            return f"policy failed: {type(exc).__name__}: {exc}"
+        env = self.policy.env
+        why = action_failure(action, env.discrete, env.num_actions, env.action_size)
+        if why is None:
+            self.policy.accel_enu(action)
+        return why
+
+    def airborne_event(self) -> tuple[str, str] | None:
+        """``lost`` (no heartbeat), ``vehicle`` (it disarmed) or ``pilot`` (it left OFFBOARD not by our command)."""
+        tm, most = self.tm, self.settings.limits.heartbeat_s
+        age = self.clock.now() - tm.heartbeat_t
+        if age > most:
+            return "lost", (f"heartbeat lost ({age:.2f} s > {most:g} s): the link is gone, the autopilot's own failsafe "
+                            f"takes over (PX4 COM_OF_LOSS_T, COM_OBL_RC_ACT; ArduPilot FS_GCS_ENABLE)")
+        if tm.heartbeat_t <= self.offboard_t:
+            return None
+        if not tm.armed:
+            return "vehicle", f"the vehicle disarmed by itself ({tm.status_text or 'no reason given'})"
+        if self.expect_offboard and not tm.offboard:
+            return "pilot", (f"the vehicle left {'GUIDED' if self.ardupilot else 'OFFBOARD'} not by our command "
+                             f"(custom_mode {tm.custom_mode}): the pilot has it, we stop commanding")
+        return None
+
     def log(self, acc, event: str = "") -> None:
         tm = self.tm
         p = tm.pos_enu if tm.pos_enu is not None else np.full(3, np.nan)
         v = tm.vel_enu if tm.vel_enu is not None else np.full(3, np.nan)
         a = np.full(3, np.nan) if acc is None else acc
         t = tm.vehicle_time_s if tm.vehicle_time_s is not None else math.nan
+        harvest = None if tm.harvest_w is None else round(tm.harvest_w * 1e3, 4)
         self.rows.append([round(t, 4), *np.round(p, 4), *np.round(v, 4), *np.round(a, 4), tm.battery_pct,
-                          tm.supercap_v, round(tm.harvest_w * 1e3, 4), round(self.goal_distance(), 4), event])
+                          tm.supercap_v, harvest, round(self.goal_distance(), 4), self.phase, event])
 
     def goal_distance(self) -> float:
         return math.inf if self.tm.pos_enu is None else float(np.linalg.norm(self.goal - self.tm.pos_enu))
 
-    # ── the flight ──
-    def start(self) -> None:
-        """Heartbeat, streams, complete telemetry, set-point stream, arm, OFFBOARD — or :class:`FlightError`."""
+    # ── the phases (each returns its event and why; :mod:`piezonav.deploy.phases` says what follows) ──
+    def _phase_connect(self) -> tuple[str, str]:
         s = self.settings
-        try:
-            self.wait_for(f"no autopilot heartbeat from {s.connect}", lambda: self.tm.heartbeat_t is not None,
-                          s.connect_timeout_s)
-        except FlightError as exc:
+        if not self.wait_until(lambda: self.tm.heartbeat_t is not None, s.connect_timeout_s):
             heard = self.tm.ignored_summary()
-            raise FlightError(f"{exc}" + (f"; heard only {heard}" if heard else "")) from None
+            return "refuse", (f"no autopilot heartbeat from {s.connect} within {s.connect_timeout_s:g} s"
+                              + (f"; heard only {heard}" if heard else ""))
+        name = mavlink.enums["MAV_AUTOPILOT"][self.tm.autopilot].name
+        return "ok", f"autopilot {self.tm.source[0]}:{self.tm.source[1]} ({name})"
+
+    def request_streams(self) -> list[str]:
+        """SET_MESSAGE_INTERVAL for each of :data:`REQUESTED_HZ`, each until its COMMAND_ACK; the refused ones
+        (logged: the flight goes on with what the autopilot streams by itself, the telemetry checks decide)."""
+        refused = []
         for msg_id, hz in REQUESTED_HZ.items():
-            self.link.send(self.link.mav.command_long_encode(*self.target, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
-                                                             msg_id, 1e6 / hz, 0, 0, 0, 0, 0))
-        try:
-            self.wait_for("incomplete telemetry", self.tm.complete, s.connect_timeout_s)
-        except FlightError as exc:
-            raise FlightError(f"{exc}: no {self.tm.missing()}") from None
-        end = self.clock.now() + s.prestream_s
-        while self.clock.now() < end:
-            acc, why = self.decide()
-            if why:
-                raise FlightError(f"before take-off: {why}")
-            self.send_setpoint(frames.MASK_ACCEL, acc=acc)
-            self.idle(1.0 / s.rate_hz)
-        if not self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0):
-            raise FlightError("the vehicle refused to arm")
-        if self.tm.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA:
-            mode = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, frames.ARDUPILOT_MODES["offboard"], 0)
+            result = self.command_result(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
+            if result != mavlink.MAV_RESULT_ACCEPTED:
+                name = mavlink.mavlink_map[msg_id].msgname
+                refused.append(f"{name} {_result_name(result)}")
+                self.log(None, f"stream {name} at {hz:g} Hz: {_result_name(result)}; flying on the autopilot's own rate")
+        return refused
+
+    def _phase_preflight(self) -> tuple[str, str]:
+        s, tm = self.settings, self.tm
+        refused = self.request_streams()
+        if not self.wait_until(tm.complete, s.connect_timeout_s):
+            return "refuse", f"incomplete telemetry within {s.connect_timeout_s:g} s: no {tm.missing()}"
+        if tm.armed:
+            return "refuse", "the vehicle is already armed (someone else flies it)"
+        if tm.landed_state not in (mavlink.MAV_LANDED_STATE_ON_GROUND, mavlink.MAV_LANDED_STATE_UNDEFINED):
+            state = mavlink.enums["MAV_LANDED_STATE"][tm.landed_state].name
+            return "refuse", f"the vehicle is not on the ground ({state}); fly takes off from the ground"
+        why = self.check(floor=False) or self._policy_answers()
+        if why:
+            return "refuse", f"before take-off: {why}"
+        env = self.envelope
+        v_max = float(self.policy.params.common.v_max_mps)
+        return "ok", (f"telemetry complete{'; refused streams: ' + ', '.join(refused) if refused else ''}; envelope: "
+                      f"fence {env.fence_m:g} m at the stopping point, braking {env.max_accel_mps2:g} m/s² "
+                      f"({env.stopping_distance(v_max):.2f} m from v_max {v_max:g} m/s), floor {env.floor_z:g} m "
+                      f"+ {env.clearance_m:g} m")
+
+    def _phase_arm(self) -> tuple[str, str]:
+        if not self.ardupilot:                # PX4: the set-point stream first (OFFBOARD needs it)
+            ground, end = self.tm.pos_enu.copy(), self.clock.now() + self.settings.prestream_s
+            while self.clock.now() < end:
+                self.send_setpoint(MASK_HOLD, pos=ground)
+                self.idle(self.period)
+        result = self.command_result(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+        if result != mavlink.MAV_RESULT_ACCEPTED:
+            return "refuse", f"the vehicle refused to arm ({_result_name(result)}; {self.tm.status_text or 'no reason'})"
+        if not self.wait_until(lambda: self.tm.armed, self.settings.limits.heartbeat_s):
+            return "refuse", "arming accepted, but no heartbeat says armed"
+        return "ok", "armed"
+
+    def _phase_offboard(self) -> tuple[str, str]:
+        if self.ardupilot:
+            mode, name = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, frames.ARDUPILOT_MODES["offboard"], 0), "GUIDED"
         else:
-            mode = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, *frames.PX4_MODES["offboard"])
-        acc, _ = self.decide()
-        self.send_setpoint(frames.MASK_ACCEL, acc=acc if acc is not None else (0.0, 0.0, 0.0))
-        if not self.command(mavlink.MAV_CMD_DO_SET_MODE, *mode):
-            raise FlightError("the vehicle refused OFFBOARD")
-        self.offboard_t = self.clock.now()
+            mode, name = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, *frames.PX4_MODES["offboard"]), "OFFBOARD"
+        result = self.command_result(mavlink.MAV_CMD_DO_SET_MODE, *mode)
+        if result != mavlink.MAV_RESULT_ACCEPTED:
+            return "refuse", f"the vehicle refused {name} ({_result_name(result)})"
+        self.offboard_t, self.expect_offboard = self.clock.now(), True
+        self._vehicle_t[0] = self.tm.vehicle_time_s
+        return "ok", name
 
-    def run(self) -> FlightResult:
-        """Fly until the goal, the time limit or a failsafe, then land; never raises after take-off."""
-        s, period = self.settings, 1.0 / self.settings.rate_hz
-        self.start()
-        t0, outcome, reason = self.clock.now(), "time", f"{s.seconds:g} s flown"
-        vehicle_t0 = self.tm.vehicle_time_s
-        try:
-            outcome, reason = self._loop(t0, period) or (outcome, reason)
-        except KeyboardInterrupt:
-            outcome, reason = "failsafe", "interrupted by the user"
-        flight_s = self.tm.vehicle_time_s - vehicle_t0
-        self.log(None, reason)
-        if outcome == "failsafe":
-            self.hold()
-        landed = outcome != "vehicle" and self.land()
-        if self.tm.ignored:
-            self.log(None, f"ignored {self.tm.ignored_summary()}")
-        return FlightResult(outcome, reason, self.steps, flight_s, self.goal_distance(), landed,
-                            self.link.bytes_sent, self.link.bytes_received, self.rows, self.sent_wall_s,
-                            sum(self.tm.ignored.values()))
+    def _takeoff_setpoint(self, start: np.ndarray, elapsed_s: float) -> None:
+        """PX4: the climb ramp's set-point ``elapsed_s`` into the take-off (position, and velocity while ramping)."""
+        rise = self.takeoff_z - start[2]
+        done = abs(rise) <= TAKEOFF_SPEED_MPS * elapsed_s
+        z = self.takeoff_z if done else start[2] + math.copysign(TAKEOFF_SPEED_MPS * elapsed_s, rise)
+        vz = 0.0 if done else math.copysign(TAKEOFF_SPEED_MPS, rise)
+        self.send_setpoint(MASK_HOLD, pos=(start[0], start[1], z), vel=(0.0, 0.0, vz))
 
-    def _loop(self, t0: float, period: float) -> tuple[str, str] | None:
-        """The policy's cycles until the time limit (None) or an outcome ``(outcome, reason)``."""
+    def _phase_takeoff(self) -> tuple[str, str]:
+        start, t0 = self.tm.pos_enu.copy(), self.clock.now()
+        height = self.takeoff_z - self.origin[2]
+        if self.ardupilot and not self.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, math.nan, math.nan,
+                                               math.nan, height):
+            return "failsafe", "the vehicle refused NAV_TAKEOFF"
+        timeout = abs(self.takeoff_z - start[2]) / TAKEOFF_SPEED_MPS + self.settings.takeoff_timeout_s
         last = self.clock.now()
+        while True:
+            why = self.check(floor=False)
+            event = self.airborne_event() or (("failsafe", why) if why else None)
+            if event:
+                return event
+            tm = self.tm
+            if abs(tm.pos_enu[2] - self.takeoff_z) < TAKEOFF_TOL_M and np.linalg.norm(tm.vel_enu) < TAKEOFF_TOL_MPS:
+                return "ok", f"at z {tm.pos_enu[2]:.2f} m ({height:.2f} m above home) after {last - t0:.2f} s"
+            if self.clock.now() - t0 > timeout:
+                return "failsafe", f"take-off not completed within {timeout:.1f} s (z {tm.pos_enu[2]:.2f} m)"
+            if not self.ardupilot:
+                self._takeoff_setpoint(start, self.clock.now() - t0)
+            self.log(None)
+            last = self.next_cycle(last)
+
+    def _phase_mission(self) -> tuple[str, str]:
+        t0 = last = self.clock.now()
         while self.clock.now() - t0 < self.settings.seconds:
-            got = self.pump(max(last + 1.5 * period - self.clock.now(), 0.0))
-            if not got and self.clock.now() - last < 1.5 * period:
-                continue
-            last = self.clock.now()
-            if self.tm.heartbeat_t > self.offboard_t and not (self.tm.armed and self.tm.offboard):
-                return "vehicle", f"the vehicle left offboard ({self.tm.status_text or 'no reason given'})"
+            last = self.next_cycle(last)
+            event = self.airborne_event()
+            if event:
+                return event
             acc, why = self.decide()
             if why:
                 return "failsafe", why
@@ -277,31 +461,106 @@ class Flight:
             self.steps += 1
             self.log(acc)
             if self.goal_distance() <= float(self.policy.params.world.goal_radius_m):
-                return "goal", f"goal reached ({self.goal_distance():.2f} m)"
-        return None
+                self.outcome = "goal"
+                return "ok", f"goal reached ({self.goal_distance():.2f} m)"
+        self.outcome = "time"
+        return "ok", f"{self.settings.seconds:g} s flown"
 
-    def hold(self) -> None:
-        """Position set-points at the last known position for ``hold_s``."""
-        pos = self.tm.pos_enu if self.tm.pos_enu is not None else np.zeros(3)
+    def _phase_hold(self) -> tuple[str, str]:
+        pos = self.tm.pos_enu.copy() if self.tm.pos_enu is not None else self.origin
         end = self.clock.now() + self.settings.hold_s
         while self.clock.now() < end:
-            self.send_setpoint(frames.MASK_POSITION, pos=pos)
-            self.idle(1.0 / self.settings.rate_hz)
+            event = self.airborne_event()
+            if event:
+                return event
+            self.send_setpoint(MASK_HOLD, pos=pos)
+            self.idle(self.period)
+        return "ok", f"held {self.settings.hold_s:g} s at {np.round(pos, 2).tolist()} m"
 
-    def land(self) -> bool:
-        """MAV_CMD_NAV_LAND and wait until the vehicle is on the ground or disarmed; False if it never says so."""
+    def _phase_land(self) -> tuple[str, str]:
+        self.expect_offboard = False
         # yaw NaN: keep the heading; latitude, longitude NaN: land where it is (MAVLink common.xml, MAV_CMD_NAV_LAND)
         if not self.command(mavlink.MAV_CMD_NAV_LAND, 0.0, 0.0, 0.0, math.nan, math.nan, math.nan, 0.0):
-            self.log(None, "land not acknowledged")
-            return False
-        end = self.clock.now() + self.settings.land_timeout_s
-        while self.clock.now() < end:
-            self.pump(0.1)
-            if not self.tm.armed or self.tm.landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND:
-                self.log(None, "landed")
-                return True
-        self.log(None, "landing not confirmed")
-        return False
+            event = self.airborne_event()
+            return event if event and event[0] == "lost" else ("failsafe", "NAV_LAND not acknowledged")
+        if self.wait_until(lambda: not self.tm.armed or self.tm.landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND
+                           or self.clock.now() - self.tm.heartbeat_t > self.settings.limits.heartbeat_s,
+                           self.settings.land_timeout_s):
+            event = self.airborne_event()
+            if event and event[0] == "lost":
+                return event
+            self.landed = True
+            return "ok", "landed" + ("" if self.tm.armed else " (disarmed)")
+        return "unconfirmed", f"landing not confirmed within {self.settings.land_timeout_s:g} s"
+
+    def _phase_disarm(self) -> tuple[str, str]:
+        tm, entered = self.tm, self.tm.heartbeat_t
+        if not self.wait_until(lambda: tm.heartbeat_t > entered, self.settings.limits.heartbeat_s):
+            return "lost", "no heartbeat to confirm the disarm: the autopilot's own failsafe takes over"
+        if tm.armed and self.landed:
+            self.wait_until(lambda: not tm.armed, SELF_DISARM_S)
+        if tm.armed:
+            if tm.landed_state not in (mavlink.MAV_LANDED_STATE_ON_GROUND, mavlink.MAV_LANDED_STATE_UNDEFINED):
+                return "unconfirmed", "still armed and not on the ground: not disarmed (it would fall)"
+            heard = tm.heartbeat_t
+            self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
+            self.wait_until(lambda: tm.heartbeat_t > heard and not tm.armed, 2.0)
+        if tm.armed:
+            return "unconfirmed", "the vehicle is still armed"
+        self.disarmed = True
+        return "ok", "disarmed (its heartbeat says so)"
+
+    # ── the flight ──
+    def _run_phase(self, phase: str) -> tuple[str, str]:
+        """One phase: its event; Ctrl-C and any exception are a ``failsafe`` event."""
+        self.phase = phase
+        self.entries[phase] = self.entries.get(phase, 0) + 1
+        if self.entries[phase] > phases.MAX_ENTRIES:
+            return "unconfirmed", f"{phase} tried {phases.MAX_ENTRIES} times"
+        try:
+            return getattr(self, f"_phase_{phase}")()
+        except KeyboardInterrupt:
+            return "failsafe", f"interrupted by the user (Ctrl-C) in {phase}"
+        except Exception as exc:             # the pump, the log, the policy: whatever fails, the table decides
+            return "failsafe", f"{type(exc).__name__} in {phase}: {exc}"
+
+    def _transition(self, phase: str, event: str, reason: str) -> str:
+        nxt = phases.next_phase(phase, event)
+        if event != "ok" and (self.outcome in (None, "goal", "time")
+                              or (event in phases.OVERRIDING and self.outcome == "failsafe")):
+            self.outcome, self.reason = phases.OUTCOMES[event], reason + (f" (after: {self.reason})" if self.reason else "")
+        elif phase == "mission" and event == "ok":
+            self.reason = reason
+        self.transitions.append({"phase": phase, "event": event, "next": nxt, "reason": reason,
+                                 "vehicle_time_s": self.tm.vehicle_time_s})
+        try:
+            self.log(None, f"{phase} -> {nxt} ({event}): {reason}")
+        except Exception:                    # noqa: BLE001 — the transition is recorded; a broken log must not stop it
+            pass
+        return nxt
+
+    def run(self) -> FlightResult:
+        """Every phase from ``connect`` to the end (:data:`phases.TRANSITIONS`); :class:`FlightError` when nothing was
+        armed (or what was armed is disarmed again) and the vehicle refused, else the result."""
+        phase = "connect"
+        while phase != phases.END:
+            event, reason = self._run_phase(phase)
+            if phase in phases.GROUNDED and event == "failsafe":
+                event = "refuse"
+            phase = self._transition(self.phase, event, reason)
+        self._vehicle_t[1] = self.tm.vehicle_time_s
+        if self.outcome == "refused" and ("arm" not in self.entries or self.disarmed):
+            raise FlightError(self.reason)
+        return self.result()
+
+    def result(self) -> FlightResult:
+        t0, t1 = self._vehicle_t
+        flight_s = t1 - t0 if t0 is not None and t1 is not None else 0.0
+        if self.tm.ignored:
+            self.log(None, f"ignored {self.tm.ignored_summary()}")
+        return FlightResult(self.outcome or "time", self.reason, self.steps, flight_s, self.goal_distance(),
+                            self.landed, self.disarmed, self.link.bytes_sent, self.link.bytes_received, self.rows,
+                            self.sent_wall_s, sum(self.tm.ignored.values()), self.transitions)
 
     def close(self) -> None:
         self.link.close()
@@ -317,9 +576,11 @@ def write_log(path: str, rows: list) -> None:
     os.replace(tmp, path)
 
 
-def fly(policy: FlightPolicy, settings: FlySettings, goal, impairment: Impairment | None = None) -> FlightResult:
-    """One flight (see the module docstring); the log is written when ``settings.log`` names a file."""
-    flight = Flight(policy, settings, goal, impairment)
+def fly(policy: FlightPolicy, settings: FlySettings, goal, origin=None, takeoff_z=None,
+        impairment: Impairment | None = None, link=None) -> FlightResult:
+    """One flight (see :class:`Flight` and the module docstring); the log is written when ``settings.log`` names a
+    file, whatever happens."""
+    flight = Flight(policy, settings, goal, origin, takeoff_z, impairment, link)
     try:
         result = flight.run()
     finally:
