@@ -38,11 +38,15 @@ def test_export_then_fly_the_onnx_policy(nav_run, tmp_path, capsys):
         thread.join(timeout=10)
     out = capsys.readouterr()
     assert code == 0, out.err
-    assert "2 s flown" in out.out and "landed" in out.out
+    assert "2 s flown" in out.out and "connect -> preflight -> arm -> offboard -> takeoff -> mission -> land -> disarm" in out.out
     rows = list(csv.reader(open(log)))
     assert tuple(rows[0]) == LOG_COLUMNS and len(rows) > 20
-    assert rows[-1][-1] == "landed" and float(rows[-1][1 + 2]) < float(rows[1][1 + 2])   # it came down
-    assert {r[-1] for r in rows[1:-2]} == {""}
+    assert rows[-1][-2:] == ["disarm", "disarm -> end (ok): disarmed (its heartbeat says so)"]
+    z = [float(r[3]) for r in rows[1:] if r[3]]
+    assert z[0] == pytest.approx(-5.0, abs=0.05) and max(z) > -4.0 and z[-1] < max(z) - 0.5   # up from the floor, down
+    # one event row per transition, none in between (the stream requests all accepted)
+    events = [r[-1] for r in rows[1:] if r[-1]]
+    assert len(events) == 8 and all(" -> " in e for e in events)
 
 
 def test_bad_inputs_are_one_line_exit_2(nav_run, tmp_path, capsys):
@@ -51,6 +55,7 @@ def test_bad_inputs_are_one_line_exit_2(nav_run, tmp_path, capsys):
              (["fly", nav_run, "--seconds", "0"], "seconds"), (["fly", nav_run, "--stale", "-1"], "stale"),
              (["fly", nav_run, "--goal", "1,x,2"], "--goal"), (["fly", nav_run, "--episode", "-1"], "episode"),
              (["fly", nav_run, "--target-system", "0"], "target_system"),
+             (["fly", nav_run, "--origin", "1,2"], "--origin"), (["fly", nav_run, "--origin", "0,0,9"], "takeoff_z"),
              (["sitl", "--port", "0"], "port"), (["sitl", "--episode", "-2"], "episode"),
              (["sitl", "--loss", "1.5"], "loss"), (["sitl", "--time-scale", "0"], "time_scale"),
              (["sitl", "--dynamics", "blimp"], "dynamics"), (["export", nav_run, "--out", "p.txt"], "--out")]

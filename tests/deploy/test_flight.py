@@ -11,11 +11,11 @@ import pytest
 
 from piezonav.deploy import frames
 from piezonav.deploy.flight_policy import FlightPolicy
-from piezonav.deploy.fly import FlightError, FlySettings, fly
+from piezonav.deploy.fly import MASK_HOLD, FlightError, FlySettings, fly, world_start
 from piezonav.deploy.link import Impairment
 from piezonav.deploy.safety import Limits
 from piezonav.deploy.sitl import Sitl, SitlSettings
-from piezonav.deploy.vehicle import world_goal
+from piezonav.deploy.vehicle import world_goal, world_home
 from piezonav.episodes import eval_episode_keys, eval_step_key
 from piezonav.nav.env import make_env
 
@@ -84,41 +84,56 @@ class _Vehicle:
         return f"udp:127.0.0.1:{self.port}"
 
 
+def _fly(policy, settings, seed=0, episode=0, **kw):
+    """``fly`` from the ground of that world: home below the episode's start, take-off to its altitude."""
+    env, params = policy.env, policy.params
+    return fly(policy, settings, world_goal(env, params, seed, episode), world_home(env, params, seed, episode),
+               world_start(env, params, seed, episode)[2], **kw)
+
+
 def _settings(vehicle, **kw) -> FlySettings:
     return FlySettings(connect=vehicle.connect(), time_scale=vehicle.time_scale,
                        **{"seconds": 25.0, "land_timeout_s": 20.0, **kw})
 
 
-@pytest.mark.parametrize("dynamics, episode", [("point-mass", 0), ("point-mass", 1), ("quadrotor", 0)])
-def test_protocol_flight_reaches_the_goal_as_the_env_does(dynamics, episode):
+@pytest.mark.slow       # 18-35 s at 2x on a loaded 2-core machine; the default suite flies the ground-to-ground
+#                         loopback in test_cli_deploy (4x, 2 s of mission) and every phase against fake_autopilot
+@pytest.mark.parametrize("dynamics, episode", [("point-mass", 0), pytest.param("point-mass", 1, marks=pytest.mark.slow),
+                                               pytest.param("quadrotor", 0, marks=pytest.mark.slow)])
+def test_protocol_flight_from_the_ground_reaches_the_goal_lands_and_disarms(dynamics, episode):
+    """The sitl vehicle starts on the floor below the episode's start: fly arms, takes off to the start altitude,
+    flies the policy to the goal the env reaches in process, lands and sees the vehicle disarm."""
     env, params = make_env(dynamics, num_obstacles=0)
-    success, steps, end = _in_process(env, params, _steer, 0, episode)
+    success, _, end = _in_process(env, params, _steer, 0, episode)
     assert success                                   # the scripted policy reaches this goal in process
     policy = FlightPolicy(_steer, env, params, "scripted", "test")
     with _Vehicle(0, episode, dynamics=dynamics, time_scale=2.0) as v:   # 25 ms a step: slack for a busy machine
-        result = fly(policy, _settings(v), world_goal(env, params, 0, episode))
-    assert result.outcome == "goal" and result.landed
-    # the same episode: the flight took as long by the vehicle's clock (telemetry quantisation, a late set-point
-    # repeating the last one: a few %; measured 0–3 steps of 55–123 on an idle machine)
-    flown = result.flight_s / float(params.world.dt_s)
-    assert abs(flown - steps) <= max(3, 0.15 * steps)
-    assert np.linalg.norm(np.asarray(result.rows[-3][1:4], float) - end) < 0.5
+        result = _fly(policy, _settings(v), 0, episode)
+        vehicle = v.sitl.vehicle
+    assert result.outcome == "goal" and result.ok, result.phases
+    assert result.phase_names == ["connect", "preflight", "arm", "offboard", "takeoff", "mission", "land", "disarm"]
+    assert not vehicle.armed and vehicle.on_ground
+    # the mission's last position is at the goal, as the env's episode ended (the take-off's few cm of altitude
+    # error and the steps it took — other noise keys — make the path not the same to the step)
+    at_goal = [r for r in result.rows if r[-2] == "mission" and r[-1] == ""][-1]
+    assert np.linalg.norm(np.asarray(at_goal[1:4], float) - end) < 0.6
     assert v.seen and all(np.isfinite(acc).all() for _, acc, _ in v.seen)
 
 
-def test_killing_the_vehicle_holds_then_fails_the_landing(world):
+@pytest.mark.slow
+def test_killing_the_vehicle_is_a_lost_link_not_a_landing(world):
     env, params = world
     policy = FlightPolicy(_steer, env, params, "scripted", "test")
     v = _Vehicle(0, 0)
     v.thread.start()
-    timer = threading.Timer(2.5 / TIME_SCALE + 1.0, v.sitl.stop.set)   # after take-off (≈ 1 s of set-point stream)
+    timer = threading.Timer(10.0 / TIME_SCALE, v.sitl.stop.set)   # in the mission
     timer.start()
-    result = fly(policy, _settings(v, land_timeout_s=1.0), world_goal(env, params, 0, 0))
+    result = _fly(policy, _settings(v, land_timeout_s=1.0))
     v.thread.join(timeout=10)
-    assert result.outcome == "failsafe" and "lost" in result.reason and not result.landed
-    assert result.rows[-1][-1] == "land not acknowledged"
+    assert result.outcome == "lost" and "autopilot's own failsafe" in result.reason and not result.landed
 
 
+@pytest.mark.slow
 def test_a_gimbal_relayed_by_the_autopilot_does_not_change_what_fly_believes(world):
     """PX4 relays its components' heartbeats; a gimbal's says "disarmed, mode 0". Taken as the vehicle's, ``fly``
     would report that the vehicle left offboard and skip the landing."""
@@ -135,33 +150,33 @@ def test_a_gimbal_relayed_by_the_autopilot_does_not_change_what_fly_believes(wor
                                                     mavlink.MAV_STATE_ACTIVE))
                 time.sleep(0.1)
 
-        timer = threading.Timer(2.5 / TIME_SCALE + 0.5, relay)      # after take-off
+        timer = threading.Timer(10.0 / TIME_SCALE, relay)      # in the mission
         timer.start()
-        result = fly(policy, _settings(v), world_goal(env, params, 0, 0))
+        result = _fly(policy, _settings(v))
         timer.join()
-    assert result.outcome == "goal" and result.landed, result.reason
+    assert result.outcome == "goal" and result.ok, result.reason
     assert result.ignored >= 5 and f"1:{mavlink.MAV_COMP_ID_GIMBAL} HEARTBEAT" in result.rows[-1][-1]
-    assert result.ending == "landed"
     # the landing keeps the heading and lands where the vehicle is: yaw, latitude and longitude NaN, not 0
     land = [p for c, p in v.commands if c == mavlink.MAV_CMD_NAV_LAND]
     assert land and all(np.isnan(p[3:6]).all() for p in land)
 
 
+@pytest.mark.slow
 def test_nan_action_never_reaches_the_link(world):
     env, params = world
     calls = itertools.count()
 
     def broken(obs):
-        return np.full(3, np.nan, np.float32) if next(calls) > 40 else _steer(obs)
+        return np.full(3, np.nan, np.float32) if next(calls) > 80 else _steer(obs)
 
     policy = FlightPolicy(broken, env, params, "scripted", "test")
     with _Vehicle(0, 0) as v:
-        result = fly(policy, _settings(v), world_goal(env, params, 0, 0))
+        result = _fly(policy, _settings(v))
     assert result.outcome == "failsafe" and "not finite" in result.reason and result.landed
     accel = [acc for mask, acc, _ in v.seen if mask == frames.MASK_ACCEL]
     assert len(accel) > 40 and np.isfinite(accel).all()
     # after the failsafe: position set-points at a finite position
-    holds = [pos for mask, _, pos in v.seen if mask == frames.MASK_POSITION]
+    holds = [pos for mask, _, pos in v.seen if mask == MASK_HOLD]
     assert holds and np.isfinite(holds).all()
 
 
@@ -171,15 +186,16 @@ def test_a_vehicle_without_range_sensors_is_refused_naming_what_is_missing(world
     with _Vehicle(0, 0) as v:
         v.sitl.distance_sensors = lambda ms, r_ned: []
         with pytest.raises(FlightError, match=r"incomplete telemetry within 2 s: no DISTANCE_SENSOR 0, .*7$"):
-            fly(policy, _settings(v, connect_timeout_s=2.0), world_goal(env, params, 0, 0))
+            _fly(policy, _settings(v, connect_timeout_s=2.0))
     assert not [s for s in v.seen if s[0] == frames.MASK_ACCEL]      # nothing was flown
 
 
+@pytest.mark.slow
 def test_geofence_breach_lands(world):
     env, params = world
     policy = FlightPolicy(lambda obs: np.array([1.0, 0.0, 0.0], np.float32), env, params, "scripted", "test")
     with _Vehicle(0, 0) as v:
-        result = fly(policy, _settings(v, limits=Limits(fence_m=4.0)), world_goal(env, params, 0, 0))
+        result = _fly(policy, _settings(v, limits=Limits(fence_m=4.0)))
     assert result.outcome == "failsafe" and "geofence" in result.reason and result.landed
 
 
@@ -198,18 +214,19 @@ def test_total_packet_loss_never_takes_off(world):
     assert v.sitl.vehicle.t == 0 and not v.sitl.vehicle.armed
 
 
+@pytest.mark.slow
 def test_policy_that_raises_holds_and_lands(world):
     env, params = world
     calls = itertools.count()
 
     def crashing(obs):
-        if next(calls) > 30:
+        if next(calls) > 60:
             raise RuntimeError("onnxruntime: bad input")
         return _steer(obs)
 
     policy = FlightPolicy(crashing, env, params, "scripted", "test")
     with _Vehicle(0, 0) as v:
-        result = fly(policy, _settings(v), world_goal(env, params, 0, 0))
+        result = _fly(policy, _settings(v))
     assert result.outcome == "failsafe" and "policy failed: RuntimeError" in result.reason and result.landed
 
 

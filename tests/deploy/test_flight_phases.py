@@ -14,9 +14,9 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from piezonav.deploy import frames, phases
 from piezonav.deploy.flight_policy import FlightPolicy
-from piezonav.deploy.fly import MASK_HOLD, Flight, FlightError, FlySettings, world_origin, world_start
+from piezonav.deploy.fly import MASK_HOLD, Flight, FlightError, FlySettings, world_start
 from piezonav.deploy.safety import Limits
-from piezonav.deploy.vehicle import world_goal
+from piezonav.deploy.vehicle import world_goal, world_home
 from piezonav.nav.env import make_env
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -34,7 +34,7 @@ def _steer(obs) -> np.ndarray:
 @pytest.fixture(scope="module")
 def world():
     env, params = make_env("point-mass", num_obstacles=0)
-    start, origin = world_start(env, params, 0, 0), world_origin(env, params, 0, 0)
+    start, origin = world_start(env, params, 0, 0), world_home(env, params, 0, 0)
     return env, params, start, origin, world_goal(env, params, 0, 0)
 
 
@@ -44,6 +44,18 @@ def _flight(world, fake, act=_steer, goal=None, origin=None, takeoff_z=None, **k
     policy = FlightPolicy(act, env, params, "scripted", "test")
     return Flight(policy, settings, world_goal_ if goal is None else goal, home if origin is None else origin,
                   start[2] if takeoff_z is None else takeoff_z, link=fake)
+
+
+def _in_mission(flight, fake, delay_s, fault):
+    """Schedule ``fault(fake)`` ``delay_s`` into the mission (whenever the take-off ended)."""
+    mission = flight._phase_mission
+
+    def started():
+        fake.at(fake.clock.now() + delay_s, fault)
+        return mission()
+
+    flight._phase_mission = started
+    return flight
 
 
 def _command_times(fake, command):
@@ -163,8 +175,7 @@ def test_an_exception_in_the_log_lands(world):
 
 def test_a_lost_link_says_the_autopilot_takes_over_and_is_not_ok(world):
     fake = FakeAutopilot("px4")
-    fake.at(8.0, lambda f: setattr(f, "dead", True))              # in the mission
-    result = _flight(world, fake).run()
+    result = _in_mission(_flight(world, fake), fake, 2.0, lambda f: setattr(f, "dead", True)).run()
     assert result.outcome == "lost" and not result.ok and not result.landed
     assert "autopilot's own failsafe takes over" in result.reason
     assert result.phases[-1]["event"] == "lost" and result.phases[-1]["next"] == phases.END
@@ -172,8 +183,7 @@ def test_a_lost_link_says_the_autopilot_takes_over_and_is_not_ok(world):
 
 def test_the_pilot_taking_over_stops_commanding_and_does_not_land(world):
     fake = FakeAutopilot("px4")
-    fake.at(8.0, lambda f: f.set_mode("posctl"))
-    result = _flight(world, fake).run()
+    result = _in_mission(_flight(world, fake), fake, 2.0, lambda f: f.set_mode("posctl")).run()
     assert result.outcome == "pilot" and not result.ok and "pilot has it" in result.reason
     assert not _command_times(fake, LAND) and fake.armed                   # not landed by us: the pilot flies it
     seen = next(t for t, m in fake.modes if m == "posctl")
@@ -228,15 +238,15 @@ def test_harvest_from_generator_status_flies_and_none_is_refused(world):
 
 def test_harvest_that_stops_is_stale_like_the_rest(world):
     fake = FakeAutopilot("px4")
-    fake.at(7.0, lambda f: setattr(f, "harvest", None))         # in the mission
-    result = _flight(world, fake, limits=Limits(harvest_stale_s=1.0)).run()
+    result = _in_mission(_flight(world, fake, limits=Limits(harvest_stale_s=1.0)), fake, 1.0,
+                         lambda f: setattr(f, "harvest", None)).run()
     assert result.outcome == "failsafe" and "harvest power" in result.reason and "lost" in result.reason
     assert result.disarmed
 
 
 def test_a_range_sensor_with_no_reading_goes_stale_not_free(world):
-    fake = FakeAutopilot("px4", ranges_cm=lambda step: 65535 if step > 160 else 300)
-    result = _flight(world, fake).run()
+    fake = FakeAutopilot("px4")
+    result = _in_mission(_flight(world, fake), fake, 1.0, lambda f: setattr(f, "ranges_cm", lambda step: 65535)).run()
     assert result.outcome == "failsafe" and "DISTANCE_SENSOR" in result.reason and result.disarmed
 
 

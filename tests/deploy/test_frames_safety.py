@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 
 from piezonav.deploy import frames
 from piezonav.deploy.link import parse_connect
-from piezonav.deploy.safety import Limits, action_failure, telemetry_failure
+from piezonav.deploy.safety import Envelope, Limits, action_failure, envelope_failure, stopping_point, telemetry_failure
 from piezonav.deploy.telemetry import Telemetry
 from piezonav.nav.env import SENSOR_DIRECTIONS
 
@@ -88,14 +88,14 @@ def test_px4_modes_round_trip_through_custom_mode():
 
 def _healthy(now=10.0) -> Telemetry:
     tm = Telemetry(armed=True, heartbeat_t=now, pos_enu=np.array([1.0, 2.0, 0.5]), vel_enu=np.zeros(3), position_t=now,
-                   battery_pct=80.0, battery_t=now, harvest_w=1e-3)
+                   battery_pct=80.0, battery_t=now, harvest_w=1e-3, harvest_t=now)
     tm.ranges[:] = 0.5
     tm.range_t[:] = now
     return tm
 
 
 def test_healthy_telemetry_passes():
-    assert telemetry_failure(_healthy(), 10.2, Limits(), fence_m=5.0) is None
+    assert telemetry_failure(_healthy(), 10.2, Limits(), 5.0) is None
 
 
 @pytest.mark.parametrize("spoil, words", [
@@ -107,13 +107,15 @@ def test_healthy_telemetry_passes():
     (lambda tm: setattr(tm, "battery_t", 5.0), "BATTERY_STATUS lost"),
     (lambda tm: tm.pos_enu.__setitem__(1, np.nan), "not finite"),
     (lambda tm: setattr(tm, "harvest_w", np.inf), "not finite"),
-    (lambda tm: tm.pos_enu.__setitem__(2, -5.3), "geofence"),
+    (lambda tm: tm.pos_enu.__setitem__(0, -5.3), "geofence"),
+    (lambda tm: setattr(tm, "harvest_t", 6.0), "harvest power (HARV_PWR / GENERATOR_STATUS) lost"),
+    (lambda tm: setattr(tm, "harvest_t", None), "harvest power (HARV_PWR / GENERATOR_STATUS) lost"),
     (lambda tm: setattr(tm, "battery_pct", 9.0), "battery low"),
 ])
 def test_each_failure_is_named(spoil, words):
     tm = _healthy()
     spoil(tm)
-    why = telemetry_failure(tm, 10.2, Limits(), fence_m=5.0)
+    why = telemetry_failure(tm, 10.2, Limits(), 5.0)
     assert why is not None and words in why and "\n" not in why
 
 
@@ -156,3 +158,34 @@ def test_connection_strings(text, want):
 def test_bad_connection_strings_name_the_field(text):
     with pytest.raises(ValueError, match="connect"):
         parse_connect(text)
+
+
+# ── the envelope one stopping distance ahead ──
+
+def test_stopping_point_is_v_squared_over_two_a_per_axis():
+    # 3 m/s at 2 m/s²: 2.25 m on (9 / 4); −1 m/s: 0.25 m back; at rest: where it is; plus v·τ of reaction
+    np.testing.assert_allclose(stopping_point([0.0, 1.0, 2.0], [3.0, -1.0, 0.0], 2.0), [2.25, 0.75, 2.0])
+    np.testing.assert_allclose(stopping_point([0.0, 0.0, 0.0], [3.0, 0.0, 0.0], 2.0, reaction_s=0.1), [2.55, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("fence", [2.75, 4.0, 5.0, 8.0])
+def test_a_breach_is_predicted_one_stopping_distance_ahead(fence):
+    env = Envelope(fence, 2.0)
+    v = 3.0                                          # stopping distance 2.25 m
+    assert envelope_failure([fence - 2.3, 0.0, 0.0], [v, 0.0, 0.0], env) is None
+    why = envelope_failure([fence - 2.2, 0.0, 0.0], [v, 0.0, 0.0], env)
+    assert why is not None and "geofence breach predicted" in why
+    # at rest anywhere inside, and moving away from the fence, is fine; −y and the ceiling the same
+    assert envelope_failure([fence - 0.01, 0.0, 0.0], [0.0, 0.0, 0.0], env) is None
+    assert envelope_failure([fence - 0.5, 0.0, 0.0], [-v, 0.0, 0.0], env) is None
+    assert envelope_failure([0.0, -(fence - 2.2), 0.0], [0.0, -v, 0.0], env) is not None
+    assert envelope_failure([0.0, 0.0, fence - 2.2], [0.0, 0.0, v], env) is not None
+
+
+def test_the_floor_is_ground_plus_clearance_of_the_stopping_point_and_off_when_asked():
+    env = Envelope(5.0, 2.0, floor_z=-5.0, clearance_m=0.3)
+    assert envelope_failure([0.0, 0.0, -4.6], [0.0, 0.0, 0.0], env) is None
+    why = envelope_failure([0.0, 0.0, -4.0], [0.0, 0.0, -2.0], env)          # stops at −5.0: below −4.7
+    assert why is not None and "floor breach predicted" in why
+    assert envelope_failure([0.0, 0.0, -4.0], [0.0, 0.0, -2.0], env, floor=False) is None
+    assert envelope_failure([0.0, 0.0, -5.0], [0.0, 0.0, 0.0], env, floor=False) is None   # take-off, landing

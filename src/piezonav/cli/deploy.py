@@ -19,19 +19,32 @@ def _triple(text: str) -> tuple[float, float, float]:
 
 
 def register(subparsers) -> None:
+    _register_fly(subparsers)
+    _register_sitl(subparsers)
+
+
+def _register_fly(subparsers) -> None:
     f = subparsers.add_parser(
         "fly", help="fly a trained policy on a MAVLink vehicle (PX4 offboard / ArduPilot guided) at 20 Hz",
-        description="Connect to a vehicle, stream set-points, arm, switch to offboard and fly the policy's "
-                    "acceleration set-points toward the goal; land at the goal or after --seconds. Failsafes "
-                    "(stale telemetry, lost heartbeat, geofence, low battery, a bad action) hold, then land, "
-                    "and exit 1.")
+        description="From the ground and back: connect, pre-flight checks, arm, OFFBOARD (ArduPilot: GUIDED), take "
+                    "off to the episode's start altitude (PX4: by set-points; ArduPilot: NAV_TAKEOFF), fly the "
+                    "policy's acceleration set-points toward the goal, land at the goal or after --seconds, disarm. "
+                    "Failsafes (stale telemetry, a geofence breach predicted one stopping distance ahead, the floor, "
+                    "low battery, a bad action, Ctrl-C, an exception) hold, land, disarm and exit 1; a lost link "
+                    "(the autopilot's own failsafe takes over) or the pilot taking over (we stop commanding) exit 1 "
+                    "without landing. Each phase is logged (--log, --json).")
     f.add_argument("policy", metavar="RUN_DIR|policy.onnx")
     f.add_argument("--connect", default="udp:127.0.0.1:14540",
                    help="pymavlink connection: udp:HOST:PORT listens where the vehicle sends (default "
                         "udp:127.0.0.1:14540, PX4 SITL's offboard port)")
-    f.add_argument("--goal", type=_triple, help="goal X,Y,Z [m] in the env frame (x East, y North, z up; origin at "
-                                                "the local position origin); default: the goal of --world")
-    f.add_argument("--world", type=int, default=0, help="the sitl world SEED whose goal to fly to (default 0)")
+    f.add_argument("--goal", type=_triple, help="goal X,Y,Z [m] in the env frame (x East, y North, z up; origin the "
+                                                "arena's centre); default: the goal of --world/--episode")
+    f.add_argument("--origin", type=_triple,
+                   help="X,Y,Z [m]: where the EKF's local origin (home, on the ground; LOCAL_POSITION_NED is relative "
+                        "to it) lies in the env frame; default: the floor point below the start of --world/--episode "
+                        "(where `piezonav sitl` puts the vehicle)")
+    f.add_argument("--world", type=int, default=0, help="the sitl world SEED whose goal, start altitude and home to "
+                                                        "use (default 0)")
     f.add_argument("--episode", type=int, default=0, help="that world's evaluation episode (default 0)")
     f.add_argument("--seed", type=int, help="which of a run's seeds flies (default its first)")
     f.add_argument("--seconds", type=float, default=30.0, help="flight time before landing (default 30 s)")
@@ -39,7 +52,9 @@ def register(subparsers) -> None:
                                                        "supercapacitor voltage, harvest)")
     f.add_argument("--min-battery", type=float, default=10.0, help="land below this battery %% (default 10)")
     f.add_argument("--stale", type=float, default=0.5, help="telemetry older than this [s] is lost (default 0.5)")
-    f.add_argument("--fence", type=float, help="geofence: largest |x|, |y|, |z| [m] (default: the arena's half-size)")
+    f.add_argument("--fence", type=float, help="geofence: largest |x|, |y| and z [m, env frame] of the stopping point "
+                                               "p + v·|v|/(2·max_accel) (default: the arena's half-size; below, the "
+                                               "floor: home + 0.3 m)")
     f.add_argument("--time-scale", type=float, default=1.0,
                    help="a simulated vehicle's speed-up over real time (sitl --time-scale; default 1)")
     f.add_argument("--target-system", type=int, help="fly only with this MAVLink system's autopilot (default: the "
@@ -47,6 +62,8 @@ def register(subparsers) -> None:
     f.add_argument("--json", action="store_true", help="print the flight's summary as JSON")
     f.set_defaults(handler=cmd_fly)
 
+
+def _register_sitl(subparsers) -> None:
     s = subparsers.add_parser(
         "sitl", help="serve the project's quadrotor or point mass as a MAVLink vehicle over UDP",
         description="A PX4-like vehicle that starts landed and disarmed on the arena floor below the episode's start "
@@ -91,33 +108,37 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     return 0
 
 
+def _fly_summary(result, log) -> dict:
+    return {"outcome": result.outcome, "reason": result.reason, "setpoints": result.steps,
+            "flight_s": result.flight_s, "goal_distance_m": result.goal_distance_m, "landed": result.landed,
+            "disarmed": result.disarmed, "bytes_sent": result.bytes_sent, "bytes_received": result.bytes_received,
+            "ignored_messages": result.ignored, "phases": result.phases, "log": log}
+
+
 def cmd_fly(args: argparse.Namespace) -> int:
     from piezonav.deploy.flight_policy import load_flight_policy
-    from piezonav.deploy.fly import FlightError, FlySettings, fly
+    from piezonav.deploy.fly import FlightError, FlySettings, fly, world_start
     from piezonav.deploy.safety import Limits
-    from piezonav.deploy.vehicle import world_goal
+    from piezonav.deploy.vehicle import world_goal, world_home
 
     policy = load_flight_policy(args.policy, args.seed)
     limits = Limits(stale_s=args.stale, min_battery_pct=args.min_battery, fence_m=args.fence)
     settings = FlySettings(args.connect, args.seconds, time_scale=args.time_scale, limits=limits,
                            log=args.log, target_system=args.target_system)
-    goal = args.goal if args.goal is not None else world_goal(policy.env, policy.params, args.world, args.episode)
+    env, params = policy.env, policy.params
+    goal = args.goal if args.goal is not None else world_goal(env, params, args.world, args.episode)
+    origin = args.origin if args.origin is not None else world_home(env, params, args.world, args.episode)
+    takeoff_z = world_start(env, params, args.world, args.episode)[2]
     try:
-        result = fly(policy, settings, goal)
+        result = fly(policy, settings, goal, origin, takeoff_z)
     except FlightError as exc:
         print(f"piezonav fly: not flown: {exc}", file=sys.stderr)
         return 1
-    summary = {"outcome": result.outcome, "reason": result.reason, "setpoints": result.steps,
-               "flight_s": result.flight_s, "goal_distance_m": result.goal_distance_m, "landed": result.landed,
-               "bytes_sent": result.bytes_sent, "bytes_received": result.bytes_received,
-               "ignored_messages": result.ignored, "log": args.log}
     if args.json:
-        print_json(summary)
+        print_json(_fly_summary(result, args.log))
     else:
-        end = result.ending if result.outcome != "vehicle" else "not landed by us"
-        held = f"held {settings.hold_s:g} s, " if result.outcome == "failsafe" else ""
-        kind = "failsafe: " if result.outcome == "failsafe" else ""
-        print(f"piezonav fly: {kind}{result.reason} after {result.flight_s:.2f} s, {result.steps} set-points; "
-              f"{held}{end}" + (f"; log -> {args.log}" if args.log else ""),
+        flown = " -> ".join(result.phase_names)
+        print(f"piezonav fly: {result.outcome}: {result.reason} after {result.flight_s:.2f} s, {result.steps} set-points; "
+              f"phases {flown}; {result.ending}" + (f"; log -> {args.log}" if args.log else ""),
               file=sys.stdout if result.ok else sys.stderr)
     return 0 if result.ok else 1

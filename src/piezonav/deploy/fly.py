@@ -26,7 +26,8 @@ The flight is a sequence of phases (:mod:`piezonav.deploy.phases`, one transitio
 
 **Frames.** The env frame is ENU with its origin at the arena's centre; LOCAL_POSITION_NED is relative to the
 EKF's local origin (home, on the ground). ``origin``: home's position in the env frame — by default (the CLI) the
-floor point below the episode's start, where ``piezonav sitl`` puts the vehicle.
+floor point below the episode's start (:func:`piezonav.deploy.vehicle.world_home`), where ``piezonav sitl`` puts
+the vehicle; the take-off altitude is that episode's start (:func:`world_start`).
 
 **Every exit lands or says why not.** Ctrl-C or an exception in any phase after arming is a ``failsafe`` event
 (hold, land, disarm); a lost heartbeat is ``lost`` (the autopilot's own failsafe takes over; not landed by us); the
@@ -68,9 +69,12 @@ MASK_HOLD = frames.MASK_POSITION & ~(mavlink.POSITION_TARGET_TYPEMASK_VX_IGNORE 
 TAKEOFF_SPEED_MPS = 1.5
 #: Take-off height when no start altitude is given [m above home] (PX4's ``MIS_TAKEOFF_ALT`` default, 2.5 m).
 DEFAULT_TAKEOFF_M = 2.5
-#: The take-off is complete within this height [m] and speed [m/s] of its target (assumption: a tenth of the
-#: env's 0.5 m goal radius is too tight for a real altitude estimate; 0.25 m, 0.5 m/s).
-TAKEOFF_TOL_M, TAKEOFF_TOL_MPS = 0.25, 0.5
+#: The take-off is complete within this height [m] of its target and below this speed [m/s] (the env's goal radius,
+#: 0.5 m: the precision the policy is trained to reach; assumption: 0.3 m/s is "still"), or once the climb is over and
+#: the vehicle has been still for :data:`TAKEOFF_SETTLE_S` [s] within :data:`TAKEOFF_NEAR_M` [m] (an autopilot's
+#: altitude loop may settle off the target: the sitl's velocity integral, 0.5–0.7 m measured; the policy flies on from
+#: there). Assumptions.
+TAKEOFF_TOL_M, TAKEOFF_TOL_MPS, TAKEOFF_SETTLE_S, TAKEOFF_NEAR_M = 0.5, 0.3, 1.0, 1.0
 #: How long the vehicle may take to disarm itself once on the ground [s] before we disarm it (PX4's
 #: ``COM_DISARM_LAND`` default 2 s, plus a margin of 1 s).
 SELF_DISARM_S = 3.0
@@ -164,11 +168,6 @@ def world_start(env, params, seed: int, episode: int) -> np.ndarray:
     require_int_range("episode", episode, 0, 9_999)
     return np.asarray(_reset(env)(eval_episode_keys(seed, episode + 1)[episode], params)[1].pos, float)
 
-
-def world_origin(env, params, seed: int, episode: int) -> np.ndarray:
-    """Home [m, env frame]: the floor point (z = −``arena_half_m``) below that episode's start."""
-    start = world_start(env, params, seed, episode)
-    return np.array([start[0], start[1], -float(params.world.arena_half_m)])
 
 
 class Flight:
@@ -429,16 +428,20 @@ class Flight:
         if self.ardupilot and not self.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, math.nan, math.nan,
                                                math.nan, height):
             return "failsafe", "the vehicle refused NAV_TAKEOFF"
-        timeout = abs(self.takeoff_z - start[2]) / TAKEOFF_SPEED_MPS + self.settings.takeoff_timeout_s
-        last = self.clock.now()
+        climb_s = abs(self.takeoff_z - start[2]) / TAKEOFF_SPEED_MPS
+        timeout, last, moving_t = climb_s + self.settings.takeoff_timeout_s, self.clock.now(), self.clock.now()
         while True:
             why = self.check(floor=False)
             event = self.airborne_event() or (("failsafe", why) if why else None)
             if event:
                 return event
-            tm = self.tm
-            if abs(tm.pos_enu[2] - self.takeoff_z) < TAKEOFF_TOL_M and np.linalg.norm(tm.vel_enu) < TAKEOFF_TOL_MPS:
-                return "ok", f"at z {tm.pos_enu[2]:.2f} m ({height:.2f} m above home) after {last - t0:.2f} s"
+            tm, off = self.tm, abs(self.tm.pos_enu[2] - self.takeoff_z)
+            still = np.linalg.norm(tm.vel_enu) < TAKEOFF_TOL_MPS
+            moving_t = moving_t if still else self.clock.now()
+            settled = self.clock.now() - t0 > climb_s and self.clock.now() - moving_t >= TAKEOFF_SETTLE_S
+            if still and (off < TAKEOFF_TOL_M or (off < TAKEOFF_NEAR_M and settled)):
+                return "ok", (f"at z {tm.pos_enu[2]:.2f} m ({tm.pos_enu[2] - self.origin[2]:.2f} m above home; target "
+                              f"{height:.2f} m) after {last - t0:.2f} s")
             if self.clock.now() - t0 > timeout:
                 return "failsafe", f"take-off not completed within {timeout:.1f} s (z {tm.pos_enu[2]:.2f} m)"
             if not self.ardupilot:

@@ -133,7 +133,7 @@ def _stale(tm: Telemetry, now: float, limits: Limits) -> str | None:
 def telemetry_failure(tm: Telemetry, now: float, limits: Limits, envelope: Envelope | float,
                       floor: bool = True) -> str | None:
     """Why the telemetry says stop (lost heartbeat, stale or non-finite data, the envelope, battery), or None.
-    ``envelope``: an :class:`Envelope` (a bare number: a fence [m] at the position itself, no prediction)."""
+    ``envelope``: an :class:`Envelope` (a bare number: a fence [m] at the position itself, no floor)."""
     why = _stale(tm, now, limits)
     if why:
         return why
@@ -141,7 +141,7 @@ def telemetry_failure(tm: Telemetry, now: float, limits: Limits, envelope: Envel
     if not np.all(np.isfinite(parts)):
         return "telemetry not finite (NaN or inf in position, velocity, ranges, battery or harvest)"
     if not isinstance(envelope, Envelope):
-        envelope = Envelope(float(envelope), math.inf)
+        envelope = Envelope(float(envelope), 1e3)      # the most braking allowed: the position itself
     why = envelope_failure(tm.pos_enu, tm.vel_enu, envelope, floor)
     if why:
         return why
