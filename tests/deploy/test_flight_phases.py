@@ -14,7 +14,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from piezonav.deploy import frames, phases
 from piezonav.deploy.flight_policy import FlightPolicy
-from piezonav.deploy.fly import MASK_HOLD, Flight, FlightError, FlySettings, world_start
+from piezonav.deploy.fly import MASK_HOLD, MASK_VEL, Flight, FlightError, FlySettings, world_start
 from piezonav.deploy.safety import Limits
 from piezonav.deploy.vehicle import world_goal, world_home
 from piezonav.nav.env import make_env
@@ -80,8 +80,12 @@ def test_px4_streams_then_offboard_then_climbs_by_setpoints_flies_lands_and_disa
     takeoff_end = next(p for p in result.phases if p["phase"] == "takeoff")
     assert takeoff_end["event"] == "ok" and "after" in takeoff_end["reason"]
     first_accel = next(i for i, sp in enumerate(fake.setpoints) if sp[1] == frames.MASK_ACCEL)
-    assert all(sp[1] == MASK_HOLD for sp in fake.setpoints[:first_accel])
-    assert abs(fake.setpoints[first_accel - 1][2][2] - (start[2] - home[2])) < 1e-6       # the ramp's top
+    climb = [sp for sp in fake.setpoints[:first_accel] if sp[1] == MASK_VEL]
+    assert all(sp[1] in (MASK_HOLD, MASK_VEL) for sp in fake.setpoints[:first_accel]) and climb
+    assert max(sp[3][2] for sp in climb) == pytest.approx(1.5)                          # MPC_TKO_SPEED at most
+    assert abs(climb[-1][3][2]) < 0.5                                                   # slowing at the top
+    row = next(r for r in result.rows if r[-2] == "mission")
+    assert abs(row[3] - start[2]) < 0.5                                                 # at the start altitude
     assert not fake.armed and fake.on_ground and result.disarmed
 
 

@@ -10,8 +10,8 @@ The flight is a sequence of phases (:mod:`piezonav.deploy.phases`, one transitio
 * **arm** — PX4: set-points streamed first (a hold on the ground for ``prestream_s``; PX4 refuses OFFBOARD without
   a ≥ 2 Hz stream), then MAV_CMD_COMPONENT_ARM_DISARM.
 * **offboard** — MAV_CMD_DO_SET_MODE OFFBOARD (ArduPilot: GUIDED).
-* **takeoff** — to the episode's start altitude. PX4: by set-points in OFFBOARD (a position ramp at
-  :data:`TAKEOFF_SPEED_MPS` with its velocity feed-forward): one mode from the ground to the landing, so that any
+* **takeoff** — to the episode's start altitude. PX4: by set-points in OFFBOARD (velocity set-points
+  K·(target − position), at most :data:`TAKEOFF_SPEED_MPS`): one mode from the ground to the landing, so that any
   mode change the vehicle reports is the pilot's, and no AUTO.TAKEOFF → OFFBOARD hand-over; ArduPilot:
   MAV_CMD_NAV_TAKEOFF in GUIDED (ArduPilot ignores acceleration targets while landed).
 * **mission** — each cycle the observation from the newest telemetry (:meth:`DroneNavEnv.observation`), the
@@ -65,8 +65,12 @@ LOG_COLUMNS = ("vehicle_time_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mp
 #: position target leaves the damping to the autopilot.
 MASK_HOLD = frames.MASK_POSITION & ~(mavlink.POSITION_TARGET_TYPEMASK_VX_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_VY_IGNORE
                                      | mavlink.POSITION_TARGET_TYPEMASK_VZ_IGNORE)
-#: Climb speed of the take-off ramp [m/s] (PX4's ``MPC_TKO_SPEED`` default, 1.5 m/s).
-TAKEOFF_SPEED_MPS = 1.5
+#: A velocity set-point (position, acceleration and yaw rate ignored): the take-off's climb.
+MASK_VEL = (MASK_HOLD | mavlink.POSITION_TARGET_TYPEMASK_X_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_Y_IGNORE
+            | mavlink.POSITION_TARGET_TYPEMASK_Z_IGNORE)
+#: Largest climb speed of the take-off [m/s] (PX4's ``MPC_TKO_SPEED`` default, 1.5 m/s) and the gain from height
+#: error to climb speed [1/s] (assumption: 1/s, the sitl's position gain; 1.5 m/s from 1.5 m below on).
+TAKEOFF_SPEED_MPS, TAKEOFF_GAIN = 1.5, 1.0
 #: Take-off height when no start altitude is given [m above home] (PX4's ``MIS_TAKEOFF_ALT`` default, 2.5 m).
 DEFAULT_TAKEOFF_M = 2.5
 #: The take-off is complete within this height [m] of its target and below this speed [m/s] (the env's goal radius,
@@ -414,13 +418,13 @@ class Flight:
         self._vehicle_t[0] = self.tm.vehicle_time_s
         return "ok", name
 
-    def _takeoff_setpoint(self, start: np.ndarray, elapsed_s: float) -> None:
-        """PX4: the climb ramp's set-point ``elapsed_s`` into the take-off (position, and velocity while ramping)."""
-        rise = self.takeoff_z - start[2]
-        done = abs(rise) <= TAKEOFF_SPEED_MPS * elapsed_s
-        z = self.takeoff_z if done else start[2] + math.copysign(TAKEOFF_SPEED_MPS * elapsed_s, rise)
-        vz = 0.0 if done else math.copysign(TAKEOFF_SPEED_MPS, rise)
-        self.send_setpoint(MASK_HOLD, pos=(start[0], start[1], z), vel=(0.0, 0.0, vz))
+    def _takeoff_setpoint(self, start: np.ndarray) -> None:
+        """PX4: the climb's velocity set-point: K·(target − position) per axis (the start's x, y; the take-off z),
+        at most :data:`TAKEOFF_SPEED_MPS` — the autopilot's velocity loop (PI) then settles on the target exactly,
+        where a position set-point leaves it whatever offset its own loops keep."""
+        target = np.array([start[0], start[1], self.takeoff_z])
+        vel = np.clip(TAKEOFF_GAIN * (target - self.tm.pos_enu), -TAKEOFF_SPEED_MPS, TAKEOFF_SPEED_MPS)
+        self.send_setpoint(MASK_VEL, vel=vel)
 
     def _phase_takeoff(self) -> tuple[str, str]:
         start, t0 = self.tm.pos_enu.copy(), self.clock.now()
@@ -445,7 +449,7 @@ class Flight:
             if self.clock.now() - t0 > timeout:
                 return "failsafe", f"take-off not completed within {timeout:.1f} s (z {tm.pos_enu[2]:.2f} m)"
             if not self.ardupilot:
-                self._takeoff_setpoint(start, self.clock.now() - t0)
+                self._takeoff_setpoint(start)
             self.log(None)
             last = self.next_cycle(last)
 
