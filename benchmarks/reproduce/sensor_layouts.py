@@ -23,13 +23,14 @@ from piezonav.agents.runner import enable_cpu_devices
 EXPERIMENTS = ("main", "quadrotor-main", "body-sensors", "quadrotor-body-sensors")
 
 
-#: Training order: cheap algorithms first, each vehicle's two layouts one after the other, so that an interrupted
-#: run leaves whole pairs (measured costs, ``benchmarks/reproduce/README.md``: PPO < DQN < SAC).
+#: Training order: cheap algorithms first (measured costs, ``benchmarks/reproduce/README.md``: PPO < DQN < SAC); the
+#: body ring's quadrotor runs (what ``fly`` flies) before everything else, then both layouts of each vehicle.
 ORDER = {"ppo": 0, "dqn": 1, "sac": 2}
 
 
-def _cheapest_pair_first(batch) -> tuple:
-    return batch.dynamics != "point-mass", ORDER.get(batch.algo, len(ORDER)), batch.sensors == "paper"
+def _training_order(batch) -> tuple:
+    first = batch.dynamics == "quadrotor" and batch.sensors == "body"
+    return not first, batch.dynamics != "point-mass", ORDER.get(batch.algo, len(ORDER)), batch.sensors == "paper"
 
 
 def main() -> int:
@@ -51,7 +52,7 @@ def main() -> int:
     chosen = [c for c in cells if c.experiment in EXPERIMENTS and c.label in algorithms()]
     s = SCALE["full"]
     timings = {}
-    for b in sorted(plan_batches(chosen), key=_cheapest_pair_first):
+    for b in sorted(plan_batches(chosen), key=_training_order):
         t0 = time.perf_counter()
         status = run_batch(out, b, s.eval_episodes, s.curve_every, _progress_printer(b.describe()),
                            checkpoint_every=s.checkpoint_every, snapshot_steps=(s.paper_budget_steps,))
