@@ -43,10 +43,11 @@ class VirtualClock:
 class FakeAutopilot:
     """The link ``Flight`` talks to. ``autopilot``: ``"px4"`` or ``"ardupilot"``; ``harvest``: ``"named"``
     (HARV_PWR), ``"generator"`` (GENERATOR_STATUS) or None; ``refuse``: commands answered DENIED; ``no_ack``: commands
-    never answered; ``ranges_cm``: what the 8 DISTANCE_SENSORs say (a function of the step)."""
+    never answered; ``ranges_cm``: what the 8 DISTANCE_SENSORs say (a function of the step); ``sensors``: their
+    layout's orientations (``paper`` or ``body``, :func:`piezonav.deploy.frames.sensor_orientation`)."""
 
     def __init__(self, autopilot="px4", harvest="named", refuse=(), no_ack=(), ranges_cm=None,
-                 auto_disarm=True, pos=(0.0, 0.0, 0.0)):
+                 auto_disarm=True, pos=(0.0, 0.0, 0.0), sensors="paper"):
         self.clock = VirtualClock()
         self.ardupilot = autopilot == "ardupilot"
         self.enc = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
@@ -54,6 +55,7 @@ class FakeAutopilot:
         self.harvest, self.refuse, self.no_ack = harvest, set(refuse), set(no_ack)
         self.ranges_cm = ranges_cm or (lambda step: 400)
         self.auto_disarm = auto_disarm
+        self.sensors = sensors
         self.pos, self.vel = np.array(pos, float), np.zeros(3)
         self.armed, self.mode = False, ("stabilize" if self.ardupilot else "posctl")
         self.touchdown_t = None
@@ -250,7 +252,7 @@ class FakeAutopilot:
         elif self.harvest == "generator":
             self._emit(e.generator_status_encode(0, 0, 0.0, 0.0, 0.02, 0.0, 0, 0.0, 0, 0, 0))
         for i in range(8):
-            orient = frames.FIXED_ORIENTATIONS[i] if i < 6 else mavlink.MAV_SENSOR_ROTATION_CUSTOM
+            orient = frames.sensor_orientation(i, self.sensors)
             self._emit(e.distance_sensor_encode(ms, 4, 400, int(self.ranges_cm(n)), 0, i, orient, 255,
                                                 quaternion=[1.0, 0.0, 0.0, 0.0]))
         p, v = frames.enu_to_ned(self.pos), frames.enu_to_ned(self.vel)

@@ -185,7 +185,7 @@ def test_a_vehicle_without_range_sensors_is_refused_naming_what_is_missing(world
     policy = FlightPolicy(_steer, env, params, "scripted", "test")
     with _Vehicle(0, 0) as v:
         v.sitl.distance_sensors = lambda ms, r_ned: []
-        with pytest.raises(FlightError, match=r"incomplete telemetry within 2 s: no DISTANCE_SENSOR 0, .*7$"):
+        with pytest.raises(FlightError, match=r"incomplete telemetry within 2 s: no DISTANCE_SENSOR 0 \(NONE\), .*7 \(CUSTOM\)$"):
             _fly(policy, _settings(v, connect_timeout_s=2.0))
     assert not [s for s in v.seen if s[0] == frames.MASK_ACCEL]      # nothing was flown
 

@@ -197,7 +197,7 @@ class Flight:
         self.link = link or Link(settings.connect, self.clock, source_system=245,
                                  source_component=mavlink.MAV_COMP_ID_ONBOARD_COMPUTER, impairment=impairment)
         self.tm = Telemetry(target_system=settings.target_system, origin_enu=self.origin.copy(),
-                            sensor_range_m=float(world.sensor_range_m))
+                            sensor_range_m=float(world.sensor_range_m), sensor_layout=policy.env.sensors)
         self.target = (1, 1)
         self.rows: list = []
         self.sent_wall_s: list = []
@@ -376,8 +376,10 @@ class Flight:
     def _phase_preflight(self) -> tuple[str, str]:
         s, tm = self.settings, self.tm
         refused = self.request_streams()
-        if not self.wait_until(tm.complete, s.connect_timeout_s):
+        if not self.wait_until(lambda: tm.complete() or tm.sensor_mismatch(), s.connect_timeout_s):
             return "refuse", f"incomplete telemetry within {s.connect_timeout_s:g} s: no {tm.missing()}"
+        if tm.sensor_mismatch():
+            return "refuse", tm.sensor_mismatch()
         if tm.armed:
             return "refuse", "the vehicle is already armed (someone else flies it)"
         if tm.landed_state not in (mavlink.MAV_LANDED_STATE_ON_GROUND, mavlink.MAV_LANDED_STATE_UNDEFINED):

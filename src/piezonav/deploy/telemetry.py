@@ -100,6 +100,8 @@ class Telemetry:
     origin_enu: np.ndarray = field(default_factory=lambda: np.zeros(3))
     sensor_range_m: float = DEFAULT_SENSOR_RANGE_M
     home_ned: np.ndarray | None = None
+    sensor_layout: str = "paper"       # the policy's (:mod:`piezonav.nav.sensors`): which orientation fills which slot
+    foreign_sensors: Counter = field(default_factory=Counter)   # (orientation, id) → readings with no slot in it
 
     def accepts(self, msg) -> bool:
         """``msg`` is the autopilot's (its first heartbeat fixes :attr:`source`); anything else is counted in
@@ -160,8 +162,11 @@ class Telemetry:
 
     def _range(self, msg, now: float) -> None:
         """One DISTANCE_SENSOR into its slot as a fraction of :attr:`sensor_range_m` (the module docstring's cases)."""
-        slot = frames.sensor_slot(msg.orientation, msg.id)
-        if slot is None or msg.current_distance == NO_READING_CM or msg.signal_quality == INVALID_SIGNAL:
+        slot = frames.sensor_slot(msg.orientation, msg.id, self.sensor_layout)
+        if slot is None:
+            self.foreign_sensors[(msg.orientation, msg.id)] += 1
+            return
+        if msg.current_distance == NO_READING_CM or msg.signal_quality == INVALID_SIGNAL:
             return
         cm = min(max(msg.current_distance, msg.min_distance), msg.max_distance)
         self.ranges[slot] = min(cm / 100.0 / self.sensor_range_m, 1.0)
@@ -177,10 +182,32 @@ class Telemetry:
         return (self.pos_enu is not None and bool(np.all(np.isfinite(self.ranges))) and self.battery_pct is not None
                 and self.harvest_w is not None)
 
+    def sensor_mismatch(self, rounds: int = 5) -> str:
+        """Why the vehicle's range sensors are not the policy's layout, or "": sensors with no slot in
+        :attr:`sensor_layout` reported ``rounds`` times while a slot of it has never been filled (a vehicle serving
+        another layout; extra sensors beside a complete ring are ignored)."""
+        if all(np.isfinite(self.ranges)) or not any(n >= rounds for n in self.foreign_sensors.values()):
+            return ""
+        heard = ", ".join(f"{_orientation_name(o)} id {i}" for o, i in sorted(self.foreign_sensors))
+        return (f"the vehicle's range sensors are not the policy's {self.sensor_layout!r} layout: it reports {heard}, "
+                f"which that layout has no slot for, and never {self.missing_sensors()} (train with `--sensors` of "
+                "the vehicle's layout, or serve the policy's: `piezonav sitl --sensors`)")
+
+    def missing_sensors(self) -> str:
+        """The layout's slots never filled, with their orientations."""
+        return ", ".join(f"{i} ({_orientation_name(frames.sensor_orientation(i, self.sensor_layout))})"
+                         for i in np.flatnonzero(~np.isfinite(self.ranges)))
+
     def missing(self) -> str:
         """The parts not heard yet, for a message."""
         gone = [] if self.pos_enu is not None else ["LOCAL_POSITION_NED"]
-        gone += [f"DISTANCE_SENSOR {i}" for i in np.flatnonzero(~np.isfinite(self.ranges))]
+        gone += [f"DISTANCE_SENSOR {self.missing_sensors()}"] if not np.all(np.isfinite(self.ranges)) else []
         gone += [] if self.battery_pct is not None else ["BATTERY_STATUS"]
         gone += [] if self.harvest_w is not None else [f"{HARVEST_NAME} or GENERATOR_STATUS"]
         return ", ".join(gone) or "nothing"
+
+
+def _orientation_name(orientation: int) -> str:
+    """``YAW_45`` for MAV_SENSOR_ROTATION_YAW_45 (the enum's name without its prefix)."""
+    entry = mavlink.enums["MAV_SENSOR_ORIENTATION"].get(orientation)
+    return entry.name.removeprefix("MAV_SENSOR_ROTATION_") if entry else str(orientation)
