@@ -190,3 +190,129 @@ def welch_p(a, b) -> float | None:
         return None
     r = pairwise_tests({"b": b, "a": a}, equal_var=False)[0]
     return None if r["identical"] else r["p"]
+
+
+# ---- the effect of a treatment on a per-seed quantity: CI (Welch, bootstrap), relative effect, TOST ----
+
+#: Fewest seeds a side for an effect verdict. Assumption: with two seeds a side the bootstrap has three distinct
+#: resampled means per side and Welch's df can fall to 1 (a t quantile of 12.7 at 95 %), so no interval is worth
+#: reading; three is the least where both methods give a finite, non-degenerate interval.
+MIN_EFFECT_SEEDS = 3
+#: Bootstrap resamples for the effect's intervals (fixed seed: the same data give the same interval). 9,999 is SciPy's
+#: default for ``scipy.stats.bootstrap``; Monte-Carlo error of a 2.5 % quantile at that count ≈ 0.3 % of the spread.
+N_RESAMPLES = 9_999
+
+
+def _two_groups(a, b, min_n: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    x, y = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
+    for name, v in (("a", x), ("b", y)):
+        if v.size < min_n or not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} must hold ≥ {min_n} finite per-seed values; got {v.tolist()}")
+    return x, y
+
+
+def _check_confidence(confidence: float) -> None:
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence = {confidence!r} is invalid; allowed: 0 < confidence < 1")
+
+
+def welch_se_df(a, b) -> tuple[float, float]:
+    """Standard error of mean(b) − mean(a) without pooling and its Welch–Satterthwaite degrees of freedom
+    ``(va/na + vb/nb)² / ((va/na)²/(na − 1) + (vb/nb)²/(nb − 1))`` (units of the values; df dimensionless)."""
+    x, y = _two_groups(a, b)
+    ua, ub = x.var(ddof=1) / x.size, y.var(ddof=1) / y.size
+    se2 = ua + ub
+    if not se2 > 0:
+        return 0.0, float("inf")
+    return float(np.sqrt(se2)), float(se2 ** 2 / (ua ** 2 / (x.size - 1) + ub ** 2 / (y.size - 1)))
+
+
+def welch_ci(a, b, confidence: float = 0.95) -> tuple[float, float, float]:
+    """(mean(b) − mean(a), low, high): Welch's two-sided ``confidence`` interval of the difference of means."""
+    _check_confidence(confidence)
+    x, y = _two_groups(a, b)
+    d = float(y.mean() - x.mean())
+    se, df = welch_se_df(x, y)
+    half = se * float(stats.t.ppf(0.5 + confidence / 2, df)) if se > 0 else 0.0
+    return d, d - half, d + half
+
+
+def _bootstrap(data: tuple, statistic, confidence: float, seed: int, method: str) -> tuple[float, float, str]:
+    """scipy.stats.bootstrap over independent samples; BCa falls back to the percentile interval where it is not
+    finite (a degenerate jackknife), and says which it used."""
+    import warnings
+
+    for m in dict.fromkeys((method, "percentile")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")     # SciPy warns on degenerate BCa; the fallback handles it
+            r = stats.bootstrap(data, statistic, n_resamples=N_RESAMPLES, confidence_level=confidence,
+                                method=m, rng=np.random.default_rng(seed), vectorized=True, axis=-1)
+        lo, hi = float(r.confidence_interval.low), float(r.confidence_interval.high)
+        if np.isfinite(lo) and np.isfinite(hi):
+            return lo, hi, m
+    return float("nan"), float("nan"), "percentile"
+
+
+def bootstrap_diff_ci(a, b, confidence: float = 0.95, seed: int = 0, method: str = "BCa") -> tuple[float, float, float, str]:
+    """(mean(b) − mean(a), low, high, method): bootstrap interval resampling the seeds of each group
+    independently (``scipy.stats.bootstrap``, ``method`` BCa or percentile, fixed ``seed``)."""
+    _check_confidence(confidence)
+    x, y = _two_groups(a, b)
+    lo, hi, used = _bootstrap((x, y), lambda u, v, axis=-1: v.mean(axis) - u.mean(axis), confidence, seed, method)
+    return float(y.mean() - x.mean()), lo, hi, used
+
+
+def relative_effect_ci(a, b, confidence: float = 0.95, seed: int = 0) -> tuple[float, float, float, str]:
+    """(mean(b)/mean(a) − 1, low, high, method) in % of mean(a): the ratio of means, its interval by the
+    percentile bootstrap of the ratio (seeds of each group resampled independently; BCa's jackknife of a ratio
+    with few seeds is unstable, so the percentile interval is the one used). ValueError if mean(a) ≤ 0."""
+    _check_confidence(confidence)
+    x, y = _two_groups(a, b)
+    if not x.mean() > 0:
+        raise ValueError(f"mean(a) = {x.mean()!r} is invalid for a relative effect; allowed: > 0")
+    lo, hi, used = _bootstrap((x, y), lambda u, v, axis=-1: 100 * (v.mean(axis) / u.mean(axis) - 1), confidence,
+                              seed, "percentile")
+    return float(100 * (y.mean() / x.mean() - 1)), lo, hi, used
+
+
+def tost_welch(a, b, margin: float, alpha: float = 0.05) -> dict:
+    """Two one-sided Welch tests (Schuirmann 1987) of |mean(b) − mean(a)| < ``margin`` (the values' units):
+    H0₁ d ≤ −margin (p₁ = P(T ≥ (d + margin)/se)), H0₂ d ≥ margin (p₂ = P(T ≤ (d − margin)/se)), T ~ t(Welch df).
+    ``equivalent`` when max(p₁, p₂) < α — the same as the 1 − 2α Welch interval lying inside ±margin."""
+    if not (np.isfinite(margin) and margin > 0):
+        raise ValueError(f"margin = {margin!r} is invalid; allowed: finite and > 0")
+    if not 0 < alpha < 0.5:
+        raise ValueError(f"alpha = {alpha!r} is invalid; allowed: 0 < alpha < 0.5")
+    x, y = _two_groups(a, b)
+    d = float(y.mean() - x.mean())
+    se, df = welch_se_df(x, y)
+    if se == 0:
+        p_lo = p_hi = 0.0 if abs(d) < margin else 1.0
+    else:
+        p_lo, p_hi = float(stats.t.sf((d + margin) / se, df)), float(stats.t.cdf((d - margin) / se, df))
+    p = max(p_lo, p_hi)
+    return {"diff": d, "margin": float(margin), "p_lower": p_lo, "p_upper": p_hi, "p": p, "df": df,
+            "equivalent": bool(p < alpha), "alpha": alpha}
+
+
+def effect_verdict(a, b, margin_rel: float, confidence: float = 0.95, seed: int = 0) -> dict | None:
+    """The effect of a treatment ``b`` against a control ``a`` (per-seed values), answered both ways: the difference
+    with its Welch and bootstrap ``confidence`` intervals, the relative effect (%, ratio of means, bootstrap), and
+    TOST at α = (1 − confidence)/2 · 2 = 1 − confidence against ±``margin_rel`` × mean(a) (e.g. the paper's gain).
+    ``outcome``: ``equivalent`` (TOST: no effect as large as the margin), ``effect`` (Welch's interval excludes 0)
+    — both can hold for a small but real effect (``small_effect``) — else ``inconclusive``. None below
+    :data:`MIN_EFFECT_SEEDS` seeds a side (no verdict)."""
+    if not (np.isfinite(margin_rel) and margin_rel > 0):
+        raise ValueError(f"margin_rel = {margin_rel!r} is invalid; allowed: finite and > 0")
+    x, y = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
+    if min(x.size, y.size) < MIN_EFFECT_SEEDS:
+        return None
+    alpha = 1 - confidence
+    welch, boot = welch_ci(x, y, confidence), bootstrap_diff_ci(x, y, confidence, seed)
+    tost = tost_welch(x, y, margin_rel * float(x.mean()), alpha)
+    effect = not welch[1] <= 0 <= welch[2]
+    outcome = {(True, True): "small_effect", (True, False): "equivalent", (False, True): "effect",
+               (False, False): "inconclusive"}[(tost["equivalent"], effect)]
+    return {"seeds": (int(x.size), int(y.size)), "means": (float(x.mean()), float(y.mean())), "welch_ci": welch,
+            "bootstrap_ci": boot, "relative_pct": relative_effect_ci(x, y, confidence, seed), "tost": tost,
+            "margin_pct": 100 * margin_rel, "confidence": confidence, "outcome": outcome}
