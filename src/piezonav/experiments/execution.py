@@ -95,10 +95,18 @@ def prepare_results_dir(out: Path, manifest: dict) -> None:
             if old.get(k, absent) != manifest.get(k, absent):
                 raise ValueError(f"{out}: holds a reproduction with {k} {old.get(k, absent)!r}; requested "
                                  f"{manifest.get(k, absent)!r} (use another --out)")
-        if old != json.loads(json.dumps(manifest)):
+        if stage1_manifest(old) != json.loads(json.dumps(manifest)):
             raise ValueError(f"{out}: its manifest differs from this version's experiment matrix; use another --out")
         return
     _write_json(path, manifest)
+
+
+def stage1_manifest(manifest: dict) -> dict:
+    """``manifest`` without its stage 2 (the ``stage2`` section and the cells it added,
+    :mod:`piezonav.experiments.sequential`): what the matrix alone plans."""
+    added = set(manifest.get("stage2", {}).get("cells", ()))
+    return {k: v for k, v in manifest.items() if k != "stage2"} | (
+        {"cells": {c: v for c, v in manifest["cells"].items() if c not in added}} if "cells" in manifest else {})
 
 
 def run_is_done(out: Path, key: str) -> bool:
@@ -233,24 +241,63 @@ def reproduce(out: str | Path, scale: str = "full", executor: str = "local", add
     prepare_results_dir(out, manifest_for(scale, cells, batches, agent_preset, dynamics, sensors))
     s = SCALE[scale]
     snaps = (s.paper_budget_steps,)
-    timings = {}
-    if executor == "ray":
-        timings = _run_ray(out, batches, s.eval_episodes, s.curve_every, snaps, address, log, s.checkpoint_every)
-    else:
-        for i, b in enumerate(batches):
-            t0 = time.perf_counter()
-            name = f"[{i + 1}/{len(batches)}] {b.describe()}"
-            prog = progress_factory(name) if progress_factory else None
-            status = run_batch(out, b, s.eval_episodes, s.curve_every, prog, checkpoint_every=s.checkpoint_every,
-                               snapshot_steps=snaps, workers=workers)
-            timings[b.key] = {"status": status, "seconds": time.perf_counter() - t0, "algo": b.algo,
-                              "runs": len(b.runs), "steps": b.steps}
-            log(f"{name}: {status} in {timings[b.key]['seconds']:.0f} s")
+    def train(bs: list[Batch]) -> dict:
+        if executor == "ray":
+            return _run_ray(out, bs, s.eval_episodes, s.curve_every, snaps, address, log, s.checkpoint_every)
+        return _run_local(out, bs, s, snaps, log, progress_factory, workers)
+
+    timings = train(batches)
+    if s.stage2_max_seeds:
+        timings |= train(plan_stage2(out, cells, s.stage2_max_seeds))
     for dyn in dict.fromkeys(("point-mass", dynamics)):
         t0 = time.perf_counter()
         run_astar(out, s.seeds, s.eval_episodes, dyn)
         timings[astar_dir(dyn)] = {"status": "done", "seconds": time.perf_counter() - t0}
     return timings
+
+
+def _run_local(out: Path, batches: list[Batch], s, snaps: tuple[int, ...], log: Callable[[str], None],
+               progress_factory, workers: int | None) -> dict:
+    """Train ``batches`` one after the other in this process (each with ``workers`` pinned training processes)."""
+    timings = {}
+    for i, b in enumerate(batches):
+        t0 = time.perf_counter()
+        name = f"[{i + 1}/{len(batches)}] {b.describe()}"
+        prog = progress_factory(name) if progress_factory else None
+        status = run_batch(out, b, s.eval_episodes, s.curve_every, prog, checkpoint_every=s.checkpoint_every,
+                           snapshot_steps=snaps, workers=workers)
+        timings[b.key] = {"status": status, "seconds": time.perf_counter() - t0, "algo": b.algo,
+                          "runs": len(b.runs), "steps": b.steps}
+        log(f"{name}: {status} in {timings[b.key]['seconds']:.0f} s")
+    return timings
+
+
+#: Suffix of a stage-2 batch's key: its runs share the pilot's compiled program (so its key), not its directory.
+STAGE2_BATCH = "-stage2"
+
+
+def plan_stage2(out: Path, cells: list[Cell], max_seeds: int) -> list[Batch]:
+    """Stage 2 of the harvest-bonus cells (:mod:`piezonav.experiments.sequential`) from the finished pilot runs in
+    ``out``: its cells are added to the manifest with the plan (``stage2``), or checked against the stage 2 the
+    manifest already holds (ValueError if it differs); returns the stage-2 batches (keys ``…-stage2``)."""
+    from piezonav.experiments import sequential
+    from piezonav.experiments.dynamics_report import paper_harvest_gain
+    from piezonav.experiments.summary import seed_metrics
+
+    results = load_results(out)
+    per_seed = {c.name: [seed_metrics(r["eval"], r["run"]["seed"])["harvest_per_arm_mj"] for r in cell_runs(results, c.name)]
+                for pair in sequential.pilot_cells(cells).values() for c in pair}
+    plans = sequential.plan(per_seed, cells, paper_harvest_gain(), max_seeds)
+    extra = sequential.stage2_cells(cells, plans)
+    batches = [dataclasses.replace(b, key=b.key + STAGE2_BATCH) for b in plan_batches(extra)]
+    rec = json.loads(json.dumps(sequential.record(plans, extra) | {"batches": {b.key: [r.key for r in b.runs] for b in batches}}))
+    manifest = results["manifest"]
+    if "stage2" in manifest and manifest["stage2"] != rec:
+        raise ValueError(f"{out}: its manifest's stage 2 differs from the one its pilot runs plan now; use another --out")
+    manifest = manifest | {"stage2": rec}
+    manifest["cells"] = manifest["cells"] | manifest_for(manifest["scale"], extra, [])["cells"]
+    _write_json(out / "manifest.json", manifest)
+    return batches
 
 
 def _run_ray(out: Path, batches: list[Batch], eval_episodes: int, curve_every: int, snaps: tuple[int, ...],

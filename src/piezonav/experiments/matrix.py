@@ -34,6 +34,13 @@ evaluates every run's policy at the paper's 50k steps (:attr:`Scale.paper_budget
 same run, which is exactly what a 50k-step run would end with), so both budgets are reported. The
 quick matrix gives SAC and DQN the budget where their defaults have learned, PPO SAC's (:data:`SCALE`).
 
+Sequential design (issue 35): at full scale the harvest-bonus cells (``harvest/energy_no_bonus`` and
+``harvest/energy_bonus``, and their ``quadrotor-`` twins) are a pilot; when the matrix has trained, ``reproduce``
+reads the finished pilot runs, runs the power analysis on their spread and adds the seeds it asks for as stage-2
+cells ``harvest/energy_no_bonus+`` / ``harvest/energy_bonus+`` (fixed seeds 2000, 2001, …, capped at
+:data:`STAGE2_MAX_SEEDS` a side), recorded in the manifest's ``stage2`` section and resumed like any run
+(:mod:`piezonav.experiments.sequential`). The quick scale stops at the pilot (``stage2_max_seeds = 0``).
+
 Algorithms: every registered algorithm (:func:`algorithms`) has its main-comparison cell and its Figure 4–5
 cells; one a scale sets no budget for trains its measured default (:meth:`Scale.steps`). The reward ablation,
 Table 10 and robustness are the paper's SAC experiments.
@@ -194,6 +201,9 @@ class Scale:
     quadrotor_steps: dict[str, int] | None = None
     standard_seeds: tuple[int, ...] | None = None   # Table 10's standard-reward row (None: seeds)
     checkpoint_every: int = 20_000       # env steps per chunk: a checkpoint, and where runs may move between cores
+    #: seeds a side the harvest-bonus cells' sequential design may grow to (0: no stage 2, the pilot only;
+    #: :mod:`piezonav.experiments.sequential`)
+    stage2_max_seeds: int = 0
 
     def steps(self, algo: str, cells: str = "main") -> int:
         """Env steps per run of ``algo``'s ``cells`` (``main``, ``side``, ``quadrotor``): this scale's budget for it;
@@ -216,6 +226,12 @@ class Scale:
 ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.0), "wind_0.5": (0.0, 0.5),
               "noise_5_wind_0.3": (0.05, 0.3)}
 
+#: The cap of the harvest-bonus cells' sequential design at full scale: 20 seeds a side (the pilot's 5 and at most
+#: 15 more). Assumption, a compute bound: it adds at most 2 × 15 = 30 runs per vehicle (six times the pilot's 10),
+#: and with 20 a side Student's t already has 80 % power for a difference of 0.91 pilot standard deviations; an
+#: effect the cap cannot detect is left to the TOST and the interval, which the report prints either way.
+STAGE2_MAX_SEEDS = 20
+
 #: ``quick`` gives SAC and DQN the budget where every seed of a 5-seed learning-speed study has settled above
 #: 80 % success by 75 % of it: SAC 100k, DQN 300k; PPO gets SAC's budget (its default is still taking off there).
 #: Study: ``benchmarks/studies/learning_speed.py`` (``benchmarks/studies/README.md``, "SAC", "DQN", "PPO on the
@@ -229,7 +245,7 @@ ROBUSTNESS = {"clean": (0.0, 0.0), "noise_5": (0.05, 0.0), "noise_10": (0.10, 0.
 SCALE = {
     "full": Scale(same_steps(200_000), same_steps(200_000), PAPER_SEEDS, PAPER_SEEDS[:3], tuple(ROBUSTNESS),
                   PAPER_SEEDS, (1e-4, 3e-4, 1e-3), (32, 64, 128), (10_000, 40_000, 100_000), (4, 8, 12, 16), 40,
-                  50_000, 5_000),
+                  50_000, 5_000, stage2_max_seeds=STAGE2_MAX_SEEDS),
     "quick": Scale({"sac": 100_000, "ppo": 100_000, "dqn": 300_000}, {"sac": 100_000, "ppo": 100_000, "dqn": 300_000},
                    PAPER_SEEDS[:2], PAPER_SEEDS[:1], ("clean",), PAPER_SEEDS[:1],
                    (1e-3,), (64,), (40_000,), (8,), 20, 50_000, 5_000, side_algos=("sac",),
