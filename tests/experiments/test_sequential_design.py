@@ -99,3 +99,29 @@ def test_stage_2_waits_for_the_whole_pilot():
     cells = experiment_matrix("quick")
     with pytest.raises(ValueError, match="finished runs"):
         sequential.plan({"harvest/energy_no_bonus": [1.0, 1.1]}, cells, GAIN, 20)
+
+
+@pytest.mark.slow   # trains a tiny matrix (minutes on 2 cores)
+def test_tiny_reproduce_trains_stage_2_and_resumes(tmp_path, monkeypatch):
+    import dataclasses
+
+    from piezonav.experiments import dynamics_report, matrix
+    from piezonav.experiments.execution import reproduce
+
+    steps = matrix.same_steps(4_096)
+    tiny = dataclasses.replace(matrix.SCALE["quick"], main_steps=steps, side_steps=steps, seeds=(42, 123),
+                               side_seeds=(42,), ablation_seeds=(42,), standard_seeds=(42,), robustness=("clean",),
+                               learning_rates=(1e-3,), batch_sizes=(64,), buffer_sizes=(40_000,), obstacle_counts=(8,),
+                               eval_episodes=2, paper_budget_steps=2_048, curve_every=1_024, stage2_max_seeds=3)
+    monkeypatch.setitem(matrix.SCALE, "quick", tiny)
+    # a gain far below any spread: the power analysis asks for more than the cap, so stage 2 adds one seed a side
+    monkeypatch.setattr(dynamics_report, "paper_harvest_gain", lambda: 1e-6)
+    out = tmp_path / "res"
+    first = reproduce(out, scale="quick", log=lambda m: None)
+    stage2 = {k: v for k, v in first.items() if k.endswith(STAGE2_BATCH)}
+    assert [v["status"] for v in stage2.values()] == ["done"] and next(iter(stage2.values()))["runs"] == 2
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["stage2"]["plans"]["point-mass"]["capped"]
+    assert manifest["cells"]["harvest/energy_bonus+"]["seeds"] == [sequential.STAGE2_SEEDS[0]]
+    again = reproduce(out, scale="quick", log=lambda m: None)
+    assert all(v["status"] == "skipped" for k, v in again.items() if not k.startswith("astar"))

@@ -17,6 +17,7 @@ import numpy as np
 from piezonav.data import paper_values
 from piezonav.experiments import stats
 from piezonav.experiments.matrix import QUADROTOR_PREFIX, QUADROTOR_RANDOMISED, QUADROTOR_ROBUSTNESS, point_mass_twin
+from piezonav.experiments.sequential import pooled_seeds
 from piezonav.experiments.summary import pm
 from piezonav.reporting import md_table
 
@@ -76,7 +77,9 @@ def robustness_pair(sums: dict) -> dict | None:
 
 
 def _per_seed(sums: dict, cell: str, key: str) -> list[float]:
-    return [p[key] for p in sums.get(cell, {}).get("per_seed", []) if key in p]
+    """A cell's per-seed ``key``, with its stage-2 seeds where the sequential design added some
+    (:func:`piezonav.experiments.sequential.pooled_seeds`)."""
+    return pooled_seeds(sums, cell, key)
 
 
 def harvest_effect(sums: dict, prefix: str = "") -> dict | None:

@@ -19,7 +19,7 @@ import numpy as np
 from piezonav.agents.precision import AUTO
 from piezonav.agents.registry import ALGORITHMS
 from piezonav.data import paper_algorithms, paper_values
-from piezonav.experiments import dynamics_report, sensors_report, stats
+from piezonav.experiments import claim_report, dynamics_report, sensors_report, stats
 from piezonav.experiments.execution import load_results
 from piezonav.experiments.paper_audit import appendix_findings, section45_findings
 from piezonav.experiments.reproduction_figures import draw_figures
@@ -130,7 +130,7 @@ def _headline(results: dict, sums: dict, hres: dict) -> list[str]:
     lines.append(f"- Audit: {n_audit} findings where the paper's numbers, formulas and code are checked against its own "
                  "model, text and stated method, each with computed evidence ([§2](#section-2-harvesting-model), "
                  "[§4–5](#audit-sections-4-5), [code appendix](#audit-the-code-appendix)).")
-    for extra in (dynamics_report.headline(sums), sensors_report.headline(sums)):
+    for extra in (claim_report.headline(sums, m), dynamics_report.headline(sums), sensors_report.headline(sums)):
         if extra:
             lines.append(extra)
     main = {a: m["cells"][f"main/{a}"] for a in main_algorithms(m["cells"])}
@@ -173,7 +173,8 @@ def best_agent_sentence(sums: dict) -> str:
 
 
 SECTIONS = ("Summary", "Setting", "Table 11 — per-seed evaluation", "Table 12 — pairwise tests on per-seed success",
-            "Table 13 — all methods vs A*+PID", "Table 10 — harvest-aware comparison (SAC)", "Sample efficiency (main runs)",
+            "Table 13 — all methods vs A*+PID", "Table 10 — harvest-aware comparison (SAC)", claim_report.TITLE,
+            "Sample efficiency (main runs)",
             "Reward ablation (Figure 2)", "Robustness (Figure 3b)", "Hyperparameter sensitivity (Figure 4)",
             "Obstacle density (Figure 5)", dynamics_report.TITLE, sensors_report.TITLE,
             "Compute", "Audit — Sections 4–5", "Audit — the code appendix",
@@ -336,6 +337,11 @@ def _table10_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
 EFFICIENCY_REFERENCE = "dqn"
 
 
+def _claim_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
+    """The harvest-bonus claim: the effect, its verdict, its cost and the point mass's harvest bound (issue 35)."""
+    return claim_report.section(c.sums, c.results["manifest"])
+
+
 def _efficiency_md(c: _Context, res: dict, fig_paths: dict) -> list[str]:
     """Sample efficiency of the main runs and Figure 1."""
     se = paper_values()["sample_efficiency"]
@@ -450,8 +456,8 @@ def render(results: dict, sums: dict, budget_sums: dict, timings: dict | None, h
 
 #: The report's parts in order (:mod:`piezonav.reporting`); each renders from the summaries in its context.
 REPORT_SECTIONS = [Section(f.__name__[1:-3], markdown=f) for f in (
-    _summary_md, _setting_md, _table11_md, _table12_md, _table13_md, _table10_md, _efficiency_md, _side_md, _quadrotor_md,
-    _sensors_md, _compute_md, _audits_md)]
+    _summary_md, _setting_md, _table11_md, _table12_md, _table13_md, _table10_md, _claim_md, _efficiency_md, _side_md,
+    _quadrotor_md, _sensors_md, _compute_md, _audits_md)]
 
 
 def _eval_episodes(results: dict) -> int:

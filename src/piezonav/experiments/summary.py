@@ -31,6 +31,8 @@ def seed_metrics(ev: dict, seed: int) -> dict:
         "steps": float(np.mean(ev["steps"])),
         "harvest_per_arm_mj": 1e3 * float(np.mean(ev["harvested_energy_j"])),
     }
+    if "path_length_m" in ev:
+        out["path_length_m"] = float(np.mean(ev["path_length_m"]))
     if "arm_harvested_energy_j" in ev:
         arms = 1e3 * np.mean(np.asarray(ev["arm_harvested_energy_j"], float), axis=0)
         out |= {"harvest_per_arm_mj": float(arms.mean()), "energy_j": float(np.mean(ev["energy_used_j"])),
