@@ -3,7 +3,9 @@
 Layout (every file written atomically: temp file + rename)::
 
     results/
-      manifest.json                 format tag, scale, cells (name → run keys), batches (key → run keys)
+      manifest.json                 format tag, scale, cells (name → run keys), batches (key → run keys); at full
+                                    scale, once the pilot has trained, ``stage2``: the harvest-bonus cells' plan,
+                                    its cells (``NAME+``, also under cells) and batches (``KEY-stage2``)
       batches/KEY/batch.json        while it trains: algo, steps, the runs of this attempt, matmul_dtype
       batches/KEY/checkpoint.npz    the batch's full training state while it trains (deleted when done)
       runs/KEY/run.json             algo, agent config (as requested), matmul_dtype (the precision it trained
