@@ -16,8 +16,11 @@ attitude and holds the env's heading (body x along the world's +x), so there its
 the F450's centre plates give four faces at the plate edges, one on top and one below (the downward one doubles
 as the altimeter a real vehicle flies with), and the two diagonals between the front arms (the arms sit at ±45°
 in the X configuration, so the diagonal sensors are mounted on the plate edge between them, looking past the
-front propellers: an assumption about the mount, at the VL53L1X's 27° field of view). The layout was chosen by
-``benchmarks/studies/sensor_layouts.py`` (``benchmarks/studies/README.md``, "Sensor layouts").
+front propellers: an assumption about the mount, at the VL53L1X's 27° field of view). Why these eight: the arena is
+3-D (obstacles above and below the flight level), so the ring keeps the paper's up and down rays, and the two
+rays the steered ones leave free look ahead, where a vehicle that holds its heading mostly flies; a horizontal
+ring of eight at 45° (no vertical sensing) was not trained. What the layout costs against the paper's:
+``benchmarks/reproduce/sensor_layouts.py`` (``benchmarks/reproduce/README.md``, "Sensor layouts").
 """
 
 from __future__ import annotations
