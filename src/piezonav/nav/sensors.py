@@ -17,9 +17,10 @@ the F450's centre plates give four faces at the plate edges, one on top and one 
 as the altimeter a real vehicle flies with), and the two diagonals between the front arms (the arms sit at ±45°
 in the X configuration, so the diagonal sensors are mounted on the plate edge between them, looking past the
 front propellers: an assumption about the mount, at the VL53L1X's 27° field of view). Why these eight: the arena is
-3-D (obstacles above and below the flight level), so the ring keeps the paper's up and down rays, and the two
-rays the steered ones leave free look ahead, where a vehicle that holds its heading mostly flies; a horizontal
-ring of eight at 45° (no vertical sensing) was not trained. What the layout costs against the paper's:
+3-D (obstacles above and below the flight level), so the ring keeps the paper's up and down rays; the two rays
+that replace the steered ones go where the frame has room for them, between the front arms. The vehicle holds a
+fixed heading while its goals lie in every direction, so no horizontal pair is favoured a priori; other layouts
+(e.g. a horizontal ring of eight at 45°, without vertical sensing) were not trained. What the layout costs against the paper's:
 ``benchmarks/reproduce/sensor_layouts.py`` (``benchmarks/reproduce/README.md``, "Sensor layouts").
 """
 
