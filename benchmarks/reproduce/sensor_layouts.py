@@ -23,14 +23,14 @@ from piezonav.agents.runner import enable_cpu_devices
 EXPERIMENTS = ("main", "quadrotor-main", "body-sensors", "quadrotor-body-sensors")
 
 
-#: Training order: cheap algorithms first (measured costs, ``benchmarks/reproduce/README.md``: PPO < DQN < SAC); the
-#: body ring's quadrotor runs (what ``fly`` flies) before everything else, then both layouts of each vehicle.
+#: Training order: the quadrotor (what ``fly`` flies) before the point mass, its body ring before the paper's layout,
+#: and cheap algorithms first (measured costs, ``benchmarks/reproduce/README.md``: PPO < DQN < SAC), so that an
+#: interrupted run has the quadrotor's pairs first.
 ORDER = {"ppo": 0, "dqn": 1, "sac": 2}
 
 
 def _training_order(batch) -> tuple:
-    first = batch.dynamics == "quadrotor" and batch.sensors == "body"
-    return not first, batch.dynamics != "point-mass", ORDER.get(batch.algo, len(ORDER)), batch.sensors == "paper"
+    return batch.dynamics != "quadrotor", batch.sensors != "body", ORDER.get(batch.algo, len(ORDER))
 
 
 def main() -> int:
