@@ -37,6 +37,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True, help="results directory (resumable; the same as reproduce's --out)")
     ap.add_argument("--json", help="write timings and the comparison here")
+    ap.add_argument("--report-only", action="store_true", help="train nothing: the comparison of the runs finished")
     args = ap.parse_args()
     out = Path(args.out)
     enable_cpu_devices()
@@ -52,7 +53,7 @@ def main() -> int:
     chosen = [c for c in cells if c.experiment in EXPERIMENTS and c.label in algorithms()]
     s = SCALE["full"]
     timings = {}
-    for b in sorted(plan_batches(chosen), key=_training_order):
+    for b in ([] if args.report_only else sorted(plan_batches(chosen), key=_training_order)):
         t0 = time.perf_counter()
         status = run_batch(out, b, s.eval_episodes, s.curve_every, _progress_printer(b.describe()),
                            checkpoint_every=s.checkpoint_every, snapshot_steps=(s.paper_budget_steps,))
