@@ -28,6 +28,10 @@ def world():
     return make_env("point-mass", num_obstacles=0, wind_std=0.3, noise_std=0.02)
 
 
+#: The messages a lockstep sitl steps on (:meth:`piezonav.deploy.sitl.Sitl.handle`).
+ANSWERS = ("SET_POSITION_TARGET_LOCAL_NED", "COMMAND_LONG", "COMMAND_INT")
+
+
 class Client:
     """A pymavlink offboard computer (udpin) or ground station (udpout to the sitl's listen port)."""
 
@@ -35,8 +39,10 @@ class Client:
         self.link = Link(connect, Clock(), 245, 190)
         self.seen: list = []                         # everything received
         self._pending: list = []                     # received, not yet waited for
+        self.answers = 0                             # set-points and commands sent: the lockstep steps asked for
 
     def send(self, msg) -> None:
+        self.answers += msg.get_type() in ANSWERS
         self.link.send(msg)
 
     def wait(self, kind: str, pred=lambda m: True, timeout_s: float = 10.0):
@@ -67,9 +73,11 @@ class Client:
                                                                      0, 0, 0, 0, 0, 0, *a_ned, 0, 0))
 
     def step(self, a_ned=(0.0, 0.0, 0.0)):
-        """Lockstep: one set-point, then the step's position (the burst's last message)."""
+        """Lockstep: one set-point, then the position of the step it asked for (its burst's last message; the
+        sitl's time is answers × 50 ms, so an older burst still on its way — a command's, sent after its ACK — is
+        passed over, whatever the machine's timing)."""
         self.accel(a_ned)
-        return self.wait("LOCAL_POSITION_NED")
+        return self.wait("LOCAL_POSITION_NED", lambda m: m.time_boot_ms >= 50 * self.answers - 1)
 
     def close(self) -> None:
         self.link.close()
