@@ -39,6 +39,14 @@ def _in_process_success(run_dir) -> np.ndarray:
     return stats["success"][0].astype(bool)
 
 
+def _high_goal_episode(run_dir) -> int:
+    """Of the episodes the policy flies to the goal in process, the one with the highest goal: the farthest from
+    fly's floor fence, which the env the policy trained in does not have."""
+    policy, ok = load_flight_policy(run_dir), _in_process_success(run_dir)
+    goal_z = [world_goal(policy.env, policy.params, SEED, i)[2] for i in range(EPISODES)]
+    return int(max(np.flatnonzero(ok), key=lambda i: goal_z[i]))
+
+
 def _fly_episode(policy, episode, port, connect_port=None):
     sitl = Sitl(SitlSettings(port=port, seed=SEED, episode=episode, time_scale=TIME_SCALE))
     thread = threading.Thread(target=sitl.run, daemon=True)
@@ -58,8 +66,13 @@ def test_link_success_agrees_with_in_process_evaluation(run_dir):
     want = _in_process_success(run_dir)
     assert want.mean() >= 0.6                          # a policy that flies: the comparison means something
     policy = load_flight_policy(run_dir)
-    got = np.array([_fly_episode(policy, i, 14_800 + i).reached_goal for i in range(EPISODES)])
-    assert (got == want).sum() >= 8, (got, want)
+    flights = [_fly_episode(policy, i, 14_800 + i) for i in range(EPISODES)]
+    # fly's envelope holds where the stopping point would pass below the floor fence, a rule the env the policy
+    # trained in does not have: those episodes say nothing about the link (issue 34, open) and are left out
+    fenced = np.array([f.outcome == "failsafe" and "floor breach" in f.reason for f in flights])
+    got = np.array([f.reached_goal for f in flights])
+    assert (~fenced).sum() >= 4, [f.reason for f in flights]
+    assert (got == want)[~fenced].mean() >= 0.8, (got, want, fenced)
 
 
 def test_exported_onnx_policy_flies(run_dir, tmp_path):
@@ -70,15 +83,13 @@ def test_exported_onnx_policy_flies(run_dir, tmp_path):
     onnx_policy, jax_policy = load_flight_policy(path), load_flight_policy(run_dir)
     obs = np.random.default_rng(0).uniform(0, 1, 17).astype(np.float32)
     np.testing.assert_allclose(onnx_policy.act(obs), jax_policy.act(obs), atol=1e-5)
-    ok = _in_process_success(run_dir)
-    episode = int(np.flatnonzero(ok)[0])
-    assert _fly_episode(onnx_policy, episode, 14_830).reached_goal
+    assert _fly_episode(onnx_policy, _high_goal_episode(run_dir), 14_830).reached_goal
 
 
 @pytest.mark.skipif(shutil.which("mavproxy.py") is None, reason="MAVProxy not installed (the mavproxy extra)")
 def test_flight_through_mavproxy(run_dir, tmp_path):
     """sitl → MAVProxy (udpin 14840, forwarding to udpout 14841) → fly, and fly's commands back the same way."""
-    episode = int(np.flatnonzero(_in_process_success(run_dir))[0])
+    episode = _high_goal_episode(run_dir)
     proxy = subprocess.Popen([sys.executable, shutil.which("mavproxy.py"), "--master=udpin:127.0.0.1:14840",
                               "--out=udpout:127.0.0.1:14841", "--daemon", "--non-interactive",
                               f"--state-basedir={tmp_path}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
