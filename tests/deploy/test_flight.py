@@ -120,16 +120,31 @@ def test_protocol_flight_from_the_ground_reaches_the_goal_lands_and_disarms(dyna
     assert v.seen and all(np.isfinite(acc).all() for _, acc, _ in v.seen)
 
 
+def _in_mission(v: _Vehicle, then, setpoints: int = 20, timeout_s: float = 60.0) -> threading.Thread:
+    """A thread that calls ``then()`` once the vehicle has received ``setpoints`` of the mission's acceleration
+    set-points, however long connect and take-off took on this machine (a fixed wall-clock timer fired before
+    the first heartbeat under CI's load)."""
+    def wait():
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and sum(m == frames.MASK_ACCEL for m, _, _ in list(v.seen)) < setpoints:
+            time.sleep(0.01)
+        then()
+
+    thread = threading.Thread(target=wait, daemon=True)
+    thread.start()
+    return thread
+
+
 @pytest.mark.slow
 def test_killing_the_vehicle_is_a_lost_link_not_a_landing(world):
     env, params = world
     policy = FlightPolicy(_steer, env, params, "scripted", "test")
     v = _Vehicle(0, 0)
     v.thread.start()
-    timer = threading.Timer(10.0 / TIME_SCALE, v.sitl.stop.set)   # in the mission
-    timer.start()
+    _in_mission(v, v.sitl.stop.set)
     result = _fly(policy, _settings(v, land_timeout_s=1.0))
     v.thread.join(timeout=10)
+    assert sum(mask == frames.MASK_ACCEL for mask, _, _ in v.seen) >= 20   # it was killed in the mission
     assert result.outcome == "lost" and "autopilot's own failsafe" in result.reason and not result.landed
 
 
@@ -150,10 +165,9 @@ def test_a_gimbal_relayed_by_the_autopilot_does_not_change_what_fly_believes(wor
                                                     mavlink.MAV_STATE_ACTIVE))
                 time.sleep(0.1)
 
-        timer = threading.Timer(10.0 / TIME_SCALE, relay)      # in the mission
-        timer.start()
+        relayed = _in_mission(v, relay)
         result = _fly(policy, _settings(v))
-        timer.join()
+        relayed.join()
     assert result.outcome == "goal" and result.ok, result.reason
     assert result.ignored >= 5 and f"1:{mavlink.MAV_COMP_ID_GIMBAL} HEARTBEAT" in result.rows[-1][-1]
     # the landing keeps the heading and lands where the vehicle is: yaw, latitude and longitude NaN, not 0
