@@ -71,3 +71,46 @@ def test_the_quick_scale_says_it_stopped_at_the_pilot():
     full = MANIFEST | {"stage2": {"plans": {"point-mass": plan}}}
     d = claim_report.vehicle_claim(_sums(BASE, BASE), full, "point-mass")["design"]
     assert "more than the cap of 20" in d and "15 seeds added (power 70 %)" in d
+
+
+def _autonomy_sums(prefix, harvest_mj, steps, climb_steps):
+    """Harvest-bonus cells whose seeds all harvest ``harvest_mj`` (the vehicle's harvest, mJ) in ``steps`` steps of
+    which ``climb_steps`` climb."""
+    seed = {"harvest_mj": harvest_mj, "steps": float(steps), "climb_steps": float(climb_steps),
+            "climb_pct": 100 * climb_steps / steps}
+    return {prefix + c: {"per_seed": [dict(seed, seed=i) for i in range(3)]}
+            for c in ("harvest/energy_no_bonus", "harvest/energy_bonus")}
+
+
+def test_sensor_autonomy_credits_the_harvest_to_the_climbs_on_four_arms():
+    env, params = make_env("point-mass")
+    dt = float(params.world.dt_s)
+    rows = claim_report.sensor_autonomy(_autonomy_sums("", 0.05, 40, 10), "point-mass")
+    assert [r["cell"] for r in rows] == ["energy-aware", "+ harvest bonus"]
+    r = rows[0]
+    # the point mass instruments one arm of four, all motors at one speed: four times its harvest
+    assert r["harvest_4arm_mj"] == pytest.approx(4 * 0.05)
+    assert r["mean_power_mw"] == pytest.approx(4 * 0.05 / (40 * dt))
+    assert r["climb_bound_mw"] == pytest.approx(4 * 0.05 / (10 * dt))           # every millijoule while climbing
+    assert r["climb_bound_mw"] >= r["mean_power_mw"]
+    # more harvest than the table can give while climbing: the bound is the table's four-arm maximum
+    capped = claim_report.sensor_autonomy(_autonomy_sums("", 1e3, 40, 10), "point-mass")[0]
+    assert capped["climb_bound_mw"] == pytest.approx(4e3 * float(env.vehicle.max_power_w(params)))
+    # the quadrotor's harvest is already its four arms'
+    q = claim_report.sensor_autonomy(_autonomy_sums("quadrotor-", 0.05, 40, 10), "quadrotor")[0]
+    assert q["harvest_4arm_mj"] == pytest.approx(0.05)
+
+
+def test_the_sensor_autonomy_verdict_follows_the_bound():
+    dt = float(make_env("point-mass")[1].world.dt_s)
+    # 4 arms × E / (climbing steps × dt) = 2 mW: below the paper's 5 mW (and the table's four-arm maximum)
+    below = claim_report._autonomy_md(claim_report.sensor_autonomy(_autonomy_sums("", 0.5 * dt * 10, 40, 10),
+                                                                   "point-mass"))
+    assert "at most 2.000 mW" in below[1] and "40.0 % of 5 mW" in below[1] and "the claim is not supported" in below[1]
+    # the point mass's table tops out below 5 mW on four arms; the quadrotor's reaches it: 6 mW while climbing
+    dt = float(make_env("quadrotor")[1].world.dt_s)
+    above = claim_report._autonomy_md(claim_report.sensor_autonomy(_autonomy_sums("quadrotor-", 6 * dt * 10, 40, 10),
+                                                                   "quadrotor"))
+    assert "do not rule out the paper's load" in above[1] and "the datasheet's is out of reach" in above[1]
+    # a cell that never climbs has no bound and no verdict
+    assert claim_report._autonomy_md(claim_report.sensor_autonomy(_autonomy_sums("", 0.05, 40, 0), "point-mass")) == []

@@ -6,7 +6,9 @@ intervals (Welch, bootstrap), the relative effect (ratio of means) and the TOST 
 (:func:`piezonav.experiments.stats.effect_verdict`); the cost (pack energy per episode on the quadrotor, battery %
 on the point mass, which has no joules; success; path length) and the quadrotor's joules of extra propulsion per
 joule of extra harvest (bootstrap over seeds); on the point mass the harvest bound no flight can beat
-(:mod:`piezonav.experiments.harvest_bound`) beside what the policies collect. Every sentence is computed.
+(:mod:`piezonav.experiments.harvest_bound`) beside what the policies collect; and the paper's sensor-autonomy claim
+(§6.5: the eight proximity sensors run on the harvest during climbs) on the same runs (:func:`sensor_autonomy`).
+Every sentence is computed.
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ import numpy as np
 from piezonav.experiments import sequential, stats
 from piezonav.experiments.dynamics_report import paper_harvest_gain
 from piezonav.experiments.sequential import BONUS, NO_BONUS, VEHICLES, pooled_seeds
+from piezonav.harvest.circuits.sensor_chain import N_SENSORS, VL53L1X_POWER_W
+from piezonav.harvest.inputs.mission_profile import SENSOR_LOAD_W
 from piezonav.reporting import md_table
 
 TITLE = "The harvest-bonus claim"
@@ -118,6 +122,66 @@ def _bound_md(bp: dict) -> list[str]:
             md_table(["flight", "harvest/ep mJ", "% of the bound"], rows)]
 
 
+#: The four arms of the F450 (§6.5's "four-arm P3"): the point mass instruments one arm with all motors at one speed,
+#: so its four arms harvest four times its one.
+FRAME_ARMS = 4
+#: The two sensor loads the claim is held against [W]: the paper's "8 × VL53L1X, 5 mW total" (§4.3, §6.5) and the
+#: datasheet's 8 × 20 mW while ranging (:mod:`piezonav.harvest.circuits.sensor_chain`).
+SENSOR_LOADS_W = {"paper": SENSOR_LOAD_W, "datasheet": N_SENSORS * VL53L1X_POWER_W}
+
+
+def sensor_autonomy(sums: dict, vehicle: str) -> list[dict]:
+    """The paper's sensor-autonomy claim on one vehicle's harvest-bonus cells (no bonus, bonus; pilot and stage 2
+    pooled), per cell from its per-seed means: the climb share (%), the four arms' harvest per episode (mJ), the
+    flight time (s), the mean four-arm power over the flight (mW), and an upper bound on the mean four-arm power
+    while climbing (mW): a seed's harvest over its climbing time (as if every millijoule were harvested while
+    climbing), capped at the four arms' largest power in the vehicle's table (the env's defaults, as the matrix's
+    cells fly); ``climb_bound_mw`` is the seeds' mean, ``climb_bound_max_mw`` their largest (NaN where no seed
+    climbs). Empty without the cells."""
+    from piezonav.nav.env import make_env
+
+    env, params = make_env(vehicle)
+    dt, scale = float(params.world.dt_s), FRAME_ARMS / float(params.common.harvest_arms)
+    p_max_mw = 1e3 * scale * float(env.vehicle.max_power_w(params))
+    rows = []
+    for label, cell in (("energy-aware", NO_BONUS), ("+ harvest bonus", BONUS)):
+        e, steps, climb, share = (np.asarray(pooled_seeds(sums, VEHICLES[vehicle] + cell, k), float)
+                                  for k in ("harvest_mj", "steps", "climb_steps", "climb_pct"))
+        if not e.size or climb.size != e.size:
+            continue
+        e4, tc = scale * e, climb * dt
+        bound = np.minimum(e4[tc > 0] / tc[tc > 0], p_max_mw)
+        rows.append({"vehicle": vehicle, "cell": label, "seeds": int(e.size), "climb_pct": float(share.mean()),
+                     "harvest_4arm_mj": float(e4.mean()), "flight_s": float(np.mean(steps * dt)),
+                     "mean_power_mw": float(np.mean(e4 / (steps * dt))), "table_max_mw": p_max_mw,
+                     "climb_bound_mw": float(bound.mean()) if bound.size else float("nan"),
+                     "climb_bound_max_mw": float(bound.max()) if bound.size else float("nan")})
+    return rows
+
+
+def _autonomy_md(rows: list[dict]) -> list[str]:
+    paper_mw, sheet_mw = (1e3 * SENSOR_LOADS_W[k] for k in ("paper", "datasheet"))
+    bounds = [r["climb_bound_max_mw"] for r in rows if np.isfinite(r["climb_bound_max_mw"])]
+    if not bounds:
+        return []
+    worst = max(bounds)
+    verdict = ("so the harvest cannot carry the sensors through a climb, even at the paper's load: the claim is not "
+               "supported" if worst < paper_mw else "so these runs do not rule out the paper's load during climbs"
+               + ("; the datasheet's is out of reach" if worst < sheet_mw else ""))
+    rows_md = [[LABEL[r["vehicle"]], r["cell"], str(r["seeds"]), f"{r['climb_pct']:.1f}", f"{r['harvest_4arm_mj']:.3f}",
+                f"{r['flight_s']:.2f}", f"{r['mean_power_mw']:.3f}", f"{r['climb_bound_mw']:.3f}",
+                f"{100 * r['climb_bound_mw'] / paper_mw:.1f}", f"{100 * r['climb_bound_mw'] / sheet_mw:.2f}"] for r in rows]
+    header = ["vehicle", "cell", "seeds", "climb share %", "four-arm harvest/ep mJ", "flight s", "mean power mW",
+              "while climbing ≤ mW (seeds' mean)", f"% of {paper_mw:g} mW", f"% of {sheet_mw:g} mW"]
+    return ["", f"The paper's sensor-autonomy claim (§6.5): the {N_SENSORS} proximity sensors ({paper_mw:g} mW in the "
+                f"paper; {sheet_mw:g} mW by the VL53L1X datasheet) run on the harvest during climbs. On these runs the "
+                f"four arms deliver at most {worst:.3f} mW while climbing (the largest seed's bound), "
+                f"{100 * worst / paper_mw:.1f} % of {paper_mw:g} mW, {verdict}. The bound credits every millijoule of "
+                "an episode to its climbing steps and is capped at the table's four-arm maximum; the point mass's four "
+                "arms harvest four times its one instrumented arm (all its motors turn at one speed).", "",
+            md_table(header, rows_md)]
+
+
 def _cost_rows(c: dict) -> list[list[str]]:
     def delta(key, digits):
         a, b = c["side"][key]
@@ -152,7 +216,8 @@ def section(sums: dict, manifest: dict) -> list[str]:
            md_table(["vehicle", "energy per episode (J, or battery %)", "success %", "path length m"],
                     [r for c in claims for r in _cost_rows(c)])]
     bp = bound_vs_policies(sums)
-    return md + (_bound_md(bp) if bp else []) + [""]
+    autonomy = [r for c in claims for r in sensor_autonomy(sums, c["vehicle"])]
+    return md + (_bound_md(bp) if bp else []) + _autonomy_md(autonomy) + [""]
 
 
 SHORT = {"equivalent": "no effect as large as the paper's (TOST)",

@@ -15,6 +15,7 @@ from piezonav.experiments.execution import cell_runs
 def seed_metrics(ev: dict, seed: int) -> dict:
     """Evaluation means of one seed's episodes ``ev`` (env info names), in report units (%, mJ, J).
 
+    ``climb_steps``: the climbing steps per episode (climb share × steps, episode by episode).
     ``harvest_per_arm_mj``: the mean arm's harvest per episode — the quadrotor's per-arm accounts, or for the
     point mass (one instrumented arm, all motors at one speed) its harvest. The quadrotor adds ``energy_j``
     (drawn from the pack per episode) and ``arm_spread_pct`` (spread of the four arms' harvest, max − min,
@@ -27,6 +28,7 @@ def seed_metrics(ev: dict, seed: int) -> dict:
         "reward": float(np.mean(ev["episode_return"])),
         "harvest_mj": 1e3 * float(np.mean(ev["harvested_energy_j"])),
         "climb_pct": 100 * float(np.mean(ev["climb_fraction"])),
+        "climb_steps": float(np.mean(np.asarray(ev["climb_fraction"], float) * np.asarray(ev["steps"], float))),
         "crash_pct": 100 * float(np.mean(ev["crash"])),
         "steps": float(np.mean(ev["steps"])),
         "harvest_per_arm_mj": 1e3 * float(np.mean(ev["harvested_energy_j"])),
