@@ -49,10 +49,11 @@ def _in_process(env, params, act, seed, episode):
 class _Vehicle:
     """A sitl in a thread on a fresh port."""
 
-    def __init__(self, seed=0, episode=0, dynamics="point-mass", impairment=None, num_obstacles=0, time_scale=TIME_SCALE):
+    def __init__(self, seed=0, episode=0, dynamics="point-mass", impairment=None, num_obstacles=0, time_scale=TIME_SCALE,
+                 lockstep=False):
         self.port, self.time_scale = next(_ports), time_scale
         settings = SitlSettings(port=self.port, dynamics=dynamics, seed=seed, episode=episode, time_scale=time_scale,
-                                impairment=impairment or Impairment())
+                                impairment=impairment or Impairment(), lockstep=lockstep)
         from piezonav.deploy.vehicle import SimVehicle
         env, params = make_env(dynamics, num_obstacles=num_obstacles)
         self.sitl = Sitl(settings, SimVehicle(env, params, seed, episode))
@@ -67,7 +68,7 @@ class _Vehicle:
             elif msg.get_type() == "COMMAND_LONG":
                 self.commands.append((msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5,
                                                     msg.param6, msg.param7)))
-            handle(msg, now)
+            return handle(msg, now)                  # an answer (a lockstep step) or not
 
         self.sitl.handle = spy
         self.thread = threading.Thread(target=self.sitl.run, daemon=True)
@@ -118,6 +119,20 @@ def test_protocol_flight_from_the_ground_reaches_the_goal_lands_and_disarms(dyna
     at_goal = [r for r in result.rows if r[-2] == "mission" and r[-1] == ""][-1]
     assert np.linalg.norm(np.asarray(at_goal[1:4], float) - end) < 0.6
     assert v.seen and all(np.isfinite(acc).all() for _, acc, _ in v.seen)
+
+
+@pytest.mark.slow
+def test_a_lockstep_vehicle_is_flown_from_the_ground_to_the_goal_and_lands_and_disarms():
+    """``sitl --lockstep`` steps once per set-point or command, and by itself while it lands (``fly`` sends
+    nothing then, as to PX4): every phase, the goal, the landing and the disarm."""
+    env, params = make_env("point-mass", num_obstacles=0)
+    policy = FlightPolicy(_steer, env, params, "scripted", "test")
+    with _Vehicle(0, 0, time_scale=1.0, lockstep=True) as v:       # the landing's ~8 s at one step per 50 ms
+        result = _fly(policy, _settings(v, land_timeout_s=40.0), 0, 0)
+        vehicle = v.sitl.vehicle
+    assert result.outcome == "goal" and result.ok, (result.reason, result.phases)
+    assert result.phase_names == ["connect", "preflight", "arm", "offboard", "takeoff", "mission", "land", "disarm"]
+    assert not vehicle.armed and vehicle.on_ground
 
 
 def _in_mission(v: _Vehicle, then, setpoints: int = 20, timeout_s: float = 60.0) -> threading.Thread:

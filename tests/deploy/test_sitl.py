@@ -175,6 +175,22 @@ def test_takeoff_offboard_climb_land_and_auto_disarm(world):
         assert abs(c.step().z) < 1e-6                # back at home's height
 
 
+def test_a_lockstep_vehicle_lands_by_itself_when_nothing_answers(world):
+    """PX4 lands alone: after NAV_LAND an offboard computer sends nothing, so a lockstep sitl steps by itself
+    (one step per step's wall time) down to the ground and disarms; it stepped once per answer before."""
+    with Vehicle(world) as c:
+        c.wait("HEARTBEAT")
+        _take_off(c, as_int=False)
+        steps = c.step().time_boot_ms // 50
+        assert steps == c.answers                    # in the air: one step per answer, none by itself
+        assert c.command(M.MAV_CMD_NAV_LAND) == M.MAV_RESULT_ACCEPTED
+        c.wait("STATUSTEXT", lambda m: m.text == "landed: disarmed", timeout_s=30.0)    # no answer sent
+        assert _landed(c) == M.MAV_LANDED_STATE_ON_GROUND
+        # 2.5 m at 0.7 m/s and the 2 s before the disarm: ≥ 5.5 s of steps the client never asked for
+        last = [m for m in c.seen if m.get_type() == "LOCAL_POSITION_NED"][-1]
+        assert last.time_boot_ms // 50 - c.answers >= 5.5 / 0.05 and abs(last.z) < 1e-6
+
+
 def test_status_messages_agree_with_the_battery_and_the_harvest(world):
     with Vehicle(world) as c:
         c.wait("HEARTBEAT")

@@ -46,7 +46,8 @@ beside it), from one socket (``listen_port``, PX4 SITL's 14580 from the command 
 Time: by default simulated time runs ``time_scale`` × the wall clock. With ``lockstep`` it advances one env step
 per answer from a peer — each set-point or command received is one step, in the order received — so a flight is
 the same whatever the load on the machine (the Gazebo ↔ PX4 lockstep idea, here between the vehicle and its
-offboard computer); waiting for an answer, it repeats its heartbeat once a wall second.
+offboard computer); waiting for an answer, it repeats the step's messages once a wall second. A landing is the
+autopilot's alone (nothing answers it), so it steps by itself, one step per ``dt`` of wall time, until disarmed.
 """
 
 from __future__ import annotations
@@ -167,24 +168,34 @@ class Sitl:
                     next_tick = now + dt
 
     def _run_lockstep(self) -> None:
-        """One env step per answer (a set-point or a command), in the order received; simulated time is steps × dt."""
+        """One env step per answer (a set-point or a command), in the order received; simulated time is steps × dt.
+        Landing (AUTO.LAND, armed) is the autopilot's own: nobody answers it (an offboard computer sends nothing
+        while PX4 lands), so with no answer for one step's wall time it steps by itself until it has disarmed."""
         dt = float(self.vehicle.params.world.dt_s)
         self.publish(0.0)
-        beat = time.monotonic()
+        beat = stepped = time.monotonic()
         while not self.stop.is_set():
             if self.settings.seconds is not None and self.clock.t >= self.settings.seconds:
                 return
-            msgs = self.link.receive(0.05)
-            for msg in msgs:
-                if self.handle(msg, self.clock.t):
-                    self.steps += 1
-                    self.clock.t = self.steps * dt
-                    self.vehicle.tick(self.clock.t)
-                    self.publish(self.clock.t)
-                    beat = time.monotonic()
-            if time.monotonic() - beat > 1.0:        # nobody answers: still be discoverable
-                self.link.send(self.heartbeat())
+            wait = max(stepped + dt - time.monotonic(), 0.0) if self._lands() else 0.05
+            answers = [msg for msg in self.link.receive(wait) if self.handle(msg, self.clock.t)]
+            if not answers and self._lands() and time.monotonic() >= stepped + dt:
+                answers, stepped = [None], max(stepped + dt, time.monotonic() - dt)   # on schedule, no bursts
+            for _ in answers:
+                self.steps += 1
+                self.clock.t = self.steps * dt
+                self.vehicle.tick(self.clock.t)
+                self.publish(self.clock.t)
                 beat = time.monotonic()
+            if answers and answers[0] is not None:
+                stepped = beat
+            if time.monotonic() - beat > 1.0:        # nobody answers: still be discoverable, with the whole state
+                self.repeat_state(self.clock.t)      # (a client that waits for telemetry before it answers)
+                beat = time.monotonic()
+
+    def _lands(self) -> bool:
+        """Landing on its own: AUTO.LAND and still armed (it disarms itself on the ground)."""
+        return self.vehicle.mode == "land" and self.vehicle.armed
 
     # ── incoming ──
     def handle(self, msg, now: float) -> bool:
@@ -270,6 +281,13 @@ class Sitl:
             if self._due(msg_id, now):
                 for msg in self.messages(msg_id, now):
                     self.link.send(msg)
+        self.link.flush()
+
+    def repeat_state(self, now: float) -> None:
+        """Every stream's message once more, at ``now`` (lockstep, while nobody answers): the step's state again."""
+        for msg_id in STREAMS:
+            for msg in self.messages(msg_id, now):
+                self.link.send(msg)
         self.link.flush()
 
     def messages(self, msg_id: int, now: float) -> list:
