@@ -35,6 +35,8 @@ plugins:
         python:
           paths: [src]
           options:
+            extensions:
+              - docs/_hooks/griffe_sphinx_markup.py:SphinxMarkup
             docstring_style: sphinx
             show_source: false
             show_root_heading: true
