@@ -18,7 +18,7 @@ from mkdocs.structure.files import File, Files
 
 API_PACKAGES = ["harvest", "nav", "agents", "experiments", "deploy"]
 # Rank-0/1 modules of the package root (ARCHITECTURE.md's layer table), on the "core" API page.
-CORE_MODULES = ["episodes", "files", "pytrees", "reporting", "validation", "xla"]
+CORE_MODULES = ["data", "episodes", "files", "pytrees", "reporting", "validation", "xla"]
 HELP_COLUMNS = "100"      # argparse wraps --help at $COLUMNS: fixed, so the page does not depend on the terminal
 
 
@@ -58,25 +58,27 @@ def cli_page() -> str:
     return "\n".join(intro + sections)
 
 
-def _public_modules(package_dir: Path, dotted: str) -> list[str]:
-    names = []
-    for path in sorted(package_dir.rglob("*.py")):
-        parts = path.relative_to(package_dir).with_suffix("").parts
-        if any(part.startswith("_") for part in parts):
-            continue
-        names.append(".".join((dotted, *parts)))
-    return names
+def _docstring_only(dotted: str) -> str:
+    """A package's own docstring, without its members (its modules have blocks of their own)."""
+    return f"::: {dotted}\n    options:\n      members: false\n"
 
 
 def api_page(src: Path, package: str) -> str:
-    dotted = f"piezonav.{package}"
-    blocks = [f"# `{dotted}`", "", f"::: {dotted}", "    options:", "      members: false", ""]
-    blocks += [f"::: {name}\n" for name in _public_modules(src / "piezonav" / package, dotted)]
+    """The package's docstring, then each subpackage's docstring and each public module, in path order (a
+    subpackage's ``__init__`` sorts before its modules)."""
+    package_dir = src / "piezonav" / package
+    blocks = [f"# `piezonav.{package}`\n"]
+    for path in sorted(package_dir.rglob("*.py")):
+        parts = path.relative_to(package_dir).with_suffix("").parts
+        if parts[-1] == "__init__":
+            blocks.append(_docstring_only(".".join(("piezonav", package, *parts[:-1]))))
+        elif not any(part.startswith("_") for part in parts):
+            blocks.append(f"::: {'.'.join(('piezonav', package, *parts))}\n")
     return "\n".join(blocks)
 
 
 def core_page() -> str:
-    blocks = ["# `piezonav` (core modules)", "", "::: piezonav", "    options:", "      members: false", ""]
+    blocks = ["# `piezonav` (core modules)\n", _docstring_only("piezonav")]
     blocks += [f"::: piezonav.{name}\n" for name in CORE_MODULES]
     return "\n".join(blocks)
 
