@@ -151,3 +151,11 @@ def test_power_refuses_bad_inputs(args, field):
         stats.t_test_power(*args)
     with pytest.raises(ValueError, match="power"):
         stats.runs_for_power(0.5, 1.0, power=1.0)
+
+
+@pytest.mark.parametrize("shape", [(2, 1), (3, 1), (5, 3), (10, 1), (40, 2)])
+def test_the_bootstrap_iqm_of_all_resamples_at_once_is_scipys_bit_for_bit(shape):
+    rng = np.random.default_rng(len(shape) + shape[0])
+    for a in (rng.integers(0, 41, size=shape) * 2.5, rng.normal(size=shape)):
+        samples = np.take_along_axis(np.broadcast_to(a, (500, *shape)), rng.integers(0, shape[0], (500, *shape)), axis=1)
+        np.testing.assert_array_equal(stats._iqm_of_each(samples), [stats.iqm(s) for s in samples])

@@ -88,6 +88,16 @@ def iqm(scores) -> float:
     return float(stats.trim_mean(_as_runs(scores).ravel(), 0.25))
 
 
+def _iqm_of_each(samples: np.ndarray) -> np.ndarray:
+    """:func:`iqm` of each ``samples[i]`` at once, as ``scipy.stats.trim_mean(·, 0.25)`` computes it (the same
+    partition, ``int(n / 4)`` values off each end, the mean of the rest): one NumPy call for every resample instead
+    of one SciPy call each, the same floats."""
+    flat = samples.reshape(len(samples), -1)
+    n = flat.shape[1]
+    cut = int(0.25 * n)
+    return np.partition(flat, (cut, n - cut - 1), axis=1)[:, cut:n - cut].mean(axis=1)
+
+
 def stratified_bootstrap_ci(scores, statistic=iqm, n_boot: int = 2000, confidence: float = 0.95,
                             seed: int = 0) -> tuple[float, float, float]:
     """(point, low, high): percentile bootstrap resampling runs independently within each task."""
@@ -96,7 +106,7 @@ def stratified_bootstrap_ci(scores, statistic=iqm, n_boot: int = 2000, confidenc
     n_runs, n_tasks = a.shape
     idx = rng.integers(0, n_runs, size=(n_boot, n_runs, n_tasks))
     samples = np.take_along_axis(np.broadcast_to(a, (n_boot, n_runs, n_tasks)), idx, axis=1)
-    boot = np.array([statistic(s) for s in samples])
+    boot = _iqm_of_each(samples) if statistic is iqm else np.array([statistic(s) for s in samples])
     lo, hi = np.quantile(boot, [(1 - confidence) / 2, (1 + confidence) / 2])
     return float(statistic(a)), float(lo), float(hi)
 
