@@ -13,10 +13,10 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "piezonav"
 ARCHITECTURE = Path(__file__).resolve().parents[1] / "ARCHITECTURE.md"
-#: Top-level ranks: single-job foundations and data 0, the report mechanism 1, the harvest model 2, the env and
-#: the agents 3 (siblings), experiments and the flight link 4, the command line 5; ``python -m piezonav`` and the
-#: package root above.
-RANKS = {"files": 0, "validation": 0, "pytrees": 0, "data": 0, "xla": 0, "episodes": 0, "reporting": 1,
+#: Top-level ranks: single-job foundations and data 0, the report mechanism and the user cache 1, the harvest model 2,
+#: the env and the agents 3 (siblings), experiments and the flight link 4, the command line 5; ``python -m piezonav``
+#: and the package root above.
+RANKS = {"files": 0, "validation": 0, "pytrees": 0, "data": 0, "xla": 0, "episodes": 0, "reporting": 1, "user_cache": 1,
          "harvest": 2, "nav": 3, "agents": 3, "experiments": 4, "deploy": 4, "cli": 5, "__main__": 6, "__init__": 6}
 #: Lower layers a layer still may not import: the env receives harvest numbers (package data), never the model;
 #: the agents know only the env protocol.

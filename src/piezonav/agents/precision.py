@@ -47,6 +47,7 @@ import time
 from pathlib import Path
 
 from piezonav.files import atomic_write_json
+from piezonav.user_cache import cache_dir
 
 AUTO = "auto"
 #: The precisions from the most exact to the least: float32; bf16 products with float32 weight gradients; bf16
@@ -72,14 +73,6 @@ RELEVANT_FLAGS = ("fma", "avx2", "avx512f", "avx512_bf16", "avx512_vnni", "amx_b
 CACHE_FILE = "matmul_dtype.json"
 
 _memo: dict[str, dict] = {}
-
-
-def cache_dir() -> Path:
-    """Where the measured choice is cached (``$PIEZONAV_CACHE_DIR``, else the XDG user cache)."""
-    if os.environ.get("PIEZONAV_CACHE_DIR"):
-        return Path(os.environ["PIEZONAV_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "piezonav"
 
 
 def cpu_description() -> dict:
