@@ -8,6 +8,10 @@ import time
 
 from piezonav.cli.output import print_json
 
+#: ``--no-cache`` of both commands.
+NO_CACHE_HELP = ("compute the report's Section 2 afresh, neither reading nor writing its user cache (default: reused "
+                 "across reports of this installation; also $PIEZONAV_REPORT_CACHE=0)")
+
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from piezonav.agents.runner import enable_cpu_devices
@@ -26,7 +30,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                         agent_preset=args.agent_preset, workers=args.workers, dynamics=args.dynamics,
                         sensors=args.sensors)
     t1 = time.perf_counter()
-    path = write_report(args.out, timings)
+    path = write_report(args.out, timings, cache=False if args.no_cache else None)
     summary = {"report": str(path), "html": str(path.with_suffix(".html")), "scale": scale,
                "agent_preset": args.agent_preset, "dynamics": args.dynamics, "sensors": args.sensors,
                "train_s": t1 - t0,
@@ -44,7 +48,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from piezonav.experiments.reproduction_report import write_report
 
-    path = write_report(args.results)
+    path = write_report(args.results, cache=False if args.no_cache else None)
     print(f"report written to {path}")
     return 0
 
@@ -79,8 +83,10 @@ def register(sub) -> None:
     p.add_argument("--address", default=None, help="Ray cluster address (with --executor ray; default: start locally)")
     p.add_argument("--workers", type=int, default=None, help="training processes per batch (default: one per core)")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary (keys above)")
+    p.add_argument("--no-cache", action="store_true", help=NO_CACHE_HELP)
     p.set_defaults(handler=cmd_reproduce)
 
     p = sub.add_parser("report", help="(re)write the reproduction report of a results directory")
     p.add_argument("results", help="a results directory written by `piezonav reproduce`")
+    p.add_argument("--no-cache", action="store_true", help=NO_CACHE_HELP)
     p.set_defaults(handler=cmd_report)

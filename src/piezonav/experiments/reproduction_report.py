@@ -22,6 +22,7 @@ from piezonav.data import paper_algorithms, paper_values
 from piezonav.experiments import claim_report, dynamics_report, sensors_report, stats
 from piezonav.experiments.execution import load_results
 from piezonav.experiments.paper_audit import appendix_findings, section45_findings
+from piezonav.experiments.report_harvest import FIG_SUBDIR, harvest_section
 from piezonav.experiments.reproduction_figures import draw_figures
 from piezonav.experiments.summary import (
     ONE_SEED,
@@ -36,10 +37,6 @@ from piezonav.experiments.summary import (
     seed_values,
 )
 from piezonav.files import atomic_write_text
-from piezonav.harvest.report.document import compute as harvest_compute
-from piezonav.harvest.report.document import draw_figures as harvest_figures
-from piezonav.harvest.report.document import render_markdown
-from piezonav.harvest.studies.section2_audit import formula_findings, section2_findings
 from piezonav.reporting import Section, markdown_to_html, md_table, render_sections, slug
 
 
@@ -522,21 +519,17 @@ def _budget_gap(budget_sums: dict, sums: dict, cells: list[str]) -> str:
             f"{np.min(late):.1f}–{np.max(late):.1f} %).")
 
 
-def write_report(out: str | Path, timings: dict | None = None, sobol_n: int = 128) -> Path:
-    """Write report.md and report.html (and figures) into the results directory ``out``."""
-    from piezonav.harvest.inputs.presets import preset
-
+def write_report(out: str | Path, timings: dict | None = None, sobol_n: int = 128, cache: bool | None = None) -> Path:
+    """Write report.md and report.html (and figures) into the results directory ``out``. Section 2 comes from the
+    user cache where it holds this installation's (:mod:`piezonav.experiments.report_harvest`; ``cache`` False:
+    computed afresh, the cache untouched; None: as ``$PIEZONAV_REPORT_CACHE`` says, on by default)."""
     out = Path(out)
     results = load_results(out)
     results["dir"] = out
     sums, budget_sums = summaries(results), summaries(results, "eval_paper_budget")
     figs = draw_figures(results, out / "figures", sums, budget_sums)
-    study = preset("paper")
-    hres = harvest_compute(study, sobol_n=sobol_n, frame=True, circuit=True)
-    hfigs = harvest_figures(study, hres, out / "figures" / "harvest")
-    hfigs = {k: "figures/harvest/" + Path(v).name for k, v in hfigs.items()}
-    hres["audit_count"] = len(section2_findings(study)) + len(formula_findings(study))
-    md = render(results, sums, budget_sums, timings, {"md": render_markdown(study, hres, hfigs), "res": hres}, figs)
+    harvest = harvest_section(out / FIG_SUBDIR, sobol_n=sobol_n, cache=cache)
+    md = render(results, sums, budget_sums, timings, harvest, figs)
     atomic_write_text(out / "report.md", md)
     atomic_write_text(out / "report.html", markdown_to_html(md, out))
     return out / "report.md"
