@@ -25,19 +25,24 @@ def record_episode(policy_path: str, env_settings: dict, seed: int, episode: int
     mod = get_algorithm(policy.algo)
     env, params = env_from_settings(env_settings, discrete=policy.spec.discrete)
     key = eval_episode_keys(seed, episode + 1)[episode]
-    obs, state = env.reset(key, params)
     n = int(params.world.max_steps)
 
-    def body(carry, t):
-        obs, st, done = carry
-        a = mod.deterministic_action(policy.config, policy.spec, policy.params, obs)
-        nobs, nst, _, _, _, info = env.step_env(eval_step_key(key, t), st, a, params)   # env.step without its reset
-        keep = lambda new, old: jax.tree.map(lambda x, y: jnp.where(done, y, x), new, old)  # noqa: E731
-        now_done = done | info["done"]
-        return (keep(nobs, obs), keep(nst, st), now_done), (nst.pos, now_done, info["success"] & ~done,
-                                                                   info.get("motor_rpm", info["rpm"]))   # per motor where known
+    def rollout(policy_params, key):
+        obs, state = env.reset(key, params)
 
-    (_, _, _), (pos, done, success, rpm) = jax.lax.scan(body, (obs, state, jnp.bool_(False)), jnp.arange(n))
+        def body(carry, t):
+            obs, st, done = carry
+            a = mod.deterministic_action(policy.config, policy.spec, policy_params, obs)
+            nobs, nst, _, _, _, info = env.step_env(eval_step_key(key, t), st, a, params)   # env.step without its reset
+            keep = lambda new, old: jax.tree.map(lambda x, y: jnp.where(done, y, x), new, old)  # noqa: E731
+            now_done = done | info["done"]
+            rpm = info.get("motor_rpm", info["rpm"])                                      # per motor where known
+            return (keep(nobs, obs), keep(nst, st), now_done), (nst.pos, now_done, info["success"] & ~done, rpm)
+
+        return state, jax.lax.scan(body, (obs, state, jnp.bool_(False)), jnp.arange(n))[1]
+
+    # one compiled program (reset and episode), as the agents' evaluation runs it, not one per operation of the reset
+    state, (pos, done, success, rpm) = jax.jit(rollout)(policy.params, key)
     done, success = np.asarray(done), np.asarray(success)
     end = int(np.argmax(done)) + 1 if done.any() else n
     path = np.concatenate([np.asarray(state.pos)[None], np.asarray(pos)[:end]])
