@@ -1,9 +1,10 @@
 """The reproduction report's Section 2 (the harvesting model's report with the four-arm frame and the deployment
 circuit), kept in the user cache between reports.
 
-Section 2 depends on none of the runs: only on the ``paper`` study, the Sobol sample size and the installed code
-(≈ 100–300 s of FE studies and circuit simulations on 2 cores, against ≈ 15 s for the rest of the report). It is
-computed once per installation and stored, Markdown, results and figure PNGs, as one entry of
+Section 2 depends on none of the runs: only on the ``paper`` study, the Sobol sample size and the installed code.
+Its FE studies and circuit simulations are ≈ 95 % of the uncached report (5–10 minutes on a loaded 2-core EPYC:
+``benchmarks/report/README.md``). It is computed once per installation and stored, Markdown, results and figure
+PNGs, as one entry of
 :mod:`piezonav.user_cache` (``report/harvest_section.json``) under a key of the package's version and source digest,
 the study's inputs, the Sobol sample size and the numerical libraries' versions. A report whose key differs, or
 that finds the entry torn or unreadable, recomputes and overwrites it; ``$PIEZONAV_REPORT_CACHE=0`` (or
