@@ -20,6 +20,7 @@ def test_tiny_reproduce_resumes_and_skips(tmp_path, monkeypatch):
                                batch_sizes=(64,), buffer_sizes=(40_000,), obstacle_counts=(8,), eval_episodes=2,
                                paper_budget_steps=2_048, curve_every=1_024)
     monkeypatch.setitem(matrix.SCALE, "quick", tiny)
+    monkeypatch.setenv("PIEZONAV_CACHE_DIR", str(tmp_path / "cache"))      # the report's Section 2 cache: not the user's
     out = tmp_path / "res"
     first = reproduce(out, scale="quick", log=lambda m: None, dynamics="quadrotor")
     assert all(v["status"] == "done" for k, v in first.items() if not k.startswith("astar"))
