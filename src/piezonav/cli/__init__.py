@@ -29,6 +29,12 @@ class OneLineErrors(argparse.ArgumentParser):
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
+    def _get_values(self, action, arg_strings):
+        # ``--steps=--``: argparse (3.11) drops the "--" and hands the option an empty list, past its type
+        if action.option_strings and arg_strings == ["--"]:
+            self.error(f"argument {'/'.join(action.option_strings)}: expected a value, got '--'")
+        return super()._get_values(action, arg_strings)
+
 
 def _installed_version() -> str:
     """The installed distribution's version (its one source is ``piezonav.__version__``, read by the build)."""

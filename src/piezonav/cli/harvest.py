@@ -335,8 +335,8 @@ def cmd_frame_mission(args) -> int:
 def cmd_frame_table(args) -> int:
     from piezonav.files import atomic_write_json
 
-    if args.points < 2 or not (0 < args.rpm_min < args.rpm_max):
-        raise ValueError(f"rpm grid: need 0 < --rpm-min < --rpm-max and --points ≥ 2, got {args.rpm_min}, "
+    if args.points < 2 or not (0 < args.rpm_min < args.rpm_max < np.inf):
+        raise ValueError(f"rpm grid: need 0 < --rpm-min < --rpm-max < inf and --points ≥ 2, got {args.rpm_min}, "
                          f"{args.rpm_max}, {args.points}")
     setup, table = _frame_table(args, np.linspace(args.rpm_min, args.rpm_max, args.points))
     spec = setup.spec

@@ -12,6 +12,7 @@ import numpy as np
 
 from piezonav.cli.output import format_table, print_json
 from piezonav.harvest.inputs.circuit_spec import CIRCUIT_KINDS
+from piezonav.validation import require_int_range
 
 
 def add_flight_options(p: argparse.ArgumentParser, frame: bool = False) -> None:
@@ -76,6 +77,7 @@ def cmd_mission_flight(args, study) -> int:
     from piezonav.harvest.circuits.sensor_chain import fly_through_circuit
     from piezonav.harvest.coupled.arm_model import build_model
 
+    require_int_range("arms", args.arms, 1, 16)         # as the budget without a flight
     interval, rpm = _history(args)
     if rpm.shape[1] == 1:
         rpm = np.repeat(rpm, args.arms, axis=1)

@@ -27,12 +27,15 @@ from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.mission_profile import SENSOR_LOAD_W, FlightPhase, default_mission
 from piezonav.harvest.inputs.spec import HarvesterSpec
+from piezonav.validation import MAX_MOTOR_RPM
 
 N_SENSORS = 8
 VL53L1X_POWER_W = 20e-3
 VL53L1X_MIN_V = 2.6
 #: Record interval of flight histories [s] (the RPM between records is linear).
 HISTORY_INTERVAL_S = 0.01
+#: Most points of a resampled profile (≈ 14 h at :data:`HISTORY_INTERVAL_S`; 160 MB for four motors).
+MAX_PROFILE_POINTS = 5_000_000
 #: Motors flown at one commanded speed never hold it exactly: motor j runs at RPM·(1 + spread·(j/(n−1) − ½)).
 #: Assumption: ±0.5 % (ESC speed-control mismatch); it lets the motors' phases drift (beats every few
 #: seconds), so a mission averages over them instead of freezing one phase pattern — on the free
@@ -68,7 +71,7 @@ def mission_history(phases: tuple[FlightPhase, ...] | None = None, interval_s: f
 def read_profile_csv(path: str | Path) -> tuple[float, np.ndarray]:
     """(interval [s], RPM (n, n_motors)) from a CSV with ``time_s`` and ``rpm`` (every motor) or ``rpm_1`` …
     ``rpm_N`` columns (``#`` lines are comments), resampled linearly to a uniform interval (the median
-    spacing of its times, at most :data:`HISTORY_INTERVAL_S`)."""
+    spacing of its times, at most :data:`HISTORY_INTERVAL_S`; at most :data:`MAX_PROFILE_POINTS` points)."""
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"profile {str(p)!r} does not exist")
@@ -94,9 +97,13 @@ def read_profile_csv(path: str | Path) -> tuple[float, np.ndarray]:
         raise ValueError(f"profile {p.name}: time_s and rpm must be finite")
     if np.any(np.diff(t) <= 0):
         raise ValueError(f"profile {p.name}: time_s must increase strictly (row {int(np.argmax(np.diff(t) <= 0)) + 3})")
-    if rpm.min() < 0:
-        raise ValueError(f"profile {p.name}: rpm must be ≥ 0, got {rpm.min():g}")
+    if rpm.min() < 0 or rpm.max() > MAX_MOTOR_RPM:
+        raise ValueError(f"profile {p.name}: rpm must be ≥ 0 and ≤ {MAX_MOTOR_RPM:g}, got {rpm.min():g} … {rpm.max():g}")
     interval = min(float(np.median(np.diff(t))), HISTORY_INTERVAL_S)
+    points = math.floor((t[-1] - t[0]) / interval) + 1
+    if points > MAX_PROFILE_POINTS:
+        raise ValueError(f"profile {p.name}: time_s spans {t[-1] - t[0]:g} s, {points:,} points at its {interval:g} s "
+                         f"spacing; allowed: ≤ {MAX_PROFILE_POINTS:,} points (a shorter flight or coarser time_s)")
     grid = np.arange(t[0], t[-1] + 0.5 * interval, interval)
     return interval, np.stack([np.interp(grid, t, rpm[:, j]) for j in range(rpm.shape[1])], axis=1)
 

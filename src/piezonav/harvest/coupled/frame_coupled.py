@@ -76,6 +76,10 @@ def default_damping(frame: Frame, zeta: float = 0.02) -> tuple[float, float]:
     f = natural_frequencies_hz(frame, min(24, frame.stiffness.shape[0]))
     rigid = rigid_below_hz(frame)
     distinct = [float(np.mean(f[a:b])) for a, b in cluster_bounds(f, rigid) if f[a] >= rigid]
+    if not distinct:
+        raise ValueError(f"frame: no elastic mode at or above {rigid:g} Hz among its first {len(f)} (highest "
+                         f"{f[-1]:.3g} Hz); allowed: a stiffer or lighter arm (arm.material.youngs_modulus_pa, "
+                         "density_kg_m3, arm.length_m)")
     return rayleigh_coefficients(zeta, distinct[0], distinct[1] if len(distinct) > 1 else distinct[0])
 
 

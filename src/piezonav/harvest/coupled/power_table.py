@@ -9,6 +9,7 @@ Between grid speeds it is linear. Outside them it does not guess: ``extrapolate=
 
 from __future__ import annotations
 
+import reprlib
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -109,18 +110,31 @@ class PowerTable:
         """Inverse of :meth:`to_json`; a foreign or damaged file is a ``ValueError`` naming what is wrong."""
         if not isinstance(data, dict) or data.get("format") != TABLE_FORMAT:
             raise ValueError(f"{where}: not a piezonav frame power table (format must be {TABLE_FORMAT!r})")
-        try:
-            rpm, power = np.asarray(data["rpm"], float), np.asarray(data["power_w"], float)
-            patches, tones = tuple(map(str, data["patches"])), tuple(map(str, data["tones"]))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"{where}: missing or malformed field ({exc})") from None
-        if rpm.ndim != 1 or len(rpm) < 2 or np.any(np.diff(rpm) <= 0):
-            raise ValueError(f"{where}: rpm must be ≥ 2 increasing speeds")
+        rpm, power = (_json_field(data, k, lambda v: np.asarray(v, float), where) for k in ("rpm", "power_w"))
+        patches, tones = (_json_field(data, k, _names, where) for k in ("patches", "tones"))
+        if rpm.ndim != 1 or len(rpm) < 2 or not np.all(np.isfinite(rpm)) or rpm[0] <= 0 or np.any(np.diff(rpm) <= 0):
+            raise ValueError(f"{where}: rpm must be ≥ 2 finite increasing speeds > 0, got {reprlib.repr(data['rpm'])}")
         if power.shape[:1] + power.shape[2:] != (len(patches), len(tones), len(rpm)) or power.ndim != 4:
             raise ValueError(f"{where}: power_w must be patches × motors × tones × rpm, got shape {power.shape}")
         if not np.all(np.isfinite(power)) or power.min() < 0:
             raise ValueError(f"{where}: power_w must be finite and ≥ 0")
         return cls(rpm, power, patches, tones, str(data.get("preset", "")))
+
+
+def _names(value) -> tuple[str, ...]:
+    if not isinstance(value, list):
+        raise TypeError(f"a list of names expected, got {reprlib.repr(value)}")
+    return tuple(map(str, value))
+
+
+def _json_field(data: dict, name: str, convert, where: str):
+    """``convert(data[name])``; a missing or malformed field a ``ValueError`` naming it."""
+    if name not in data:
+        raise ValueError(f"{where}: missing or malformed field {name} (absent)")
+    try:
+        return convert(data[name])
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: missing or malformed field {name} ({exc})") from None
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ import itertools
 from dataclasses import dataclass, field, replace
 
 from piezonav.harvest.inputs.spec import ArmSpec, PatchSpec
-from piezonav.validation import require_choice, require_int_range, require_range
+from piezonav.validation import require_choice, require_int_range, require_numbers, require_range
 
 HUB_MODES = ("clamped", "free")
 HUB_MODELS = ("rigid", "members")
@@ -26,6 +26,7 @@ class FramePatch(PatchSpec):
     def __post_init__(self) -> None:
         super().__post_init__()
         require_choice(f"patch {self.name}: surface", self.surface, ("upper", "lower"))
+        require_range(f"patch {self.name}: offset_m", self.offset_m, -1.0, 1.0)     # the frame checks it fits its arm
 
 
 @dataclass(frozen=True)
@@ -71,15 +72,10 @@ class FrameSpec:
         require_range("frame.hub_mass_kg", self.hub_mass_kg, 0.0, 1e3)
         require_range("frame.motor_mass_kg", self.motor_mass_kg, 0.0, 1e3)
         require_range("frame.poisson_ratio", self.poisson_ratio, -1.0, 0.5, closed=False)
-        if len(self.arm_angles_deg) < 1:
-            raise ValueError("frame.arm_angles_deg must list at least one arm angle")
-        for name, vals in (("hub_inertia_kg_m2", self.hub_inertia_kg_m2), ("motor_inertia_kg_m2", self.motor_inertia_kg_m2)):
-            if len(vals) != 3:
-                raise ValueError(f"frame.{name} must be three principal inertias (kg·m²), got {vals!r}")
-            for v in vals:
-                require_range(f"frame.{name}", v, 0.0, 1e3)
-        for x in self.stations_m:
-            require_range("frame.stations_m", x, 0.0, self.arm.length_m)
+        require_numbers("frame.arm_angles_deg", self.arm_angles_deg, -360.0, 360.0, min_count=1)
+        require_numbers("frame.hub_inertia_kg_m2", self.hub_inertia_kg_m2, 0.0, 1e3, count=3)
+        require_numbers("frame.motor_inertia_kg_m2", self.motor_inertia_kg_m2, 0.0, 1e3, count=3)
+        require_numbers("frame.stations_m", self.stations_m, 0.0, self.arm.length_m)
         for p in self.patches:
             require_int_range(f"patch {p.name}: arm", p.arm, 0, self.n_arms - 1)
             if p.end_m > self.arm.length_m + 1e-12:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from piezonav.validation import require_finite, require_positive
+from piezonav.validation import require_finite, require_positive, require_range
 
 VACUUM_PERMITTIVITY_F_M = 8.8541878128e-12
 
@@ -27,8 +27,9 @@ class Material:
     youngs_modulus_pa: float
 
     def __post_init__(self) -> None:
-        require_positive(f"{self.name}.density_kg_m3", self.density_kg_m3)
-        require_positive(f"{self.name}.youngs_modulus_pa", self.youngs_modulus_pa)
+        # beyond any solid's (osmium 22.6 t/m³, diamond 1.2 TPa): an input error, and the FE's modes go astray there
+        require_range(f"{self.name}.density_kg_m3", self.density_kg_m3, 0.0, 1e5, closed=False)
+        require_range(f"{self.name}.youngs_modulus_pa", self.youngs_modulus_pa, 0.0, 1e13, closed=False)
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,10 @@ class PiezoMaterial(Material):
             raise ValueError(f"{self.name}.d31_m_per_v must be non-zero, got 0")
         require_positive(f"{self.name}.relative_permittivity_t", self.relative_permittivity_t)
         if self.permittivity_s_f_m <= 0.0:
-            raise ValueError(f"{self.name}: d31²·E exceeds ε33^T (k31 ≥ 1), got k31 = {self.k31:.3g}; allowed k31 < 1")
+            bound = math.sqrt(self.permittivity_t_f_m / self.youngs_modulus_pa)
+            raise ValueError(f"{self.name}.d31_m_per_v = {self.d31_m_per_v!r} gives k31 = {self.k31:.3g} with "
+                             f"youngs_modulus_pa = {self.youngs_modulus_pa:g} and relative_permittivity_t = "
+                             f"{self.relative_permittivity_t:g}; allowed: |d31_m_per_v| < {bound:.3g} (k31 < 1)")
 
     @property
     def e31_c_m2(self) -> float:

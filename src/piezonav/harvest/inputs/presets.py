@@ -19,7 +19,7 @@ import numpy as np
 
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.spec import ArmSpec, DampingSpec, ExcitationSpec, HarvesterSpec, PatchSpec
-from piezonav.validation import require_int_range, require_positive
+from piezonav.validation import require_int_range, require_positive, require_rpm
 
 PAPER_CONDITIONS = {"hover": 5200.0, "climb": 7100.0, "max_throttle": 9000.0}
 PAPER_RPM_TABLE = (5200.0, 5900.0, 6400.0, 7100.0, 7800.0, 8400.0, 9000.0)  # Table 7
@@ -56,8 +56,8 @@ class RpmGrid:
     n_points: int = 601
 
     def __post_init__(self) -> None:
-        require_positive("rpm_sweep.rpm_min", self.rpm_min)
-        require_positive("rpm_sweep.rpm_max", self.rpm_max)
+        require_rpm("rpm_sweep.rpm_min", self.rpm_min)
+        require_rpm("rpm_sweep.rpm_max", self.rpm_max)
         if self.rpm_max <= self.rpm_min:
             raise ValueError(f"rpm_sweep.rpm_max ({self.rpm_max}) must be > rpm_sweep.rpm_min ({self.rpm_min})")
         require_int_range("rpm_sweep.n_points", self.n_points, 2, 1_000_000)
@@ -82,7 +82,7 @@ class Study:
         if not self.conditions:
             raise ValueError("conditions must name at least one operating condition")
         for cond, rpm in self.conditions.items():
-            require_positive(f"conditions.{cond}", rpm)
+            require_rpm(f"conditions.{cond}", rpm)
         names = [p.name for p in self.patches]
         if len(set(names)) != len(names):
             raise ValueError(f"patches must have unique names, got {names}")

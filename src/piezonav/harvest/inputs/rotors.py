@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from piezonav.harvest.inputs.frame_spec import FramePatch
-from piezonav.validation import require_positive
+from piezonav.validation import require_rpm
 
 
 @dataclass(frozen=True)
@@ -19,7 +19,7 @@ class Rotor:
     spin: int = 1
 
     def __post_init__(self) -> None:
-        require_positive("rotor.rpm", self.rpm)
+        require_rpm("rotor.rpm", self.rpm)
         if self.spin not in (1, -1):
             raise ValueError(f"rotor.spin must be +1 (counter-clockwise) or -1 (clockwise), got {self.spin!r}")
 

@@ -36,7 +36,7 @@ from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.excitation import harmonics
 from piezonav.harvest.inputs.presets import Study
 from piezonav.harvest.inputs.spec import HarvesterSpec
-from piezonav.validation import require_positive, require_range
+from piezonav.validation import require_positive, require_range, require_rpm
 
 #: A parameter is identified when its 95 % interval is narrower than this fraction of its value.
 IDENTIFIABLE_REL = 0.25
@@ -49,6 +49,8 @@ MIN_PERIODS = 10
 #: at ζ = 0.02; 5 at the lowest ζ the fit tries).
 SETTLE_S = 3.0
 COLUMNS = ("time_s", "voltage_v", "rpm")
+#: Most samples of a synthetic record (2000 s at the rig's 10 kHz; 160 MB per channel).
+MAX_RECORD_SAMPLES = 20_000_000
 
 
 def _tones_hz(spec: HarvesterSpec, rpm: np.ndarray) -> tuple[float, float]:
@@ -74,11 +76,14 @@ def synthetic_record(study: Study, rpm: tuple[float, float], seconds: float, sam
     require_positive("sample_rate_hz", sample_rate_hz)
     require_range("noise_std_v", noise_std_v, 0.0, 1e3)
     for r in rpm:
-        require_positive("rpm", r)
+        require_rpm("rpm", r)
     spec = study.base
+    if seconds * sample_rate_hz > MAX_RECORD_SAMPLES:
+        raise ValueError(f"seconds × sample_rate_hz = {seconds:g} × {sample_rate_hz:g} is {seconds * sample_rate_hz:.3g} "
+                         f"samples; allowed: ≤ {MAX_RECORD_SAMPLES:,}")
     n = int(round(seconds * sample_rate_hz))
     history = np.linspace(rpm[0], rpm[1], n)
-    f_low, f_high = _tones_hz(spec, history)
+    f_low, f_high = _tones_hz(spec, np.asarray(rpm, float))     # the ends: a short record may have no sample
     if sample_rate_hz < 2.5 * f_high:
         raise ValueError(f"sample_rate_hz must be ≥ 2.5 × the highest tone ({f_high:.0f} Hz): ≥ {2.5 * f_high:.0f}, "
                          f"got {sample_rate_hz:g}")
@@ -261,7 +266,7 @@ def parse_ramp(text: str) -> tuple[float, float]:
         r0, r1 = float(parts[0]), float(parts[1])
     except ValueError:
         raise ValueError(f"--rpm-ramp must be two numbers R0,R1, got {text!r}") from None
-    require_positive("--rpm-ramp R0", r0)
-    require_positive("--rpm-ramp R1", r1)
+    require_rpm("--rpm-ramp R0", r0)
+    require_rpm("--rpm-ramp R1", r1)
     return r0, r1
 
