@@ -23,6 +23,12 @@ def require_finite(field: str, value: float) -> None:
         raise ValueError(f"{field} must be a finite number, got {value!r}")
 
 
+def require_name(field: str, value: Any) -> None:
+    """A name that other messages print: a non-empty string on one line (no newline or other control character)."""
+    if not isinstance(value, str) or not value or not value.isprintable():
+        raise ValueError(f"{field} must be a non-empty one-line printable string, got {value!r}")
+
+
 def require_positive(field: str, value: float) -> None:
     require_finite(field, value)
     if value <= 0.0:

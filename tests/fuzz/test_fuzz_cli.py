@@ -92,7 +92,7 @@ def _run(command: list[str], option: str, value: str) -> tuple[int | str, str, l
         return code, err, files_under(out) if out.exists() else []
 
 
-@budget(80)
+@budget(60)
 @given(case=st.sampled_from(CASES), value=ARG_TEXT)
 @example(case=_case("--arms", "mission"), value="0")
 @example(case=_case("--arms", "{profile}"), value="0")       # the one-column profile's --arms 0 named "n"

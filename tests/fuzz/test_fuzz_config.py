@@ -81,6 +81,7 @@ def _set(doc: dict, table: str, key: str, value) -> dict:
 
 #: Fields whose value bounds another's: a refusal may name the other (two arms leave patch ``root2`` no ``arm``).
 PARTNERS = {"arm_angles_deg": ("arm",), "youngs_modulus_pa": ("elastic mode",), "n_elements": ("fit",),
+            "center_fraction": ("start_m",),
             "length_m": ("start_m", "center_fraction", "fit")}
 
 
@@ -105,6 +106,8 @@ def _run_config(tmp: Path, doc: dict | str, argv: list[str]) -> tuple[int, str]:
 @example(field=("patch", "name"), value="P\nQ")
 @example(field=("arm.material", "name"), value="two\nlines")
 @example(field=("conditions", "hover"), value=math.inf)
+@example(field=("arm", "width_m"), value=1e300)                  # OverflowError in the FE
+@example(field=("arm", "length_m"), value=1e300)                 # "array must not contain infs or NaNs"
 def test_one_arm_config_one_bad_field(field, value):
     table, key = field
     with tempfile.TemporaryDirectory() as d:
@@ -117,6 +120,9 @@ ANY_KEY = st.sampled_from([*STUDY_FIELDS, *FRAME_FIELDS, "patches", "bogus", "n_
 
 
 @budget(25)
+@example(doc={"patch": {"name": "a\nb", "length_m": -1}})      # the name printed raw: a two-line refusal
+@example(doc={"arm": {"\x1e": {}}})                              # a key with a line separator, printed raw
+@example(doc={"conditions": {"two\nlines": -5}, "arm": {"material": {"name": "x\ny", "density_kg_m3": 0}}})
 @given(doc=st.dictionaries(ANY_KEY, st.one_of(VALUES, st.dictionaries(st.text(max_size=6), VALUES, max_size=3),
                                               st.lists(st.dictionaries(st.text(max_size=6), VALUES, max_size=2),
                                                        min_size=1, max_size=2)), max_size=4))
@@ -143,12 +149,15 @@ def test_malformed_toml_is_one_line(text):
 @budget(30)
 @given(field=_one_field(FRAME_FIELDS), value=VALUES)
 @example(field=("patches", "arm"), value=4)
+@example(field=("patches", "center_fraction"), value=1)           # past the tip: named as start_m + length_m
 @example(field=("", "arm_angles_deg"), value=[0.0, 90.0])
 @example(field=("", "hub_inertia_kg_m2"), value=0.0)
 @example(field=("", "stations_m"), value=0.1)
 @example(field=("arm.material", "density_kg_m3"), value=2408328952.0)
 @example(field=("arm.material", "youngs_modulus_pa"), value=1.0)
 @example(field=("patches", "offset_m"), value={})
+@example(field=("arm", "width_m"), value=613860.0)               # LinAlgError: "B is not positive definite"
+@example(field=("arm", "width_m"), value=0.2)                    # RuntimeError: energy balance violated
 def test_frame_config_one_bad_field_leaves_no_partial_table(field, value):
     table, key = field
     with tempfile.TemporaryDirectory() as d:

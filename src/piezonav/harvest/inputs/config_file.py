@@ -90,7 +90,8 @@ _TOP_KEYS = {
 def _check_keys(where: str, table: dict, allowed: set[str]) -> None:
     unknown = sorted(set(table) - allowed)
     if unknown:
-        raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
+        shown = ", ".join(k if k.isprintable() and k else repr(k) for k in unknown)      # a control character stays on the line
+        raise ValueError(f"{where}: unknown key(s) {shown}; allowed: {', '.join(sorted(allowed))}")
 
 
 def _field_names(cls) -> set[str]:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from piezonav.validation import require_finite, require_positive, require_range
+from piezonav.validation import require_finite, require_name, require_positive, require_range
 
 VACUUM_PERMITTIVITY_F_M = 8.8541878128e-12
 
@@ -28,6 +28,7 @@ class Material:
 
     def __post_init__(self) -> None:
         # beyond any solid's (osmium 22.6 t/m³, diamond 1.2 TPa): an input error, and the FE's modes go astray there
+        require_name("material.name", self.name)
         require_range(f"{self.name}.density_kg_m3", self.density_kg_m3, 0.0, 1e5, closed=False)
         require_range(f"{self.name}.youngs_modulus_pa", self.youngs_modulus_pa, 0.0, 1e13, closed=False)
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from piezonav.harvest.inputs.circuit_spec import CircuitSpec
 from piezonav.harvest.inputs.spec import ArmSpec, DampingSpec, ExcitationSpec, HarvesterSpec, PatchSpec
-from piezonav.validation import require_int_range, require_positive, require_rpm
+from piezonav.validation import require_int_range, require_name, require_positive, require_rpm
 
 PAPER_CONDITIONS = {"hover": 5200.0, "climb": 7100.0, "max_throttle": 9000.0}
 PAPER_RPM_TABLE = (5200.0, 5900.0, 6400.0, 7100.0, 7800.0, 8400.0, 9000.0)  # Table 7
@@ -82,6 +82,7 @@ class Study:
         if not self.conditions:
             raise ValueError("conditions must name at least one operating condition")
         for cond, rpm in self.conditions.items():
+            require_name("conditions: a name", cond)
             require_rpm(f"conditions.{cond}", rpm)
         names = [p.name for p in self.patches]
         if len(set(names)) != len(names):

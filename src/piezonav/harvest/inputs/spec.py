@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 from piezonav.harvest.inputs.materials import GFRN, PZT_5A, Material, PiezoMaterial
-from piezonav.validation import require_choice, require_int_range, require_positive, require_range
+from piezonav.validation import require_choice, require_int_range, require_name, require_positive, require_range
 
 SURFACES = ("upper", "lower", "both")
 #: The outward normal of each arm surface along z (up): +1 upper, −1 lower. A piezo layer is poled along its
@@ -30,11 +30,14 @@ class ArmSpec:
     material: Material = GFRN
 
     def __post_init__(self) -> None:
-        require_positive("arm.length_m", self.length_m)
-        require_positive("arm.width_m", self.width_m)
-        require_positive("arm.thickness_m", self.thickness_m)
+        # metres: a multirotor's arm, with room to spare (past it the FE's matrices overflow)
+        require_range("arm.length_m", self.length_m, 0.0, 10.0, closed=False)
+        require_range("arm.width_m", self.width_m, 0.0, 1.0, closed=False)
+        require_range("arm.thickness_m", self.thickness_m, 0.0, 1.0, closed=False)
         if self.thickness_m >= self.length_m:
             raise ValueError(f"arm.thickness_m must be < arm.length_m ({self.length_m}) for a beam, got {self.thickness_m}")
+        if self.width_m > 0.5 * self.length_m:      # wider, a plate: the frame's solves lose their energy balance
+            raise ValueError(f"arm.width_m must be ≤ arm.length_m / 2 ({0.5 * self.length_m:g}) for a beam, got {self.width_m}")
 
     @property
     def second_moment_m4(self) -> float:
@@ -70,10 +73,11 @@ class PatchSpec:
     description: str = ""
 
     def __post_init__(self) -> None:
+        require_name("patch.name", self.name)
         require_range(f"patch {self.name}: start_m", self.start_m, 0.0, math.inf)
         require_positive(f"patch {self.name}: length_m", self.length_m)
-        require_positive(f"patch {self.name}: width_m", self.width_m)
-        require_positive(f"patch {self.name}: thickness_m", self.thickness_m)
+        require_range(f"patch {self.name}: width_m", self.width_m, 0.0, 1.0, closed=False)
+        require_range(f"patch {self.name}: thickness_m", self.thickness_m, 0.0, 1.0, closed=False)
         require_choice(f"patch {self.name}: surface", self.surface, SURFACES)
 
     @property
@@ -96,6 +100,7 @@ class PatchSpec:
     @classmethod
     def centred(cls, name: str, center_fraction: float, arm_length_m: float, **kwargs) -> PatchSpec:
         """A patch whose centre sits at ``center_fraction`` of the span (0 = hub, 1 = tip)."""
+        require_name("patch.name", name)
         require_range(f"patch {name}: center_fraction", center_fraction, 0.0, 1.0)
         length = kwargs.get("length_m", cls.length_m)
         require_positive(f"patch {name}: length_m", length)
