@@ -98,6 +98,7 @@ def _run(command: list[str], option: str, value: str) -> tuple[int | str, str, l
 @example(case=_case("--arms", "{profile}"), value="0")       # the one-column profile's --arms 0 named "n"
 @example(case=_case("--arms", "mission"), value="-3")
 @example(case=_case("--points", "rpm-sweep"), value="1")
+@example(case=_case("--elements", "modal"), value="1")        # named n_modes only: 6 modes need 3 elements
 @example(case=_case("--points", "table"), value="1")
 @example(case=_case("--modes", "frame"), value="0")
 @example(case=_case("--steps", "train"), value="--")         # argparse (3.11) gave --steps=-- an empty list

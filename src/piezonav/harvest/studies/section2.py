@@ -26,7 +26,7 @@ def modal_table(study: Study, n_elements: int | None = None, n_modes: int = 6) -
         require_int_range("n_elements", n_elements, 1, 2000)
         spec = replace(spec, n_elements=n_elements)
     n_dofs = 2 * spec.n_elements
-    require_int_range("n_modes", n_modes, 1, n_dofs)
+    require_int_range(f"n_modes (2 per element, n_elements = {spec.n_elements})", n_modes, 1, n_dofs)
     model = build_model(spec)
     arm = spec.arm
     exact = cantilever_frequencies_hz(arm.flexural_rigidity_n_m2, arm.mass_per_length_kg_m, arm.length_m, n_modes)
