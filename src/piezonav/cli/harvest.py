@@ -15,6 +15,7 @@ from piezonav.harvest.studies import section2 as studies
 from piezonav.harvest.studies.mission import mission_budget
 from piezonav.harvest.studies.optimise import optimise_patch
 from piezonav.harvest.studies.sensitivity import one_at_a_time, sobol_indices
+from piezonav.validation import MAX_MOTOR_RPM
 
 
 def _study(args: argparse.Namespace) -> Study:
@@ -335,9 +336,9 @@ def cmd_frame_mission(args) -> int:
 def cmd_frame_table(args) -> int:
     from piezonav.files import atomic_write_json
 
-    if args.points < 2 or not (0 < args.rpm_min < args.rpm_max < np.inf):
-        raise ValueError(f"rpm grid: need 0 < --rpm-min < --rpm-max < inf and --points ≥ 2, got {args.rpm_min}, "
-                         f"{args.rpm_max}, {args.points}")
+    if args.points < 2 or not (0 < args.rpm_min < args.rpm_max <= MAX_MOTOR_RPM):
+        raise ValueError(f"rpm grid: need 0 < --rpm-min < --rpm-max ≤ {MAX_MOTOR_RPM:g} and --points ≥ 2, got "
+                         f"{args.rpm_min}, {args.rpm_max}, {args.points}")
     setup, table = _frame_table(args, np.linspace(args.rpm_min, args.rpm_max, args.points))
     spec = setup.spec
     atomic_write_json(args.out, table.to_json(preset=setup.name, hub=spec.hub, beam=spec.beam,
