@@ -82,6 +82,7 @@ nav:
       - Agent studies: studies/studies.md
       - Reproduce: studies/reproduce.md
       - Peers: studies/peers.md
+      - Report: studies/report.md
       - Quality: studies/quality.md
       - Goldens: studies/goldens.md
   - Architecture: architecture.md

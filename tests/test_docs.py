@@ -68,3 +68,11 @@ def test_the_readmes_links_and_picture_exist():
     assert any(target.endswith(".png") for target in targets)
     missing = [target for target in targets if not (REPO / target).exists()]
     assert not missing, f"the README links to files that do not exist: {missing}"
+
+
+def test_every_study_is_in_the_sites_navigation():
+    """Each ``benchmarks/<topic>/README.md`` becomes the page ``studies/<topic>.md`` (``docs/_hooks/pages.py``);
+    a page missing from ``mkdocs.yml``'s nav fails ``mkdocs build --strict`` in CI, so it is caught here first."""
+    nav = (REPO / "mkdocs.yml").read_text()
+    topics = sorted(p.parent.name for p in (REPO / "benchmarks").glob("*/README.md"))
+    assert topics and not [t for t in topics if f"studies/{t}.md" not in nav]
