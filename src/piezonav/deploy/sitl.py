@@ -178,17 +178,17 @@ class Sitl:
             if self.settings.seconds is not None and self.clock.t >= self.settings.seconds:
                 return
             wait = max(stepped + dt - time.monotonic(), 0.0) if self._lands() else 0.05
-            answers = [msg for msg in self.link.receive(wait) if self.handle(msg, self.clock.t)]
-            if not answers and self._lands() and time.monotonic() >= stepped + dt:
-                answers, stepped = [None], max(stepped + dt, time.monotonic() - dt)   # on schedule, no bursts
-            for _ in answers:
+            steps = sum(self.handle(msg, self.clock.t) for msg in self.link.receive(wait))   # every message handled
+            if steps:
+                stepped = time.monotonic()
+            elif self._lands() and time.monotonic() >= stepped + dt:       # its own step, on schedule, no bursts
+                steps, stepped = 1, max(stepped + dt, time.monotonic() - dt)
+            for _ in range(steps):
                 self.steps += 1
                 self.clock.t = self.steps * dt
                 self.vehicle.tick(self.clock.t)
                 self.publish(self.clock.t)
                 beat = time.monotonic()
-            if answers and answers[0] is not None:
-                stepped = beat
             if time.monotonic() - beat > 1.0:        # nobody answers: still be discoverable, with the whole state
                 self.repeat_state(self.clock.t)      # (a client that waits for telemetry before it answers)
                 beat = time.monotonic()
