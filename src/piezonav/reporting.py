@@ -13,6 +13,7 @@ import html
 import os
 import re
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,11 +34,22 @@ class Section:
     markdown: Callable[[Any, dict, dict[str, str]], list[str]] | None = None
 
 
-def compute_sections(sections: Sequence[Section], ctx: Any) -> dict:
-    """The results of every section, in order, merged into one dict (a key twice is an error)."""
+def map_threads(fn: Callable[[Any], Any], items: Sequence, workers: int = 1) -> list:
+    """``[fn(item) for item in items]``, up to ``workers`` at once in threads, in the items' order; the first
+    item's exception (in order) is raised. Worth it where ``fn`` spends its time in XLA runs or LAPACK calls,
+    which release the GIL: two of the report's circuit missions in two threads take the wall time of one."""
+    if workers <= 1 or len(items) <= 1:
+        return [fn(item) for item in items]
+    with ThreadPoolExecutor(min(workers, len(items))) as pool:
+        return list(pool.map(fn, items))
+
+
+def compute_sections(sections: Sequence[Section], ctx: Any, workers: int = 1) -> dict:
+    """The results of every section merged into one dict in the sections' order (a key twice is an error), up to
+    ``workers`` sections computing at once (:func:`map_threads`; the same results whatever the count)."""
     res: dict = {}
-    for s in sections:
-        part = s.compute(ctx) if s.compute else {}
+    parts = map_threads(lambda s: s.compute(ctx) if s.compute else {}, sections, workers)
+    for s, part in zip(sections, parts, strict=True):
         if clash := set(part) & set(res):
             raise RuntimeError(f"report section {s.name!r} recomputes {sorted(clash)}")
         res |= part

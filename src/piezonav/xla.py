@@ -1,5 +1,6 @@
 """XLA:CPU set-up, called explicitly by the entry points (the CLI, the training workers, the test session and
-the benchmarks) before JAX starts its backend; importing the package changes nothing."""
+the benchmarks) before JAX starts its backend; importing the package changes nothing. And the cores a process
+may use, which sizes its workers."""
 
 from __future__ import annotations
 
@@ -21,3 +22,12 @@ def configure_xla_cpu(device_count: int | None = None) -> None:
     if device_count and device_count > 1 and "xla_force_host_platform_device_count" not in flags:
         flags = f"{flags} --xla_force_host_platform_device_count={device_count}"
     os.environ["XLA_FLAGS"] = flags.strip()
+
+
+def usable_cores() -> int:
+    """The CPU cores this process may run on (its affinity mask; the machine's count where the platform has
+    none)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - platforms without sched_getaffinity
+        return os.cpu_count() or 1

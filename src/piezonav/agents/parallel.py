@@ -27,15 +27,12 @@ import numpy as np
 
 from piezonav.agents.batch import TrainResult, chunks_left, merge_logs, split_runs
 from piezonav.agents.registry import get_algorithm
-from piezonav.xla import XLA_CPU_SCHEDULER_FLAG
+from piezonav.xla import XLA_CPU_SCHEDULER_FLAG, usable_cores
 
 
 def default_workers() -> int:
     """One worker per CPU core this process may use."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - platforms without sched_getaffinity
-        return os.cpu_count() or 1
+    return usable_cores()
 
 
 #: Fewest chunks left at which an uneven split of the runs over the workers moves a run halfway (see

@@ -24,7 +24,9 @@ of that overshoot (booked as ``clamp``) is a numerical loss of order dt — it h
 Every run books its energies (input, modal damping, extracted from the patches, diode, clamp, inversion,
 buck, quiescent and leakage losses, stored) and reports the balance residual. Runs are compiled with JAX
 in float64 (``jax.enable_x64``) and vectorised over patches; an outer scan walks the RPM history's
-segments, an inner loop the fine steps of each.
+segments, computing the forcing of all a segment's fine steps at once, an inner scan the fine steps (the
+linear step and the circuit; 1.4–1.8× faster than forcing each step inside the loop,
+``benchmarks/harvest/README.md``).
 """
 
 from __future__ import annotations
@@ -131,13 +133,18 @@ _ENERGY_KEYS = ("input", "damping", "extracted", "load", "delivered", "diode", "
 SHUNT_V = 20.0
 
 
+def _booked(e, **terms):
+    """The energy account ``e`` with each named term [J] of :data:`_ENERGY_KEYS` added, as one vector sum (one
+    operation in the compiled step, not one per term)."""
+    zero = jnp.zeros((), e.dtype)
+    return e + jnp.stack([jnp.asarray(terms.get(k, zero), e.dtype) for k in _ENERGY_KEYS])
+
+
 def _resistor(e, v0, v, cp, dt):
     """The resistive load: its Joule heat over the step (trapezoid rule) is taken from the patches, delivered
     and dissipated."""
     heat = 0.5 * dt * jnp.sum(v0**2 + v**2) / cp["load_ohm"]
-    e = e.at[2].add(heat)
-    e = e.at[3].add(heat)
-    return e.at[4].add(heat)
+    return _booked(e, extracted=heat, load=heat, delivered=heat)
 
 
 def _bridge_to_rail(e, v, cp, cpf):
@@ -145,13 +152,11 @@ def _bridge_to_rail(e, v, cp, cpf):
     charge above it delivered to the rail (and its diode loss booked). Returns (energies, voltages)."""
     vt = cp["v_dc"] + cp["drop"]
     over = jnp.maximum(jnp.abs(v) - vt, 0.0)
-    q = cpf * over
+    q = jnp.sum(cpf * over)
     v_new = v - jnp.sign(v) * over
-    e = e.at[2].add(jnp.sum(0.5 * cpf * (v**2 - v_new**2)))
-    e = e.at[4].add(jnp.sum(q) * cp["v_dc"])
-    e = e.at[5].add(jnp.sum(q) * cp["drop"])
-    e = e.at[6].add(jnp.sum(0.5 * cpf * (v**2 - v_new**2)) - jnp.sum(q) * vt)
-    return e, v_new
+    out_of_patch = jnp.sum(0.5 * cpf * (v**2 - v_new**2))
+    return _booked(e, extracted=out_of_patch, delivered=q * cp["v_dc"], diode=q * cp["drop"],
+                   clamp=out_of_patch - q * vt), v_new
 
 
 def _sshi_switch(e, v, peak, strain, rate, cp, cpf):
@@ -165,9 +170,7 @@ def _sshi_switch(e, v, peak, strain, rate, cp, cpf):
     swing = jnp.where(passed, jnp.abs(strain - last), swing)
     last = jnp.where(passed, strain, last)
     lost = jnp.sum(0.5 * cpf * (v**2 - v_inv**2))
-    e = e.at[2].add(lost)
-    e = e.at[7].add(lost)
-    return e, v_inv, (rate, last, swing, armed & ~passed)
+    return _booked(e, extracted=lost, inversion=lost), v_inv, (rate, last, swing, armed & ~passed)
 
 
 def _ltc3588(e, v, vc, on, vo, cp, cpf, dt):
@@ -179,10 +182,9 @@ def _ltc3588(e, v, vc, on, vo, cp, cpf, dt):
     q = over / (1.0 / cpf + 1.0 / c_in)
     v_new = v - jnp.sign(v) * q / cpf
     vc_new = vc + q / c_in
-    out_of_patch = 0.5 * cpf * (v**2 - v_new**2)
-    e = e.at[2].add(jnp.sum(out_of_patch))
-    e = e.at[5].add(jnp.sum(q) * cp["drop"])
-    e = e.at[6].add(jnp.sum(out_of_patch - q * cp["drop"] - 0.5 * c_in * (vc_new**2 - vc**2)))
+    out_of_patch = jnp.sum(0.5 * cpf * (v**2 - v_new**2))
+    diode = jnp.sum(q) * cp["drop"]
+    clamp = out_of_patch - diode - jnp.sum(0.5 * c_in * (vc_new**2 - vc**2))
     v, vc = v_new, vc_new
     on = jnp.where(vc > cp["v_rise"], True, jnp.where(vc < cp["v_fall"], False, on))
     avail = jnp.where(on, 0.5 * c_in * jnp.maximum(vc**2 - cp["v_fall"] ** 2, 0.0), 0.0)
@@ -191,64 +193,75 @@ def _ltc3588(e, v, vc, on, vo, cp, cpf, dt):
     taken = avail * share
     vc = jnp.sqrt(jnp.maximum(vc**2 - 2.0 * taken / c_in, 0.0))
     on = jnp.where((taken > 0) & (share >= 1.0), False, on)          # drained to V_fall: lock out
-    vo = jnp.sqrt(vo**2 + 2.0 * cp["eta"] * jnp.sum(taken) / cp["c_out"])
-    e = e.at[4].add(cp["eta"] * jnp.sum(taken))
-    e = e.at[8].add((1.0 - cp["eta"]) * jnp.sum(taken))
+    moved = jnp.sum(taken)
+    vo = jnp.sqrt(vo**2 + 2.0 * cp["eta"] * moved / cp["c_out"])
     iq = jnp.where(on, cp["iq_active"], cp["iq_uvlo"])
     vc_q = jnp.maximum(vc - iq * dt / c_in, 0.0)
-    e = e.at[9].add(jnp.sum(0.5 * c_in * (vc**2 - vc_q**2)))
     vc_s = jnp.minimum(vc_q, SHUNT_V)
-    e = e.at[11].add(jnp.sum(0.5 * c_in * (vc_q**2 - vc_s**2)))
     vo_l = vo * jnp.exp(-dt / (cp["r_leak"] * cp["c_out"]))
-    e = e.at[10].add(0.5 * cp["c_out"] * (vo**2 - vo_l**2))
+    e = _booked(e, extracted=out_of_patch, diode=diode, clamp=clamp, delivered=cp["eta"] * moved,
+                buck=(1.0 - cp["eta"]) * moved, quiescent=jnp.sum(0.5 * c_in * (vc**2 - vc_q**2)),
+                shunt=jnp.sum(0.5 * c_in * (vc_q**2 - vc_s**2)), leakage=0.5 * cp["c_out"] * (vo**2 - vo_l**2))
     return e, v, vc_s, on, vo_l
 
 
 @functools.cache
 def _make_runner(kind: str, m: int, p: int, substeps: int):
-    """A jitted run(model arrays, circuit params, rpm history) for one circuit kind and shape."""
+    """A jitted run(model arrays, circuit params, rpm history) for one circuit kind and shape.
+
+    Each RPM-history segment computes the forcing of all its fine steps at once (the tones' phases, the modal
+    forces and their step inputs as one matrix product); the fine steps then run in sequence, each one linear
+    step and the circuit, and the structure's energies (input, damping) are summed over the segment's steps
+    afterwards."""
 
     def run(arr, cp, rpm_hist, dt):
         omega, zeta, theta, cpf = arr["omega"], arr["zeta"], arr["theta"], arr["cp"]
         sf, sr, smotor, smult, ad, bd = arr["sf"], arr["sr"], arr["smotor"], arr["smult"], arr["ad"], arr["bd"]
+        mid = (jnp.arange(substeps) + 0.5) / substeps
 
         def forcing(phase, rpm):
-            """Modal forces u (m,), the static-correction currents g (p,) and charges (p,) at one instant."""
-            w = 2 * jnp.pi * rpm[smotor] / 60.0
+            """Modal forces u (S, m), the static-correction currents g (S, p) and charges (S, p) at the mid-points
+            of a segment's S fine steps, from the shafts' phases and speeds there (S, n_motors)."""
+            w = 2 * jnp.pi * rpm[:, smotor] / 60.0
             x = 0.5 * smult * w * dt
             hold = jnp.where(x > 1e-12, x / jnp.sin(jnp.maximum(x, 1e-12)), 1.0)
-            tones = jnp.exp(1j * smult * phase[smotor]) * rpm[smotor] ** 2 * hold
-            return jnp.real(sf @ tones), jnp.real(sr @ (1j * smult * w * tones)), jnp.real(sr @ tones)
+            tones = jnp.exp(1j * smult * phase[:, smotor]) * rpm[:, smotor] ** 2 * hold
+            return jnp.real(tones @ sf.T), jnp.real((1j * smult * w * tones) @ sr.T), jnp.real(tones @ sr.T)
 
-        def fine(i, carry, r0, r1):
-            x, phase, vc, on, vo, peak, e = carry
-            s_mid = (i + 0.5) / substeps
-            rpm_mid = r0 + (r1 - r0) * s_mid
-            phase_mid = phase + jnp.pi * rpm_mid / 60.0 * dt
-            u, g, static = forcing(phase_mid, rpm_mid)
-            qd0, v0 = x[m:2 * m], x[2 * m:]
-            x = ad @ x + bd @ jnp.concatenate([u, g])
-            qd1 = x[m:2 * m]
-            e = e.at[0].add(0.5 * dt * (u @ (qd0 + qd1) - g @ (v0 + x[2 * m:])))
-            e = e.at[1].add(dt * jnp.sum(zeta * omega * (qd0**2 + qd1**2)))
+        def fine(carry, inputs):
+            x, vc, on, vo, peak, e = carry
+            w, g, static = inputs
+            v0 = x[2 * m:]
+            x = ad @ x + w
+            lin = x
             v = x[2 * m:]
             if kind == "ac":
                 e = _resistor(e, v0, v, cp, dt)
             elif kind in ("dc", "sshi"):
                 e, v = _bridge_to_rail(e, v, cp, cpf)
                 if kind == "sshi":
-                    e, v, peak = _sshi_switch(e, v, peak, theta.T @ x[:m] + static, theta.T @ qd1 + g, cp, cpf)
+                    e, v, peak = _sshi_switch(e, v, peak, theta.T @ x[:m] + static, theta.T @ x[m:2 * m] + g, cp, cpf)
             else:
                 e, v, vc, on, vo = _ltc3588(e, v, vc, on, vo, cp, cpf, dt)
             x = x.at[2 * m:].set(v)
-            phase = phase + 2 * jnp.pi * rpm_mid / 60.0 * dt
-            return x, phase, vc, on, vo, peak, e
+            return (x, vc, on, vo, peak, e), (lin[m:2 * m], lin[2 * m:], v)
 
         def segment(carry, rr):
             r0, r1 = rr
-            carry = jax.lax.fori_loop(0, substeps, lambda i, c: fine(i, c, r0, r1), carry)
-            x, _, vc, _, vo, _, e = carry
-            return carry, (x[2 * m:], vc, vo, arr["observe"] @ x[:m], e[4])
+            x, phase, vc, on, vo, peak, e = carry
+            rpm_mid = r0 + (r1 - r0) * mid[:, None]
+            turned = phase + 2 * jnp.pi / 60.0 * dt * (jnp.cumsum(rpm_mid, axis=0) - rpm_mid)
+            u, g, static = forcing(turned + jnp.pi * rpm_mid / 60.0 * dt, rpm_mid)
+            inputs = jnp.concatenate([u, g], axis=1) @ bd.T
+            qd_start, v_start = x[m:2 * m], x[2 * m:]
+            (x, vc, on, vo, peak, e), (qd1, v_lin, v_out) = jax.lax.scan(fine, (x, vc, on, vo, peak, e),
+                                                                        (inputs, g, static))
+            qd0 = jnp.concatenate([qd_start[None], qd1[:-1]])
+            v0 = jnp.concatenate([v_start[None], v_out[:-1]])
+            e = _booked(e, input=0.5 * dt * (jnp.sum(u * (qd0 + qd1)) - jnp.sum(g * (v0 + v_lin))),
+                        damping=dt * jnp.sum(zeta * omega * (qd0**2 + qd1**2)))
+            phase = phase + 2 * jnp.pi / 60.0 * dt * jnp.sum(rpm_mid, axis=0)
+            return (x, phase, vc, on, vo, peak, e), (x[2 * m:], vc, vo, arr["observe"] @ x[:m], e[4])
 
         x0 = jnp.zeros(2 * m + p)
         vc0 = jnp.full(p, cp["v_dc"]) if kind in ("dc", "sshi") else jnp.zeros(p)

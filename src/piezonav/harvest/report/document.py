@@ -44,6 +44,7 @@ from piezonav.harvest.studies.mission import mission_budget
 from piezonav.harvest.studies.optimise import optimise_patch
 from piezonav.harvest.studies.sensitivity import one_at_a_time, sobol_indices
 from piezonav.reporting import Section, compute_sections, draw_sections, render_sections
+from piezonav.xla import usable_cores
 
 # ── the report ───────────────────────────────────────────────────────────────────────────────────────
 
@@ -92,8 +93,8 @@ def _sections_of(res: dict) -> list[Section]:
 
 def compute(study: Study, sobol_n: int = 128, frame: bool = False, circuit: bool = False) -> dict:
     """Every Section-2 result the report needs, as plain data (``frame``: also the four-arm frame section;
-    ``circuit``: also the deployment-circuit section)."""
-    return compute_sections(sections(sobol_n, frame, circuit), study)
+    ``circuit``: also the deployment-circuit section), the sections computing in threads, one per core."""
+    return compute_sections(sections(sobol_n, frame, circuit), study, workers=usable_cores())
 
 
 def draw_figures(study: Study, res: dict, fig_dir: Path) -> dict[str, str]:

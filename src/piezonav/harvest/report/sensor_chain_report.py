@@ -3,11 +3,12 @@ makes of the harvest, and §2.12 / §4.3 recomputed through it.
 
 Everything is computed here from :mod:`piezonav.harvest.circuits.sensor_chain`; :data:`SECTION` is the report's
 :class:`~piezonav.reporting.Section` (``compute`` → plain data, ``figures`` draws, ``markdown`` only formats). About a
-minute: three circuit optima per condition, and four 10-minute missions in the time domain.
+minute: three circuit optima per condition, and three 10-minute missions in the time domain.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -34,7 +35,8 @@ from piezonav.harvest.inputs.presets import Study, preset
 from piezonav.harvest.inputs.rotors import four_root_patches
 from piezonav.harvest.inputs.spec import ExcitationSpec
 from piezonav.harvest.structure import frame as fr
-from piezonav.reporting import Section, md_table, new_figure, save_figure
+from piezonav.reporting import Section, map_threads, md_table, new_figure, save_figure
+from piezonav.xla import usable_cores
 
 #: (label, frame preset or None for the study's one-arm model × 4, hub, forcing) of the missions.
 MISSIONS = ((None, None, "clamped", None), ("paper-frame, free hub", "paper-frame", "free", "paper"),
@@ -49,22 +51,30 @@ def _frame_flight(preset_name, hub, forcing, rpm, circuit):
     return fly_through_circuit(red, motors, HISTORY_INTERVAL_S, circuit, phases_rad=phases)
 
 
+def _mission(study: Study, case: tuple, rpm: np.ndarray, circuit) -> dict:
+    """One of :data:`MISSIONS` flown through ``circuit``: its label and what :func:`fly_through_circuit` says."""
+    label, frame_name, hub, forcing = case
+    if frame_name is None:
+        label = f"{study.name} {study.base.patch.name}, one arm × 4 (clamped)"
+        red = reduce_arm(build_model(study.base)).replicated(4)
+        out = fly_through_circuit(red, np.repeat(rpm[:, None], 4, axis=1), HISTORY_INTERVAL_S, circuit)
+    else:
+        out = _frame_flight(frame_name, hub, forcing, rpm, circuit)
+    return {"label": label} | {k: v for k, v in out.items() if k != "energy_j"} | {"energy_j": out["energy_j"]}
+
+
 def compute(study: Study | None = None) -> dict:
     """``{"deployment": …}``: the circuits at the study's conditions (its default patch; ``paper``'s P3 by default)
-    and the chain over §2.12's mission."""
+    and the chain over §2.12's mission. The comparison and the missions are independent: they run in threads, one
+    per core (:func:`~piezonav.reporting.map_threads`), the frames' missions, the longest, first."""
     study = preset("paper") if study is None else study
     circuit = replace(study.circuit, kind="ltc3588")
-    rows = circuit_comparison(study.base, study.conditions, study.circuit)
     rpm = mission_history()
-    missions = []
-    for label, frame_name, hub, forcing in MISSIONS:
-        if frame_name is None:
-            label = f"{study.name} {study.base.patch.name}, one arm × 4 (clamped)"
-            red = reduce_arm(build_model(study.base)).replicated(4)
-            out = fly_through_circuit(red, np.repeat(rpm[:, None], 4, axis=1), HISTORY_INTERVAL_S, circuit)
-        else:
-            out = _frame_flight(frame_name, hub, forcing, rpm, circuit)
-        missions.append({"label": label} | {k: v for k, v in out.items() if k != "energy_j"} | {"energy_j": out["energy_j"]})
+    frames_first = sorted(range(len(MISSIONS)), key=lambda i: MISSIONS[i][1] is None)
+    tasks = [functools.partial(_mission, study, MISSIONS[i], rpm, circuit) for i in frames_first]
+    tasks.append(functools.partial(circuit_comparison, study.base, study.conditions, study.circuit))
+    *flown, rows = map_threads(lambda task: task(), tasks, usable_cores())
+    missions = [flown[frames_first.index(i)] for i in range(len(MISSIONS))]
     return {"deployment": {"study": study.name, "circuit": {k: getattr(circuit, k) for k in circuit.__dataclass_fields__},
                            "conditions": rows, "missions": missions, "mission_rpm": rpm[::100].tolist()}}
 
