@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
+from scipy import stats as scipy_stats
 
 from piezonav.data import paper_values
 from piezonav.experiments import stats
@@ -100,6 +103,16 @@ def test_identical_constant_groups_have_no_t_statistic():
     # constant but different groups are not 'identical': the difference is certain (t = ±inf, p = 0)
     diff = stats.pairwise_tests({"A": [1.0, 1.0], "B": [0.0, 0.0]})[0]
     assert not diff["identical"] and diff["p"] == 0.0
+
+
+def test_a_constant_group_beside_a_varying_one_gets_the_textbook_t_without_a_warning():
+    # every seed at 100 % against 65 / 100 %: pooled variance (0 + 612.5) / 2, standard error 17.5, t = 17.5 / 17.5
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        row = stats.pairwise_tests({"SAC": [100.0, 100.0], "DQN": [65.0, 100.0]})[0]
+    assert row["t"] == pytest.approx(1.0, rel=1e-12)
+    assert row["p"] == pytest.approx(2 * scipy_stats.t.sf(1.0, df=2), rel=1e-12)
+    assert not row["identical"] and not row["significant"]
 
 
 def test_bootstrap_mean_ci_brackets_the_mean_stays_in_range_and_needs_two_seeds():

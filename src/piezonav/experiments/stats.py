@@ -14,6 +14,7 @@ Scores are arrays of shape (n_runs,) or (n_runs, n_tasks): one row per seed.
 
 from __future__ import annotations
 
+import warnings
 from itertools import combinations
 
 import numpy as np
@@ -66,7 +67,11 @@ def pairwise_tests(groups: dict[str, np.ndarray], alpha: float = 0.05, equal_var
         if identical:
             t, p = 0.0, 1.0
         else:
-            res = stats.ttest_ind(x, y, equal_var=equal_var)
+            with warnings.catch_warnings():
+                # a constant group (every seed at 100 %) has variance exactly 0, which SciPy's moment check takes for
+                # round-off ("catastrophic cancellation"); the statistic is the textbook one (tested)
+                warnings.filterwarnings("ignore", "Precision loss occurred in moment calculation", RuntimeWarning)
+                res = stats.ttest_ind(x, y, equal_var=equal_var)
             t, p = float(res.statistic), float(res.pvalue)
         rows.append({
             "a": a, "b": b, "delta": float(x.mean() - y.mean()), "t": t, "p": p, "identical": identical,
@@ -250,8 +255,6 @@ def welch_ci(a, b, confidence: float = 0.95) -> tuple[float, float, float]:
 def _bootstrap(data: tuple, statistic, confidence: float, seed: int, method: str) -> tuple[float, float, str]:
     """scipy.stats.bootstrap over independent samples; BCa falls back to the percentile interval where it is not
     finite (a degenerate jackknife), and says which it used."""
-    import warnings
-
     for m in dict.fromkeys((method, "percentile")):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")     # SciPy warns on degenerate BCa; the fallback handles it
