@@ -14,11 +14,10 @@ writes the batch timings, the stage-2 plans and each vehicle's verdict.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
-import time
-from pathlib import Path
+
+from partial_matrix import full_matrix, parse_args, train
 
 from piezonav.agents.runner import enable_cpu_devices
 
@@ -26,40 +25,27 @@ from piezonav.agents.runner import enable_cpu_devices
 VEHICLE_ORDER = {"quadrotor": 0, "point-mass": 1}
 
 
+def _quadrotor_first(batches) -> list:
+    return sorted(batches, key=lambda b: VEHICLE_ORDER.get(b.dynamics, len(VEHICLE_ORDER)))
+
+
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", required=True, help="results directory (resumable; the same as reproduce's --out)")
-    ap.add_argument("--json", help="write timings, the stage-2 plans and the verdicts here")
-    ap.add_argument("--report-only", action="store_true", help="train nothing: the section from the runs finished")
-    args = ap.parse_args()
-    out = Path(args.out)
+    args = parse_args(__doc__, "write timings, the stage-2 plans and the verdicts here",
+                      "train nothing: the section from the runs finished")
     enable_cpu_devices()
-    from piezonav.cli.agents import _progress_printer
     from piezonav.experiments import claim_report, sequential
-    from piezonav.experiments.execution import load_results, manifest_for, plan_stage2, prepare_results_dir, run_batch
-    from piezonav.experiments.matrix import SCALE, experiment_matrix, plan_batches
+    from piezonav.experiments.execution import load_results, plan_stage2
+    from piezonav.experiments.matrix import SCALE, plan_batches
     from piezonav.experiments.reproduction_report import summaries
     from piezonav.files import jsonable
 
-    cells = experiment_matrix("full", dynamics="quadrotor", sensors="body")
-    prepare_results_dir(out, manifest_for("full", cells, plan_batches(cells), dynamics="quadrotor", sensors="body"))
+    cells = full_matrix(args.out)
     pilot = [c for pair in sequential.pilot_cells(cells).values() for c in pair]
-    s = SCALE["full"]
     timings = {}
-
-    def train(batches):
-        for b in sorted(batches, key=lambda b: VEHICLE_ORDER.get(b.dynamics, len(VEHICLE_ORDER))):
-            t0 = time.perf_counter()
-            status = run_batch(out, b, s.eval_episodes, s.curve_every, _progress_printer(b.describe()),
-                               checkpoint_every=s.checkpoint_every, snapshot_steps=(s.paper_budget_steps,))
-            timings[b.key] = {"batch": b.describe(), "runs": len(b.runs), "status": status,
-                              "seconds": time.perf_counter() - t0}
-            print(f"{b.describe()}: {status} in {timings[b.key]['seconds']:.0f} s", file=sys.stderr)
-
     if not args.report_only:
-        train(plan_batches(pilot))
-        train(plan_stage2(out, cells, s.stage2_max_seeds))
-    results = load_results(out)
+        train(args.out, _quadrotor_first(plan_batches(pilot)), timings)
+        train(args.out, _quadrotor_first(plan_stage2(args.out, cells, SCALE["full"].stage2_max_seeds)), timings)
+    results = load_results(args.out)
     sums, manifest = summaries(results), results["manifest"]
     print("\n".join(claim_report.section(sums, manifest)))
     if args.json:

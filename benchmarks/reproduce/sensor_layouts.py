@@ -12,11 +12,10 @@ section. ``--json`` writes the batch timings and the comparison rows.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
-import time
-from pathlib import Path
+
+from partial_matrix import full_matrix, parse_args, train
 
 from piezonav.agents.runner import enable_cpu_devices
 
@@ -34,33 +33,21 @@ def _training_order(batch) -> tuple:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", required=True, help="results directory (resumable; the same as reproduce's --out)")
-    ap.add_argument("--json", help="write timings and the comparison here")
-    ap.add_argument("--report-only", action="store_true", help="train nothing: the comparison of the runs finished")
-    args = ap.parse_args()
-    out = Path(args.out)
+    args = parse_args(__doc__, "write timings and the comparison here",
+                      "train nothing: the comparison of the runs finished")
     enable_cpu_devices()
-    from piezonav.cli.agents import _progress_printer
     from piezonav.experiments import sensors_report
-    from piezonav.experiments.execution import load_results, manifest_for, prepare_results_dir, run_batch
-    from piezonav.experiments.matrix import SCALE, algorithms, experiment_matrix, plan_batches
+    from piezonav.experiments.execution import load_results
+    from piezonav.experiments.matrix import algorithms, plan_batches
     from piezonav.experiments.reproduction_report import summaries
     from piezonav.files import jsonable
 
-    cells = experiment_matrix("full", dynamics="quadrotor", sensors="body")
-    prepare_results_dir(out, manifest_for("full", cells, plan_batches(cells), dynamics="quadrotor", sensors="body"))
+    cells = full_matrix(args.out)
     chosen = [c for c in cells if c.experiment in EXPERIMENTS and c.label in algorithms()]
-    s = SCALE["full"]
     timings = {}
-    for b in ([] if args.report_only else sorted(plan_batches(chosen), key=_training_order)):
-        t0 = time.perf_counter()
-        status = run_batch(out, b, s.eval_episodes, s.curve_every, _progress_printer(b.describe()),
-                           checkpoint_every=s.checkpoint_every, snapshot_steps=(s.paper_budget_steps,))
-        timings[b.key] = {"batch": b.describe(), "status": status, "seconds": time.perf_counter() - t0}
-        print(f"{b.describe()}: {status} in {timings[b.key]['seconds']:.0f} s", file=sys.stderr)
-
-    sums = summaries(load_results(out))
+    if not args.report_only:
+        train(args.out, sorted(plan_batches(chosen), key=_training_order), timings)
+    sums = summaries(load_results(args.out))
     print("\n".join(sensors_report.section(sums)))
     if args.json:
         with open(args.json, "w") as f:
