@@ -44,10 +44,12 @@ class FakeAutopilot:
     """The link ``Flight`` talks to. ``autopilot``: ``"px4"`` or ``"ardupilot"``; ``harvest``: ``"named"``
     (HARV_PWR), ``"generator"`` (GENERATOR_STATUS) or None; ``refuse``: commands answered DENIED; ``no_ack``: commands
     never answered; ``ranges_cm``: what the 8 DISTANCE_SENSORs say (a function of the step); ``sensors``: their
-    layout's orientations (``paper`` or ``body``, :func:`piezonav.deploy.frames.sensor_orientation`)."""
+    layout's orientations (``paper`` or ``body``, :func:`piezonav.deploy.frames.sensor_orientation`);
+    ``prompt_heartbeat``: a HEARTBEAT as soon as the armed state or the mode changes (False: only the 1 Hz one, as PX4
+    streams it, so "armed" is heard up to a second after the ARM ACK)."""
 
     def __init__(self, autopilot="px4", harvest="named", refuse=(), no_ack=(), ranges_cm=None,
-                 auto_disarm=True, pos=(0.0, 0.0, 0.0), sensors="paper"):
+                 auto_disarm=True, pos=(0.0, 0.0, 0.0), sensors="paper", prompt_heartbeat=True):
         self.clock = VirtualClock()
         self.ardupilot = autopilot == "ardupilot"
         self.enc = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
@@ -56,6 +58,7 @@ class FakeAutopilot:
         self.ranges_cm = ranges_cm or (lambda step: 400)
         self.auto_disarm = auto_disarm
         self.sensors = sensors
+        self.prompt_heartbeat = prompt_heartbeat
         self.pos, self.vel = np.array(pos, float), np.zeros(3)
         self.armed, self.mode = False, ("stabilize" if self.ardupilot else "posctl")
         self.touchdown_t = None
@@ -238,7 +241,7 @@ class FakeAutopilot:
     def _telemetry(self) -> None:
         e, ms, n = self.enc, time_boot_ms(self.step_t), self.steps
         state = (self.armed, self.mode, self.landed_state())
-        if n % 20 == 1 or state != self._last_state:
+        if n % 20 == 1 or (self.prompt_heartbeat and state != self._last_state):
             self._last_state = state
             base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
             ap = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA if self.ardupilot else mavlink.MAV_AUTOPILOT_PX4

@@ -89,6 +89,18 @@ def test_px4_streams_then_offboard_then_climbs_by_setpoints_flies_lands_and_disa
     assert not fake.armed and fake.on_ground and result.disarmed
 
 
+def test_px4_heard_armed_only_in_its_1_hz_heartbeat_still_enters_offboard(world):
+    """PX4 reports "armed" in its next 1 Hz heartbeat, not at once: the set-point stream must go on while ``fly`` waits
+    for it, or PX4 finds no stream when OFFBOARD is asked for and refuses it."""
+    fake = FakeAutopilot("px4", prompt_heartbeat=False)
+    result = _flight(world, fake, seconds=2.0).run()
+    assert result.ok, result.reason
+    assert result.phase_names[:5] == ["connect", "preflight", "arm", "offboard", "takeoff"]
+    offboard_at = next(t for t, m in fake.modes if m == "offboard")
+    gaps = np.diff([t for t, *_ in fake.setpoints if t <= offboard_at])
+    assert gaps.max() <= 0.1 + 1e-9                    # never more than two 20 Hz periods without a set-point
+
+
 def test_ardupilot_takes_off_with_nav_takeoff_in_guided_then_flies(world):
     fake = FakeAutopilot("ardupilot")
     result = _flight(world, fake).run()

@@ -212,7 +212,8 @@ class Flight:
         self._acks: dict = {}
         self.offboard_t = math.inf
         self._vehicle_t = [None, None]        # vehicle clock at OFFBOARD and at the end [s]
-        self._setpoint = None                 # the last set-point, repeated while a command waits for its ACK
+        self._setpoint = None                 # the last set-point, repeated while a command or the arming waits
+        self._setpoint_t = -math.inf          # when it was sent [s, our clock]
 
     @property
     def period(self) -> float:
@@ -242,14 +243,23 @@ class Flight:
         while self.clock.now() < end:
             self.pump(end - self.clock.now())
 
-    def wait_until(self, done, timeout_s: float) -> bool:
-        """Take telemetry until ``done()`` (True) or ``timeout_s`` has passed (False)."""
+    def wait_until(self, done, timeout_s: float, stream: bool = False) -> bool:
+        """Take telemetry until ``done()`` (True) or ``timeout_s`` has passed (False); with ``stream``, the set-point
+        stream kept up meanwhile (:meth:`keep_stream`)."""
         end = self.clock.now() + timeout_s
         while not done():
             if self.clock.now() > end:
                 return False
+            if stream:
+                self.keep_stream()
             self.pump(0.05)
         return True
+
+    def keep_stream(self) -> None:
+        """The last set-point again once a period has passed since it was sent: PX4 refuses OFFBOARD, or leaves it,
+        when the stream pauses for COM_OF_LOSS_T, and its heartbeat says "armed" up to a second after the ARM ACK."""
+        if self._setpoint is not None and self.clock.now() - self._setpoint_t >= self.period:
+            self.send_setpoint(*self._setpoint)
 
     def next_cycle(self, last: float) -> float:
         """Wait for a new LOCAL_POSITION_NED, at most until 1.5 periods after ``last``; the cycle's time."""
@@ -262,15 +272,13 @@ class Flight:
         """Send a COMMAND_LONG (up to :data:`COMMAND_TRIES` times, every 0.5 s) until its COMMAND_ACK, the set-point
         stream kept up meanwhile (PX4 leaves or refuses OFFBOARD when it pauses); the ACK's result, None if none."""
         self._acks.pop(command, None)
-        end, sent, streamed = self.clock.now() + 0.5 * COMMAND_TRIES, -math.inf, self.clock.now()
+        end, sent = self.clock.now() + 0.5 * COMMAND_TRIES, -math.inf
         p = [*params, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0][:7]
         while command not in self._acks and self.clock.now() < end:
+            self.keep_stream()                    # before the command: OFFBOARD is judged on the stream it finds
             if self.clock.now() - sent >= 0.5:
                 self.link.send(self.link.mav.command_long_encode(*self.target, command, 0, *p))
                 sent = self.clock.now()
-            if self._setpoint is not None and self.clock.now() - streamed >= self.period:
-                self.send_setpoint(*self._setpoint)
-                streamed = self.clock.now()
             self.pump(0.02)
         return self._acks.get(command)
 
@@ -282,7 +290,7 @@ class Flight:
         """A SET_POSITION_TARGET_LOCAL_NED: ``pos`` [m, env frame, sent relative to home], ``vel`` [m/s], ``acc``
         [m/s²] (env frame), the env's heading; ``mask`` says which are meant."""
         pos = self.origin if pos is None else np.asarray(pos, float)
-        self._setpoint = (mask, pos, acc, vel)
+        self._setpoint, self._setpoint_t = (mask, pos, acc, vel), self.clock.now()
         p, v, a = frames.enu_to_ned(pos - self.origin), frames.enu_to_ned(vel), frames.enu_to_ned(acc)
         self.link.send(self.link.mav.set_position_target_local_ned_encode(
             time_boot_ms(self.clock.now()), *self.target, mavlink.MAV_FRAME_LOCAL_NED, mask, *p, *v, *a,
@@ -404,7 +412,7 @@ class Flight:
         result = self.command_result(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
         if result != mavlink.MAV_RESULT_ACCEPTED:
             return "refuse", f"the vehicle refused to arm ({_result_name(result)}; {self.tm.status_text or 'no reason'})"
-        if not self.wait_until(lambda: self.tm.armed, self.settings.limits.heartbeat_s):
+        if not self.wait_until(lambda: self.tm.armed, self.settings.limits.heartbeat_s, stream=not self.ardupilot):
             return "refuse", "arming accepted, but no heartbeat says armed"
         return "ok", "armed"
 
