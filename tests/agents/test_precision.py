@@ -90,8 +90,9 @@ def test_measured_once_per_machine_then_read_from_the_cache(counted, monkeypatch
     assert precision.TIMING in first["key"]                     # times measured another way are measured again
     monkeypatch.setattr(precision, "_memo", {})                  # a new process: reads the file
     assert precision.measured_times()["times_us"] == FAST_BF16 and calls == [1]
-    monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_max_isa=AVX2")     # another instruction set: measured again
-    assert precision.machine_key() != first["key"] and "isa AVX2" in precision.machine_key()
+    other = "AVX" if precision.max_isa() == "AVX2" else "AVX2"   # another instruction set (CI may hold one already)
+    monkeypatch.setenv("XLA_FLAGS", f"--xla_cpu_max_isa={other}")  # ... is measured again
+    assert precision.machine_key() != first["key"] and f"isa {other}|" in precision.machine_key()
     precision.measured_times()
     assert calls == [1, 1] and len(json.loads((cache / precision.CACHE_FILE).read_text())) == 2
 
