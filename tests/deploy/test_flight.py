@@ -2,8 +2,10 @@
 failure ends in a hold and a landing (or a clear refusal), never a traceback or a bad set-point on the link."""
 
 import itertools
+import sys
 import threading
 import time
+from pathlib import Path
 
 import jax
 import numpy as np
@@ -19,8 +21,11 @@ from piezonav.deploy.vehicle import world_goal, world_home
 from piezonav.episodes import eval_episode_keys, eval_step_key
 from piezonav.nav.env import make_env
 
+sys.path.insert(0, str(Path(__file__).parent))
+from udp_ports import port_counter  # noqa: E402
+
 TIME_SCALE = 4.0
-_ports = itertools.count(14_700)
+_ports = port_counter(14_700)        # a block per xdist worker (udp_ports)
 
 
 def _steer(obs) -> np.ndarray:

@@ -3,9 +3,10 @@ binding, no ``mavsdk_server``): it finds the vehicle, sees it on the ground with
 flies OFFBOARD acceleration set-points, lands, and the vehicle disarms itself — all through MAVSDK's own parsing of
 PX4's messages (HEARTBEAT modes, EXTENDED_SYS_STATE, HOME_POSITION, LOCAL_POSITION_NED, COMMAND_ACK)."""
 
-import itertools
+import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -18,7 +19,10 @@ from mavsdk.plugins.action import Action  # noqa: E402
 from mavsdk.plugins.offboard import AccelerationNed, Offboard  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode, LandedState, Telemetry  # noqa: E402
 
-_ports = itertools.count(14_790)
+sys.path.insert(0, str(Path(__file__).parent))
+from udp_ports import port_counter  # noqa: E402
+
+_ports = port_counter(14_790)        # a block per xdist worker (udp_ports)
 
 
 def _until(what: str, check, timeout_s: float = 30.0, period_s: float = 0.05):

@@ -2,11 +2,11 @@
 refuses OFFBOARD without a set-point stream, lands and disarms itself; lockstep makes a flight independent of the
 machine's load; every peer that talks to it hears it."""
 
-import itertools
 import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,7 +19,10 @@ from piezonav.deploy.sitl import HOME_LAT_LON_ALT, MODES, Sitl, SitlSettings
 from piezonav.deploy.vehicle import TAKEOFF_ALT_M, SimVehicle
 from piezonav.nav.env import make_env
 
-_ports = itertools.count(14_760)
+sys.path.insert(0, str(Path(__file__).parent))
+from udp_ports import port_counter  # noqa: E402
+
+_ports = port_counter(14_760)        # a block per xdist worker (udp_ports)
 M = mavlink
 
 
