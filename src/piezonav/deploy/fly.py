@@ -8,7 +8,8 @@ The flight is a sequence of phases (:mod:`piezonav.deploy.phases`, one transitio
   is that every part of the observation must then arrive, and stay fresh); every part heard; the vehicle disarmed
   and on the ground.
 * **arm** — PX4: set-points streamed first (a hold on the ground for ``prestream_s``; PX4 refuses OFFBOARD without
-  a ≥ 2 Hz stream), then MAV_CMD_COMPONENT_ARM_DISARM.
+  a ≥ 2 Hz stream), then MAV_CMD_COMPONENT_ARM_DISARM, the stream kept up until a heartbeat says armed (PX4's comes
+  at 1 Hz).
 * **offboard** — MAV_CMD_DO_SET_MODE OFFBOARD (ArduPilot: GUIDED).
 * **takeoff** — to the episode's start altitude. PX4: by set-points in OFFBOARD (velocity set-points
   K·(target − position), at most :data:`TAKEOFF_SPEED_MPS`): one mode from the ground to the landing, so that any
