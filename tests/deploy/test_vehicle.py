@@ -170,6 +170,25 @@ def test_offboard_loss_falls_back_to_hold_and_hold_brakes(empty):
     assert np.linalg.norm(v.pos - held) < 0.05 and np.linalg.norm(v.vel) < 0.05
 
 
+@pytest.mark.parametrize("dynamics", ["empty", "quadrotor"])
+@pytest.mark.parametrize("feed_forward", [{}, {"vel": np.zeros(3)}], ids=["position", "position+zero-velocity"])
+def test_an_offboard_position_set_point_is_reached_exactly_and_damped(dynamics, feed_forward, request):
+    """PX4's cascade: the position error sets the velocity set-point, the PI loop is on the velocity error, so the
+    vehicle stops on the set-point (an integral of the velocity itself would settle it short of it, a position-only
+    set-point without the velocity loop would oscillate) without overshooting it by more than a tenth."""
+    env, params = request.getfixturevalue(dynamics)
+    v, t = _airborne(env, params, 0, 0)
+    start = v.pos.copy()
+    target = start + np.array([-2.0, 1.0, 1.0])
+    along = []
+    for _ in range(400):                              # 20 s
+        t = _fly(v, t, 1, {"pos": target, **feed_forward})
+        along.append(np.dot(v.pos - start, target - start) / np.dot(target - start, target - start))
+    assert v.mode == "offboard"
+    assert np.linalg.norm(v.pos - target) < 0.02 and np.linalg.norm(v.vel) < 0.02
+    assert max(along) < 1.1
+
+
 def test_offboard_is_kept_while_the_stream_runs_at_2_5_hz(empty):
     env, params = empty
     v, t = _airborne(env, params, 0, 0)

@@ -14,9 +14,11 @@ quadrotor alike), touching down slower than :data:`CRASH_SPEED_MPS` is a landing
 the vehicle takes off in ``takeoff`` (or in ``offboard`` on a climbing set-point); each :meth:`SimVehicle.tick` in
 the air is one env step (``dt_s``) under the acceleration its mode asks for:
 
-* ``offboard``: the last SET_POSITION_TARGET_LOCAL_NED — ``a = a_ff + k_v·(v* − v) + k_p·(p* − p)`` with each term
-  present only where the type mask gives it (PX4's position controller has the same feed-forward structure; the
-  velocity term is a PI loop, as PX4's velocity controller, so that drag does not slow a commanded speed). Entered
+* ``offboard``: the last SET_POSITION_TARGET_LOCAL_NED, flown by PX4's cascade (its ``PositionControl``): the
+  position error gives the velocity set-point ``v* = v_ff + k_pos·(p* − p)``, a PI loop on ``v* − v`` gives the
+  acceleration, and the acceleration feed-forward adds to it — each term present only where the type mask gives it
+  (acceleration alone: no loop). The integral is of the velocity error, so a position set-point is reached exactly
+  (drag and attitude lag leave no offset) and a position-only set-point is damped by the velocity loop. Entered
   only while a set-point stream runs (:data:`STREAM_MIN_SETPOINTS` within :data:`STREAM_WINDOW_S`); no set-point
   for :data:`OFFBOARD_LOSS_S` → ``hold`` (PX4's offboard-loss failsafe);
 * ``takeoff`` (PX4 AUTO.TAKEOFF): straight up at up to :data:`TAKEOFF_SPEED_MPS` (ramped up over
@@ -72,11 +74,16 @@ CRASH_SPEED_MPS = 1.0
 #: Auto-disarm on the ground [s]: after a landing (PX4 ``COM_DISARM_LAND`` default 2 s) and when armed but never
 #: taken off (PX4 ``COM_DISARM_PRFLT`` default 10 s).
 DISARM_LAND_S, DISARM_PREFLIGHT_S = 2.0, 10.0
-#: Gains of the set-point controller: k_p [1/s²], k_v [1/s] — critically damped at ω = 1 rad/s — and the velocity
-#: loop's integral gain k_i [1/s²] (assumption: slow against the 20 Hz step, fast against a 25 s episode).
-KP, KV, KI = 1.0, 2.0, 2.0
-#: Gain [1/s] of the take-off's height → climb-speed loop (assumption: the k_p·k_v ratio above, 1 s to settle).
-K_CLIMB = 1.0
+#: Position loop gain k_pos [1/s]: position error → velocity set-point; it also closes the take-off's height →
+#: climb-speed loop (assumption: PX4's ``MPC_XY_P`` / ``MPC_Z_P`` defaults are 0.95 / 1.0; at 1.0 the quadrotor
+#: overshoots a 2.4 m position step by 22 %, at 0.8 by 5 % and the point mass by 3 %, each settled on it —
+#: ``test_an_offboard_position_set_point_is_reached_exactly_and_damped``).
+K_POS = 0.8
+#: Velocity loop gains: k_v [1/s], velocity error → acceleration, and its integral gain k_i [1/s²] (assumption: the
+#: closed position loop of a point mass, s³ + k_v·s² + (k_v·k_pos + k_i)·s + k_i·k_pos, has its poles at −0.58 and
+#: −0.71 ± 1.51j 1/s — settled in ≈ 7 s, slow against the 20 Hz step, fast against a 25 s episode; a k_i of 0.5 leaves
+#: the landing 14 % slow against the point mass's drag).
+KV, KI = 2.0, 2.0
 
 
 @functools.cache
@@ -228,28 +235,30 @@ class SimVehicle:
             self.set_mode("hold", now)
             self.event = "offboard set-points lost: holding position"
         if self.mode == "hold":
-            return {"pos": self.hold_pos, "vel": np.zeros(3)}
+            return {"pos": self.hold_pos}
         if self.mode == "land":
             return {"vel": np.array([0.0, 0.0, -LAND_SPEED_MPS])}
         if self.mode == "takeoff":
             ramp = self.climb_sp + TAKEOFF_SPEED_MPS / TAKEOFF_RAMP_S * float(self.params.world.dt_s)
-            climb = min(np.clip(K_CLIMB * (self.takeoff_z - self.pos[2]), -TAKEOFF_SPEED_MPS, TAKEOFF_SPEED_MPS), ramp)
+            climb = min(np.clip(K_POS * (self.takeoff_z - self.pos[2]), -TAKEOFF_SPEED_MPS, TAKEOFF_SPEED_MPS), ramp)
             self.climb_sp = climb
-            return {"vel": np.array([*(K_CLIMB * (self.hold_pos[:2] - self.pos[:2])), climb])}
+            return {"vel": np.array([*(K_POS * (self.hold_pos[:2] - self.pos[:2])), climb])}
         return self.setpoint if self.mode == "offboard" else {}
 
     def command_accel(self, now: float) -> np.ndarray:
-        """The acceleration [m/s², env frame] the mode asks for now."""
+        """The acceleration [m/s², env frame] the mode asks for now: the feed-forward plus, where the target has a
+        position or a velocity, the PI velocity loop on ``v* = v_ff + k_pos·(p* − p)``."""
         target = self._target(now)
         a = np.zeros(3)
         if "acc" in target:
             a += target["acc"]
-        if "vel" in target:
-            err = np.asarray(target["vel"]) - self.vel
+        if "pos" in target or "vel" in target:
+            v_sp = np.asarray(target.get("vel", np.zeros(3)), float)
+            if "pos" in target:
+                v_sp = v_sp + K_POS * (np.asarray(target["pos"]) - self.pos)
+            err = v_sp - self.vel
             self.vel_integral += err * float(self.params.world.dt_s)
             a += KV * err + KI * self.vel_integral
-        if "pos" in target:
-            a += KP * (np.asarray(target["pos"]) - self.pos)
         return a
 
     def tick(self, now: float) -> None:
