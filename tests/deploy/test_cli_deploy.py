@@ -59,6 +59,7 @@ def test_bad_inputs_are_one_line_exit_2(nav_run, tmp_path, capsys):
              (["fly", nav_run, "--seconds", "0"], "seconds"), (["fly", nav_run, "--stale", "-1"], "stale"),
              (["fly", nav_run, "--goal", "1,x,2"], "--goal"), (["fly", nav_run, "--episode", "-1"], "episode"),
              (["fly", nav_run, "--target-system", "0"], "target_system"),
+             (["fly", nav_run, "--brake-lag", "-0.1"], "brake_lag_s"),
              (["fly", nav_run, "--origin", "1,2"], "--origin"), (["fly", nav_run, "--origin", "0,0,9"], "takeoff_z"),
              (["sitl", "--port", "0"], "port"), (["sitl", "--episode", "-2"], "episode"),
              (["sitl", "--loss", "1.5"], "loss"), (["sitl", "--time-scale", "0"], "time_scale"),

@@ -9,7 +9,15 @@ from scipy.spatial.transform import Rotation
 
 from piezonav.deploy import frames
 from piezonav.deploy.link import parse_connect
-from piezonav.deploy.safety import Envelope, Limits, action_failure, envelope_failure, stopping_point, telemetry_failure
+from piezonav.deploy.safety import (
+    BRAKE_LAG_S,
+    Envelope,
+    Limits,
+    action_failure,
+    envelope_failure,
+    stopping_point,
+    telemetry_failure,
+)
 from piezonav.deploy.telemetry import Telemetry
 from piezonav.nav.env import SENSOR_DIRECTIONS
 
@@ -166,6 +174,17 @@ def test_stopping_point_is_v_squared_over_two_a_per_axis():
     # 3 m/s at 2 m/s²: 2.25 m on (9 / 4); −1 m/s: 0.25 m back; at rest: where it is; plus v·τ of reaction
     np.testing.assert_allclose(stopping_point([0.0, 1.0, 2.0], [3.0, -1.0, 0.0], 2.0), [2.25, 0.75, 2.0])
     np.testing.assert_allclose(stopping_point([0.0, 0.0, 0.0], [3.0, 0.0, 0.0], 2.0, reaction_s=0.1), [2.55, 0.0, 0.0])
+
+
+def test_the_reaction_time_is_two_loop_periods_and_the_vehicle_brake_lag():
+    assert Limits().reaction_s("point-mass", 20.0) == pytest.approx(0.1 + BRAKE_LAG_S["point-mass"])
+    assert Limits().reaction_s("quadrotor", 10.0) == pytest.approx(0.2 + BRAKE_LAG_S["quadrotor"])
+    assert Limits(brake_lag_s=0.7).reaction_s("quadrotor", 20.0) == pytest.approx(0.8)    # a measured airframe's
+    assert Limits(brake_lag_s=0.7).reaction_s("blimp", 20.0) == pytest.approx(0.8)
+    with pytest.raises(ValueError, match="dynamics"):
+        Limits().reaction_s("blimp", 20.0)
+    with pytest.raises(ValueError, match="brake_lag_s"):
+        Limits(brake_lag_s=-0.1)
 
 
 @pytest.mark.parametrize("fence", [2.75, 4.0, 5.0, 8.0])

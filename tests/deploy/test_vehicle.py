@@ -8,6 +8,7 @@ import jax
 import numpy as np
 import pytest
 
+from piezonav.deploy.safety import BRAKE_LAG_S, stopping_point
 from piezonav.deploy.vehicle import (
     DISARM_LAND_S,
     DISARM_PREFLIGHT_S,
@@ -172,21 +173,54 @@ def test_offboard_loss_falls_back_to_hold_and_hold_brakes(empty):
 
 @pytest.mark.parametrize("dynamics", ["empty", "quadrotor"])
 @pytest.mark.parametrize("feed_forward", [{}, {"vel": np.zeros(3)}], ids=["position", "position+zero-velocity"])
-def test_an_offboard_position_set_point_is_reached_exactly_and_damped(dynamics, feed_forward, request):
+@pytest.mark.parametrize("offset", [(-2.0, 1.0, 1.0), (-7.5, 3.0, 4.5)], ids=["near", "far"])
+def test_an_offboard_position_set_point_is_reached_exactly_and_damped(dynamics, feed_forward, offset, request):
     """PX4's cascade: the position error sets the velocity set-point, the PI loop is on the velocity error, so the
     vehicle stops on the set-point (an integral of the velocity itself would settle it short of it, a position-only
-    set-point without the velocity loop would oscillate) without overshooting it by more than a tenth."""
+    set-point without the velocity loop would oscillate) without overshooting it by more than 5 % — also from
+    afar, where the acceleration saturates for seconds (the integral must not wind up meanwhile)."""
     env, params = request.getfixturevalue(dynamics)
     v, t = _airborne(env, params, 0, 0)
     start = v.pos.copy()
-    target = start + np.array([-2.0, 1.0, 1.0])
+    target = start + np.array(offset)
     along = []
     for _ in range(400):                              # 20 s
         t = _fly(v, t, 1, {"pos": target, **feed_forward})
         along.append(np.dot(v.pos - start, target - start) / np.dot(target - start, target - start))
     assert v.mode == "offboard"
     assert np.linalg.norm(v.pos - target) < 0.02 and np.linalg.norm(v.vel) < 0.02
-    assert max(along) < 1.1
+    assert max(along) < 1.05
+
+
+@pytest.mark.parametrize("dynamics", ["empty", "quadrotor"])
+@pytest.mark.parametrize("direction, speed", [((1.0, 0.0, 0.0), 0.5), ((0.0, 1.0, 0.0), 3.0),
+                                              ((0.7071, 0.7071, 0.0), 2.0), ((0.0, 0.0, -1.0), 3.0)])
+def test_the_hold_stops_within_the_envelope_stopping_point_of_its_brake_lag(dynamics, direction, speed, request):
+    """``fly``'s hold — position set-points where the vehicle was, zero velocity — stops it before the stopping point
+    the envelope predicts with the vehicle's brake lag (``safety.BRAKE_LAG_S``), on every axis; the quadrotor needs
+    its lag (it tilts before it brakes): predicted without it, the hold goes past."""
+    env, params = request.getfixturevalue(dynamics)
+    a_max, half = float(params.common.max_accel_mps2), float(params.world.arena_half_m)
+    d = np.asarray(direction)
+    v, t = _airborne(env, params, 0, 0)
+    start = np.clip(-0.8 * half * d, -half + 0.5, half - 0.5)
+    start[2] = 0.7 * half if d[2] < 0 else 0.0
+    t = _fly(v, t, 300, {"pos": start})
+    while np.dot(v.vel, d) < min(speed, 1.5 if dynamics == "empty" else speed):   # the point mass's drag: ≤ 1.9 m/s
+        t = _fly(v, t, 1, {"acc": d * a_max})
+    p0, v0 = v.pos.copy(), v.vel.copy()
+    lag = BRAKE_LAG_S[env.dynamics]
+    bound = np.abs(stopping_point(p0, v0, a_max, lag) - p0)
+    far = np.zeros(3)
+    for _ in range(200):
+        t = _fly(v, t, 1, {"pos": p0, "vel": np.zeros(3)})
+        far = np.maximum(far, (v.pos - p0) * np.sign(v0))
+    moving = np.abs(v0) > 0.1
+    assert v.mode == "offboard" and np.linalg.norm(v.pos - p0) < 0.05
+    assert np.all(far[moving] <= bound[moving] + 1e-3), (far, bound)
+    assert np.all(far[~moving] < 0.05)               # the quadrotor dips ≈ 1 cm while it tilts
+    if env.dynamics == "quadrotor":
+        assert np.any(far[moving] > np.abs(stopping_point(p0, v0, a_max, 0.0) - p0)[moving] + 0.05)
 
 
 def test_offboard_is_kept_while_the_stream_runs_at_2_5_hz(empty):

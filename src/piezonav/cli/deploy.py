@@ -53,8 +53,11 @@ def _register_fly(subparsers) -> None:
     f.add_argument("--min-battery", type=float, default=10.0, help="land below this battery %% (default 10)")
     f.add_argument("--stale", type=float, default=0.5, help="telemetry older than this [s] is lost (default 0.5)")
     f.add_argument("--fence", type=float, help="geofence: largest |x|, |y| and z [m, env frame] of the stopping point "
-                                               "p + v·|v|/(2·max_accel) (default: the arena's half-size; below, the "
+                                               "p + v·τ + v·|v|/(2·max_accel) (default: the arena's half-size; below, the "
                                                "floor: home + 0.3 m)")
+    f.add_argument("--brake-lag", type=float, help="the vehicle's lag [s] before its position hold brakes at the "
+                   "full acceleration, added to the stopping point's reaction time (default: the sitl model's, point "
+                   "mass 0.1 s, quadrotor 0.4 s; benchmarks/env/hold_stops.py measures it)")
     f.add_argument("--time-scale", type=float, default=1.0,
                    help="a simulated vehicle's speed-up over real time (sitl --time-scale; default 1)")
     f.add_argument("--target-system", type=int, help="fly only with this MAVLink system's autopilot (default: the "
@@ -128,7 +131,8 @@ def cmd_fly(args: argparse.Namespace) -> int:
     from piezonav.deploy.vehicle import world_goal, world_home
 
     policy = load_flight_policy(args.policy, args.seed)
-    limits = Limits(stale_s=args.stale, min_battery_pct=args.min_battery, fence_m=args.fence)
+    limits = Limits(stale_s=args.stale, min_battery_pct=args.min_battery, fence_m=args.fence,
+                    brake_lag_s=args.brake_lag)
     settings = FlySettings(args.connect, args.seconds, time_scale=args.time_scale, limits=limits,
                            log=args.log, target_system=args.target_system)
     env, params = policy.env, policy.params

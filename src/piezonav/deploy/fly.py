@@ -189,7 +189,8 @@ class Flight:
         world = policy.params.world
         fence = settings.limits.fence_m or float(world.arena_half_m)
         self.envelope = Envelope(fence, float(policy.params.common.max_accel_mps2), float(self.origin[2]),
-                                 settings.limits.floor_clearance_m, reaction_s=2.0 / settings.rate_hz)
+                                 settings.limits.floor_clearance_m,
+                                 reaction_s=settings.limits.reaction_s(policy.env.dynamics, settings.rate_hz))
         low = self.origin[2] + settings.limits.floor_clearance_m
         if not low <= self.takeoff_z <= fence:
             raise ValueError(f"takeoff_z = {self.takeoff_z:g} is invalid; allowed: [{low:g}, {fence:g}] m (above the "

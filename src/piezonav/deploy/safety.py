@@ -31,6 +31,13 @@ import numpy as np
 from piezonav.deploy.telemetry import Telemetry
 from piezonav.validation import require_range
 
+#: The sitl vehicle's lag before its hold brakes at the full acceleration [s], by dynamics: the largest lag
+#: τ = (distance − v²/(2·a_max))/v it needs past the hold point, over five directions and speeds 0.5–3 m/s
+#: (``benchmarks/env/hold_stops.py``, ``benchmarks/env/README.md``), rounded up to 0.05 s. The point mass 0.10 s
+#: (its drag brakes too); the quadrotor 0.40 s (0.37 measured): it tilts before it brakes, and below ≈ 1 m/s its
+#: position loop asks for less than a_max.
+BRAKE_LAG_S = {"point-mass": 0.10, "quadrotor": 0.40}
+
 
 @dataclass(frozen=True)
 class Limits:
@@ -49,6 +56,8 @@ class Limits:
       ``arena_half_m``; see the module docstring); below, the floor fence.
     * ``floor_clearance_m`` 0.3: assumption, the least height of the stopping point above the ground outside
       take-off and landing; below the env's ``spawn_margin_m`` (1 m), so that no episode start is refused.
+    * ``brake_lag_s``: the vehicle's own lag before its hold brakes at the full acceleration [s] (None: the sitl
+      model's of the policy's vehicle, :data:`BRAKE_LAG_S`); a real airframe's is measured on it the same way.
     """
 
     stale_s: float = 0.5
@@ -58,6 +67,7 @@ class Limits:
     min_battery_pct: float = 10.0
     fence_m: float | None = None
     floor_clearance_m: float = 0.3
+    brake_lag_s: float | None = None
 
     def __post_init__(self):
         for name, hi in (("stale_s", 60.0), ("battery_stale_s", 600.0), ("harvest_stale_s", 600.0),
@@ -67,6 +77,18 @@ class Limits:
         require_range("limits.floor_clearance_m", self.floor_clearance_m, 0.0, 100.0)
         if self.fence_m is not None:
             require_range("limits.fence_m", self.fence_m, 0.1, 1e4)
+        if self.brake_lag_s is not None:
+            require_range("limits.brake_lag_s", self.brake_lag_s, 0.0, 10.0)
+
+    def reaction_s(self, dynamics: str, rate_hz: float) -> float:
+        """The envelope's reaction time [s]: two loop periods of ``fly`` (one to see the breach, one for the hold
+        to reach the vehicle) and the vehicle's brake lag (``brake_lag_s``, else :data:`BRAKE_LAG_S` of
+        ``dynamics``)."""
+        lag = BRAKE_LAG_S.get(dynamics) if self.brake_lag_s is None else self.brake_lag_s
+        if lag is None:
+            raise ValueError(f"dynamics = {dynamics!r} is invalid; allowed: {', '.join(BRAKE_LAG_S)} "
+                             f"(or give limits.brake_lag_s)")
+        return 2.0 / rate_hz + lag
 
 
 @dataclass(frozen=True)
@@ -74,8 +96,8 @@ class Envelope:
     """Where the vehicle may be: ``fence_m`` [m] the largest |x|, |y| and z of the stopping point (env frame, origin
     the arena's centre), ``max_accel_mps2`` [m/s²] the braking it is predicted with, ``floor_z`` [m] the ground
     (env frame z of home) and ``clearance_m`` [m] the least height above it (None: no floor); ``reaction_s`` [s] the
-    time before the braking starts (``fly``: two loop periods, 0.1 s at 20 Hz — assumption: one to see the breach, one
-    for the vehicle to act on the hold; 0.3 m at 3 m/s)."""
+    time before the braking starts (``fly``: :meth:`Limits.reaction_s`, two loop periods and the vehicle's brake lag:
+    0.2 s for the point mass, 0.5 s for the quadrotor at 20 Hz; 1.5 m at 3 m/s)."""
 
     fence_m: float
     max_accel_mps2: float

@@ -18,7 +18,9 @@ the air is one env step (``dt_s``) under the acceleration its mode asks for:
   position error gives the velocity set-point ``v* = v_ff + k_pos·(p* − p)``, a PI loop on ``v* − v`` gives the
   acceleration, and the acceleration feed-forward adds to it — each term present only where the type mask gives it
   (acceleration alone: no loop). The integral is of the velocity error, so a position set-point is reached exactly
-  (drag and attitude lag leave no offset) and a position-only set-point is damped by the velocity loop. Entered
+  (drag and attitude lag leave no offset) and a position-only set-point is damped by the velocity loop; as in PX4,
+  the velocity set-point is limited (to the env's ``v_max_mps``) and the integral stops on an axis whose
+  acceleration is saturated (anti-windup), so a far set-point is not overshot. Entered
   only while a set-point stream runs (:data:`STREAM_MIN_SETPOINTS` within :data:`STREAM_WINDOW_S`); no set-point
   for :data:`OFFBOARD_LOSS_S` → ``hold`` (PX4's offboard-loss failsafe);
 * ``takeoff`` (PX4 AUTO.TAKEOFF): straight up at up to :data:`TAKEOFF_SPEED_MPS` (ramped up over
@@ -74,15 +76,14 @@ CRASH_SPEED_MPS = 1.0
 #: Auto-disarm on the ground [s]: after a landing (PX4 ``COM_DISARM_LAND`` default 2 s) and when armed but never
 #: taken off (PX4 ``COM_DISARM_PRFLT`` default 10 s).
 DISARM_LAND_S, DISARM_PREFLIGHT_S = 2.0, 10.0
-#: Position loop gain k_pos [1/s]: position error → velocity set-point; it also closes the take-off's height →
-#: climb-speed loop (assumption: PX4's ``MPC_XY_P`` / ``MPC_Z_P`` defaults are 0.95 / 1.0; at 1.0 the quadrotor
-#: overshoots a 2.4 m position step by 22 %, at 0.8 by 5 % and the point mass by 3 %, each settled on it —
-#: ``test_an_offboard_position_set_point_is_reached_exactly_and_damped``).
-K_POS = 0.8
+#: Position loop gain k_pos [1/s]: position error → velocity set-point (PX4's ``MPC_Z_P`` default 1.0;
+#: ``MPC_XY_P`` is 0.95). It also closes the take-off's height → climb-speed loop.
+K_POS = 1.0
 #: Velocity loop gains: k_v [1/s], velocity error → acceleration, and its integral gain k_i [1/s²] (assumption: the
-#: closed position loop of a point mass, s³ + k_v·s² + (k_v·k_pos + k_i)·s + k_i·k_pos, has its poles at −0.58 and
-#: −0.71 ± 1.51j 1/s — settled in ≈ 7 s, slow against the 20 Hz step, fast against a 25 s episode; a k_i of 0.5 leaves
-#: the landing 14 % slow against the point mass's drag).
+#: closed position loop of a point mass, s³ + k_v·s² + (k_v·k_pos + k_i)·s + k_i·k_pos, has its poles at −0.64 and
+#: −0.68 ± 1.63j 1/s — settled in ≈ 6 s, slow against the 20 Hz step, fast against a 25 s episode; a k_i of 0.5 leaves
+#: the landing 14 % slow against the point mass's drag). A 2.45 m position step overshoots by 1 % (point mass) and
+#: 0.1 % (quadrotor): ``test_an_offboard_position_set_point_is_reached_exactly_and_damped``.
 KV, KI = 2.0, 2.0
 
 
@@ -256,9 +257,16 @@ class SimVehicle:
             v_sp = np.asarray(target.get("vel", np.zeros(3)), float)
             if "pos" in target:
                 v_sp = v_sp + K_POS * (np.asarray(target["pos"]) - self.pos)
+            v_max = float(self.params.common.v_max_mps)              # PX4 limits it too (MPC_XY_VEL_MAX)
+            v_sp = v_sp * min(1.0, v_max / max(float(np.linalg.norm(v_sp)), 1e-12))
             err = v_sp - self.vel
-            self.vel_integral += err * float(self.params.world.dt_s)
-            a += KV * err + KI * self.vel_integral
+            a += KV * err
+            # anti-windup (PX4's velocity controller): no integration on an axis whose command is saturated
+            # and whose error would push it further out
+            ahead = a + KI * self.vel_integral
+            winds_up = (np.abs(ahead) >= self.max_accel) & (err * ahead > 0.0)
+            self.vel_integral += np.where(winds_up, 0.0, err * float(self.params.world.dt_s))
+            a += KI * self.vel_integral
         return a
 
     def tick(self, now: float) -> None:
