@@ -401,9 +401,9 @@ class Flight:
         env = self.envelope
         v_max = float(self.policy.params.common.v_max_mps)
         return "ok", (f"telemetry complete{'; refused streams: ' + ', '.join(refused) if refused else ''}; envelope: "
-                      f"fence {env.fence_m:g} m at the stopping point, braking {env.max_accel_mps2:g} m/s² "
-                      f"({env.stopping_distance(v_max):.2f} m from v_max {v_max:g} m/s), floor {env.floor_z:g} m "
-                      f"+ {env.clearance_m:g} m")
+                      f"fence {env.fence_m:g} m at the stopping point, braking {env.max_accel_mps2:g} m/s² after "
+                      f"{env.reaction_s:.2f} s ({v_max * env.reaction_s + env.stopping_distance(v_max):.2f} m from "
+                      f"v_max {v_max:g} m/s), floor {env.floor_z:g} m + {env.clearance_m:g} m")
 
     def _phase_arm(self) -> tuple[str, str]:
         if not self.ardupilot:                # PX4: the set-point stream first (OFFBOARD needs it)
