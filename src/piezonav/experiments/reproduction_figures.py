@@ -255,6 +255,10 @@ def _trajectories(ax, results: dict) -> None:
             break
     ax.set_xlim(-5, 5)
     ax.set_ylim(-5, 5)
-    ax.legend(fontsize=7)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+    else:                                          # e.g. a run without DQN, or no SAC success to show
+        ax.text(0.0, 0.0, "no SAC success or DQN failure\namong the evaluation episodes", ha="center", va="center",
+                fontsize=8)
 
 
