@@ -34,7 +34,8 @@ from piezonav.agents.common import (
     updates_before,
 )
 from piezonav.agents.networks import MATMUL_DTYPES, MLP
-from piezonav.agents.replay import NStepBatch, ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep
+from piezonav.agents.offpolicy import step_into_replay, updates_start
+from piezonav.agents.replay import NStepBatch, ReplayBuffer, Transition, replay_init, replay_sample_nstep
 from piezonav.pytrees import pytree_dataclass
 from piezonav.validation import check
 
@@ -136,11 +137,6 @@ def steps_per_iteration(cfg) -> int:
     return 1
 
 
-def updates_start(cfg) -> int:
-    """Env steps after which the first update happens (warm-up, and at least one batch stored)."""
-    return max(cfg.warmup_steps, cfg.batch_size)
-
-
 def hyperparams(cfg: DQNConfig) -> dict:
     return traced_values(cfg, STATIC_FIELDS, ints=("n_step", "target_update_every"), drop=("lr",))
 
@@ -217,12 +213,8 @@ def iteration(cfg, env, s: DQNState, env_params, t):
     explore = (jax.random.uniform(k_eps) < epsilon(s.hp, n_updates)) | (t < cfg.warmup_steps)
     action = jnp.where(explore, rand, greedy)
 
-    obs2, env_state, reward, terminated, truncated, info = env.step(k_env, s.env_state, action, env_params)
-    real_next = jnp.where(info["done"], info["final_obs"], obs2)
-    tr = Transition(obs=s.obs, action=action, reward=jnp.float32(reward) * s.hp["reward_scale"],
-                    next_obs=real_next, terminated=jnp.asarray(terminated, jnp.float32),
-                    done=jnp.asarray(info["done"], jnp.float32))
-    s = s.replace(buffer=replay_add(s.buffer, tr), env_state=env_state, obs=obs2, key=key)
+    s, info = step_into_replay(env, env_params, s, action, k_env)
+    s = s.replace(key=key)
     s = jax.lax.cond(update_due(cfg, t, updates_start(cfg)), lambda st: update(cfg, env, st, k_upd), lambda st: st, s)
     copy = ((t + 1) % s.hp["target_update_every"]) == 0
     s = s.replace(target_params=tree_select(copy, s.q_params, s.target_params))

@@ -41,7 +41,8 @@ from piezonav.agents.common import (
     update_due,
 )
 from piezonav.agents.networks import MATMUL_DTYPES, MLP, open_uniform, squashed_gaussian, standard_normal
-from piezonav.agents.replay import ReplayBuffer, Transition, replay_add, replay_init, replay_sample_nstep_at
+from piezonav.agents.offpolicy import step_into_replay, updates_start
+from piezonav.agents.replay import ReplayBuffer, Transition, replay_init, replay_sample_nstep_at
 from piezonav.pytrees import pytree_dataclass
 from piezonav.validation import check
 
@@ -147,11 +148,6 @@ class SACState:
 
 def steps_per_iteration(cfg) -> int:
     return 1
-
-
-def updates_start(cfg) -> int:
-    """Env steps after which the first update happens (warm-up, and at least one batch stored)."""
-    return max(cfg.warmup_steps, cfg.batch_size)
 
 
 def hyperparams(cfg: SACConfig) -> dict:
@@ -272,12 +268,8 @@ def iteration(cfg, env, s: SACState, env_params, t):
     a_pi, _ = squashed_gaussian(mean, log_std, standard_normal(u[0]))
     action = jnp.where(t < cfg.warmup_steps, u[1], a_pi)
 
-    obs2, env_state, reward, terminated, truncated, info = env.step(k_env, s.env_state, action, env_params)
-    real_next = jnp.where(info["done"], info["final_obs"], obs2)
-    tr = Transition(obs=s.obs, action=action, reward=jnp.float32(reward) * s.hp["reward_scale"],
-                    next_obs=real_next, terminated=jnp.asarray(terminated, jnp.float32),
-                    done=jnp.asarray(info["done"], jnp.float32))
-    s = s.replace(buffer=replay_add(s.buffer, tr), env_state=env_state, obs=obs2, key=key)
+    s, info = step_into_replay(env, env_params, s, action, k_env)
+    s = s.replace(key=key)
     s = jax.lax.cond(update_due(cfg, t, updates_start(cfg)), lambda st: update(cfg, env, st, k_upd),
                      lambda st: st, s)
     return s, episode_log(info)
