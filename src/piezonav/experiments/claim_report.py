@@ -78,7 +78,7 @@ def vehicle_claim(sums: dict, manifest: dict, vehicle: str) -> dict | None:
 
 def _verdict_line(v: dict | None) -> str:
     if v is None:
-        return f"no verdict: fewer than {stats.MIN_EFFECT_SEEDS} seeds a side"
+        return f"none (fewer than {stats.MIN_EFFECT_SEEDS} seeds a side)"
     r, lo, hi, _ = v["relative_pct"]
     d, wlo, whi = v["welch_ci"]
     _, blo, bhi, method = v["bootstrap_ci"]
