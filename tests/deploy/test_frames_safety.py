@@ -8,6 +8,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from scipy.spatial.transform import Rotation
 
 from piezonav.deploy import frames
+from piezonav.deploy.fly import FlySettings
 from piezonav.deploy.link import parse_connect
 from piezonav.deploy.safety import (
     BRAKE_LAG_S,
@@ -185,6 +186,22 @@ def test_the_reaction_time_is_two_loop_periods_and_the_vehicle_brake_lag():
         Limits().reaction_s("blimp", 20.0)
     with pytest.raises(ValueError, match="brake_lag_s"):
         Limits(brake_lag_s=-0.1)
+
+
+@pytest.mark.parametrize("dynamics", ["point-mass", "quadrotor"])
+def test_the_env_trains_inside_the_envelope_fly_flies(dynamics):
+    """``stop_in_arena`` (``piezonav train --envelope``) judges the same stopping point as ``fly``: the env's
+    reaction time is ``fly``'s at 20 Hz for that vehicle, and the two formulas agree."""
+    from piezonav.nav.env import make_env
+    from piezonav.nav.world import stopping_point as env_stopping_point
+
+    _, params = make_env(dynamics, stop_in_arena=1)
+    reaction = Limits().reaction_s(dynamics, FlySettings().rate_hz)
+    assert float(params.common.stop_reaction_s) == pytest.approx(reaction, rel=1e-6)
+    assert float(params.world.floor_clearance_m) == pytest.approx(Limits().floor_clearance_m, rel=1e-6)
+    pos, vel = np.array([1.0, -2.0, 0.5]), np.array([2.5, -1.0, -3.0])
+    np.testing.assert_allclose(env_stopping_point(pos, vel, 2.0, reaction), stopping_point(pos, vel, 2.0, reaction),
+                               rtol=1e-6)
 
 
 @pytest.mark.parametrize("fence", [2.75, 4.0, 5.0, 8.0])

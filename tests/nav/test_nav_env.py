@@ -82,7 +82,8 @@ OVERRIDE_NAMES = (
     "k_harvest_pct_per_mw", "rpm_hover", "rpm_max", "full_throttle_accel_mps2", "climb_rpm", "harvest_arms",
     "harvest_bonus", "w_step", "w_progress_per_m", "w_energy_per_pct", "w_harvest_per_mw", "goal_bonus",
     "goal_battery_scale", "crash_penalty", "depletion_penalty", "dr_mass", "dr_inertia", "dr_thrust", "dr_motor_lag",
-    "dr_drag", "dr_gust_mps2", "reward_mode", "harvest_rpm", "harvest_power_w", "harvest_frame_w",
+    "dr_drag", "dr_gust_mps2", "stop_in_arena", "floor_clearance_m", "stop_reaction_s", "reward_mode", "harvest_rpm",
+    "harvest_power_w", "harvest_frame_w",
 )
 
 
@@ -340,6 +341,39 @@ def test_out_of_bounds_terminates(env, params):
     st = env.init_state(params, pos=[0, 0, 4.5], goal=[0, 4, 0])
     n, r, term, trunc, info = _fly(env, params, st, [0, 0, 1], 100)
     assert bool(term) and _outcome(info) == ["out_of_bounds"] and float(r) < -99.0
+
+
+@pytest.mark.parametrize("pos, vel, outside", [
+    ([1.0, 0.0, 0.0], [3.0, 0.0, 0.0], False),     # after the step (drag: 2.85 m/s) 1.14 + 0.57 + 2.03 = 3.7 m
+    ([2.5, 0.0, 0.0], [3.0, 0.0, 0.0], True),      # ≈ 5.2 m: past the 5 m wall
+    ([0.0, -2.5, 0.0], [0.0, -3.0, 0.0], True),    # the other side, the other axis
+    ([0.0, 0.0, 2.5], [0.0, 0.0, 3.0], True),      # the ceiling
+    ([0.0, 0.0, -3.5], [0.0, 0.0, -2.0], True),    # ≈ −4.9 m: within 0.3 m of the −5 m floor
+    ([0.0, 0.0, -3.3], [0.0, 0.0, -2.0], False),   # ≈ −4.68 m: 2 cm above the clearance
+])
+def test_stop_in_arena_ends_the_episode_where_the_stopping_point_leaves_the_arena(env, pos, vel, outside):
+    """With ``stop_in_arena`` an episode ends out of bounds (with the crash penalty) as soon as the stopping point
+    p + v·τ + v·|v|/(2·a_max), τ = 0.2 s, leaves the arena or nears its floor; without it only the position counts."""
+    for flag in (0, 1):
+        p = mk(stop_in_arena=flag, num_obstacles=0)
+        st = env.init_state(p, pos=pos, goal=[-4.0, 4.0, 4.0], vel=vel)
+        _, _, r, term, _, info = jax.jit(env.step_env)(jax.random.PRNGKey(0), st, jnp.zeros(3, jnp.float32), p)
+        ends = bool(flag) and outside
+        assert bool(term) == ends and bool(info["out_of_bounds"]) == ends
+        assert (float(r) < -99.0) == ends
+
+
+def test_the_stopping_point_brakes_at_the_action_limit_after_the_reaction_time():
+    p = mk(stop_in_arena=1)
+    stop = W.stopping_point(jnp.array([1.0, 0.0, -1.0]), jnp.array([3.0, -1.0, 0.0]), p.common.max_accel_mps2,
+                            p.common.stop_reaction_s)
+    np.testing.assert_allclose(stop, [1.0 + 0.6 + 2.25, -0.2 - 0.25, -1.0], rtol=1e-6)
+
+
+@pytest.mark.parametrize("value", [0.5, -1.0, 2.0, float("nan")])
+def test_stop_in_arena_is_off_or_on(value):
+    with pytest.raises(ValueError, match="stop_in_arena"):
+        mk(stop_in_arena=value)
 
 
 @pytest.mark.parametrize("mode, scaled", [("full", True), ("no_energy", True), ("no_bat_scale", False), ("standard", False)])

@@ -81,6 +81,10 @@ def _add_train(subparsers) -> None:
                         "world-fixed rays + the goal and velocity directions, which no real sensor gives) or body "
                         "(8 body-fixed VL53L1X: 6 faces + forward-left/right, what `piezonav fly` flies on a real "
                         "frame)")
+    t.add_argument("--envelope", action="store_true",
+                   help="train inside `piezonav fly`'s envelope: an episode also ends out of bounds when its stopping "
+                        "point leaves the arena or comes within 0.3 m of the floor (env param stop_in_arena), so the "
+                        "policy learns to arrive slowly enough to be flown (default off: the paper's env)")
     t.add_argument("--frame-table", metavar="PIJ.json",
                    help="with --dynamics quadrotor: a four-arm frame's patch × motor power table "
                         "(`piezonav harvest frame table --out PIJ.json`) for the per-arm harvest (default: each "
@@ -156,6 +160,8 @@ def _env_spec(args) -> dict:
                                       "harvest_bonus": 1.0 if args.harvest_bonus else 0.0,
                                       "noise_std": args.noise, "wind_std": args.wind,
                                       "num_obstacles": args.obstacles}}
+    if args.envelope:
+        spec["params"]["stop_in_arena"] = 1.0
     if args.frame_table:
         if args.dynamics != "quadrotor":
             raise ValueError("--frame-table needs --dynamics quadrotor (the point mass has one speed for all motors)")

@@ -29,6 +29,9 @@ PACK_J = 11.1 * 2.8 * 3600.0
 QUAD_TABLE_RPM = (4000.0, 10_000.0)
 #: The instrumented arms of the quadrotor: all four (the paper's §6.5 deployment: patches at the four arm roots).
 QUAD_HARVEST_ARMS = 4
+#: The quadrotor's stopping-point reaction time with ``stop_in_arena`` [s]: ``fly``'s two 20 Hz periods and its brake
+#: lag, 0.4 s (it tilts before it brakes; ``benchmarks/env/hold_stops.py``, ``deploy.safety.BRAKE_LAG_S``).
+QUAD_STOP_REACTION_S = 0.5
 #: Length of the (1 − cos) discrete gust [s] — the shape of the discrete gust of MIL-F-8785C / CS-25;
 #: the length is an assumption (a gust crossing the drone in a few of its body lengths at flight speed,
 #: slow enough for the 20 Hz policy to react).
@@ -158,7 +161,7 @@ class Quadrotor:
     def default_overrides(self) -> dict[str, Any]:
         """The harvest table on its motors' speeds (:data:`QUAD_TABLE_RPM`), four instrumented arms, its climb speed."""
         return {**default_table_overrides(*QUAD_TABLE_RPM), "harvest_arms": QUAD_HARVEST_ARMS,
-                "climb_rpm": self.climb_rpm()}
+                "climb_rpm": self.climb_rpm(), "stop_reaction_s": QUAD_STOP_REACTION_S}
 
     def climb_rpm(self) -> float:
         """The climb speed [RPM]: the mean motor speed whose thrust accelerates the airframe upward at the point

@@ -23,7 +23,7 @@ from piezonav.nav.dynamics import Dynamics, make_dynamics
 from piezonav.nav.params import MAX_OBSTACLES, TABLE_FIELDS, EnvParams, make_params
 from piezonav.nav.reward import step_reward
 from piezonav.nav.sensors import AXIS_RAYS, NUM_SENSORS, check_layout, ray_directions
-from piezonav.nav.world import ray_distances, sample_world, step_noise
+from piezonav.nav.world import ray_distances, sample_world, step_noise, stop_outside
 from piezonav.pytrees import pytree_dataclass
 
 OBSERVATION_SIZE = 17
@@ -114,7 +114,9 @@ class DroneNavEnv:
 
     Episode start: :func:`piezonav.nav.world.sample_world`. Terminated (mutually exclusive, in this priority):
     ``crash`` (drone centre within ``obstacle_radius_m + drone_radius_m`` of an active obstacle centre),
-    ``out_of_bounds`` (any |p_i| > arena_half_m), ``success`` (goal distance ≤ ``goal_radius_m``), ``depleted``
+    ``out_of_bounds`` (any |p_i| > arena_half_m; with ``stop_in_arena`` also the stopping point outside the arena
+    or near its floor, :func:`piezonav.nav.world.stop_outside` — the envelope ``piezonav fly`` holds the vehicle
+    in), ``success`` (goal distance ≤ ``goal_radius_m``), ``depleted``
     (battery ≤ 0). Truncated: the step count reaches ``max_steps`` (500 = 25 s) without termination. Episode info:
     :mod:`piezonav.episodes`; ``climb_fraction`` counts the steps at or above ``climb_rpm`` (Table 2's climb).
 
@@ -286,7 +288,8 @@ class DroneNavEnv:
         o = state.obstacles
         d_obs = jnp.sqrt((o[0] - pos[0]) ** 2 + (o[1] - pos[1]) ** 2 + (o[2] - pos[2]) ** 2)
         crash = jnp.any(state.obstacle_mask & (d_obs <= params.world.obstacle_radius_m + params.world.drone_radius_m))
-        oob = jnp.any(jnp.abs(pos) > params.world.arena_half_m) & ~crash
+        oob = (jnp.any(jnp.abs(pos) > params.world.arena_half_m)
+               | ((params.world.stop_in_arena > 0) & stop_outside(pos, flight.vel, params))) & ~crash
         success = (d <= params.world.goal_radius_m) & ~crash & ~oob
         depleted = (b_raw <= 0.0) & ~crash & ~oob & ~success
         terminated = crash | oob | success | depleted

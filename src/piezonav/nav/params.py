@@ -45,6 +45,11 @@ class WorldParams:
     noise_std: jax.Array
     wind_std: jax.Array
     dt_s: jax.Array
+    stop_in_arena: jax.Array      # 1: also out of bounds when the stopping point (``stop_reaction_s``, braking at
+    #                               ``max_accel_mps2``) leaves the arena or comes within ``floor_clearance_m`` of
+    #                               the floor — ``piezonav fly``'s envelope; 0 (default, the paper's): the position
+    floor_clearance_m: jax.Array  # m: with ``stop_in_arena``, the least height of the stopping point above the floor
+    #                               (``fly``'s ``Limits.floor_clearance_m``, 0.3 m)
 
 
 @pytree_dataclass
@@ -55,6 +60,9 @@ class CommonParams:
 
     max_accel_mps2: jax.Array     # m/s²: an action of ±1 commands ±max_accel_mps2 per axis (2 m/s²)
     v_max_mps: jax.Array          # m/s: the observation's velocity scale; also the point mass's speed limit (3 m/s)
+    stop_reaction_s: jax.Array    # s: the stopping point's reaction time with ``stop_in_arena``: ``fly``'s two 20 Hz
+    #                               periods and the vehicle's brake lag (``deploy.safety.BRAKE_LAG_S``; 0.2 s for the
+    #                               point mass, 0.5 s for the quadrotor: ``benchmarks/env/hold_stops.py``)
     battery_init_pct: jax.Array   # %: the battery at the episode's start
     climb_rpm: jax.Array          # RPM: a step whose mean motor speed reaches it counts as climbing (Table 2);
     #                               the point mass's 7,100 is Table 6's climb throttle, the quadrotor's its own
@@ -189,12 +197,18 @@ _SCALAR_SPEC: dict[str, tuple[float, float, float, str]] = {
     "dr_drag": (0.0, 0.0, 0.9, "float"),
     # quadrotor gust: peak of one per-episode (1 − cos) horizontal gust, m/s² (0 = off, the default)
     "dr_gust_mps2": (0.0, 0.0, 20.0, "float"),
+    # fly's envelope in training (``piezonav train --envelope``): off by default, the paper's env
+    "stop_in_arena": (0.0, 0.0, 1.0, "float"),
+    "floor_clearance_m": (0.3, 0.0, 10.0, "float"),
+    "stop_reaction_s": (0.2, 0.0, 10.0, "float"),
 }
 #: The quadrotor's randomised quantities, in the order of :func:`piezonav.nav.quadrotor.randomised`.
 DR_FIELDS = ("dr_mass", "dr_inertia", "dr_thrust", "dr_motor_lag", "dr_drag")
 #: The harvest tables' array fields: an override of any of them replaces a vehicle's default table whole
 #: (:meth:`piezonav.nav.env.DroneNavEnv.default_params`).
 TABLE_FIELDS = ("harvest_rpm", "harvest_power_w", "harvest_frame_w")
+#: The on/off params: 0 or 1 (a bool is taken).
+FLAG_FIELDS = ("harvest_bonus", "stop_in_arena")
 FIELDS = (*_SCALAR_SPEC, "reward_mode", *TABLE_FIELDS)
 
 
@@ -210,7 +224,7 @@ def _fail(name: str, value: Any, allowed: str) -> ValueError:
 def _check_scalar(name: str, value: Any) -> float | int:
     _, lo, hi, kind = _SCALAR_SPEC[name]
     rng = f"{'an integer' if kind == 'int' else 'a finite number'} in [{lo:g}, {hi:g}]"
-    if isinstance(value, bool) and name != "harvest_bonus":
+    if isinstance(value, bool) and name not in FLAG_FIELDS:
         raise _fail(name, value, rng)
     try:
         arr = np.asarray(value, dtype=float)
@@ -225,7 +239,7 @@ def _check_scalar(name: str, value: Any) -> float | int:
         if x != round(x):
             raise _fail(name, value, rng)
         return int(round(x))
-    if name == "harvest_bonus" and x not in (0.0, 1.0):
+    if name in FLAG_FIELDS and x not in (0.0, 1.0):
         raise _fail(name, value, "0 or 1 (off / on)")
     return x
 

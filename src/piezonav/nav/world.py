@@ -53,6 +53,23 @@ def sample_world(key: jax.Array, params: EnvParams, max_obstacles: int) -> tuple
     return start, goal, centers, mask
 
 
+def stopping_point(pos: jax.Array, vel: jax.Array, max_accel_mps2, reaction_s) -> jax.Array:
+    """Where a vehicle at ``pos`` [m] moving at ``vel`` [m/s] stops when it brakes at ``max_accel_mps2`` on each axis
+    after ``reaction_s``: p + v·τ + v·|v|/(2·a_max) [m] (``piezonav.deploy.safety.stopping_point`` is its NumPy
+    twin, for the flight loop)."""
+    return pos + vel * reaction_s + vel * jnp.abs(vel) / (2.0 * max_accel_mps2)
+
+
+def stop_outside(pos: jax.Array, vel: jax.Array, params: EnvParams) -> jax.Array:
+    """Whether the stopping point (``stop_reaction_s``, braking at ``max_accel_mps2``) leaves the arena — |x|, |y|
+    or z above ``arena_half_m`` — or comes within ``floor_clearance_m`` of its floor: ``piezonav fly``'s envelope
+    (``deploy.safety.envelope_failure``) on the arena's boundary."""
+    stop = stopping_point(pos, vel, params.common.max_accel_mps2, params.common.stop_reaction_s)
+    half = params.world.arena_half_m
+    return (jnp.any(jnp.abs(stop[:2]) > half) | (stop[2] > half)
+            | (stop[2] < -half + params.world.floor_clearance_m))
+
+
 def ray_distances(
     origin: jax.Array,
     directions: jax.Array,
