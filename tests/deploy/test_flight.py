@@ -33,6 +33,12 @@ def _steer(obs) -> np.ndarray:
     return np.clip(3.0 * obs[0:3] - 1.0 * obs[3:6], -1.0, 1.0).astype(np.float32)
 
 
+def _steer_gently(obs) -> np.ndarray:
+    """:func:`_steer` with twice the damping: slow enough near the walls to stay inside ``fly``'s envelope on the
+    quadrotor too (its 0.5 s reaction; ``_steer`` arrives at episode 0's goal too fast to stop inside the arena)."""
+    return np.clip(3.0 * obs[0:3] - 2.0 * obs[3:6], -1.0, 1.0).astype(np.float32)
+
+
 @pytest.fixture(scope="module")
 def world():
     env, params = make_env("point-mass", num_obstacles=0)
@@ -108,11 +114,12 @@ def _settings(vehicle, **kw) -> FlySettings:
                                                pytest.param("quadrotor", 0, marks=pytest.mark.slow)])
 def test_protocol_flight_from_the_ground_reaches_the_goal_lands_and_disarms(dynamics, episode):
     """The sitl vehicle starts on the floor below the episode's start: fly arms, takes off to the start altitude,
-    flies the policy to the goal the env reaches in process, lands and sees the vehicle disarm."""
+    flies the policy to the goal the env reaches in process — inside fly's envelope there too (``stop_in_arena``) —,
+    lands and sees the vehicle disarm."""
     env, params = make_env(dynamics, num_obstacles=0)
-    success, _, end = _in_process(env, params, _steer, 0, episode)
+    success, _, end = _in_process(*make_env(dynamics, num_obstacles=0, stop_in_arena=1), _steer_gently, 0, episode)
     assert success                                   # the scripted policy reaches this goal in process
-    policy = FlightPolicy(_steer, env, params, "scripted", "test")
+    policy = FlightPolicy(_steer_gently, env, params, "scripted", "test")
     with _Vehicle(0, episode, dynamics=dynamics, time_scale=2.0) as v:   # 25 ms a step: slack for a busy machine
         result = _fly(policy, _settings(v), 0, episode)
         vehicle = v.sitl.vehicle
